@@ -1,12 +1,14 @@
 """A name -> factory registry filled by decorators and by ``importlib.metadata`` entry points.
 
 Built-in backends and tasks register exactly as third-party plugins do, so choosing one is a lookup,
-never an if/elif chain. Entry points are loaded lazily, only when a name is not yet known.
+never an if/elif chain. Entry points are imported lazily, only when their name is asked for (torch stays unimported
+until a neural backend is chosen).
 """
 
 from __future__ import annotations
 
 import difflib
+import types
 from collections.abc import Callable, Iterator
 from importlib import metadata
 from typing import Generic, TypeVar
@@ -23,7 +25,6 @@ class Registry(Generic[T]):
         self.kind = kind
         self.group = group
         self._items: dict[str, T] = {}
-        self._entry_points_loaded = False
 
     def register(self, name: str) -> Callable[[T], T]:
         """Decorator: register the decorated object under ``name`` (duplicates are an error)."""
@@ -39,21 +40,24 @@ class Registry(Generic[T]):
             raise ConfigError(f"{self.kind} {name!r} is registered twice")
         self._items[name] = obj
 
-    def _load_entry_points(self) -> None:
-        if self._entry_points_loaded or self.group is None:
+    def _entry_points(self) -> dict[str, metadata.EntryPoint]:
+        if self.group is None:
+            return {}
+        return {ep.name: ep for ep in metadata.entry_points(group=self.group)}
+
+    def _load(self, name: str) -> None:
+        """Import the entry point called ``name``; a module entry point registers itself on import."""
+        ep = self._entry_points().get(name)
+        if ep is None:
             return
-        self._entry_points_loaded = True
-        for ep in metadata.entry_points(group=self.group):
-            if ep.name not in self._items:
-                loaded = ep.load()
-                # A module entry point registers itself on import; an object entry point is added here.
-                if ep.name not in self._items and not _is_module(loaded):
-                    self._items[ep.name] = loaded
+        loaded = ep.load()
+        if name not in self._items and not isinstance(loaded, types.ModuleType):
+            self._items[name] = loaded
 
     def get(self, name: str) -> T:
         """Return the object registered as ``name``; unknown names raise with the valid choices."""
         if name not in self._items:
-            self._load_entry_points()
+            self._load(name)
         try:
             return self._items[name]
         except KeyError:
@@ -66,21 +70,11 @@ class Registry(Generic[T]):
         return f"unknown {self.kind} {name!r}{hint} (valid: {', '.join(choices) or 'none'})"
 
     def names(self) -> list[str]:
-        self._load_entry_points()
-        return sorted(self._items)
+        """Registered names plus those of not-yet-loaded entry points (nothing is imported)."""
+        return sorted(set(self._items) | set(self._entry_points()))
 
     def __contains__(self, name: object) -> bool:
-        if not isinstance(name, str):
-            return False
-        if name not in self._items:
-            self._load_entry_points()
-        return name in self._items
+        return isinstance(name, str) and name in self.names()
 
     def __iter__(self) -> Iterator[str]:
         return iter(self.names())
-
-
-def _is_module(obj: object) -> bool:
-    import types
-
-    return isinstance(obj, types.ModuleType)

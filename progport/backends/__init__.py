@@ -1,0 +1,1 @@
+"""Pluggable neural and symbolic backends: grounding (concept -> mask) and action (masks -> poses)."""

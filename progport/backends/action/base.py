@@ -1,0 +1,55 @@
+"""The action-backend interface: observation + grounding maps + constants -> an SE(2) action.
+
+Inputs are what the paper's ``goal``/``do`` modules receive: the top-down observation, the soft
+masks of the object to move and of the place target, and the program's action and relation
+constants (never the raw sentence), so one module can serve every task.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from dataclasses import dataclass
+from typing import Any, ClassVar
+
+import numpy as np
+
+from progport.registry import Registry
+from progport.tasks.records import Action, Observation
+
+
+@dataclass(frozen=True)
+class ActionRequest:
+    """What an action module sees for one ``do(goal(pick, place, relation), action)``."""
+
+    obs: Observation
+    pick_mask: np.ndarray  # (H, W) float32 in [0, 1]
+    place_mask: np.ndarray  # (H, W) float32 in [0, 1]
+    action: str  # e.g. "pack", "push", "put", "move", "align"
+    relation: str  # e.g. "in", "to"
+
+
+@dataclass(frozen=True)
+class ActionResult:
+    """The chosen action and the score maps it was chosen from (for pictures)."""
+
+    action: Action
+    pick_scores: np.ndarray  # (H, W)
+    place_scores: np.ndarray  # (H, W) or (rotations, H, W)
+
+
+class ActionBackend(ABC):
+    """Turns an ``ActionRequest`` into an ``ActionResult``."""
+
+    name: ClassVar[str] = ""
+
+    @abstractmethod
+    def act(self, request: ActionRequest) -> ActionResult:
+        """Choose pick/place (or push start/end) poses for the request."""
+
+
+ACTION: Registry[type[ActionBackend]] = Registry("action backend", "progport.action")
+
+
+def create_action(name: str, **options: Any) -> ActionBackend:
+    """Instantiate the action backend registered as ``name`` with its options."""
+    return ACTION.get(name)(**options)

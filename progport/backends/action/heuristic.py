@@ -1,0 +1,86 @@
+"""The ``heuristic`` action backend: perfect-grounding, naive-action reference with no learning.
+
+Pick at the most interior pixel of the pick mask, place at the most interior pixel of the place mask,
+yaw 0. For pushes, start behind the chosen object on the line through the target's interior point
+and push through to that point. Instances are connected components of the thresholded mask.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy import ndimage
+
+from progport.backends.action.base import ACTION, ActionBackend, ActionRequest, ActionResult
+from progport.errors import ProgportError
+from progport.tasks import workspace
+from progport.tasks.records import Action, SE2Pose
+
+PUSH_ACTIONS = frozenset({"push"})
+MASK_THRESHOLD = 0.5
+PUSH_BACKOFF_M = 0.04  # how far behind the object the spatula starts
+
+
+def interior_score(mask: np.ndarray) -> np.ndarray:
+    """Distance of each mask pixel to the mask's border (0 outside): higher is more interior."""
+    binary = mask >= MASK_THRESHOLD
+    if not binary.any():
+        return np.zeros(mask.shape, dtype=np.float32)
+    return ndimage.distance_transform_edt(binary).astype(np.float32)
+
+
+def most_interior(mask: np.ndarray, what: str) -> tuple[int, int]:
+    """(row, col) of the most interior pixel of ``mask``; raises if the mask is empty."""
+    score = interior_score(mask)
+    if score.max() <= 0:
+        raise ProgportError(f"heuristic action: the {what} mask is empty (nothing above {MASK_THRESHOLD})")
+    u, v = np.unravel_index(int(np.argmax(score)), score.shape)
+    return int(u), int(v)
+
+
+def pixel_pose(u: int, v: int, yaw: float = 0.0) -> SE2Pose:
+    """World pose of a heightmap pixel."""
+    x, y = workspace.pix_to_xy(u, v)
+    return SE2Pose(float(x), float(y), yaw)
+
+
+@ACTION.register("heuristic")
+class HeuristicAction(ActionBackend):
+    """No learning: interior points of the grounding masks."""
+
+    name = "heuristic"
+
+    def __init__(self, **_options: object) -> None:
+        pass
+
+    def act(self, request: ActionRequest) -> ActionResult:
+        place_scores = interior_score(request.place_mask)
+        place_u, place_v = most_interior(request.place_mask, "place")
+        if request.action in PUSH_ACTIONS:
+            return self._push(request, place_scores, (place_u, place_v))
+        pick_scores = interior_score(request.pick_mask)
+        pick_u, pick_v = most_interior(request.pick_mask, "pick")
+        action = Action(pixel_pose(pick_u, pick_v), pixel_pose(place_u, place_v), "pick_place")
+        return ActionResult(action, pick_scores, place_scores)
+
+    def _push(self, request: ActionRequest, place_scores: np.ndarray, target: tuple[int, int]) -> ActionResult:
+        """Push the instance farthest from the target, from behind it, through the target point."""
+        binary = request.pick_mask >= MASK_THRESHOLD
+        labels, count = ndimage.label(binary)
+        if count == 0:
+            raise ProgportError("heuristic action: the pick mask is empty (nothing to push)")
+        target_xy = np.array(workspace.pix_to_xy(*target), dtype=np.float64)
+        centres = ndimage.center_of_mass(binary, labels, range(1, count + 1))
+        centres_xy = np.array([workspace.pix_to_xy(u, v) for u, v in centres], dtype=np.float64)
+        # Only instances outside the target region still need pushing.
+        inside = request.place_mask[tuple(np.round(np.array(centres)).astype(int).T)] >= MASK_THRESHOLD
+        candidates = np.flatnonzero(~inside) if (~inside).any() else np.arange(count)
+        dists = np.linalg.norm(centres_xy[candidates] - target_xy, axis=1)
+        chosen = centres_xy[candidates[int(np.argmax(dists))]]
+        direction = target_xy - chosen
+        norm = float(np.linalg.norm(direction))
+        unit = direction / norm if norm > 1e-9 else np.array([1.0, 0.0])
+        start = chosen - PUSH_BACKOFF_M * unit
+        yaw = float(np.arctan2(unit[1], unit[0]))
+        action = Action(SE2Pose(float(start[0]), float(start[1]), yaw), SE2Pose(float(target_xy[0]), float(target_xy[1]), yaw), "push")
+        pick_scores = binary.astype(np.float32)
+        return ActionResult(action, pick_scores, place_scores)

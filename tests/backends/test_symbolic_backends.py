@@ -1,0 +1,90 @@
+"""The gt and oracle grounding backends and the heuristic action backend on hand-made observations."""
+
+from __future__ import annotations
+
+import logging
+
+import numpy as np
+import pytest
+
+from progport.backends.action import ActionRequest, create_action
+from progport.backends.grounding import create_grounding
+from progport.errors import ProgportError
+from progport.tasks import workspace as ws
+from progport.tasks.records import ObjectInfo, Observation
+
+
+def make_obs() -> Observation:
+    """Two blocks (red id 1, blue id 2) and a brown box (id 3) on a 320x160 grid."""
+    segm = np.zeros((ws.HEIGHT, ws.WIDTH), np.int32)
+    segm[40:60, 30:50] = 1
+    segm[40:60, 100:120] = 2
+    segm[200:280, 40:120] = 3
+    objects = {
+        1: ObjectInfo(1, "red block", "block", frozenset({"block", "red"}), color="red"),
+        2: ObjectInfo(2, "blue block", "block", frozenset({"block", "blue"}), color="blue"),
+        3: ObjectInfo(3, "brown box", "box", frozenset({"box", "brown"}), color="brown"),
+    }
+    rgb = np.zeros((ws.HEIGHT, ws.WIDTH, 3), np.uint8)
+    height = np.zeros((ws.HEIGHT, ws.WIDTH), np.float32)
+    return Observation(rgb, height, segm, "pack the red block in the brown box", objects, segm == 1, segm == 3)
+
+
+def test_oracle_grounds_concepts_from_metadata() -> None:
+    obs = make_obs()
+    oracle = create_grounding("oracle")
+    block = oracle.ground(obs, "block")
+    red = oracle.ground(obs, "red")
+    assert block.dtype == np.float32 and block.shape == (ws.HEIGHT, ws.WIDTH)
+    assert block.sum() == 800 and red.sum() == 400
+    assert np.array_equal(np.minimum(block, red), (obs.segm == 1).astype(np.float32))
+
+
+def test_oracle_unknown_concept_is_empty_with_warning(caplog: pytest.LogCaptureFixture) -> None:
+    with caplog.at_level(logging.WARNING):
+        mask = create_grounding("oracle").ground(make_obs(), "hexagon")
+    assert mask.sum() == 0
+    assert "hexagon" in caplog.text
+
+
+def test_gt_overrides_goal_masks_only() -> None:
+    obs = make_obs()
+    gt = create_grounding("gt")
+    pick, place = gt.goal_masks(obs)
+    assert np.array_equal(pick > 0, obs.segm == 1) and np.array_equal(place > 0, obs.segm == 3)
+    assert create_grounding("oracle").goal_masks(obs) is None
+    bare = Observation(obs.rgb, obs.height, obs.segm, obs.instruction, obs.objects)
+    with pytest.raises(ProgportError, match="pick_target"):
+        gt.goal_masks(bare)
+
+
+def test_heuristic_picks_and_places_at_interior_points() -> None:
+    obs = make_obs()
+    pick = (obs.segm == 1).astype(np.float32)
+    place = (obs.segm == 3).astype(np.float32)
+    result = create_action("heuristic").act(ActionRequest(obs, pick, place, "pack", "in"))
+    u0, v0 = ws.xy_to_pix(result.action.pose0.x, result.action.pose0.y)
+    u1, v1 = ws.xy_to_pix(result.action.pose1.x, result.action.pose1.y)
+    assert obs.segm[u0, v0] == 1 and 45 <= u0 <= 55 and 35 <= v0 <= 45
+    assert obs.segm[u1, v1] == 3 and 230 <= u1 <= 250 and 70 <= v1 <= 90
+    assert result.action.primitive == "pick_place"
+
+
+def test_heuristic_push_goes_from_behind_through_target() -> None:
+    obs = make_obs()
+    pick = ((obs.segm == 1) | (obs.segm == 2)).astype(np.float32)
+    place = (obs.segm == 3).astype(np.float32)
+    action = create_action("heuristic").act(ActionRequest(obs, pick, place, "push", "in")).action
+    assert action.primitive == "push"
+    start = np.array([action.pose0.x, action.pose0.y])
+    end = np.array([action.pose1.x, action.pose1.y])
+    u, v = ws.xy_to_pix(*end)
+    assert obs.segm[u, v] == 3
+    assert np.linalg.norm(end - start) > 0.1
+
+
+def test_heuristic_empty_mask_is_a_clear_error() -> None:
+    obs = make_obs()
+    empty = np.zeros((ws.HEIGHT, ws.WIDTH), np.float32)
+    with pytest.raises(ProgportError, match="pick mask is empty"):
+        create_action("heuristic").act(ActionRequest(obs, empty, (obs.segm == 3).astype(np.float32), "pack", "in"))

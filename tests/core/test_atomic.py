@@ -1,0 +1,37 @@
+"""Atomic writes leave either the old or the new file; paths cannot escape the output folder."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from progport.errors import ConfigError
+from progport.io.atomic import atomic_open, atomic_write_bytes, inside, sha256_bytes, sha256_file
+
+
+def test_atomic_write_replaces_content(tmp_path: Path) -> None:
+    target = tmp_path / "sub" / "f.bin"
+    atomic_write_bytes(target, b"one")
+    atomic_write_bytes(target, b"two")
+    assert target.read_bytes() == b"two"
+    assert sha256_file(target) == sha256_bytes(b"two")
+    assert [p.name for p in target.parent.iterdir()] == ["f.bin"]
+
+
+def test_interrupted_write_keeps_old_file(tmp_path: Path) -> None:
+    target = tmp_path / "f.bin"
+    atomic_write_bytes(target, b"old")
+    with pytest.raises(KeyboardInterrupt), atomic_open(target) as handle:
+        handle.write(b"half")
+        raise KeyboardInterrupt
+    assert target.read_bytes() == b"old"
+    assert [p.name for p in tmp_path.iterdir()] == ["f.bin"]
+
+
+def test_inside_refuses_escapes(tmp_path: Path) -> None:
+    assert inside(tmp_path, "a/b.png") == (tmp_path / "a" / "b.png").resolve()
+    with pytest.raises(ConfigError, match="leaves the output folder"):
+        inside(tmp_path, "../evil.png")
+    with pytest.raises(ConfigError):
+        inside(tmp_path, "/etc/passwd")

@@ -27,7 +27,9 @@ def make_obs() -> Observation:
     }
     rgb = np.zeros((ws.HEIGHT, ws.WIDTH, 3), np.uint8)
     height = np.zeros((ws.HEIGHT, ws.WIDTH), np.float32)
-    return Observation(rgb, height, segm, "pack the red block in the brown box", objects, segm == 1, segm == 3)
+    return Observation(
+        rgb, height, segm, "pack the red block in the brown box", objects, segm == 1, segm == 3
+    )
 
 
 def test_oracle_grounds_concepts_from_metadata() -> None:
@@ -87,4 +89,6 @@ def test_heuristic_empty_mask_is_a_clear_error() -> None:
     obs = make_obs()
     empty = np.zeros((ws.HEIGHT, ws.WIDTH), np.float32)
     with pytest.raises(ProgportError, match="pick mask is empty"):
-        create_action("heuristic").act(ActionRequest(obs, empty, (obs.segm == 3).astype(np.float32), "pack", "in"))
+        create_action("heuristic").act(
+            ActionRequest(obs, empty, (obs.segm == 3).astype(np.float32), "pack", "in")
+        )

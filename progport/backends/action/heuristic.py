@@ -62,7 +62,9 @@ class HeuristicAction(ActionBackend):
         action = Action(pixel_pose(pick_u, pick_v), pixel_pose(place_u, place_v), "pick_place")
         return ActionResult(action, pick_scores, place_scores)
 
-    def _push(self, request: ActionRequest, place_scores: np.ndarray, target: tuple[int, int]) -> ActionResult:
+    def _push(
+        self, request: ActionRequest, place_scores: np.ndarray, target: tuple[int, int]
+    ) -> ActionResult:
         """Push the instance farthest from the target, from behind it, through the target point."""
         binary = request.pick_mask >= MASK_THRESHOLD
         labels, count = ndimage.label(binary)
@@ -81,6 +83,10 @@ class HeuristicAction(ActionBackend):
         unit = direction / norm if norm > 1e-9 else np.array([1.0, 0.0])
         start = chosen - PUSH_BACKOFF_M * unit
         yaw = float(np.arctan2(unit[1], unit[0]))
-        action = Action(SE2Pose(float(start[0]), float(start[1]), yaw), SE2Pose(float(target_xy[0]), float(target_xy[1]), yaw), "push")
+        action = Action(
+            SE2Pose(float(start[0]), float(start[1]), yaw),
+            SE2Pose(float(target_xy[0]), float(target_xy[1]), yaw),
+            "push",
+        )
         pick_scores = binary.astype(np.float32)
         return ActionResult(action, pick_scores, place_scores)

@@ -40,5 +40,7 @@ class OracleGrounding(GroundingBackend):
         ids = concept_ids(obs, concept)
         if not ids:
             known = sorted({w for info in obs.objects.values() for w in info.concepts})
-            log.warning("oracle grounding: no object in the scene is described by %r (known: %s)", concept, known)
+            log.warning(
+                "oracle grounding: no object in the scene is described by %r (known: %s)", concept, known
+            )
         return ids_mask(obs, ids)

@@ -92,3 +92,12 @@ def test_heuristic_empty_mask_is_a_clear_error() -> None:
         create_action("heuristic").act(
             ActionRequest(obs, empty, (obs.segm == 3).astype(np.float32), "pack", "in")
         )
+
+
+def test_heuristic_push_start_stays_in_the_workspace() -> None:
+    obs = make_obs()
+    pick = np.zeros((ws.HEIGHT, ws.WIDTH), np.float32)
+    pick[0:4, 60:70] = 1  # a block at the table's -y edge
+    place = (obs.segm == 3).astype(np.float32)
+    action = create_action("heuristic").act(ActionRequest(obs, pick, place, "push", "in")).action
+    assert ws.in_workspace(action.pose0.x, action.pose0.y)

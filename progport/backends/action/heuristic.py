@@ -43,6 +43,16 @@ def pixel_pose(u: int, v: int, yaw: float = 0.0) -> SE2Pose:
     return SE2Pose(float(x), float(y), yaw)
 
 
+def clamp_to_workspace(xy: np.ndarray, margin: float = 0.005) -> np.ndarray:
+    """``xy`` moved inside the workspace rectangle (pushes that would start off the table start at its edge)."""
+    return np.array(
+        [
+            np.clip(xy[0], workspace.X_MIN + margin, workspace.X_MAX - margin),
+            np.clip(xy[1], workspace.Y_MIN + margin, workspace.Y_MAX - margin),
+        ]
+    )
+
+
 @ACTION.register("heuristic")
 class HeuristicAction(ActionBackend):
     """No learning: interior points of the grounding masks."""
@@ -81,7 +91,7 @@ class HeuristicAction(ActionBackend):
         direction = target_xy - chosen
         norm = float(np.linalg.norm(direction))
         unit = direction / norm if norm > 1e-9 else np.array([1.0, 0.0])
-        start = chosen - PUSH_BACKOFF_M * unit
+        start = clamp_to_workspace(chosen - PUSH_BACKOFF_M * unit)
         yaw = float(np.arctan2(unit[1], unit[0]))
         action = Action(
             SE2Pose(float(start[0]), float(start[1]), yaw),

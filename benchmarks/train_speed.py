@@ -1,0 +1,159 @@
+"""Training iterations/s and inference ms per action of the Transporter profiles, batched vs batch size 1.
+
+Usage: ``python benchmarks/train_speed.py [--profiles cpu-small,paper] [--device cpu|cuda|all]
+[--batch 8] [--iters 5] [--json OUT.json]``. Batches come from the synthetic kitting source, so no
+simulator or dataset is needed. "looped" runs the same network one sample at a time (CLIPort's batch
+size 1): training takes one AdamW step per sample, inference one forward pass per action.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from collections.abc import Callable
+from dataclasses import asdict, dataclass
+
+import numpy as np
+import torch
+
+from progport.backends.action.transporter.batch import TransporterBatch
+from progport.backends.action.transporter.config import profile
+from progport.backends.action.transporter.inference import infer
+from progport.backends.action.transporter.loss import transporter_loss
+from progport.backends.action.transporter.model import TransporterNet, build_model
+from progport.backends.action.transporter.model_io import summarize
+from progport.backends.action.transporter.synthetic import SyntheticKitting
+
+
+@dataclass(frozen=True)
+class SpeedRow:
+    """One profile on one device."""
+
+    profile: str
+    device: str
+    batch: int
+    parameters: int
+    gflops_per_action: float
+    train_it_per_s: float  # batched iterations (of ``batch`` samples) per second
+    train_samples_per_s: float
+    looped_train_samples_per_s: float  # batch size 1, one optimiser step per sample
+    infer_ms_per_action: float  # batched inference, per action
+    looped_infer_ms_per_action: float  # batch size 1
+
+
+def _sync(device: torch.device) -> None:
+    if device.type == "cuda":
+        torch.cuda.synchronize(device)
+
+
+def _timed(device: torch.device, fn: Callable[[], None], repeats: int) -> float:
+    """Mean seconds per call after one warm-up call."""
+    fn()
+    _sync(device)
+    start = time.perf_counter()
+    for _ in range(repeats):
+        fn()
+    _sync(device)
+    return (time.perf_counter() - start) / repeats
+
+
+def _train_step(model: TransporterNet, optimizer: torch.optim.Optimizer, batch: TransporterBatch) -> None:
+    pick, place = model(batch)
+    loss = transporter_loss(pick, place, batch.pick_pixel, batch.place_pixel, batch.place_rotation_bin).total
+    optimizer.zero_grad(set_to_none=True)
+    loss.backward()
+    optimizer.step()
+
+
+def measure(name: str, device: torch.device, batch_size: int, iters: int) -> SpeedRow:
+    """Time batched and looped training and inference for profile ``name`` on ``device``."""
+    config = profile(name).model
+    model = build_model(config).to(device)
+    summary = summarize(model)
+    optimizer = torch.optim.AdamW(model.parameters(), lr=2e-4)
+    batch = SyntheticKitting(config)(np.random.default_rng(0), batch_size).to(device)
+    singles = [batch.take(i, i + 1) for i in range(batch_size)]
+
+    def train_batched() -> None:
+        _train_step(model, optimizer, batch)
+
+    def train_looped() -> None:
+        for one in singles:
+            _train_step(model, optimizer, one)
+
+    def infer_batched() -> None:
+        infer(model, batch.image, batch.pick_map, batch.place_map, batch.action_id, batch.relation_id)
+
+    def infer_looped() -> None:
+        for one in singles:
+            infer(model, one.image, one.pick_map, one.place_map, one.action_id, one.relation_id)
+
+    model.train()
+    train_s, train_loop_s = _timed(device, train_batched, iters), _timed(device, train_looped, iters)
+    model.eval()
+    infer_s, infer_loop_s = _timed(device, infer_batched, iters), _timed(device, infer_looped, iters)
+    return SpeedRow(
+        profile=name,
+        device=torch.cuda.get_device_name(device)
+        if device.type == "cuda"
+        else f"cpu ({torch.get_num_threads()} threads)",
+        batch=batch_size,
+        parameters=summary.parameters,
+        gflops_per_action=summary.flops / 1e9,
+        train_it_per_s=1.0 / train_s,
+        train_samples_per_s=batch_size / train_s,
+        looped_train_samples_per_s=batch_size / train_loop_s,
+        infer_ms_per_action=1000.0 * infer_s / batch_size,
+        looped_infer_ms_per_action=1000.0 * infer_loop_s / batch_size,
+    )
+
+
+def markdown(rows: list[SpeedRow]) -> str:
+    """The rows as a Markdown table."""
+    head = (
+        "| profile | device | batch | params | GFLOP/action | train it/s | train samples/s | "
+        "batch-1 train samples/s | infer ms/action | batch-1 infer ms/action |\n"
+        "|---|---|---|---|---|---|---|---|---|---|\n"
+    )
+    body = "".join(
+        f"| {r.profile} | {r.device} | {r.batch} | {r.parameters / 1e6:.2f}M | {r.gflops_per_action:.1f} | "
+        f"{r.train_it_per_s:.3f} | {r.train_samples_per_s:.2f} | {r.looped_train_samples_per_s:.2f} | "
+        f"{r.infer_ms_per_action:.1f} | {r.looped_infer_ms_per_action:.1f} |\n"
+        for r in rows
+    )
+    return head + body
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Parse arguments, measure every requested profile/device and print the table."""
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0] if __doc__ else None)
+    parser.add_argument("--profiles", default="cpu-small", help="comma-separated profile names")
+    parser.add_argument(
+        "--device", default="all", choices=["cpu", "cuda", "all"], help="all = cpu and, if present, cuda"
+    )
+    parser.add_argument("--batch", type=int, default=8)
+    parser.add_argument("--iters", type=int, default=5, help="timed repetitions after one warm-up")
+    parser.add_argument("--json", dest="json_path", default=None, help="also write the rows as JSON here")
+    args = parser.parse_args(argv)
+    devices = [torch.device("cpu")] if args.device in ("cpu", "all") else []
+    if args.device in ("cuda", "all") and torch.cuda.is_available():
+        devices.append(torch.device("cuda"))
+    if args.device == "cuda" and not devices:
+        print("error: --device cuda but torch sees no CUDA GPU", file=sys.stderr)
+        return 2
+    rows = []
+    for name in args.profiles.split(","):
+        for device in devices:
+            rows.append(measure(name.strip(), device, args.batch, args.iters))
+            print(markdown(rows[-1:]).splitlines()[-1], file=sys.stderr, flush=True)
+    print(markdown(rows), end="")
+    if args.json_path:
+        with open(args.json_path, "w", encoding="utf-8") as handle:
+            json.dump([asdict(r) for r in rows], handle, indent=2)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

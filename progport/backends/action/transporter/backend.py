@@ -1,0 +1,89 @@
+"""The ``transporter`` action backend: a trained Transporter checkpoint behind the ActionBackend interface.
+
+The observation becomes CLIPort's normalised 6-channel input at model resolution, the grounding masks
+become the pick/place maps, and the action/relation constants index the model's vocabularies; the
+pick is the argmax of fused Q_pick, the place the argmax of fused Q_place over rotations x pixels.
+"""
+
+from __future__ import annotations
+
+from importlib import resources
+from pathlib import Path
+
+import numpy as np
+import torch
+import torch.nn.functional as F
+
+from progport.backends.action.base import ACTION, ActionBackend, ActionRequest, ActionResult
+from progport.backends.action.transporter.inference import Inference, infer, to_action
+from progport.backends.action.transporter.model import TransporterNet
+from progport.backends.action.transporter.model_io import load_model
+from progport.backends.action.transporter.preprocess import heightmap_input, map_input
+from progport.backends.action.transporter.trainer import resolve_device
+from progport.errors import ConfigError
+from progport.tasks import workspace
+from progport.tasks.records import Primitive
+
+DEFAULT_CHECKPOINT = "checkpoints/default.safetensors"  # shipped inside this package, when present
+
+
+def default_checkpoint() -> Path | None:
+    """The checkpoint shipped with the package, or None when this install has none."""
+    path = Path(str(resources.files(__package__ or __name__).joinpath(DEFAULT_CHECKPOINT)))
+    return path if path.is_file() else None
+
+
+@ACTION.register("transporter")
+class TransporterAction(ActionBackend):
+    """Pick and place (or push start and end) from a trained model; ``checkpoint`` is a file or run folder."""
+
+    name = "transporter"
+
+    def __init__(self, checkpoint: str | Path | None = None, device: str = "cpu") -> None:
+        path = Path(checkpoint) if checkpoint is not None else default_checkpoint()
+        if path is None:
+            raise ConfigError(
+                "the transporter action backend needs a checkpoint (--checkpoint RUN or FILE); "
+                f"this install ships none at {DEFAULT_CHECKPOINT}"
+            )
+        self.device = resolve_device(device)
+        self.model: TransporterNet
+        self.model, self.metadata = load_model(path, self.device)
+        self.config = self.model.config
+        self.checkpoint = path
+
+    def act(self, request: ActionRequest) -> ActionResult:
+        """Choose the action for one request; score maps are probabilities at heightmap resolution."""
+        return self.act_batch([request])[0]
+
+    def act_batch(self, requests: list[ActionRequest]) -> list[ActionResult]:
+        """Batched ``act``: one forward pass of each stream for all requests."""
+        cfg = self.config
+        dev = self.device
+        image = heightmap_input(
+            np.stack([r.obs.rgb for r in requests]), np.stack([r.obs.height for r in requests]), cfg
+        ).to(dev)
+        pick_map = map_input(np.stack([r.pick_mask for r in requests]), cfg).to(dev)
+        place_map = map_input(np.stack([r.place_mask for r in requests]), cfg).to(dev)
+        action_id = torch.tensor([cfg.action_id(r.action) for r in requests], device=dev)
+        relation_id = torch.tensor([cfg.relation_id(r.relation) for r in requests], device=dev)
+        result = infer(self.model, image, pick_map, place_map, action_id, relation_id)
+        return [self._result(result, i, r) for i, r in enumerate(requests)]
+
+    def _result(self, result: Inference, index: int, request: ActionRequest) -> ActionResult:
+        primitive: Primitive = "push" if request.action in self.config.push_actions else "pick_place"
+        action = to_action(result, index, self.config, primitive)
+        full = (workspace.HEIGHT, workspace.WIDTH)
+        pick = torch.softmax(result.pick_logits[index].flatten(), 0).reshape(
+            1, 1, *result.pick_logits.shape[1:]
+        )
+        place = torch.softmax(result.place_logits[index].flatten(), 0).reshape(
+            1, *result.place_logits.shape[1:]
+        )
+        pick_full = F.interpolate(pick, size=full, mode="nearest")[0, 0]
+        place_full = F.interpolate(place, size=full, mode="nearest")[0]
+        return ActionResult(
+            action=action,
+            pick_scores=pick_full.cpu().numpy().astype(np.float32),
+            place_scores=place_full.cpu().numpy().astype(np.float32),
+        )

@@ -1,0 +1,193 @@
+"""Configuration of the Transporter action networks and of their training, with named profiles.
+
+``paper`` is the paper's setting (full 320x160 resolution, 36 rotations, 64-pixel crops, 200k AdamW
+iterations at lr 2e-4) for a GPU; ``cpu-small`` halves the resolution and shrinks widths and rotations
+so that a useful policy trains on two CPU cores within an hour.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, Literal
+
+from pydantic import BaseModel, ConfigDict, ValidationError, field_validator, model_validator
+
+from progport.errors import ConfigError
+from progport.registry import Registry
+from progport.tasks import workspace
+
+UNKNOWN = "<unk>"  # slot 0 of both constant vocabularies: a constant the model never saw
+
+
+class _Frozen(BaseModel):
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any], source: str = "config") -> Any:
+        """Validate ``data``; errors become a ``ConfigError`` naming ``source`` and each bad field."""
+        try:
+            return cls.model_validate(data)
+        except ValidationError as err:
+            raise ConfigError(f"{source}: {_describe(err)}") from None
+
+    def replace(self, **changes: Any) -> Any:
+        """A validated copy with ``changes`` applied (unknown or invalid fields raise ConfigError)."""
+        return type(self).from_dict({**self.model_dump(), **changes}, source=type(self).__name__)
+
+
+def _describe(err: ValidationError) -> str:
+    parts = []
+    for item in err.errors():
+        where = ".".join(str(p) for p in item["loc"]) or "(config)"
+        parts.append(f"{where}: {item['msg']} (got {item.get('input')!r})")
+    return "; ".join(parts)
+
+
+class TransporterConfig(_Frozen):
+    """Architecture of Q_pick and Q_place: resolution, rotations, crop, widths and constant vocabularies."""
+
+    height: int = workspace.HEIGHT  # model input rows (world y); the heightmap is resized to it
+    width: int = workspace.WIDTH  # model input columns (world x)
+    n_rotations: int = 36  # place rotation bins over 360 degrees
+    crop_size: int = 64  # query crop side at model resolution (64 px = 20 cm at full resolution)
+    widths: tuple[int, ...] = (64, 128, 256, 512)  # encoder channels per level; len - 1 downsamplings
+    blocks_per_level: int = 2  # residual blocks per encoder level
+    feature_dim: int = 3  # channels of the key and query feature maps that are cross-correlated
+    embed_dim: int = 32  # size of each learned constant embedding (FiLM input is twice this)
+    norm: Literal["group", "batch"] = "group"
+    norm_groups: int = 8  # GroupNorm uses gcd(channels, norm_groups) groups, so any width works
+    mask_as_input: bool = True  # also feed the grounding map as an input channel (beside the fusion)
+    fuse_query: bool = True  # gate the query stream with the (rotated, cropped) pick map
+    mask_floor: float = 1e-4  # output fusion adds log(max(map, floor)): map 0 -> logit - 9.2
+    correlation: Literal["conv", "fft"] = "conv"  # grouped-conv or FFT cross-correlation (same result)
+    actions: tuple[str, ...] = ("pack", "put", "push", "move", "align", "place")
+    relations: tuple[str, ...] = ("in", "into", "to", "on", "from")
+    push_actions: tuple[str, ...] = ("push",)  # action constants executed as a push, not pick-and-place
+
+    @field_validator("height", "width", "n_rotations", "crop_size", "blocks_per_level", "feature_dim")
+    @classmethod
+    def _positive(cls, value: int) -> int:
+        if value < 1:
+            raise ValueError("must be at least 1")
+        return value
+
+    @field_validator("widths")
+    @classmethod
+    def _widths(cls, value: tuple[int, ...]) -> tuple[int, ...]:
+        if not value or any(w < 1 for w in value):
+            raise ValueError("must be a non-empty list of positive channel counts")
+        return value
+
+    @field_validator("mask_floor")
+    @classmethod
+    def _floor(cls, value: float) -> float:
+        if not 0.0 < value < 1.0:
+            raise ValueError("must lie strictly between 0 and 1")
+        return value
+
+    @field_validator("actions", "relations")
+    @classmethod
+    def _vocabulary(cls, value: tuple[str, ...]) -> tuple[str, ...]:
+        if UNKNOWN in value or len(set(value)) != len(value):
+            raise ValueError(f"must be distinct words other than {UNKNOWN!r}")
+        return value
+
+    @model_validator(mode="after")
+    def _divisible(self) -> TransporterConfig:
+        stride = self.stride
+        for name, size in (("height", self.height), ("width", self.width), ("crop_size", self.crop_size)):
+            if size % stride:
+                raise ValueError(
+                    f"{name}={size} must be divisible by 2**(len(widths)-1)={stride} "
+                    f"(widths={list(self.widths)})"
+                )
+        missing = [a for a in self.push_actions if a not in self.actions]
+        if missing:
+            raise ValueError(f"push_actions {missing} are not in actions {list(self.actions)}")
+        return self
+
+    @property
+    def stride(self) -> int:
+        """Total downsampling factor of the encoder."""
+        return 2 ** (len(self.widths) - 1)
+
+    @property
+    def scale(self) -> tuple[float, float]:
+        """Full-resolution heightmap pixels per model pixel, (rows, columns)."""
+        return workspace.HEIGHT / self.height, workspace.WIDTH / self.width
+
+    def action_id(self, word: str) -> int:
+        """Embedding index of an action constant (0 = unknown)."""
+        return self.actions.index(word) + 1 if word in self.actions else 0
+
+    def relation_id(self, word: str) -> int:
+        """Embedding index of a relation constant (0 = unknown)."""
+        return self.relations.index(word) + 1 if word in self.relations else 0
+
+
+class TrainConfig(_Frozen):
+    """Imitation training: AdamW (paper lr 2e-4), batch, iterations, checkpoints and SE(2) augmentation."""
+
+    iterations: int = 200_000
+    batch_size: int = 8
+    lr: float = 2e-4
+    weight_decay: float = 0.01
+    checkpoint_every: int = 1000
+    log_every: int = 10
+    seed: int = 0
+    augment: bool = True
+    rotation_sigma_deg: float = 60.0  # CLIPort/Ravens: rotation ~ N(0, 60 deg) about the image centre
+    translation_sigma: float = 1.0 / 6.0  # translation sigma as a fraction of the image width (~27 px)
+    augment_margin: int = (
+        2  # perturbations that move a target pixel closer than this to the border are dropped
+    )
+
+    @field_validator("iterations", "batch_size", "checkpoint_every", "log_every")
+    @classmethod
+    def _positive(cls, value: int) -> int:
+        if value < 1:
+            raise ValueError("must be at least 1")
+        return value
+
+    @field_validator("lr")
+    @classmethod
+    def _lr(cls, value: float) -> float:
+        if not value > 0.0:
+            raise ValueError("must be positive")
+        return value
+
+
+@dataclass(frozen=True)
+class Profile:
+    """A named pair of model and training configurations."""
+
+    name: str
+    model: TransporterConfig
+    train: TrainConfig
+
+
+PROFILES: Registry[Profile] = Registry("transporter profile")
+
+PROFILES.add("paper", Profile("paper", TransporterConfig(), TrainConfig()))
+PROFILES.add(
+    "cpu-small",
+    Profile(
+        "cpu-small",
+        TransporterConfig(
+            height=160,
+            width=80,
+            n_rotations=24,
+            crop_size=32,
+            widths=(16, 32, 64),
+            blocks_per_level=1,
+            embed_dim=16,
+            correlation="fft",
+        ),
+        TrainConfig(iterations=3000, batch_size=4, checkpoint_every=250),
+    ),
+)
+
+
+def profile(name: str) -> Profile:
+    """The profile registered as ``name`` (unknown names list the valid ones)."""
+    return PROFILES.get(name)

@@ -1,0 +1,111 @@
+"""Q_place: the Transporter place module with grounding fusion, batched over samples and rotations.
+
+A key FCN runs over the whole image (gated by the place map); a query FCN runs on crops around the
+pick pixel taken from n rotated copies of the image (one ``grid_sample`` for all samples and
+rotations); their cross-correlation gives (B, R, H, W) logits, fused with the place map (Eq. 4).
+Rotation bin r means the object turns by +2*pi*r/R (counter-clockwise about world z) from pick to place.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+
+import torch
+import torch.nn.functional as F
+from torch import Tensor, nn
+
+from progport.backends.action.transporter.config import TransporterConfig
+from progport.backends.action.transporter.networks import ConstantEmbedding, FusedFCN, fuse_output
+from progport.backends.action.transporter.pick import IN_CHANNELS
+from progport.registry import Registry
+
+Correlation = Callable[[Tensor, Tensor], Tensor]
+CORRELATIONS: Registry[Correlation] = Registry("cross-correlation")
+
+
+@CORRELATIONS.register("conv")
+def correlate_conv(key: Tensor, kernels: Tensor) -> Tensor:
+    """(B, D, H, W) key x (B*R, D, C, C) kernels -> (B, R, H, W), one grouped convolution for the batch."""
+    b, d, h, w = key.shape
+    size = kernels.shape[-1]
+    out = F.conv2d(key.reshape(1, b * d, h, w), kernels, padding=size // 2, groups=b)
+    return out[0, :, :h, :w].reshape(b, -1, h, w)
+
+
+@CORRELATIONS.register("fft")
+def correlate_fft(key: Tensor, kernels: Tensor) -> Tensor:
+    """The same correlation as ``correlate_conv`` through zero-padded real FFTs (faster on CPUs)."""
+    b, d, h, w = key.shape
+    size = kernels.shape[-1]
+    shape = (h + size, w + size)  # padding large enough that the circular correlation never wraps
+    key_f = torch.fft.rfft2(key, s=shape)
+    ker_f = torch.fft.rfft2(kernels.reshape(b, -1, d, size, size), s=shape)
+    out = torch.fft.irfft2((key_f[:, None] * ker_f.conj()).sum(dim=2), s=shape)
+    half = size // 2
+    return torch.roll(out, shifts=(half, half), dims=(-2, -1))[..., :h, :w]
+
+
+def rotation_angles(n_rotations: int, device: torch.device | None = None) -> Tensor:
+    """Angles (radians) of the rotation bins: 2*pi*r/R for r in 0..R-1."""
+    return torch.arange(n_rotations, device=device, dtype=torch.float32) * (2.0 * math.pi / n_rotations)
+
+
+def crop_grid(pick_pixel: Tensor, n_rotations: int, size: int, height: int, width: int) -> Tensor:
+    """``grid_sample`` grid (B, R*C, C, 2): C x C crops centred on each pick pixel, content rotated by +theta_r.
+
+    Crop cell (i, j) has integer offset (i - C//2, j - C//2) from the pick pixel, the offsets a
+    grouped convolution with padding C//2 uses, so the correlation peak lands on the place pixel.
+    """
+    device = pick_pixel.device
+    offsets = torch.arange(size, device=device, dtype=torch.float32) - size // 2
+    dy, dx = torch.meshgrid(offsets, offsets, indexing="ij")  # (C, C) row and column offsets
+    theta = rotation_angles(n_rotations, device)[:, None, None]
+    cos, sin = torch.cos(theta), torch.sin(theta)
+    # Output offset d shows input at R(-theta) d, i.e. the content turned by +theta.
+    src_x = cos * dx + sin * dy  # (R, C, C)
+    src_y = -sin * dx + cos * dy
+    u = pick_pixel[:, 0].float()[:, None, None, None] + src_y  # (B, R, C, C)
+    v = pick_pixel[:, 1].float()[:, None, None, None] + src_x
+    grid = torch.stack([(2.0 * v + 1.0) / width - 1.0, (2.0 * u + 1.0) / height - 1.0], dim=-1)
+    return grid.reshape(pick_pixel.shape[0], n_rotations * size, size, 2)
+
+
+def rotated_crops(stack: Tensor, pick_pixel: Tensor, n_rotations: int, size: int) -> Tensor:
+    """(B, C_h, H, W) -> (B*R, C_h, C, C) rotated crops around each sample's pick pixel."""
+    b, channels, height, width = stack.shape
+    grid = crop_grid(pick_pixel, n_rotations, size, height, width)
+    crops = F.grid_sample(stack, grid, mode="bilinear", padding_mode="zeros", align_corners=False)
+    crops = crops.reshape(b, channels, n_rotations, size, size).permute(0, 2, 1, 3, 4)
+    return crops.reshape(b * n_rotations, channels, size, size)
+
+
+class PlaceModule(nn.Module):
+    """Image, pick map, place map, constants and pick pixel (B, 2) as (row, col) -> (B, R, H, W) fused logits."""
+
+    def __init__(self, config: TransporterConfig) -> None:
+        super().__init__()
+        self.config = config
+        self.constants = ConstantEmbedding(config)
+        self.key = FusedFCN(config, IN_CHANNELS, config.feature_dim, self.constants.dim)
+        self.query = FusedFCN(config, IN_CHANNELS, config.feature_dim, self.constants.dim)
+        self.correlate = CORRELATIONS.get(config.correlation)
+        self.logit_scale = 1.0 / math.sqrt(config.feature_dim * config.crop_size**2)
+
+    def forward(
+        self,
+        image: Tensor,
+        pick_map: Tensor,
+        place_map: Tensor,
+        action_id: Tensor,
+        relation_id: Tensor,
+        pick_pixel: Tensor,
+    ) -> Tensor:
+        cfg = self.config
+        cond = self.constants(action_id, relation_id)
+        key = self.key(image, place_map, cond)
+        crops = rotated_crops(torch.cat([image, pick_map], dim=1), pick_pixel, cfg.n_rotations, cfg.crop_size)
+        crop_map = crops[:, IN_CHANNELS:] if cfg.fuse_query else torch.ones_like(crops[:, IN_CHANNELS:])
+        kernels = self.query(crops[:, :IN_CHANNELS], crop_map, cond.repeat_interleave(cfg.n_rotations, dim=0))
+        logits = self.correlate(key, kernels) * self.logit_scale
+        return fuse_output(logits, place_map, cfg.mask_floor)

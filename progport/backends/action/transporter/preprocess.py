@@ -1,0 +1,63 @@
+"""Heightmaps and grounding masks -> model tensors at model resolution, and pixel scaling both ways.
+
+The input is CLIPort's: RGB on [0, 1] and the height repeated three times, each normalised with the
+constants in ``progport.tasks.workspace``. The model may run below the 320x160 heightmap resolution;
+images are area-averaged and maps resized bilinearly (antialiased) to it.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import numpy.typing as npt
+import torch
+import torch.nn.functional as F
+from torch import Tensor
+
+from progport.backends.action.transporter.config import TransporterConfig
+from progport.backends.action.transporter.networks import resize_map
+from progport.errors import DataError
+from progport.tasks import workspace
+
+
+def _check(name: str, array: np.ndarray, shape: tuple[int, ...]) -> None:
+    if array.shape[-len(shape) :] != shape:
+        raise DataError(f"{name} has shape {array.shape}, expected (..., {', '.join(map(str, shape))})")
+
+
+def heightmap_input(
+    rgb: npt.NDArray[np.uint8], height: npt.NDArray[np.floating], config: TransporterConfig
+) -> Tensor:
+    """(B, 320, 160, 3) uint8 colour + (B, 320, 160) metres -> (B, 6, H, W) normalised float32."""
+    full = (workspace.HEIGHT, workspace.WIDTH)
+    _check("rgb", rgb, (*full, 3))
+    _check("height", height, full)
+    colour = torch.from_numpy(np.ascontiguousarray(rgb)).float().div_(255.0).permute(0, 3, 1, 2)
+    colour = (colour - workspace.COLOR_MEAN) / workspace.COLOR_STD
+    depth = torch.from_numpy(np.ascontiguousarray(height, dtype=np.float32))[:, None]
+    depth = (depth - workspace.HEIGHT_MEAN) / workspace.HEIGHT_STD
+    image = torch.cat([colour, depth.expand(-1, 3, -1, -1)], dim=1)
+    if (config.height, config.width) != full:
+        image = F.interpolate(image, size=(config.height, config.width), mode="area")
+    return image.contiguous()
+
+
+def map_input(masks: npt.NDArray[np.floating] | npt.NDArray[np.bool_], config: TransporterConfig) -> Tensor:
+    """(B, 320, 160) masks in [0, 1] -> (B, 1, H, W) float32 at model resolution."""
+    _check("grounding map", masks, (workspace.HEIGHT, workspace.WIDTH))
+    tensor = torch.from_numpy(np.ascontiguousarray(masks, dtype=np.float32))[:, None].clamp_(0.0, 1.0)
+    return resize_map(tensor, (config.height, config.width)).clamp_(0.0, 1.0).contiguous()
+
+
+def full_to_model_pixel(pixels: npt.ArrayLike, config: TransporterConfig) -> npt.NDArray[np.int64]:
+    """Full-resolution (row, col) pixels (..., 2) -> the model pixels that contain them."""
+    pix = np.asarray(pixels, dtype=np.float64)
+    rows, cols = config.scale
+    model = np.stack([np.floor(pix[..., 0] / rows), np.floor(pix[..., 1] / cols)], axis=-1).astype(np.int64)
+    return np.clip(model, 0, [config.height - 1, config.width - 1])
+
+
+def model_to_full_pixel(pixels: npt.ArrayLike, config: TransporterConfig) -> npt.NDArray[np.float64]:
+    """Model (row, col) pixels (..., 2) -> the (fractional) full-resolution pixel at their centres."""
+    pix = np.asarray(pixels, dtype=np.float64)
+    rows, cols = config.scale
+    return np.stack([(pix[..., 0] + 0.5) * rows - 0.5, (pix[..., 1] + 0.5) * cols - 0.5], axis=-1)

@@ -1,0 +1,130 @@
+"""Everything a training run needs to continue exactly: weights, AdamW state, RNG states, counters.
+
+Stored as one verified safetensors file (see ``model_io.write_tensors``): tensors for weights,
+optimizer moments and the torch Generator; JSON for the numpy Generator, optimizer scalars and
+the running metric window.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+from torch import Tensor
+
+from progport.backends.action.transporter.model import TransporterNet
+from progport.backends.action.transporter.model_io import read_tensors, write_tensors
+from progport.errors import DataError
+
+STATE_FILE = "checkpoint.safetensors"
+
+
+@dataclass(frozen=True)
+class Counters:
+    """Progress of a run: finished iterations, accumulated wall time and the open metric window."""
+
+    iteration: int = 0
+    elapsed_s: float = 0.0
+    window: tuple[float, float, int] = (0.0, 0.0, 0)  # sums of pick and place loss, and their count
+
+
+def _optimizer_parts(optimizer: torch.optim.Optimizer) -> tuple[dict[str, Tensor], dict[str, Any]]:
+    state = optimizer.state_dict()
+    tensors: dict[str, Tensor] = {}
+    scalars: dict[str, dict[str, Any]] = {}
+    for pid, entries in state["state"].items():
+        for key, value in entries.items():
+            if isinstance(value, Tensor):
+                tensors[f"optim.{pid}.{key}"] = value
+            else:
+                scalars.setdefault(str(pid), {})[key] = value
+    return tensors, {"param_groups": state["param_groups"], "scalars": scalars}
+
+
+def _restore_optimizer(
+    optimizer: torch.optim.Optimizer, tensors: dict[str, Tensor], header: dict[str, Any], device: torch.device
+) -> None:
+    state: dict[int, dict[str, Any]] = {}
+    for name, value in tensors.items():
+        if name.startswith("optim."):
+            _, pid, key = name.split(".", 2)
+            # Adam keeps its step counter on the CPU unless capturable/fused; keep each tensor where it was.
+            state.setdefault(int(pid), {})[key] = value if value.dim() == 0 else value.to(device)
+    for pid, entries in header["scalars"].items():
+        state.setdefault(int(pid), {}).update(entries)
+    optimizer.load_state_dict({"state": state, "param_groups": header["param_groups"]})
+
+
+def save_state(
+    path: Path,
+    model: TransporterNet,
+    optimizer: torch.optim.Optimizer,
+    sampler: np.random.Generator,
+    augmenter: torch.Generator,
+    counters: Counters,
+    run: dict[str, Any],
+) -> None:
+    """Atomically write the full training state to ``path``."""
+    tensors = {f"model.{k}": v for k, v in model.state_dict().items()}
+    optim_tensors, optim_header = _optimizer_parts(optimizer)
+    tensors.update(optim_tensors)
+    tensors["rng.augment"] = augmenter.get_state()
+    header = {
+        "run": run,
+        "optimizer": optim_header,
+        "sampler_rng": sampler.bit_generator.state,
+        "counters": {
+            "iteration": counters.iteration,
+            "elapsed_s": counters.elapsed_s,
+            "window": counters.window,
+        },
+    }
+    write_tensors(path, tensors, "training-state", header)
+
+
+@dataclass(frozen=True)
+class SavedState:
+    """A verified training-state file, read but not yet applied."""
+
+    path: Path
+    tensors: dict[str, Tensor]
+    header: dict[str, Any]
+
+    @property
+    def run(self) -> dict[str, Any]:
+        """The run record (model and train configs, metadata) the state was saved with."""
+        return dict(self.header["run"])
+
+
+def read_state(path: Path) -> SavedState:
+    """Read and verify a training-state file (DataError when corrupt or foreign)."""
+    tensors, header = read_tensors(path, "training-state")
+    if not {"run", "optimizer", "sampler_rng", "counters"} <= header.keys():
+        raise DataError(f"{path}: training state lacks some of its sections")
+    return SavedState(path, tensors, header)
+
+
+def restore_state(
+    saved: SavedState,
+    model: TransporterNet,
+    optimizer: torch.optim.Optimizer,
+    sampler: np.random.Generator,
+    augmenter: torch.Generator,
+) -> Counters:
+    """Restore model, optimizer and both generators in place; returns the run's counters."""
+    tensors, header = saved.tensors, saved.header
+    device = next(model.parameters()).device
+    weights = {k[len("model.") :]: v for k, v in tensors.items() if k.startswith("model.")}
+    try:
+        model.load_state_dict(weights, strict=True)
+        _restore_optimizer(optimizer, tensors, header["optimizer"], device)
+        sampler.bit_generator.state = header["sampler_rng"]
+        augmenter.set_state(tensors["rng.augment"])
+    except (RuntimeError, KeyError, ValueError, TypeError) as err:
+        raise DataError(f"{saved.path}: training state does not fit this model or optimizer: {err}") from None
+    raw = header["counters"]
+    window = raw["window"]
+    return Counters(int(raw["iteration"]), float(raw["elapsed_s"]), (window[0], window[1], int(window[2])))

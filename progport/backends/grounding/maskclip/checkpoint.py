@@ -1,0 +1,52 @@
+"""Self-describing CLIP checkpoints: a safetensors state dict carrying its open_clip config as metadata.
+
+A file written by ``save_clip_checkpoint`` loads with ``--clip-checkpoint PATH`` alone, whatever its
+architecture (tiny random test models included): the loader reads the config from the metadata
+(``json.loads``, never code) and builds that model before loading the tensors.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any, Final
+
+import torch
+from safetensors import SafetensorError, safe_open
+from safetensors.torch import save
+
+from progport.errors import DataError
+from progport.io.atomic import atomic_write_bytes
+
+ARCHITECTURE_KEY: Final = "progport.open_clip_config"
+
+
+def save_clip_checkpoint(model: torch.nn.Module, path: str | Path, architecture: dict[str, Any]) -> None:
+    """Write ``model``'s state dict to ``path`` (.safetensors, atomically) with ``architecture`` as metadata."""
+    state = {key: value.detach().cpu().contiguous() for key, value in model.state_dict().items()}
+    atomic_write_bytes(
+        path, save(state, metadata={ARCHITECTURE_KEY: json.dumps(architecture, sort_keys=True)})
+    )
+
+
+def read_architecture(path: Path) -> dict[str, Any] | None:
+    """The open_clip config stored in a safetensors file's metadata, or None when it holds none."""
+    if path.suffix != ".safetensors":
+        return None
+    try:
+        with safe_open(str(path), framework="pt") as handle:
+            metadata = handle.metadata() or {}
+    except (OSError, SafetensorError) as error:
+        raise DataError(f"cannot read CLIP checkpoint {path}: {error}") from None
+    text = metadata.get(ARCHITECTURE_KEY)
+    if text is None:
+        return None
+    try:
+        architecture = json.loads(text)
+    except json.JSONDecodeError as error:
+        raise DataError(
+            f"CLIP checkpoint {path}: metadata {ARCHITECTURE_KEY} is not JSON ({error})"
+        ) from None
+    if not isinstance(architecture, dict):
+        raise DataError(f"CLIP checkpoint {path}: metadata {ARCHITECTURE_KEY} is not a JSON object")
+    return architecture

@@ -1,0 +1,126 @@
+"""Validated settings of the MaskCLIP grounding backend (model, weights, prompts, sizes, caches).
+
+Weights come from ``checkpoint`` (option ``clip_checkpoint``, CLI ``--clip-checkpoint``) or the
+``PROGPORT_CLIP_CHECKPOINT`` environment variable; a ``pretrained`` tag (e.g. ``"openai"``) is passed
+to open_clip only when asked for, and then downloads.
+"""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+from typing import Any, Final
+
+from pydantic import (
+    AliasChoices,
+    BaseModel,
+    ConfigDict,
+    Field,
+    ValidationError,
+    field_validator,
+    model_validator,
+)
+
+from progport.backends.grounding.maskclip.normalise import NORMALISERS
+from progport.backends.grounding.maskclip.prompts import TEMPLATE_SETS
+from progport.errors import ConfigError
+
+CHECKPOINT_ENV: Final = "PROGPORT_CLIP_CHECKPOINT"
+VIT_B16: Final = "ViT-B-16-quickgelu"
+RN50: Final = "RN50-quickgelu"
+_DEVICE = re.compile(r"^(cpu|auto|cuda(:\d+)?)$")
+
+
+class MaskCLIPConfig(BaseModel):
+    """Everything that defines a MaskCLIP grounder; bad values raise ``ConfigError`` naming the option."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid", populate_by_name=True, protected_namespaces=())
+
+    clip_model: str = Field(VIT_B16, description=f"open_clip model name ({VIT_B16} or {RN50}).")
+    architecture: dict[str, Any] | None = Field(
+        None,
+        description="An open_clip model config (embed_dim, vision_cfg, text_cfg, quick_gelu) to build instead.",
+    )
+    checkpoint: Path | None = Field(
+        None,
+        validation_alias=AliasChoices("checkpoint", "clip_checkpoint"),
+        description=f"Local CLIP weights (.safetensors/.pt/.pth/.bin or OpenAI TorchScript); else ${CHECKPOINT_ENV}.",
+    )
+    pretrained: str | None = Field(None, description="open_clip pretrained tag (downloads; needs network).")
+    device: str = Field("cpu", description="'cpu', 'cuda', 'cuda:N' or 'auto' (cuda when available).")
+    templates: str = Field("maskclip85", description="Prompt template set (maskclip85, openai80, simple).")
+    backgrounds: tuple[str, ...] = Field(
+        ("table", "background"), description="Concepts every pixel is also scored against (softmax)."
+    )
+    image_size: tuple[int, int] = Field(
+        (160, 320), description="(rows, cols) CLIP sees: the heightmap transposed, x down and y right."
+    )
+    normalisation: str = Field("softmax", description="Cosine -> [0, 1]: softmax (vs backgrounds) or minmax.")
+    temperature: float | None = Field(
+        None, gt=0, description="Softmax temperature; None = 1 / CLIP's logit scale."
+    )
+    image_cache_size: int = Field(16, ge=0, description="Observations whose dense features are kept.")
+    text_cache_size: int = Field(1024, ge=0, description="Concepts whose text embeddings are kept.")
+
+    def __init__(self, **data: Any) -> None:
+        try:
+            super().__init__(**data)
+        except ValidationError as error:
+            raise ConfigError(_describe(error)) from None
+
+    @field_validator("templates")
+    @classmethod
+    def _known_templates(cls, value: str) -> str:
+        TEMPLATE_SETS.get(value)
+        return value
+
+    @field_validator("normalisation")
+    @classmethod
+    def _known_normalisation(cls, value: str) -> str:
+        NORMALISERS.get(value)
+        return value
+
+    @field_validator("device")
+    @classmethod
+    def _valid_device(cls, value: str) -> str:
+        if not _DEVICE.match(value):
+            raise ValueError(f"device {value!r} is not one of cpu, cuda, cuda:N, auto")
+        return value
+
+    @field_validator("image_size")
+    @classmethod
+    def _positive_size(cls, value: tuple[int, int]) -> tuple[int, int]:
+        if min(value) <= 0:
+            raise ValueError(f"image_size {value} must be two positive integers (rows, cols)")
+        return value
+
+    @field_validator("backgrounds")
+    @classmethod
+    def _clean_backgrounds(cls, value: tuple[str, ...]) -> tuple[str, ...]:
+        if any(not word.strip() for word in value):
+            raise ValueError("background concepts must be non-empty words")
+        return value
+
+    @model_validator(mode="after")
+    def _consistent(self) -> MaskCLIPConfig:
+        if self.checkpoint is not None and self.pretrained is not None:
+            raise ValueError(
+                f"give either checkpoint ({self.checkpoint}) or pretrained ({self.pretrained!r}), not both"
+            )
+        if NORMALISERS.get(self.normalisation).uses_background and not self.backgrounds:
+            raise ValueError(f"normalisation {self.normalisation!r} needs at least one background concept")
+        return self
+
+
+def _describe(error: ValidationError) -> str:
+    """One line per problem, naming the option: what a user can act on."""
+    valid = ", ".join(sorted(MaskCLIPConfig.model_fields))
+    problems = []
+    for item in error.errors():
+        where = ".".join(str(part) for part in item["loc"]) or "options"
+        if item["type"] == "extra_forbidden":
+            problems.append(f"unknown option {where!r} (valid: {valid})")
+        else:
+            message = str(item["msg"]).removeprefix("Value error, ")
+            problems.append(f"{where}: {message}")
+    return "invalid MaskCLIP configuration: " + "; ".join(problems)

@@ -1,0 +1,50 @@
+"""The CCG of ProgramPort: lexicon files, categories, lambda terms, the chart parser, bootstrapping."""
+
+from progport.ccg.categories import CONJ, EMPTY, Category, Functor, Primitive, format_category, parse_category
+from progport.ccg.lexicon import (
+    LexicalEntry,
+    Lexicon,
+    LexiconError,
+    default_lexicon_path,
+    lexicon_from_text,
+    load_lexicon,
+)
+from progport.ccg.parser import Parser, ParserConfig
+from progport.ccg.results import (
+    FailedCombination,
+    Fragment,
+    NovelWord,
+    ParseFailure,
+    ParseResult,
+    Reading,
+    UnknownWord,
+)
+from progport.ccg.semantics import Term, format_term, parse_term
+
+__all__ = [
+    "CONJ",
+    "EMPTY",
+    "Category",
+    "FailedCombination",
+    "Fragment",
+    "Functor",
+    "LexicalEntry",
+    "Lexicon",
+    "LexiconError",
+    "NovelWord",
+    "ParseFailure",
+    "ParseResult",
+    "Parser",
+    "ParserConfig",
+    "Primitive",
+    "Reading",
+    "Term",
+    "UnknownWord",
+    "default_lexicon_path",
+    "format_category",
+    "format_term",
+    "lexicon_from_text",
+    "load_lexicon",
+    "parse_category",
+    "parse_term",
+]

@@ -1,0 +1,1 @@
+"""The lexicons shipped with progport (``benchmark.lex``: the 16 benchmark tasks, train vocabulary)."""

@@ -1,0 +1,75 @@
+# progport benchmark lexicon: every instruction template of the 16 benchmark tasks
+# (progport/tasks/instructions.py) with the train-split vocabulary of progport/tasks/vocabulary.py.
+#
+# It contains no word that occurs only in test-split names (orange, purple, pink, white, letters
+# E/L/M, ring, hexagon, heart, hammer, lion, ...): those reach the parser through syntactic
+# bootstrapping. "ring" (towers-of-hanoi) is bootstrapped in every split, by design.
+#
+# Program conventions (docs/lexicon.md):
+#   * concept names are the (singular) words; a multi-word name is one filter per word, the head
+#     noun innermost: "toy school bus" -> filter(filter(filter(scene(), bus), school), toy);
+#   * "the", "a" (article), "all", "pile of", "objects", "with", "from", "of" carry no concept;
+#   * "and" between modifiers or noun phrases is obj_union; "and then" between clauses is action_concat;
+#   * the action constant is the verb; "in"/"into" -> relation in, "to" -> relation to;
+#   * "left of X" / "right of X" -> relate(<box>, X, left|right), nested relative phrases branch right;
+#   * align's "from A to B" has the place target obj_union(A, B) with relation to.
+
+# --- primitive categories and their semantic types ---------------------------------------------
+category S    : Plan              # an instruction
+category NP   : Object            # a noun phrase with a determiner: "the brown box"
+category N    : Object            # a nominal: "brown box", "letter R shape"
+category NR   : Object            # a nominal with a relative phrase: "brown box left of the star"
+category PP   : Object -> Goal    # a goal phrase, waiting for the object to move: "into the brown box"
+category PPF  : Object            # align's "from" phrase: "from front left tip"
+category PPOF : Object            # an "of" phrase: "of the stand", "of the star"
+
+# --- families: sense templates; $WORD is the entry's word (or the constant in parentheses) -----
+family noun       := N : filter(scene(), $WORD)
+family adj        := N/N : lambda x. filter(x, $WORD)
+family part       := N/PPOF : lambda x. filter(x, $WORD)
+family relational := (NR\N)/PPOF : lambda r. lambda x. relate(x, r, $WORD)
+family verb       := (S/PP)/NP : lambda o. lambda g. do(g(o), $WORD)
+family prep       := PP/NP : lambda p. lambda o. goal(o, p, $WORD)
+
+# --- function words ---------------------------------------------------------------------------
+the := NP/N : lambda x. x
+the := NP/NR : lambda x. x
+a := NP/N : lambda x. x
+a := adj @ 0.5                    # the letter A ("letter A shape"); the article is preferred
+of := PPOF/NP : lambda x. x
+from := PPF/N : lambda x. x
+to := prep
+to := (PP\PPF)/N : lambda b. lambda a. lambda o. goal(o, obj_union(a, b), to)
+in := prep
+into := prep(in)
+all, with, object := empty        # "all the ...", "spatula with red head", "dog statue objects"
+"pile of" := empty
+and := conj : obj_union
+"and then" := conj : action_concat
+
+# --- verbs ------------------------------------------------------------------------------------
+pack, push, put, move, align := verb
+
+# --- colours (train split) and other properties -----------------------------------------------
+blue, red, green, yellow, brown, gray, cyan := adj
+black, striped, lighter, darker := adj
+
+# --- spatial words ----------------------------------------------------------------------------
+left, right, middle, front, back := adj
+left, right := relational
+middle := part
+
+# --- scene parts ------------------------------------------------------------------------------
+block, box, bowl, square, hole, rope, tip, corner, side, stand := noun
+
+# --- kitting shapes (train split): heads, and modifiers of "hole" --------------------------------
+letter, r, t, g, v := adj
+shape, triangle, square, plus, diamond, pentagon, rectangle, flower, star, circle := adj
+shape, triangle, plus, diamond, pentagon, rectangle, flower, star, circle := noun
+
+# --- household objects (train split): modifiers, then head nouns -------------------------------
+alarm, toy, school, dog, porcelain, silver, crayon, office, depot, magnifying, honey, can := adj
+hard, spatula, rhino, bull, mario, nintendo, butterfinger, c := adj
+clock, bus, statue, frypan, cup, tape, glass, dipper, opener, tablet, drive, scissors := noun
+head, figure, fedora, sandal, towel, cartridge, chocolate, clamp, flashlight := noun
+toy := noun                       # head noun of the test-split "unicorn toy"

@@ -1,0 +1,328 @@
+"""The CCG parser: tokenise, seed the chart (lexicon + bootstrapped senses), CKY, rank readings.
+
+``Parser(lexicon).parse(text, nbest)`` never raises for any input text: a sentence that does not
+parse yields a ``ParseResult`` whose ``failure`` explains why (unknown words with close matches,
+the smallest fragment cover, the first failed combination).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+from progport.ccg.bootstrap import BootstrapModel
+from progport.ccg.categories import Category, Primitive
+from progport.ccg.chart import Cell, Chart, ChartLimits, Item, MatchCache, Sense, SyntaxChart, Useful
+from progport.ccg.derivation import novel_leaves
+from progport.ccg.failure import explain_pair, fragment_cover
+from progport.ccg.lexicon import START, LexicalEntry, Lexicon, load_lexicon
+from progport.ccg.programs import term_to_program
+from progport.ccg.results import (
+    FailedCombination,
+    Fragment,
+    NovelWord,
+    ParseFailure,
+    ParseResult,
+    Reading,
+    UnknownWord,
+)
+from progport.ccg.rules import DEFAULT_RULES, TypeOracle, build_rules
+from progport.ccg.semantics import Term
+from progport.ccg.semtypes import SemType, SemTypeError
+from progport.ccg.tokens import tokenize
+from progport.dsl.program import Call
+from progport.dsl.types import DslType
+from progport.errors import ConfigError
+
+
+@dataclass(frozen=True)
+class ParserConfig:
+    """Parser options; limits keep garbage input fast (well under a second)."""
+
+    rules: tuple[str, ...] = DEFAULT_RULES
+    bootstrap: bool = True
+    alpha: float = 0.5  # add-alpha smoothing of the bootstrapping prior
+    max_novel_words: int = 6  # more unknown words than this: no bootstrapping
+    max_novel_fraction: float = 0.5  # nor when more than this share of the words is unknown
+    max_tokens: int = 60  # longer input is not parsed (fragments only)
+    max_cell_items: int = 400
+    time_limit_s: float = 0.5
+    near_tie: float = 0.1  # margin below which the best reading is flagged as a near tie
+    fragment_width: int = 8  # span limit of the fragment chart for over-long input
+    prune_with_syntax: bool = True  # bootstrapping: build meanings only where a syntax pass reaches S
+
+    def __post_init__(self) -> None:
+        for name in ("max_tokens", "max_cell_items", "fragment_width"):
+            if getattr(self, name) < 1:
+                raise ConfigError(f"ParserConfig.{name} must be at least 1, got {getattr(self, name)}")
+        if self.max_novel_words < 0:
+            raise ConfigError(f"ParserConfig.max_novel_words must be >= 0, got {self.max_novel_words}")
+        if self.alpha <= 0:
+            raise ConfigError(f"ParserConfig.alpha must be positive, got {self.alpha}")
+        if self.time_limit_s <= 0:
+            raise ConfigError(f"ParserConfig.time_limit_s must be positive, got {self.time_limit_s}")
+
+
+class _Grammar(TypeOracle):
+    """Semantic types of categories under the parser's lexicon."""
+
+    def __init__(self, lexicon: Lexicon) -> None:
+        self.lexicon = lexicon
+
+    def semtype(self, cat: Category) -> SemType:
+        return self.lexicon.semtype(cat)
+
+
+class Parser:
+    """Parses instructions into DSL programs with a lexicon (default: the shipped benchmark lexicon)."""
+
+    def __init__(self, lexicon: Lexicon | None = None, config: ParserConfig | None = None) -> None:
+        self.lexicon = lexicon if lexicon is not None else load_lexicon()
+        self.config = config or ParserConfig()
+        self.start = Primitive(START)
+        self.rules = build_rules(self.config.rules)
+        self.matcher = MatchCache(self.rules, _Grammar(self.lexicon))
+        self.model = BootstrapModel(self.lexicon, self.config.alpha)
+        self.limits = ChartLimits(self.config.max_cell_items, self.config.time_limit_s)
+        self._known_words = self.lexicon.words
+        self._programs: dict[Term, Call] = {}  # memo of meaning -> program conversions
+        self._word_cells: dict[str, tuple[Cell, int]] = {}  # read-only one-word lexical cells
+        self._single: dict[str, tuple[LexicalEntry, ...]] = {}
+        self._phrases_by_first: dict[str, tuple[LexicalEntry, ...]] = {}
+        for entry in self.lexicon:
+            table = self._single if len(entry.phrase) == 1 else self._phrases_by_first
+            table[entry.phrase[0]] = (*table.get(entry.phrase[0], ()), entry)
+        self._lemmas: dict[str, str] = {}  # memo of word -> lemma
+
+    def known(self, word: str) -> bool:
+        """True when some lexicon entry contains ``word``."""
+        return word in self._known_words
+
+    def parse(self, text: str, nbest: int = 1) -> ParseResult:
+        """Parse one instruction; ``nbest`` distinct programs at most, best first."""
+        if nbest < 1:
+            raise ConfigError(f"nbest must be at least 1, got {nbest}")
+        cfg = self.config
+        deadline = time.perf_counter() + cfg.time_limit_s
+        tokens = tokenize(text, self.known, self._lemmas)
+        words = tuple(t.lemma for t in tokens)
+        surface = tuple(t.surface for t in tokens)
+        if not words:
+            return ParseResult(
+                text, surface, failure=ParseFailure("empty instruction: no words after removing punctuation")
+            )
+        entries, covered = self._lexical(words)
+        if len(words) > cfg.max_tokens:
+            chart = self._chart(words, entries, covered, bootstrap=False)
+            chart.fill(deadline, max_width=cfg.fragment_width)
+            too_long = f"instruction too long: {len(words)} words (at most {cfg.max_tokens})"
+            failure = self._failure(chart, words, surface, covered, too_long)
+            return ParseResult(text, surface, lemmas=words, failure=failure)
+        unknown = covered.count(False)
+        bootstrap = (
+            cfg.bootstrap
+            and 0 < unknown <= cfg.max_novel_words
+            and unknown <= cfg.max_novel_fraction * len(words)
+        )
+        complete = True
+        useful: Useful | None = None
+        if cfg.prune_with_syntax and bootstrap:  # candidates multiply the chart: prune by syntax first
+            useful, complete = self._useful(words, entries, covered, bootstrap, deadline)
+        if complete and (useful is None or useful):
+            chart = self._chart(words, entries, covered, bootstrap, useful)
+            complete = chart.fill(deadline)
+            readings = self._readings(chart, surface, nbest)
+            if readings:
+                margin = readings[0].score - readings[1].score if len(readings) > 1 else None
+                return ParseResult(
+                    text,
+                    surface,
+                    tuple(readings[:nbest]),
+                    lemmas=words,
+                    margin=margin,
+                    near_tie_threshold=cfg.near_tie,
+                )
+        # explain the failure with the lexicon's own senses and an unpruned chart (small extra budget)
+        chart = self._chart(words, entries, covered, bootstrap=False)
+        chart.fill(max(deadline, time.perf_counter()) + cfg.time_limit_s / 4)
+        reason = None if complete else f"parse abandoned after {cfg.time_limit_s:g} s (too many combinations)"
+        failure = self._failure(chart, words, surface, covered, reason, tried=bootstrap)
+        return ParseResult(text, surface, lemmas=words, failure=failure)
+
+    # --- chart ---------------------------------------------------------------------------------
+
+    def chart(self, words: tuple[str, ...], bootstrap: bool = True, prune: bool = False) -> Chart:
+        """A filled chart for lemmatised ``words`` (unpruned by default; for inspection and tests)."""
+        deadline = time.perf_counter() + self.config.time_limit_s
+        entries, covered = self._lexical(words)
+        useful = self._useful(words, entries, covered, bootstrap, deadline)[0] if prune else None
+        chart = self._chart(words, entries, covered, bootstrap, useful)
+        chart.fill(deadline)
+        return chart
+
+    def lexical_senses(self, words: tuple[str, ...], bootstrap: bool = True) -> list[tuple[int, int, Sense]]:
+        """(start, end, sense) of every lexicon sense, plus bootstrapped senses of uncovered words."""
+        entries, covered = self._lexical(words)
+        senses: list[tuple[int, int, Sense]] = list(entries)
+        if bootstrap:
+            for i, word in enumerate(words):
+                if not covered[i]:
+                    senses.extend((i, i + 1, sense) for sense in self.model.candidates(word))
+        return senses
+
+    def _lexical(self, words: tuple[str, ...]) -> tuple[list[tuple[int, int, LexicalEntry]], list[bool]]:
+        """(start, end, entry) of every lexicon sense in ``words``, and which words they cover."""
+        found: list[tuple[int, int, LexicalEntry]] = []
+        single = self._single
+        covered = [w in single for w in words]
+        for i, word in enumerate(words):
+            found.extend((i, i + 1, e) for e in single.get(word, ()))
+            for entry in self._phrases_by_first.get(word, ()):
+                end = i + len(entry.phrase)
+                if words[i:end] == entry.phrase:
+                    found.append((i, end, entry))
+                    covered[i:end] = [True] * (end - i)
+        return found, covered
+
+    def _chart(
+        self,
+        words: tuple[str, ...],
+        entries: list[tuple[int, int, LexicalEntry]],
+        covered: list[bool],
+        bootstrap: bool,
+        useful: Useful | None = None,
+    ) -> Chart:
+        chart = Chart(len(words), self.matcher, self.limits, useful)
+        if useful is None:  # share prebuilt one-word cells; add phrases
+            for i, word in enumerate(words):
+                shared = self._word_cell(word)
+                if shared is not None:
+                    chart.share_cell(i, *shared)
+            for start, end, entry in entries:
+                if end - start > 1:
+                    chart.add_lexical(start, end, entry)
+        else:
+            for start, end, entry in entries:
+                chart.add_lexical(start, end, entry)
+        if bootstrap:
+            for i, word in enumerate(words):
+                if covered[i]:
+                    continue
+                for template in self.model.templates:  # instantiate only templates the syntax allows
+                    if useful is None or (i, i + 1, template.category) in useful:
+                        chart.add_lexical(i, i + 1, self.model.instantiate(word, template))
+        return chart
+
+    def _word_cell(self, word: str) -> tuple[Cell, int] | None:
+        """The one-word lexical cell of ``word`` (built once; None when no single-word sense)."""
+        found = self._word_cells.get(word)
+        if found is None:
+            senses = self._single.get(word)
+            if not senses:
+                return None
+            scratch = Chart(1, self.matcher, self.limits)
+            for entry in senses:
+                scratch.add_lexical(0, 1, entry)
+            found = (scratch.rows[0][1], scratch.sizes[(0, 1)])
+            if len(self._word_cells) < 100_000:
+                self._word_cells[word] = found
+        return found
+
+    def _useful(
+        self,
+        words: tuple[str, ...],
+        entries: list[tuple[int, int, LexicalEntry]],
+        covered: list[bool],
+        bootstrap: bool,
+        deadline: float,
+    ) -> tuple[Useful, bool]:
+        syntax = SyntaxChart(len(words), self.matcher)
+        for start, end, entry in entries:
+            syntax.add(start, end, entry.category)
+        if bootstrap:
+            for i in range(len(words)):
+                if not covered[i]:
+                    for template in self.model.templates:
+                        syntax.add(i, i + 1, template.category)
+        complete = syntax.fill(deadline)
+        return syntax.useful(self.start), complete
+
+    def _roots(self, chart: Chart) -> list[Item]:
+        roots = chart.category_items(0, chart.n, self.start)
+        roots.sort(key=lambda it: -it.score)  # stable: ties keep chart order (deterministic)
+        return roots
+
+    def _readings(self, chart: Chart, surface: tuple[str, ...], nbest: int) -> list[Reading]:
+        readings: list[Reading] = []
+        for item in self._roots(chart):
+            try:  # arity, argument types and root type Plan (a lexicon bug would surface here)
+                program = term_to_program(item.meaning, self._programs, expected=DslType.PLAN)
+            except SemTypeError:
+                continue
+            novel = tuple(
+                NovelWord(
+                    sense.word, pos, str(sense.category), str(sense.semantics), sense.template.log_prior
+                )
+                for pos, sense in novel_leaves(item)
+            )
+            readings.append(Reading(program, item.score, novel, item.count, item, surface))
+            if len(readings) >= max(nbest, 2):
+                break
+        return readings
+
+    # --- failures ------------------------------------------------------------------------------
+
+    def _failure(
+        self,
+        chart: Chart,
+        words: tuple[str, ...],
+        surface: tuple[str, ...],
+        covered: list[bool],
+        reason: str | None,
+        tried: bool = False,
+    ) -> ParseFailure:
+        unknown = tuple(self._unknown(w, surface[i], i) for i, w in enumerate(words) if not covered[i])
+        fragments = tuple(fragment_cover(chart, surface))
+        failed = None
+        if len(fragments) > 1:
+            failed = explain_pair(chart, fragments[0], fragments[1])
+        if reason is None:
+            reason = self._reason(words, unknown, fragments, failed, tried)
+        return ParseFailure(reason, unknown, fragments, failed)
+
+    def _unknown(self, lemma: str, word: str, position: int) -> UnknownWord:
+        phrases = tuple(sorted(p for p in self.lexicon.phrases if lemma in p.split()))
+        close = () if phrases or position >= 20 else tuple(self.lexicon.close_words(lemma))
+        return UnknownWord(word, position, close, phrases)
+
+    def _reason(
+        self,
+        words: tuple[str, ...],
+        unknown: tuple[UnknownWord, ...],
+        fragments: tuple[Fragment, ...],
+        failed: FailedCombination | None,
+        tried: bool,
+    ) -> str:
+        parts: list[str] = []
+        if unknown:
+            distinct = list({u.word: u for u in unknown}.values())
+            listed = ", ".join(u.describe() for u in distinct[:8])
+            more = f" and {len(distinct) - 8} more" if len(distinct) > 8 else ""
+            if tried:
+                parts.append(f"no sense of the unknown word(s) {listed}{more} lets the sentence parse")
+            elif self.config.bootstrap and len(words) <= self.config.max_tokens:
+                parts.append(
+                    f"too many unknown words to bootstrap ({len(unknown)} of {len(words)}; at most "
+                    f"{self.config.max_novel_words} and {self.config.max_novel_fraction:.0%}): {listed}{more}"
+                )
+            else:
+                parts.append(f"unknown word(s) {listed}{more}")
+        if len(fragments) == 1 and fragments[0].categories:
+            cats = ", ".join(fragments[0].categories)
+            parts.append(f"the whole text parses only as {cats}, not as an instruction ({START})")
+        elif failed is not None:
+            pieces = " | ".join(f"{f.text} ({', '.join(f.categories[:2]) or '?'})" for f in fragments[:8])
+            parts.append(
+                f"it splits into {len(fragments)} fragments: {pieces}; first failure: {failed.reason}"
+            )
+        return "no parse: " + "; ".join(parts)

@@ -1,0 +1,361 @@
+"""Semantic terms of the CCG: lambda terms over DSL operations, with de Bruijn variables.
+
+Variables are de Bruijn indices, so equality and hashing are alpha-equivalence and substitution is
+capture-free by construction; binder names are kept only as printing hints. ``apply`` beta-reduces
+to normal form, which keys the parser's packed chart cells. ``WordSlot`` is the ``$WORD`` hole of a
+lexicon family, filled by ``fill_word``.
+"""
+
+from __future__ import annotations
+
+import json
+import re
+from collections.abc import Iterator
+
+from progport.dsl.signatures import SIGNATURES
+
+
+class Term:
+    """Base of all terms; immutable, hash cached, equality up to alpha-equivalence."""
+
+    __slots__ = ("_free", "_hash", "_normal")
+
+    _hash: int
+    _free: int  # 1 + the largest free variable index (0: closed); lets substitution skip subterms
+    _normal: bool  # no beta redex inside; lets normalisation skip subterms
+
+    def __hash__(self) -> int:
+        return self._hash
+
+    def __setattr__(self, name: str, value: object) -> None:
+        raise AttributeError(f"terms are immutable (cannot set {name!r})")
+
+    def __str__(self) -> str:
+        return format_term(self)
+
+    def __repr__(self) -> str:
+        return f"{type(self).__name__}({format_term(self)!r})"
+
+
+class Var(Term):
+    """A bound variable: ``index`` counts the binders between it and its lambda (0 = innermost)."""
+
+    __slots__ = ("index", "name")
+
+    index: int
+    name: str
+
+    def __init__(self, index: int, name: str = "x") -> None:
+        object.__setattr__(self, "index", index)
+        object.__setattr__(self, "name", name)
+        object.__setattr__(self, "_hash", hash(("var", index)))
+        object.__setattr__(self, "_free", index + 1)
+        object.__setattr__(self, "_normal", True)
+
+    __hash__ = Term.__hash__
+
+    def __eq__(self, other: object) -> bool:
+        return isinstance(other, Var) and other.index == self.index
+
+
+class Lam(Term):
+    """``lambda name. body``; ``name`` is only a printing hint."""
+
+    __slots__ = ("body", "name")
+
+    body: Term
+    name: str
+
+    def __init__(self, body: Term, name: str = "x") -> None:
+        object.__setattr__(self, "body", body)
+        object.__setattr__(self, "name", name)
+        object.__setattr__(self, "_hash", hash(("lam", body._hash)))
+        object.__setattr__(self, "_free", max(body._free - 1, 0))
+        object.__setattr__(self, "_normal", body._normal)
+
+    __hash__ = Term.__hash__
+
+    def __eq__(self, other: object) -> bool:
+        return self is other or (
+            isinstance(other, Lam) and other._hash == self._hash and other.body == self.body
+        )
+
+
+class App(Term):
+    """Application of a term to one argument (``g(o)``); ``f(a, b)`` is ``App(App(f, a), b)``."""
+
+    __slots__ = ("arg", "fn")
+
+    fn: Term
+    arg: Term
+
+    def __init__(self, fn: Term, arg: Term) -> None:
+        object.__setattr__(self, "fn", fn)
+        object.__setattr__(self, "arg", arg)
+        object.__setattr__(self, "_hash", hash(("app", fn._hash, arg._hash)))
+        object.__setattr__(self, "_free", max(fn._free, arg._free))
+        object.__setattr__(self, "_normal", fn._normal and arg._normal and not isinstance(fn, Lam))
+
+    __hash__ = Term.__hash__
+
+    def __eq__(self, other: object) -> bool:
+        return self is other or (
+            isinstance(other, App)
+            and other._hash == self._hash
+            and other.fn == self.fn
+            and other.arg == self.arg
+        )
+
+
+class Const(Term):
+    """A named constant (a concept, relation or action word; its DSL type comes from its slot)."""
+
+    __slots__ = ("name",)
+
+    name: str
+
+    def __init__(self, name: str) -> None:
+        object.__setattr__(self, "name", name)
+        object.__setattr__(self, "_hash", hash(("const", name)))
+        object.__setattr__(self, "_free", 0)
+        object.__setattr__(self, "_normal", True)
+
+    __hash__ = Term.__hash__
+
+    def __eq__(self, other: object) -> bool:
+        return isinstance(other, Const) and other.name == self.name
+
+
+class Op(Term):
+    """A DSL operation applied to all its arguments: ``filter(x, red)``."""
+
+    __slots__ = ("args", "op")
+
+    op: str
+    args: tuple[Term, ...]
+
+    def __init__(self, op: str, args: tuple[Term, ...] = ()) -> None:
+        object.__setattr__(self, "op", op)
+        object.__setattr__(self, "args", tuple(args))
+        object.__setattr__(self, "_hash", hash(("op", op, *(a._hash for a in self.args))))
+        object.__setattr__(self, "_free", max((a._free for a in self.args), default=0))
+        object.__setattr__(self, "_normal", all(a._normal for a in self.args))
+
+    __hash__ = Term.__hash__
+
+    def __eq__(self, other: object) -> bool:
+        return self is other or (
+            isinstance(other, Op)
+            and other._hash == self._hash
+            and other.op == self.op
+            and other.args == self.args
+        )
+
+
+class WordSlot(Term):
+    """The ``$WORD`` hole of a family template, replaced by the entry's word."""
+
+    __slots__ = ()
+
+    def __init__(self) -> None:
+        object.__setattr__(self, "_hash", hash("$WORD"))
+        object.__setattr__(self, "_free", 0)
+        object.__setattr__(self, "_normal", True)
+
+    __hash__ = Term.__hash__
+
+    def __eq__(self, other: object) -> bool:
+        return isinstance(other, WordSlot)
+
+
+WORD = WordSlot()
+NOTHING = Const("empty")
+"""Meaning of an ``empty`` (vanishing) word; never part of a program."""
+
+
+# --- substitution and beta reduction -------------------------------------------------------------
+
+
+def shift(term: Term, by: int, cutoff: int = 0) -> Term:
+    """Add ``by`` to every variable index >= ``cutoff`` (the free variables of ``term``)."""
+    if term._free <= cutoff or by == 0:
+        return term
+    if isinstance(term, Var):
+        return Var(term.index + by, term.name) if term.index >= cutoff else term
+    if isinstance(term, Lam):
+        body = shift(term.body, by, cutoff + 1)
+        return term if body is term.body else Lam(body, term.name)
+    if isinstance(term, App):
+        fn, arg = shift(term.fn, by, cutoff), shift(term.arg, by, cutoff)
+        return term if fn is term.fn and arg is term.arg else App(fn, arg)
+    if isinstance(term, Op):
+        args = tuple(shift(a, by, cutoff) for a in term.args)
+        return term if all(a is b for a, b in zip(args, term.args, strict=True)) else Op(term.op, args)
+    return term
+
+
+def substitute(term: Term, index: int, value: Term) -> Term:
+    """Replace variable ``index`` by ``value`` (shifted under binders, so nothing is captured)."""
+    if term._free <= index:
+        return term
+    if isinstance(term, Var):
+        return value if term.index == index else term
+    if isinstance(term, Lam):
+        body = substitute(term.body, index + 1, shift(value, 1))
+        return term if body is term.body else Lam(body, term.name)
+    if isinstance(term, App):
+        fn, arg = substitute(term.fn, index, value), substitute(term.arg, index, value)
+        return term if fn is term.fn and arg is term.arg else App(fn, arg)
+    if isinstance(term, Op):
+        args = tuple(substitute(a, index, value) for a in term.args)
+        return term if all(a is b for a, b in zip(args, term.args, strict=True)) else Op(term.op, args)
+    return term
+
+
+def _contract(lam: Lam, arg: Term) -> Term:
+    """One beta step: ``(lambda. body) arg``."""
+    return shift(substitute(lam.body, 0, shift(arg, 1)), -1)
+
+
+def normalize(term: Term) -> Term:
+    """The beta-normal form of ``term`` (normal-order reduction; terms here are simply typed)."""
+    if term._normal:
+        return term
+    if isinstance(term, App):
+        fn = normalize(term.fn)
+        if isinstance(fn, Lam):
+            return normalize(_contract(fn, term.arg))
+        arg = normalize(term.arg)
+        return term if fn is term.fn and arg is term.arg else App(fn, arg)
+    if isinstance(term, Lam):
+        body = normalize(term.body)
+        return term if body is term.body else Lam(body, term.name)
+    if isinstance(term, Op):
+        args = tuple(normalize(a) for a in term.args)
+        return term if all(a is b for a, b in zip(args, term.args, strict=True)) else Op(term.op, args)
+    return term
+
+
+def apply(fn: Term, arg: Term) -> Term:
+    """Normal form of ``fn(arg)`` for normal-form ``fn`` and ``arg``."""
+    if isinstance(fn, Lam):
+        return normalize(_contract(fn, arg))
+    return App(fn, arg)
+
+
+def is_normal(term: Term) -> bool:
+    """True when ``term`` contains no beta redex."""
+    return term._normal
+
+
+def is_closed(term: Term) -> bool:
+    """True when ``term`` has no free variables."""
+    return term._free == 0
+
+
+def fill_word(term: Term, word: str) -> Term:
+    """Replace every ``$WORD`` hole by the constant ``word``."""
+    if isinstance(term, WordSlot):
+        return Const(word)
+    if isinstance(term, Lam):
+        return Lam(fill_word(term.body, word), term.name)
+    if isinstance(term, App):
+        return App(fill_word(term.fn, word), fill_word(term.arg, word))
+    if isinstance(term, Op):
+        return Op(term.op, tuple(fill_word(a, word) for a in term.args))
+    return term
+
+
+def abstract_word(term: Term, word: str) -> Term:
+    """Replace the constant ``word`` by a ``$WORD`` hole (the template an entry instantiates)."""
+    if isinstance(term, Const):
+        return WORD if term.name == word else term
+    if isinstance(term, Lam):
+        return Lam(abstract_word(term.body, word), term.name)
+    if isinstance(term, App):
+        return App(abstract_word(term.fn, word), abstract_word(term.arg, word))
+    if isinstance(term, Op):
+        return Op(term.op, tuple(abstract_word(a, word) for a in term.args))
+    return term
+
+
+def subterms(term: Term) -> Iterator[Term]:
+    """``term`` and all its sub-terms, pre-order."""
+    yield term
+    if isinstance(term, Lam):
+        yield from subterms(term.body)
+    elif isinstance(term, App):
+        yield from subterms(term.fn)
+        yield from subterms(term.arg)
+    elif isinstance(term, Op):
+        for a in term.args:
+            yield from subterms(a)
+
+
+def constants(term: Term) -> set[str]:
+    """Names of the constants in ``term``."""
+    return {t.name for t in subterms(term) if isinstance(t, Const)}
+
+
+def rename_constant(term: Term, old: str, new: str) -> Term:
+    """``term`` with constant ``old`` renamed to ``new``."""
+    return fill_word(abstract_word(term, old), new)
+
+
+# --- printing ------------------------------------------------------------------------------------
+
+_PLAIN = re.compile(r"\w+")
+RESERVED = frozenset({"lambda", "empty", *SIGNATURES})
+
+
+def format_term(term: Term) -> str:
+    """Text form (``lambda x. filter(x, red)``) that ``parse_term`` reads back to an equal term."""
+    return _fmt(term, [], constants(term))
+
+
+def _fresh(hint: str, taken: set[str]) -> str:
+    base = hint if _PLAIN.fullmatch(hint) and not hint[0].isdigit() else "x"
+    base = base.rstrip("0123456789") or "x"
+    if base not in taken and base not in RESERVED:
+        return base
+    n = 1
+    while f"{base}{n}" in taken or f"{base}{n}" in RESERVED:
+        n += 1
+    return f"{base}{n}"
+
+
+def _fmt(term: Term, scope: list[str], consts: set[str]) -> str:
+    if isinstance(term, Var):
+        if term.index < len(scope):
+            return scope[-1 - term.index]
+        return term.name  # a free variable (only in sub-terms shown in messages)
+    if isinstance(term, Const):
+        name = term.name
+        if _PLAIN.fullmatch(name) and name not in scope and name != "lambda":
+            return name
+        return json.dumps(name, ensure_ascii=False)
+    if isinstance(term, WordSlot):
+        return "$WORD"
+    if isinstance(term, Op):
+        return f"{term.op}({', '.join(_fmt(a, scope, consts) for a in term.args)})"
+    if isinstance(term, Lam):
+        name = _fresh(term.name, set(scope) | consts)
+        return f"lambda {name}. {_fmt(term.body, [*scope, name], consts)}"
+    assert isinstance(term, App)
+    head: Term = term
+    args: list[Term] = []
+    while isinstance(head, App):
+        args.append(head.arg)
+        head = head.fn
+    args.reverse()
+    head_text = _fmt(head, scope, consts)
+    if not isinstance(head, Var):
+        head_text = f"({head_text})"
+    return f"{head_text}({', '.join(_fmt(a, scope, consts) for a in args)})"
+
+
+def parse_term(text: str) -> Term:
+    """Read a term such as ``lambda x. filter(x, red)`` (see ``progport.ccg.syntax``)."""
+    from progport.ccg.syntax import read_term
+
+    return read_term(text)

@@ -1,0 +1,57 @@
+"""``progport demos``: generate oracle demonstration datasets (resumable, parallel, checksummed)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+
+def register(app: typer.Typer) -> None:
+    """Add ``progport demos`` to the app."""
+
+    @app.command("demos")
+    def demos(
+        task: Annotated[str, typer.Argument(help="Task id (see `progport tasks`).")],
+        n: Annotated[int, typer.Option("--n", help="Number of successful episodes to keep.")],
+        out: Annotated[
+            Path, typer.Option("--out", help="Output folder; episodes go to OUT/<task>-<split>/.")
+        ],
+        split: Annotated[str, typer.Option("--split", help="train, val or test.")] = "train",
+        workers: Annotated[int, typer.Option("--workers", help="Parallel worker processes.")] = 1,
+        as_json: Annotated[
+            bool, typer.Option("--json", help="Print the summary as one JSON line (last line).")
+        ] = False,
+        gif: Annotated[bool, typer.Option("--gif", help="Also write a GIF of each kept episode.")] = False,
+        renderer: Annotated[str, typer.Option("--renderer", help="fast (default) or cliport.")] = "fast",
+    ) -> None:
+        """Write N successful oracle episodes of TASK; rerunning skips the episodes already written."""
+        from rich.console import Console
+        from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
+        from progport.tasks.demos import DemoConfig, generate
+
+        config = DemoConfig(task=task, split=split, n=n, out=out, workers=workers, gif=gif, renderer=renderer)
+        console = Console(stderr=True)
+        columns = (
+            TextColumn(f"{task} {split}"),
+            BarColumn(),
+            MofNCompleteColumn(),
+            TextColumn("{task.fields[attempts]} attempts"),
+            TimeElapsedColumn(),
+        )
+        with Progress(*columns, console=console, transient=as_json) as bar:
+            job = bar.add_task("episodes", total=n, attempts=0)
+
+            def update(done: int, attempts: int) -> None:
+                bar.update(job, completed=done, attempts=attempts)
+
+            summary = generate(config, update)
+        if as_json:
+            typer.echo(summary.as_json())
+        else:
+            typer.echo(
+                f"{summary.episodes} episodes in {config.folder} from {summary.attempts} attempts "
+                f"(mean reward {summary.mean_reward:.3f}, {summary.seconds_per_episode:.2f} s per attempt)"
+            )

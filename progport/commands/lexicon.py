@@ -1,0 +1,34 @@
+"""``progport lexicon check PATH``: validate a CCG lexicon file and print its size or its errors."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+
+def register(app: typer.Typer) -> None:
+    """Add the ``lexicon`` command group."""
+    group = typer.Typer(help="Inspect and validate CCG lexicon files.", no_args_is_help=True)
+
+    @group.command("check")
+    def check(
+        path: Annotated[Path, typer.Argument(metavar="PATH", help="The lexicon (.lex) file to validate.")],
+    ) -> None:
+        """Validate a lexicon: syntax, declared categories, families, semantic types (exit 1 if invalid)."""
+        from progport.ccg.lexicon import LexiconError, load_lexicon
+
+        try:
+            lexicon = load_lexicon(path)
+        except LexiconError as err:
+            for problem in err.errors:
+                typer.echo(problem)
+            typer.echo(f"{path}: invalid ({len(err.errors)} problem(s))")
+            raise typer.Exit(1) from None
+        typer.echo(
+            f"{path}: ok: {len(lexicon)} entries, {len(lexicon.phrases)} words and phrases, "
+            f"{len(lexicon.families)} families, {len(lexicon.primitives)} categories"
+        )
+
+    app.add_typer(group, name="lexicon")

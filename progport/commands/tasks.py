@@ -1,0 +1,47 @@
+"""``progport tasks``: list the registered benchmark tasks with their splits, step limits and primitives."""
+
+from __future__ import annotations
+
+import json
+from typing import Any
+
+import typer
+
+
+def register(app: typer.Typer) -> None:
+    """Add ``progport tasks`` to the app."""
+
+    @app.command("tasks")
+    def tasks(as_json: bool = typer.Option(False, "--json", help="Print one JSON object per task.")) -> None:
+        """List every task id with its splits, step limit, primitive and one-line description."""
+        from progport.tasks.registry import TASKS
+
+        rows: list[dict[str, Any]] = []
+        for name in TASKS.names():
+            cls = TASKS.get(name)
+            rows.append(
+                {
+                    "task": name,
+                    "splits": list(cls.splits),
+                    "max_steps": cls.max_steps,
+                    "primitive": cls.primitive,
+                    "description": cls.describe(),
+                }
+            )
+        if as_json:
+            for row in rows:
+                typer.echo(json.dumps(row))
+            return
+        from rich.console import Console
+        from rich.table import Table
+
+        table = Table("task", "splits", "max steps", "primitive", "description")
+        for row in rows:
+            table.add_row(
+                str(row["task"]),
+                ",".join(row["splits"]),
+                str(row["max_steps"]),
+                str(row["primitive"]),
+                str(row["description"]),
+            )
+        Console().print(table)

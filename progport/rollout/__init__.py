@@ -1,0 +1,1 @@
+"""Closing the loop: instruction -> program -> masks -> action -> simulator, for whole episodes."""

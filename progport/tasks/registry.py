@@ -1,0 +1,56 @@
+"""The task registry: built-in tasks from ``progport/tasks/library/`` plus ``progport.tasks`` entry points.
+
+Every module in the library folder is imported on first lookup, so adding a task is adding a file;
+third-party packages register theirs through the ``progport.tasks`` entry-point group.
+"""
+
+from __future__ import annotations
+
+import importlib
+import pkgutil
+from typing import TYPE_CHECKING
+
+from progport.registry import Registry
+
+if TYPE_CHECKING:
+    from progport.tasks.base import Task
+
+
+class TaskRegistry(Registry["type[Task]"]):
+    """A ``Registry`` of task classes that imports the built-in task library before any lookup."""
+
+    def __init__(self) -> None:
+        super().__init__("task", "progport.tasks")
+        self._library_loaded = False
+
+    def load_library(self) -> None:
+        """Import every module of ``progport/tasks/library/`` once (each registers its task)."""
+        if self._library_loaded:
+            return
+        self._library_loaded = True
+        from progport.tasks import library
+
+        for info in sorted(pkgutil.iter_modules(library.__path__), key=lambda m: m.name):
+            if not info.name.startswith("_"):
+                importlib.import_module(f"{library.__name__}.{info.name}")
+
+    def get(self, name: str) -> type[Task]:
+        self.load_library()
+        return super().get(name)
+
+    def names(self) -> list[str]:
+        self.load_library()
+        return super().names()
+
+
+TASKS = TaskRegistry()
+
+
+def get_task(name: str) -> type[Task]:
+    """The task class registered as ``name`` (UnknownNameError with the valid ids otherwise)."""
+    return TASKS.get(name)
+
+
+def task_names() -> list[str]:
+    """Ids of every registered task, sorted."""
+    return TASKS.names()

@@ -1,0 +1,1 @@
+"""Pictures for people: per-step module masks, scenes, loss curves."""

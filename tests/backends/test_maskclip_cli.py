@@ -1,0 +1,56 @@
+"""``progport act --grounding maskclip`` end to end through the real CLI with a tiny random CLIP checkpoint."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from PIL import Image
+
+from progport.backends.grounding.maskclip.checkpoint import save_clip_checkpoint
+from progport.backends.grounding.maskclip.config import CHECKPOINT_ENV
+from progport.backends.grounding.maskclip.tiny import tiny_architecture, tiny_clip
+
+INSTRUCTION = "pack the blue block in the brown box"
+
+
+def heightmap_files(folder: Path) -> list[str]:
+    """A blue block and a brown box on the 320x160 grid, as the PNG + .npy pair ``progport act`` reads."""
+    rgb = np.full((320, 160, 3), 90, np.uint8)
+    height = np.zeros((320, 160), np.float32)
+    rgb[40:70, 30:60], height[40:70, 30:60] = (20, 40, 220), 0.04
+    rgb[200:280, 40:120], height[200:280, 40:120] = (150, 100, 50), 0.02
+    Image.fromarray(rgb).save(folder / "rgb.png")
+    np.save(folder / "depth.npy", height)
+    return ["--rgb", str(folder / "rgb.png"), "--depth", str(folder / "depth.npy")]
+
+
+def progport(args: list[str], env: dict[str, str]) -> subprocess.CompletedProcess[str]:
+    return subprocess.run(
+        [sys.executable, "-m", "progport.cli", *args], capture_output=True, text=True, env=env, timeout=300
+    )
+
+
+@pytest.mark.slow
+def test_act_with_a_tiny_checkpoint_from_the_environment(tmp_path: Path) -> None:
+    checkpoint = tmp_path / "tiny.safetensors"
+    save_clip_checkpoint(tiny_clip("vit", seed=0), checkpoint, tiny_architecture("vit"))
+    env = {**os.environ, CHECKPOINT_ENV: str(checkpoint), "OMP_NUM_THREADS": "1"}
+    done = progport(["act", *heightmap_files(tmp_path), INSTRUCTION, "--grounding", "maskclip"], env)
+    assert done.returncode == 0, done.stderr
+    record = json.loads(done.stdout.strip().splitlines()[-1])
+    assert record["ok"] and record["primitive"] == "pick_place"
+    assert record["program_text"].startswith("do(goal(filter(filter(scene(), block), blue)")
+
+
+@pytest.mark.slow
+def test_act_without_weights_prints_how_to_give_them(tmp_path: Path) -> None:
+    env = {key: value for key, value in os.environ.items() if key != CHECKPOINT_ENV}
+    done = progport(["act", *heightmap_files(tmp_path), INSTRUCTION, "--grounding", "maskclip"], env)
+    assert done.returncode == 2
+    assert done.stderr.startswith("error: MaskCLIP needs CLIP weights: pass --clip-checkpoint PATH or set")

@@ -1,0 +1,165 @@
+"""The ``transporter`` action backend on synthetic observations: valid actions, scaling, errors."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterator
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+
+from progport.backends.action.base import ACTION, ActionRequest, create_action
+from progport.backends.action.transporter.backend import TransporterAction
+from progport.backends.action.transporter.config import TransporterConfig
+from progport.backends.action.transporter.inference import model_pixel_to_xy
+from progport.backends.action.transporter.model import build_model
+from progport.backends.action.transporter.model_io import save_model
+from progport.backends.action.transporter.preprocess import (
+    full_to_model_pixel,
+    heightmap_input,
+    map_input,
+)
+from progport.backends.action.transporter.samples import DemoStep, StepSource, batch_from_steps
+from progport.errors import ConfigError, DataError
+from progport.tasks import workspace
+from progport.tasks.records import Action, Observation, SE2Pose
+
+QUARTER = TransporterConfig(  # model at a quarter of the heightmap resolution
+    height=80, width=40, n_rotations=6, crop_size=8, widths=(8, 16), blocks_per_level=1, embed_dim=4
+)
+
+
+@pytest.fixture(autouse=True, scope="module")
+def _one_thread() -> Iterator[None]:
+    """Tiny models run fastest on one intra-op thread, and do not oversubscribe a shared CPU."""
+    before = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(before)
+
+
+def _observation(seed: int) -> Observation:
+    rng = np.random.default_rng(seed)
+    rgb = rng.integers(0, 256, size=(320, 160, 3), dtype=np.uint8)
+    height = np.zeros((320, 160), dtype=np.float32)
+    height[100:120, 40:60] = 0.02
+    return Observation(rgb=rgb, height=height, segm=np.zeros((320, 160), np.int32), instruction="pack it")
+
+
+def _masks() -> tuple[np.ndarray, np.ndarray]:
+    pick = np.zeros((320, 160), np.float32)
+    pick[100:120, 40:60] = 1.0
+    place = np.zeros((320, 160), np.float32)
+    place[200:240, 80:120] = 1.0
+    return pick, place
+
+
+@pytest.fixture(scope="module")
+def checkpoint(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    path = tmp_path_factory.mktemp("ckpt") / "model.safetensors"
+    save_model(path, build_model(QUARTER, seed=2), {"note": "random weights"})
+    return path
+
+
+def test_registered_as_transporter(checkpoint: Path) -> None:
+    assert ACTION.get("transporter") is TransporterAction
+    backend = create_action("transporter", checkpoint=str(checkpoint))
+    assert isinstance(backend, TransporterAction) and backend.metadata == {"note": "random weights"}
+
+
+@pytest.mark.parametrize(
+    "verb, primitive", [("pack", "pick_place"), ("push", "push"), ("fold", "pick_place")]
+)
+def test_act_returns_a_valid_action_inside_the_grounded_regions(
+    checkpoint: Path, verb: str, primitive: str
+) -> None:
+    backend = TransporterAction(checkpoint)
+    pick, place = _masks()
+    result = backend.act(ActionRequest(_observation(0), pick, place, verb, "in"))
+    action = result.action
+    assert action.primitive == primitive
+    for pose, mask in ((action.pose0, pick), (action.pose1, place)):
+        assert workspace.in_workspace(pose.x, pose.y)
+        u, v = workspace.xy_to_pix(pose.x, pose.y)
+        assert mask[int(u), int(v)] == 1.0  # the output fusion keeps the argmax on the grounded region
+    assert action.pose0.yaw == 0.0
+    assert -math.pi < action.pose1.yaw <= math.pi
+    assert any(
+        math.isclose(action.pose1.yaw, 2 * math.pi * r / 6 - (2 * math.pi if r > 3 else 0)) for r in range(6)
+    )
+    assert result.pick_scores.shape == (320, 160) and result.pick_scores.dtype == np.float32
+    assert result.place_scores.shape == (6, 320, 160)
+    # probabilities per model pixel, each repeated over the 4 x 4 heightmap pixels it covers
+    assert result.pick_scores.sum() == pytest.approx(16.0, rel=1e-4)
+    assert result.place_scores.sum() == pytest.approx(16.0, rel=1e-4)
+
+
+def test_batched_requests_match_single_requests(checkpoint: Path) -> None:
+    backend = TransporterAction(checkpoint)
+    pick, place = _masks()
+    requests = [ActionRequest(_observation(s), pick, place, "put", "in") for s in (1, 2, 3)]
+    batched = backend.act_batch(requests)
+    for request, result in zip(requests, batched, strict=True):
+        single = backend.act(request)
+        assert single.action == result.action
+        np.testing.assert_allclose(single.place_scores, result.place_scores, rtol=1e-4, atol=1e-9)
+
+
+def test_pixel_scaling_between_model_and_heightmap() -> None:
+    # model pixel (0, 0) at quarter resolution covers heightmap pixels 0..3: its centre is at 1.5
+    x, y = model_pixel_to_xy((0, 0), QUARTER)
+    assert x == pytest.approx(workspace.X_MIN + 2 * workspace.PIXEL_SIZE)
+    assert y == pytest.approx(workspace.Y_MIN + 2 * workspace.PIXEL_SIZE)
+    full = TransporterConfig()
+    fx, fy = model_pixel_to_xy((7, 3), full)
+    ex, ey = workspace.pix_to_xy(7, 3)
+    assert (fx, fy) == pytest.approx((float(ex), float(ey)))
+    assert full_to_model_pixel([[319, 159], [4, 7]], QUARTER).tolist() == [[79, 39], [1, 1]]
+
+
+def test_inputs_are_normalised_and_resized() -> None:
+    obs = _observation(4)
+    image = heightmap_input(obs.rgb[None], obs.height[None], QUARTER)
+    assert image.shape == (1, 6, 80, 40)
+    colour = (obs.rgb[:4, :4, 0].astype(np.float64) / 255.0).mean()
+    assert image[0, 0, 0, 0].item() == pytest.approx(
+        (colour - workspace.COLOR_MEAN) / workspace.COLOR_STD, rel=1e-5
+    )
+    raised = (0.02 - workspace.HEIGHT_MEAN) / workspace.HEIGHT_STD
+    assert torch.allclose(image[0, 3:, 26, 11], torch.full((3,), raised))
+    pick, _ = _masks()
+    resized = map_input(pick[None], QUARTER)
+    assert resized.shape == (1, 1, 80, 40) and resized[0, 0, 27, 12] == 1.0 and resized[0, 0, 60, 30] == 0.0
+    with pytest.raises(DataError, match=r"rgb has shape \(1, 100, 160, 3\)"):
+        heightmap_input(obs.rgb[None, :100], obs.height[None], QUARTER)
+
+
+def test_missing_or_absent_checkpoints_are_config_errors(tmp_path: Path) -> None:
+    with pytest.raises(ConfigError, match="checkpoint not found"):
+        TransporterAction(tmp_path / "nowhere")
+    from progport.backends.action.transporter.backend import default_checkpoint
+
+    if default_checkpoint() is None:
+        with pytest.raises(ConfigError, match="needs a checkpoint"):
+            TransporterAction()
+
+
+def test_expert_steps_become_batches_the_backend_reproduces(checkpoint: Path) -> None:
+    pick, place = _masks()
+    x0, y0 = workspace.pix_to_xy(110, 50)
+    x1, y1 = workspace.pix_to_xy(221, 97)
+    expert = Action(
+        SE2Pose(float(x0), float(y0), 0.3), SE2Pose(float(x1), float(y1), 0.3 + 2 * math.pi / 6 * 5)
+    )
+    steps = [DemoStep(_observation(s), pick, place, expert, "pack", "in") for s in (0, 1)]
+    batch = batch_from_steps(steps, QUARTER)
+    assert batch.pick_pixel.tolist() == [[27, 12]] * 2 and batch.place_pixel.tolist() == [[55, 24]] * 2
+    assert batch.place_rotation_bin.tolist() == [5, 5]
+    assert batch.action_id.tolist() == [QUARTER.action_id("pack")] * 2
+    drawn = StepSource(steps, QUARTER)(np.random.default_rng(0), 3)
+    assert drawn.size == 3
+    off = Action(SE2Pose(2.0, 0.0), expert.pose1)
+    with pytest.raises(DataError, match=r"expert pose0 \(2\.000, 0\.000\) lies outside"):
+        batch_from_steps([DemoStep(_observation(0), pick, place, off, "pack", "in")], QUARTER)

@@ -2,10 +2,12 @@
 
 Run: ``.venv/bin/python benchmarks/parse_speed.py [--sentences 3000] [--nltk-sentences 400]``.
 
-It samples task instructions from the 16 templates (``progport.ccg.templates``), parses them
-in-process and prints sentences/s and p50/p99 latency. It then converts the lexicon automatically
-into an NLTK CCG lexicon and parses the same sentences with ``nltk.ccg.chart.CCGChartParser``
-(application rules), checking that both give the same meaning. NLTK has no empty categories, no
+It samples task instructions from the 16 templates (``progport.ccg.templates``), parses the
+distinct ones in-process and prints sentences/s (wall clock and CPU time) and p50/p99 latency.
+It then converts the lexicon automatically into an NLTK CCG lexicon and parses the same
+sentences with ``nltk.ccg.chart.CCGChartParser`` (application rules), interleaved sentence by
+sentence with a fresh progport parser so that load changes on a shared machine hit both alike,
+and checks that both give the same meaning. NLTK has no empty categories, no
 phrases, no coordination rule and no bootstrapping, so the converter (1) deletes words whose only
 sense is ``empty`` from the token list, (2) joins phrases into one token (``and_then``), (3) expands
 each ``conj`` entry into one ``(X\\X)/X`` entry per coordinable category X of the lexicon with the
@@ -207,33 +209,41 @@ def main(argv: Sequence[str] | None = None) -> None:
     subset = [(s, toks) for s in train if (toks := nltk_tokens(lexicon, parser, s.text)) is not None]
     skipped = len(train) - len(subset)
     subset = subset[: args.nltk_sentences]
-    nltk_times, agree, parse_counts, timeouts = [], 0, [], 0
+    fresh = Parser(lexicon)  # a parser that has not seen these sentences
+    for s in warm:
+        fresh.parse(s.text)
     for _, toks in subset[:20]:  # warm-up
         list(nltk_parser.parse(toks))
-    cpu = time.process_time()
+    # interleaved: each sentence is timed with both parsers back to back, so load changes on a
+    # shared machine hit both alike
+    nltk_wall, nltk_cpu, ours_wall, ours_cpu = [], 0.0, [], 0.0
+    agree, parse_counts, timeouts = 0, [], 0
     for s, toks in subset:
-        start = time.perf_counter()
+        c0, w0 = time.process_time(), time.perf_counter()
+        fresh.parse(s.text)
+        c1, w1 = time.process_time(), time.perf_counter()
         try:
             trees = list(nltk_parser.parse(toks))
             meanings = {str(t.label()[0].semantics().simplify()) for t in trees}
         except TimeoutError:
             timeouts += 1
             trees, meanings = [], set()
-        nltk_times.append(time.perf_counter() - start)
+        c2, w2 = time.process_time(), time.perf_counter()
+        ours_wall.append(w1 - w0)
+        ours_cpu += c1 - c0
+        nltk_wall.append(w2 - w1)
+        nltk_cpu += c2 - c1
         parse_counts.append(len(trees))
         expected = Expression.fromstring(to_nltk_logic(program_to_term(s.program)))
         agree += int(len(meanings) == 1 and Expression.fromstring(next(iter(meanings))) == expected)
-    nltk_timing = Timing(nltk_times, time.process_time() - cpu)
-    fresh = Parser(lexicon)  # a parser that has not seen these sentences
-    for s in warm:
-        fresh.parse(s.text)
-    ours_subset, _ = time_ours(fresh, [s for s, _ in subset])
+    nltk_timing = Timing(nltk_wall, nltk_cpu)
+    ours_subset = Timing(ours_wall, ours_cpu)
     print(
         f"\nNLTK {__import__('nltk').__version__} CCGChartParser (application rules) on {len(subset)} of the train sentences"
     )
     print(f"  ({skipped} of {len(train)} skipped: words outside the lexicon, e.g. 'ring')")
     print(nltk_timing.line("NLTK:     ") + f"  timeouts {timeouts}")
-    print(ours_subset.line("progport: ") + "  (same sentences, fresh parser)")
+    print(ours_subset.line("progport: ") + "  (same sentences, fresh parser, interleaved)")
     print(f"  same meaning (one distinct NLTK meaning equal to progport's program): {agree}/{len(subset)}")
     print(
         f"  NLTK derivation trees per sentence: mean {statistics.mean(parse_counts):.2f}, max {max(parse_counts)} "

@@ -1,7 +1,7 @@
 """Training iterations/s and inference ms per action of the Transporter profiles, batched vs batch size 1.
 
 Usage: ``python benchmarks/train_speed.py [--profiles cpu-small,paper] [--device cpu|cuda|all]
-[--batch 8] [--iters 5] [--json OUT.json]``. Batches come from the synthetic kitting source, so no
+[--batch 8] [--iters 5] [--threads N] [--json OUT.json]``. Batches come from the synthetic kitting source, so no
 simulator or dataset is needed. "looped" runs the same network one sample at a time (CLIPort's batch
 size 1): training takes one AdamW step per sample, inference one forward pass per action.
 """
@@ -135,8 +135,11 @@ def main(argv: list[str] | None = None) -> int:
     )
     parser.add_argument("--batch", type=int, default=8)
     parser.add_argument("--iters", type=int, default=5, help="timed repetitions after one warm-up")
+    parser.add_argument("--threads", type=int, default=None, help="torch intra-op threads (default: torch's)")
     parser.add_argument("--json", dest="json_path", default=None, help="also write the rows as JSON here")
     args = parser.parse_args(argv)
+    if args.threads:
+        torch.set_num_threads(args.threads)
     devices = [torch.device("cpu")] if args.device in ("cpu", "all") else []
     if args.device in ("cuda", "all") and torch.cuda.is_available():
         devices.append(torch.device("cuda"))

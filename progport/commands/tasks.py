@@ -35,7 +35,10 @@ def register(app: typer.Typer) -> None:
         from rich.console import Console
         from rich.table import Table
 
-        table = Table("task", "splits", "max steps", "primitive", "description")
+        table = Table()
+        for column in ("task", "splits", "max steps", "primitive"):
+            table.add_column(column, no_wrap=True)
+        table.add_column("description")
         for row in rows:
             table.add_row(
                 str(row["task"]),

@@ -153,7 +153,7 @@ def test_existing_runs_are_not_overwritten_and_resume_checks_settings(tmp_path: 
         Trainer(TINY, QUICK, source, run, progress=False)
     with pytest.raises(ConfigError, match="lr"):
         Trainer(TINY, QUICK.replace(lr=1e-3), source, run, resume=True, progress=False)
-    with pytest.raises(ConfigError, match="model config differs"):
+    with pytest.raises(ConfigError, match="model config differs from the saved one in embed_dim"):
         Trainer(TINY.replace(embed_dim=8), QUICK, source, run, resume=True, progress=False)
 
 

@@ -101,11 +101,6 @@ def test_user_errors_exit_2_with_one_line(args: list[str], message: str) -> None
     assert proc.stdout == ""
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="progport/cli.py catches click.ClickException, but typer 0.29 raises its vendored typer._click "
-    "exceptions, so an unknown option ends in a traceback (reported to the lead; shared file)",
-)
 def test_unknown_option_exits_2_with_one_line() -> None:
     proc = subprocess.run(
         [sys.executable, "-m", "progport.cli", "parse", "--bogus"],
@@ -115,6 +110,7 @@ def test_unknown_option_exits_2_with_one_line() -> None:
         check=False,
     )
     assert proc.returncode == 2 and "Traceback" not in proc.stderr
+    assert proc.stderr.strip() == "error: No such option: --bogus"
 
 
 def test_console_script_batch_with_failures_exits_0(tmp_path: Path) -> None:

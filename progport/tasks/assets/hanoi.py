@@ -2,8 +2,9 @@
 
 The base's -y half is lighter brown and its +y half darker brown (the "lighter/darker brown side" of
 the instructions); pegs stand at local y = -spacing, 0, +spacing. A ring collides as a circle of
-boxes so its hole stays open for the peg (PyBullet would fill a single concave mesh with its convex
-hull) and is drawn as a smooth annulus mesh. Ring origins are the centres of their bottom faces.
+convex sectors that tile it without overlap, so its hole stays open for the peg (PyBullet would
+fill a single concave mesh with its convex hull) and stacked rings push each other straight apart;
+it is drawn as a smooth annulus mesh. Ring origins are the centres of their bottom faces.
 """
 
 from __future__ import annotations
@@ -14,8 +15,10 @@ from pathlib import Path
 
 import numpy as np
 import trimesh
+from shapely.geometry import Polygon
 
 from progport.tasks.assets.cache import AssetCache
+from progport.tasks.assets.polygon_mesh import extrude, write_obj
 from progport.tasks.assets.urdf import Contact, Link, Shape, write_link_urdf
 from progport.tasks.geometry import Pose, apply
 
@@ -48,7 +51,7 @@ class RingSpec:
     inner: float = 0.015
     height: float = 0.015
     mass: float = 0.05
-    segments: int = 12
+    segments: int = 12  # collision sectors around the ring
     friction: float = 0.5
 
 
@@ -89,7 +92,7 @@ def stand_urdf(cache: AssetCache, spec: StandSpec) -> Path:
 
 
 def ring_urdf(cache: AssetCache, spec: RingSpec) -> Path:
-    """URDF of one ring (white; the task colours it): annulus mesh to draw, a circle of boxes to collide."""
+    """URDF of one ring (white; the task colours it): annulus mesh to draw, a circle of sectors to collide."""
     params = {
         "R": spec.outer,
         "r": spec.inner,
@@ -97,6 +100,7 @@ def ring_urdf(cache: AssetCache, spec: RingSpec) -> Path:
         "m": spec.mass,
         "n": spec.segments,
         "mu": spec.friction,
+        "collision": "sectors",
     }
 
     def build(folder: Path) -> str:
@@ -105,23 +109,28 @@ def ring_urdf(cache: AssetCache, spec: RingSpec) -> Path:
         mesh.export(folder / "ring.obj")
         extent = (2 * spec.outer, 2 * spec.outer, spec.height)
         visual = Shape("mesh", (1.0, 1.0, 1.0), mesh="ring.obj", extent=extent, collision=False)
-        width = spec.outer - spec.inner
-        radius = 0.5 * (spec.outer + spec.inner)
-        chord = 2 * spec.outer * math.tan(math.pi / spec.segments)  # boxes meet at the outer rim
-        boxes = tuple(
-            Shape(
-                "box",
-                (width, chord, spec.height),
-                xyz=(radius * math.cos(a), radius * math.sin(a), spec.height / 2),
-                rpy=(0.0, 0.0, a),
-                visual=False,
-            )
-            for a in (2 * math.pi * k / spec.segments for k in range(spec.segments))
-        )
-        link = Link(shapes=(visual, *boxes), mass=spec.mass, contact=Contact(lateral_friction=spec.friction))
+        write_obj(folder / "ring_collision.obj", [extrude(p, spec.height) for p in ring_sectors(spec)])
+        collision = Shape("mesh", (1.0, 1.0, 1.0), mesh="ring_collision.obj", extent=extent, visual=False)
+        link = Link(shapes=(visual, collision), mass=spec.mass, contact=Contact(lateral_friction=spec.friction))
         return write_link_urdf(folder, "hanoi_ring", link)
 
     return cache.get("hanoi-ring", params, build)
+
+
+def ring_sectors(spec: RingSpec) -> list[Polygon]:
+    """The ring's outline cut into ``segments`` convex quadrilaterals (vertices on both circles)."""
+    angles = np.linspace(0.0, 2 * math.pi, spec.segments + 1)
+    return [
+        Polygon(
+            [
+                (spec.inner * math.cos(a), spec.inner * math.sin(a)),
+                (spec.outer * math.cos(a), spec.outer * math.sin(a)),
+                (spec.outer * math.cos(b), spec.outer * math.sin(b)),
+                (spec.inner * math.cos(b), spec.inner * math.sin(b)),
+            ]
+        )
+        for a, b in zip(angles[:-1], angles[1:], strict=True)
+    ]
 
 
 def peg_points(spec: StandSpec, stand_pose: Pose) -> np.ndarray:

@@ -160,7 +160,14 @@ class Trainer:
         run = saved.run
         saved_model = TransporterConfig.from_dict(run["model"], source=f"{state_path} (model config)")
         if saved_model != self.model_config:
-            raise ConfigError(f"cannot resume {self.out_dir}: the model config differs from the saved one")
+            fields = [
+                f
+                for f in TransporterConfig.model_fields
+                if getattr(saved_model, f) != getattr(self.model_config, f)
+            ]
+            raise ConfigError(
+                f"cannot resume {self.out_dir}: the model config differs from the saved one in {', '.join(fields)}"
+            )
         saved_train = TrainConfig.from_dict(run["train"], source=f"{state_path} (train config)")
         changed = {
             name

@@ -1,0 +1,1 @@
+"""Imitation training data: demonstrations -> grounded samples for the learned action modules."""

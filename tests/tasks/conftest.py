@@ -1,0 +1,31 @@
+"""Fixtures shared by the simulator tests: one asset cache per test session, envs reused per module."""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Iterator
+
+import pytest
+
+from progport.tasks.env import TabletopEnv
+
+
+@pytest.fixture(scope="session")
+def sim_cache(tmp_path_factory: pytest.TempPathFactory) -> str:
+    """An asset-cache folder shared by every simulator test of the session."""
+    return str(tmp_path_factory.mktemp("progport-cache"))
+
+
+@pytest.fixture(scope="module")
+def make_env(sim_cache: str) -> Iterator[Callable[..., TabletopEnv]]:
+    """``make_env(task, split="train", renderer="fast")``: an env reused within the test module."""
+    made: dict[tuple[str, str, str], TabletopEnv] = {}
+
+    def factory(task: str, split: str = "train", renderer: str = "fast") -> TabletopEnv:
+        key = (task, split, renderer)
+        if key not in made:
+            made[key] = TabletopEnv(task, split=split, renderer=renderer, cache_dir=sim_cache)
+        return made[key]
+
+    yield factory
+    for env in made.values():
+        env.close()

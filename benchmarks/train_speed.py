@@ -77,16 +77,20 @@ def measure(name: str, device: torch.device, batch_size: int, iters: int) -> Spe
     singles = [batch.take(i, i + 1) for i in range(batch_size)]
 
     def train_batched() -> None:
+        """One AdamW step on the whole batch."""
         _train_step(model, optimizer, batch)
 
     def train_looped() -> None:
+        """One AdamW step per sample, as at batch size 1."""
         for one in singles:
             _train_step(model, optimizer, one)
 
     def infer_batched() -> None:
+        """All actions of the batch in one pass per stream."""
         infer(model, batch.image, batch.pick_map, batch.place_map, batch.action_id, batch.relation_id)
 
     def infer_looped() -> None:
+        """One action at a time."""
         for one in singles:
             infer(model, one.image, one.pick_map, one.place_map, one.action_id, one.relation_id)
 

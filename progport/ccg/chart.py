@@ -62,7 +62,11 @@ class Item:
         self.right = right
         self.sense = sense
         # whether the best derivation uses a bootstrapped sense
-        self.novel = isinstance(sense, NovelSense) or bool(left and left.novel) or bool(right and right.novel)
+        self.novel = (
+            (left is not None and left.novel)
+            or (right is not None and right.novel)
+            or isinstance(sense, NovelSense)
+        )
 
     @property
     def key(self) -> Key:
@@ -80,42 +84,86 @@ class Item:
         return len(self.sense.phrase) if self.sense is not None else 0
 
 
+Pair = tuple[Category, Category, Match, dict[tuple[Term, Term], Term | None]]
+"""A combinable category pair: left and right category, the rule's match, its meaning memo."""
+
+
+class Signature:
+    """The categories of a chart cell, in cell order, with the category pairs it forms with others.
+
+    Interned by ``MatchCache.signature``, so the pairs two cells can form are looked up once per
+    (left signature, right signature) instead of once per category pair; identity-hashed.
+    """
+
+    __slots__ = ("categories", "partners")
+
+    MAX_PARTNERS = 4096
+
+    def __init__(self, categories: tuple[Category, ...]) -> None:
+        self.categories = categories
+        # partners[at_end][right signature] = the pairs that combine, left-major in cell order
+        self.partners: tuple[dict[Signature, tuple[Pair, ...]], dict[Signature, tuple[Pair, ...]]] = ({}, {})
+
+    def __repr__(self) -> str:
+        return f"Signature({', '.join(map(str, self.categories))})"
+
+
 class MatchCache:
     """Memo of rule matches per (left category, right category, at_end) and of combined meanings.
 
     Owned by one parser and shared by its sentences, which repeat most sub-combinations ("the
-    brown box", "in the brown box"); both memos are bounded.
+    brown box", "in the brown box"); all memos are bounded.
     """
 
     MAX_ENTRIES = 200_000
+    MAX_SIGNATURES = 20_000
 
     def __init__(self, rules: Sequence[Rule], grammar: TypeOracle) -> None:
         self.rules = tuple(rules)
         self.grammar = grammar
         self.memo: dict[tuple[Category, Category, bool], tuple[Match, ...]] = {}
-        self._meanings: dict[tuple[str, Category, Term, Term], Term | None] = {}
+        # meanings[(rule, result)][(left meaning, right meaning)] = the combined meaning (or None)
+        self._meanings: dict[tuple[str, Category], dict[tuple[Term, Term], Term | None]] = {}
+        self._n_meanings = 0
         self._terms: dict[Term, Term] = {}
+        self._signatures: dict[tuple[Category, ...], Signature] = {}
 
     def intern(self, term: Term) -> Term:
         """The canonical instance of ``term``: equal meanings become one object, so memo and cell
         lookups succeed on identity instead of comparing term trees."""
         return self._terms.setdefault(term, term)
 
-    def combine(self, match: Match, left: Term, right: Term) -> Term | None:
-        """``match.meaning(left, right)`` (interned), memoised; arguments should be interned."""
-        key = (match.rule, match.result, left, right)
-        memo = self._meanings
-        found = memo.get(key, _MISSING)
-        if found is not _MISSING:
-            return found  # type: ignore[return-value]
+    def meanings(self, match: Match) -> dict[tuple[Term, Term], Term | None]:
+        """The memo of ``match``'s meanings, shared by every match with its rule and result."""
+        key = (match.rule, match.result)
+        found = self._meanings.get(key)
+        if found is None:
+            found = self._meanings[key] = {}
+        return found
+
+    def compute(
+        self, match: Match, memo: dict[tuple[Term, Term], Term | None], left: Term, right: Term
+    ) -> Term | None:
+        """``match.meaning(left, right)``, interned and stored in ``memo`` (from ``meanings``)."""
         meaning = match.meaning(left, right)
         if meaning is not None:
             meaning = self.intern(meaning)
-        if len(memo) >= self.MAX_ENTRIES:
-            memo.clear()
+        if self._n_meanings >= self.MAX_ENTRIES:
+            for table in self._meanings.values():
+                table.clear()  # in place: signatures' pairs hold these tables
             self._terms.clear()
-        memo[key] = meaning
+            self._n_meanings = 0
+        memo[(left, right)] = meaning
+        self._n_meanings += 1
         return meaning
+
+    def combine(self, match: Match, left: Term, right: Term) -> Term | None:
+        """``match.meaning(left, right)`` (interned), memoised; arguments should be interned."""
+        memo = self.meanings(match)
+        found = memo.get((left, right), _MISSING)
+        if found is not _MISSING:
+            return found  # type: ignore[return-value]
+        return self.compute(match, memo, left, right)
 
     def matches(self, left: Category, right: Category, at_end: bool) -> tuple[Match, ...]:
         """Every rule's match for the pair (memoised)."""
@@ -127,6 +175,31 @@ class MatchCache:
             )
             if len(self.memo) < 100_000:
                 self.memo[key] = found
+        return found
+
+    def signature(self, cell: Cell) -> Signature:
+        """The interned signature of a cell's categories (in cell order)."""
+        categories = tuple(cell)
+        found = self._signatures.get(categories)
+        if found is None:
+            if len(self._signatures) >= self.MAX_SIGNATURES:
+                self._signatures.clear()
+            found = self._signatures[categories] = Signature(categories)
+        return found
+
+    def pairs(self, left: Signature, right: Signature, at_end: bool) -> tuple[Pair, ...]:
+        """The category pairs of two cells that some rule combines, in the chart's order (memoised)."""
+        partners = left.partners[at_end]
+        found = partners.get(right)
+        if found is None:
+            found = tuple(
+                (lcat, rcat, match, self.meanings(match))
+                for lcat in left.categories
+                for rcat in right.categories
+                for match in self.matches(lcat, rcat, at_end)
+            )
+            if len(partners) < Signature.MAX_PARTNERS:
+                partners[right] = found
         return found
 
 
@@ -156,6 +229,8 @@ class Chart:
         self.limits = limits or ChartLimits()
         self.useful = useful  # when set, only these (start, end, category) are built
         self.rows: list[dict[int, Cell]] = [{} for _ in range(n + 1)]  # rows[start][end] = cell
+        # signatures[start][end]: the finished cell's signature (set by fill and share_cell)
+        self.signatures: list[dict[int, Signature]] = [{} for _ in range(n + 1)]
         self.sizes: dict[tuple[int, int], int] = {}  # items per cell
         self.oversized: set[tuple[int, int]] = set()  # cells with more than max_cell_items items
         self.timed_out = False
@@ -186,10 +261,15 @@ class Chart:
         """The items of one category over ``[start, end)``."""
         return list(self.rows[start].get(end, {}).get(category, {}).values())
 
-    def share_cell(self, start: int, cell: Cell, size: int) -> None:
-        """Use a prebuilt, read-only one-word cell at ``[start, start + 1)`` (nothing combines into it)."""
+    def share_cell(self, start: int, cell: Cell, size: int, signature: Signature | None = None) -> None:
+        """Use a prebuilt, read-only one-word cell at ``[start, start + 1)`` (nothing combines into it).
+
+        ``signature``: the cell's ``MatchCache.signature``, if the caller keeps it with the cell.
+        """
         self.rows[start][start + 1] = cell
         self.sizes[(start, start + 1)] = size
+        if signature is not None:
+            self.signatures[start][start + 1] = signature
 
     def add_lexical(self, start: int, end: int, sense: Sense) -> None:
         """Seed the chart with one lexical (or bootstrapped) sense over ``[start, end)``."""
@@ -215,7 +295,8 @@ class Chart:
         """Combine all spans (up to ``max_width`` tokens wide); False if ``deadline`` was hit.
 
         Starts are processed right to left and, for each start, left parts by increasing end, so
-        every part is complete before it is combined; only non-empty cells are visited.
+        every part is complete before it is combined; only non-empty cells are visited, and each
+        pair of cells looks up the category pairs it forms by the cells' signatures.
         ``deadline`` is a ``time.perf_counter()`` time (default: now + the chart's time limit).
         """
         if deadline is None:
@@ -224,10 +305,11 @@ class Chart:
         useful = self.useful
         limit = n if max_width is None else max_width
         max_items = self.limits.max_cell_items
-        memo = self.matcher.memo
-        matches = self.matcher.matches
+        signature = self.matcher.signature
+        pairs = self.matcher.pairs
         combine = self._combine
         rows = self.rows
+        signatures = self.signatures
         oversized = self.oversized
         ends: list[list[int]] = [[] for _ in range(n + 1)]
         for start in range(n - 1, -1, -1):
@@ -235,54 +317,73 @@ class Chart:
                 self.timed_out = True
                 return False
             row = rows[start]
+            row_signatures = signatures[start]
             for mid in range(start + 1, min(n, start + limit)):
                 left = row.get(mid)
                 if not left:
                     continue
                 if oversized and (start, mid) in oversized:
                     left = row[mid] = self._prune(left, max_items, (start, mid))
+                    row_signatures.pop(mid, None)
+                lsig = row_signatures.get(mid)
+                if lsig is None:  # (start, mid) is complete: every split point below mid is done
+                    lsig = row_signatures[mid] = signature(left)
+                lpartners = lsig.partners
+                right_row, right_signatures = rows[mid], signatures[mid]
                 for end in ends[mid]:
                     if end - start > limit:
                         break
-                    right = rows[mid][end]
                     at_end = end == n
-                    for lcat, litems in left.items():
-                        for rcat, ritems in right.items():
-                            found = memo.get((lcat, rcat, at_end))
-                            if found is None:
-                                found = matches(lcat, rcat, at_end)
-                            for match in found:
-                                if useful is None or (start, end, match.result) in useful:
-                                    cell = row.get(end)
-                                    if cell is None:
-                                        cell = row[end] = {}
-                                    combine(cell, match, litems, ritems, start, end)
+                    rsig = right_signatures[end]
+                    found = lpartners[at_end].get(rsig)
+                    if found is None:
+                        found = pairs(lsig, rsig, at_end)
+                    if not found:
+                        continue
+                    right = right_row[end]
+                    for lcat, rcat, match, meanings in found:
+                        if useful is None or (start, end, match.result) in useful:
+                            cell = row.get(end)
+                            if cell is None:
+                                cell = row[end] = {}
+                            combine(cell, match, meanings, left[lcat], right[rcat], start, end)
             if oversized and (start, n) in oversized:
                 row[n] = self._prune(row[n], max_items, (start, n))
-            ends[start] = [e for e, cell in sorted(row.items()) if cell]
+                row_signatures.pop(n, None)
+            finished = []
+            for end, cell in sorted(row.items()):
+                if cell:
+                    finished.append(end)
+                    if end not in row_signatures:
+                        row_signatures[end] = signature(cell)
+            ends[start] = finished
         return True
 
     def _combine(
         self,
         cell: Cell,
         match: Match,
+        meanings: dict[tuple[Term, Term], Term | None],
         litems: dict[Term, Item],
         ritems: dict[Term, Item],
         start: int,
         end: int,
     ) -> None:
         result = match.result
-        combine = self.matcher.combine
         rule = match.rule
         by_meaning = cell.get(result)
         if by_meaning is None:
             by_meaning = cell[result] = {}
         added = 0
         for li in litems.values():
+            lmeaning = li.meaning
             for ri in ritems.values():
-                meaning = combine(match, li.meaning, ri.meaning)
-                if meaning is None:
+                found = meanings.get((lmeaning, ri.meaning), _MISSING)
+                if found is _MISSING:
+                    found = self.matcher.compute(match, meanings, lmeaning, ri.meaning)
+                if found is None:
                     continue
+                meaning: Term = found  # type: ignore[assignment]
                 score = li.score + ri.score
                 item = by_meaning.get(meaning)
                 if item is None:

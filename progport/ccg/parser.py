@@ -12,11 +12,21 @@ from dataclasses import dataclass
 
 from progport.ccg.bootstrap import BootstrapModel
 from progport.ccg.categories import Category, Primitive
-from progport.ccg.chart import Cell, Chart, ChartLimits, Item, MatchCache, Sense, SyntaxChart, Useful
+from progport.ccg.chart import (
+    Cell,
+    Chart,
+    ChartLimits,
+    Item,
+    MatchCache,
+    Sense,
+    Signature,
+    SyntaxChart,
+    Useful,
+)
 from progport.ccg.derivation import novel_leaves
 from progport.ccg.failure import explain_pair, fragment_cover
 from progport.ccg.lexicon import START, LexicalEntry, Lexicon, load_lexicon
-from progport.ccg.programs import term_to_program
+from progport.ccg.programs import ProgramBuilder
 from progport.ccg.results import (
     FailedCombination,
     Fragment,
@@ -29,7 +39,7 @@ from progport.ccg.results import (
 from progport.ccg.rules import DEFAULT_RULES, TypeOracle, build_rules
 from progport.ccg.semantics import Term
 from progport.ccg.semtypes import SemType, SemTypeError
-from progport.ccg.tokens import tokenize
+from progport.ccg.tokens import surface_and_lemmas
 from progport.dsl.program import Call
 from progport.dsl.types import DslType
 from progport.errors import ConfigError
@@ -86,7 +96,9 @@ class Parser:
         self.limits = ChartLimits(self.config.max_cell_items, self.config.time_limit_s)
         self._known_words = self.lexicon.words
         self._programs: dict[Term, Call] = {}  # memo of meaning -> program conversions
-        self._word_cells: dict[str, tuple[Cell, int]] = {}  # read-only one-word lexical cells
+        self._builder = ProgramBuilder(self._programs)
+        # read-only one-word lexical cells: (cell, items, signature)
+        self._word_cells: dict[str, tuple[Cell, int, Signature]] = {}
         self._single: dict[str, tuple[LexicalEntry, ...]] = {}
         self._phrases_by_first: dict[str, tuple[LexicalEntry, ...]] = {}
         for entry in self.lexicon:
@@ -104,15 +116,14 @@ class Parser:
             raise ConfigError(f"nbest must be at least 1, got {nbest}")
         cfg = self.config
         deadline = time.perf_counter() + cfg.time_limit_s
-        tokens = tokenize(text, self.known, self._lemmas)
-        words = tuple(t.lemma for t in tokens)
-        surface = tuple(t.surface for t in tokens)
+        surface, words = surface_and_lemmas(text, self.known, self._lemmas)
         if not words:
             return ParseResult(
                 text, surface, failure=ParseFailure("empty instruction: no words after removing punctuation")
             )
-        entries, covered = self._lexical(words)
+        phrases, covered = self._phrases(words)
         if len(words) > cfg.max_tokens:
+            entries = self._lexical(words)[0]
             chart = self._chart(words, entries, covered, bootstrap=False)
             chart.fill(deadline, max_width=cfg.fragment_width)
             too_long = f"instruction too long: {len(words)} words (at most {cfg.max_tokens})"
@@ -126,7 +137,9 @@ class Parser:
         )
         complete = True
         useful: Useful | None = None
+        entries = phrases  # all that _chart needs without pruning (one-word senses: shared cells)
         if cfg.prune_with_syntax and bootstrap:  # candidates multiply the chart: prune by syntax first
+            entries = self._lexical(words)[0]
             useful, complete = self._useful(words, entries, covered, bootstrap, deadline)
         if complete and (useful is None or useful):
             chart = self._chart(words, entries, covered, bootstrap, useful)
@@ -143,7 +156,7 @@ class Parser:
                     near_tie_threshold=cfg.near_tie,
                 )
         # explain the failure with the lexicon's own senses and an unpruned chart (small extra budget)
-        chart = self._chart(words, entries, covered, bootstrap=False)
+        chart = self._chart(words, self._lexical(words)[0], covered, bootstrap=False)
         chart.fill(max(deadline, time.perf_counter()) + cfg.time_limit_s / 4)
         reason = None if complete else f"parse abandoned after {cfg.time_limit_s:g} s (too many combinations)"
         failure = self._failure(chart, words, surface, covered, reason, tried=bootstrap)
@@ -184,6 +197,19 @@ class Parser:
                     covered[i:end] = [True] * (end - i)
         return found, covered
 
+    def _phrases(self, words: tuple[str, ...]) -> tuple[list[tuple[int, int, LexicalEntry]], list[bool]]:
+        """(start, end, entry) of every multi-word sense in ``words``, and which words senses cover."""
+        found: list[tuple[int, int, LexicalEntry]] = []
+        covered = [w in self._single for w in words]
+        by_first = self._phrases_by_first
+        for i, word in enumerate(words):
+            for entry in by_first.get(word, ()):
+                end = i + len(entry.phrase)
+                if words[i:end] == entry.phrase:
+                    found.append((i, end, entry))
+                    covered[i:end] = [True] * (end - i)
+        return found, covered
+
     def _chart(
         self,
         words: tuple[str, ...],
@@ -213,8 +239,9 @@ class Parser:
                         chart.add_lexical(i, i + 1, self.model.instantiate(word, template))
         return chart
 
-    def _word_cell(self, word: str) -> tuple[Cell, int] | None:
-        """The one-word lexical cell of ``word`` (built once; None when no single-word sense)."""
+    def _word_cell(self, word: str) -> tuple[Cell, int, Signature] | None:
+        """The one-word lexical cell of ``word``, its size and signature (built once; None when no
+        single-word sense)."""
         found = self._word_cells.get(word)
         if found is None:
             senses = self._single.get(word)
@@ -223,7 +250,8 @@ class Parser:
             scratch = Chart(1, self.matcher, self.limits)
             for entry in senses:
                 scratch.add_lexical(0, 1, entry)
-            found = (scratch.rows[0][1], scratch.sizes[(0, 1)])
+            cell = scratch.rows[0][1]
+            found = (cell, scratch.sizes[(0, 1)], self.matcher.signature(cell))
             if len(self._word_cells) < 100_000:
                 self._word_cells[word] = found
         return found
@@ -256,7 +284,7 @@ class Parser:
         readings: list[Reading] = []
         for item in self._roots(chart):
             try:  # arity, argument types and root type Plan (a lexicon bug would surface here)
-                program = term_to_program(item.meaning, self._programs, expected=DslType.PLAN)
+                program = self._builder.convert(item.meaning, expected=DslType.PLAN)
             except SemTypeError:
                 continue
             novel = tuple(

@@ -13,48 +13,84 @@ from progport.dsl.program import Call, Constant
 from progport.dsl.signatures import SIGNATURES
 from progport.dsl.types import DslType
 
+MAX_MEMO = 100_000
+Slots = tuple[tuple[DslType, bool], ...]  # each argument's type and whether it is a constant
+
+
+class ProgramBuilder:
+    """Converts meanings to programs, memoising sub-programs, constant leaves and argument slots.
+
+    A parser keeps one for all its sentences, which share most sub-programs ("the brown box").
+    """
+
+    def __init__(self, memo: dict[Term, Call] | None = None) -> None:
+        self.memo: dict[Term, Call] = memo if memo is not None else {}
+        self._constants: dict[tuple[DslType, str], Constant] = {}
+        self._slots: dict[tuple[str, int], Slots | None] = {}
+
+    def convert(self, term: Term, expected: DslType | None = None) -> Call:
+        """The DSL program ``term`` denotes (``SemTypeError`` otherwise); ``expected``: the root's type."""
+        program, found = self._convert(term)
+        if expected is not None and found is not expected:
+            raise SemTypeError(f"meaning {term} has type {found}, expected {expected}")
+        return program
+
+    def _slots_of(self, op: str, n_args: int) -> Slots | None:
+        key = (op, n_args)
+        if key in self._slots:
+            return self._slots[key]
+        wanted = SIGNATURES[op].param_types(n_args)
+        slots = None if wanted is None else tuple((want, want.is_constant) for want in wanted)
+        self._slots[key] = slots
+        return slots
+
+    def _constant(self, want: DslType, name: str) -> Constant:
+        found = self._constants.get((want, name))
+        if found is None:
+            found = Constant(want, name)
+            if len(self._constants) < MAX_MEMO:
+                self._constants[(want, name)] = found
+        return found
+
+    def _convert(self, term: Term) -> tuple[Call, DslType]:
+        if not isinstance(term, Op):
+            raise SemTypeError(f"meaning {term} is not an operation call, so not a program")
+        sig = SIGNATURES[term.op]
+        memo = self.memo
+        found = memo.get(term)
+        if found is not None:
+            return found, sig.result
+        slots = self._slots_of(term.op, len(term.args))
+        if slots is None:
+            raise SemTypeError(
+                f"{term.op} takes {sig.arity_text()} but got {len(term.args)} argument(s) in {term}"
+            )
+        args: list[Call | Constant] = []
+        for arg, (want, is_constant) in zip(term.args, slots, strict=True):
+            if is_constant:
+                if not isinstance(arg, Const):
+                    raise SemTypeError(f"argument of {term.op} must be a {want} constant, got {arg}")
+                args.append(self._constant(want, arg.name))
+            else:
+                sub, got = self._convert(arg)
+                if got is not want:
+                    raise SemTypeError(f"argument of {term.op} must be {want}, got {got} ({arg})")
+                args.append(sub)
+        program = Call(term.op, tuple(args))
+        if len(memo) < MAX_MEMO:
+            memo[term] = program
+        return program, sig.result
+
 
 def term_to_program(
     term: Term, memo: dict[Term, Call] | None = None, expected: DslType | None = None
 ) -> Call:
     """The DSL program a closed first-order meaning denotes (``SemTypeError`` otherwise).
 
-    ``expected`` is required of the root's type; ``memo`` (term -> program) lets a parser reuse
-    sub-programs across sentences.
+    ``expected`` is required of the root's type; ``memo`` (term -> program) lets a caller reuse
+    sub-programs across calls (a ``ProgramBuilder`` also reuses constants and signature look-ups).
     """
-    program, found = _convert(term, memo if memo is not None else {})
-    if expected is not None and found is not expected:
-        raise SemTypeError(f"meaning {term} has type {found}, expected {expected}")
-    return program
-
-
-def _convert(term: Term, memo: dict[Term, Call]) -> tuple[Call, DslType]:
-    if not isinstance(term, Op):
-        raise SemTypeError(f"meaning {term} is not an operation call, so not a program")
-    sig = SIGNATURES[term.op]
-    found = memo.get(term)
-    if found is not None:
-        return found, sig.result
-    wanted = sig.param_types(len(term.args))
-    if wanted is None:
-        raise SemTypeError(
-            f"{term.op} takes {sig.arity_text()} but got {len(term.args)} argument(s) in {term}"
-        )
-    args: list[Call | Constant] = []
-    for arg, want in zip(term.args, wanted, strict=True):
-        if want.is_constant:
-            if not isinstance(arg, Const):
-                raise SemTypeError(f"argument of {term.op} must be a {want} constant, got {arg}")
-            args.append(Constant(want, arg.name))
-        else:
-            sub, got = _convert(arg, memo)
-            if got is not want:
-                raise SemTypeError(f"argument of {term.op} must be {want}, got {got} ({arg})")
-            args.append(sub)
-    program = Call(term.op, tuple(args))
-    if len(memo) < 100_000:
-        memo[term] = program
-    return program, sig.result
+    return ProgramBuilder(memo).convert(term, expected)
 
 
 def program_to_term(program: Call | Constant) -> Term:

@@ -14,6 +14,8 @@ from collections.abc import Iterator
 
 from progport.dsl.signatures import SIGNATURES
 
+_set = object.__setattr__  # terms block attribute assignment; constructors write through this
+
 
 class Term:
     """Base of all terms; immutable, hash cached, equality up to alpha-equivalence."""
@@ -46,11 +48,11 @@ class Var(Term):
     name: str
 
     def __init__(self, index: int, name: str = "x") -> None:
-        object.__setattr__(self, "index", index)
-        object.__setattr__(self, "name", name)
-        object.__setattr__(self, "_hash", hash(("var", index)))
-        object.__setattr__(self, "_free", index + 1)
-        object.__setattr__(self, "_normal", True)
+        _set(self, "index", index)
+        _set(self, "name", name)
+        _set(self, "_hash", hash(("var", index)))
+        _set(self, "_free", index + 1)
+        _set(self, "_normal", True)
 
     __hash__ = Term.__hash__
 
@@ -67,11 +69,12 @@ class Lam(Term):
     name: str
 
     def __init__(self, body: Term, name: str = "x") -> None:
-        object.__setattr__(self, "body", body)
-        object.__setattr__(self, "name", name)
-        object.__setattr__(self, "_hash", hash(("lam", body._hash)))
-        object.__setattr__(self, "_free", max(body._free - 1, 0))
-        object.__setattr__(self, "_normal", body._normal)
+        _set(self, "body", body)
+        _set(self, "name", name)
+        _set(self, "_hash", hash(("lam", body._hash)))
+        free = body._free
+        _set(self, "_free", free - 1 if free > 0 else 0)
+        _set(self, "_normal", body._normal)
 
     __hash__ = Term.__hash__
 
@@ -90,11 +93,12 @@ class App(Term):
     arg: Term
 
     def __init__(self, fn: Term, arg: Term) -> None:
-        object.__setattr__(self, "fn", fn)
-        object.__setattr__(self, "arg", arg)
-        object.__setattr__(self, "_hash", hash(("app", fn._hash, arg._hash)))
-        object.__setattr__(self, "_free", max(fn._free, arg._free))
-        object.__setattr__(self, "_normal", fn._normal and arg._normal and not isinstance(fn, Lam))
+        _set(self, "fn", fn)
+        _set(self, "arg", arg)
+        _set(self, "_hash", hash(("app", fn._hash, arg._hash)))
+        free, arg_free = fn._free, arg._free
+        _set(self, "_free", free if free >= arg_free else arg_free)
+        _set(self, "_normal", fn._normal and arg._normal and not isinstance(fn, Lam))
 
     __hash__ = Term.__hash__
 
@@ -115,10 +119,10 @@ class Const(Term):
     name: str
 
     def __init__(self, name: str) -> None:
-        object.__setattr__(self, "name", name)
-        object.__setattr__(self, "_hash", hash(("const", name)))
-        object.__setattr__(self, "_free", 0)
-        object.__setattr__(self, "_normal", True)
+        _set(self, "name", name)
+        _set(self, "_hash", hash(("const", name)))
+        _set(self, "_free", 0)
+        _set(self, "_normal", True)
 
     __hash__ = Term.__hash__
 
@@ -135,11 +139,20 @@ class Op(Term):
     args: tuple[Term, ...]
 
     def __init__(self, op: str, args: tuple[Term, ...] = ()) -> None:
-        object.__setattr__(self, "op", op)
-        object.__setattr__(self, "args", tuple(args))
-        object.__setattr__(self, "_hash", hash(("op", op, *(a._hash for a in self.args))))
-        object.__setattr__(self, "_free", max((a._free for a in self.args), default=0))
-        object.__setattr__(self, "_normal", all(a._normal for a in self.args))
+        args = tuple(args)
+        key: list[object] = ["op", op]  # hash of ("op", op, *argument hashes)
+        free, normal = 0, True
+        for a in args:  # one pass instead of three generators (terms are built in the parser's hot loop)
+            key.append(a._hash)
+            if a._free > free:
+                free = a._free
+            if not a._normal:
+                normal = False
+        _set(self, "op", op)
+        _set(self, "args", args)
+        _set(self, "_hash", hash(tuple(key)))
+        _set(self, "_free", free)
+        _set(self, "_normal", normal)
 
     __hash__ = Term.__hash__
 
@@ -158,9 +171,9 @@ class WordSlot(Term):
     __slots__ = ()
 
     def __init__(self) -> None:
-        object.__setattr__(self, "_hash", hash("$WORD"))
-        object.__setattr__(self, "_free", 0)
-        object.__setattr__(self, "_normal", True)
+        _set(self, "_hash", hash("$WORD"))
+        _set(self, "_free", 0)
+        _set(self, "_normal", True)
 
     __hash__ = Term.__hash__
 
@@ -189,8 +202,12 @@ def shift(term: Term, by: int, cutoff: int = 0) -> Term:
         fn, arg = shift(term.fn, by, cutoff), shift(term.arg, by, cutoff)
         return term if fn is term.fn and arg is term.arg else App(fn, arg)
     if isinstance(term, Op):
-        args = tuple(shift(a, by, cutoff) for a in term.args)
-        return term if all(a is b for a, b in zip(args, term.args, strict=True)) else Op(term.op, args)
+        args, changed = [], False
+        for a in term.args:
+            b = shift(a, by, cutoff)
+            changed = changed or b is not a
+            args.append(b)
+        return Op(term.op, tuple(args)) if changed else term
     return term
 
 
@@ -198,6 +215,8 @@ def substitute(term: Term, index: int, value: Term) -> Term:
     """Replace variable ``index`` by ``value`` (shifted under binders, so nothing is captured)."""
     if term._free <= index:
         return term
+    if value._free == 0:  # closed: shifting it under binders changes nothing
+        return _substitute_closed(term, index, value)
     if isinstance(term, Var):
         return value if term.index == index else term
     if isinstance(term, Lam):
@@ -207,13 +226,48 @@ def substitute(term: Term, index: int, value: Term) -> Term:
         fn, arg = substitute(term.fn, index, value), substitute(term.arg, index, value)
         return term if fn is term.fn and arg is term.arg else App(fn, arg)
     if isinstance(term, Op):
-        args = tuple(substitute(a, index, value) for a in term.args)
-        return term if all(a is b for a, b in zip(args, term.args, strict=True)) else Op(term.op, args)
+        args, changed = [], False
+        for a in term.args:
+            b = substitute(a, index, value)
+            changed = changed or b is not a
+            args.append(b)
+        return Op(term.op, tuple(args)) if changed else term
+    return term
+
+
+def _substitute_closed(term: Term, index: int, value: Term) -> Term:
+    """``substitute`` for a closed ``value`` (the parser's case): no shifting, closed parts skipped."""
+    if isinstance(term, Op):
+        args, changed = [], False
+        for a in term.args:
+            if a._free > index:
+                b = _substitute_closed(a, index, value)
+                if b is not a:
+                    changed = True
+                    a = b
+            args.append(a)
+        return Op(term.op, tuple(args)) if changed else term
+    if isinstance(term, Var):
+        return value if term.index == index else term
+    if isinstance(term, App):
+        fn, arg = term.fn, term.arg
+        new_fn = _substitute_closed(fn, index, value) if fn._free > index else fn
+        new_arg = _substitute_closed(arg, index, value) if arg._free > index else arg
+        return term if new_fn is fn and new_arg is arg else App(new_fn, new_arg)
+    if isinstance(term, Lam):
+        body = term.body
+        if body._free <= index + 1:
+            return term
+        new_body = _substitute_closed(body, index + 1, value)
+        return term if new_body is body else Lam(new_body, term.name)
     return term
 
 
 def _contract(lam: Lam, arg: Term) -> Term:
     """One beta step: ``(lambda. body) arg``."""
+    if arg._free == 0 and lam._free == 0:  # closed into closed: no free variable to shift back
+        body = lam.body
+        return _substitute_closed(body, 0, arg) if body._free > 0 else body
     return shift(substitute(lam.body, 0, shift(arg, 1)), -1)
 
 
@@ -231,8 +285,15 @@ def normalize(term: Term) -> Term:
         body = normalize(term.body)
         return term if body is term.body else Lam(body, term.name)
     if isinstance(term, Op):
-        args = tuple(normalize(a) for a in term.args)
-        return term if all(a is b for a, b in zip(args, term.args, strict=True)) else Op(term.op, args)
+        args, changed = [], False
+        for a in term.args:
+            if not a._normal:
+                b = normalize(a)
+                if b is not a:
+                    changed = True
+                    a = b
+            args.append(a)
+        return Op(term.op, tuple(args)) if changed else term
     return term
 
 

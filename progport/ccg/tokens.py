@@ -92,6 +92,22 @@ def lemmatize(word: str, known: Callable[[str], bool]) -> str:
     return word[:-1]
 
 
+def surface_and_lemmas(
+    text: str, known: Callable[[str], bool], memo: dict[str, str]
+) -> tuple[tuple[str, ...], tuple[str, ...]]:
+    """The surface words and lemmas of ``tokenize(text, known, memo)``, without building ``Token``s."""
+    surface = tuple(words(text))
+    lemmas = []
+    for word in surface:
+        lemma = memo.get(word)
+        if lemma is None:
+            lemma = lemmatize(word, known)
+            if len(memo) < 100_000:
+                memo[word] = lemma
+        lemmas.append(lemma)
+    return surface, tuple(lemmas)
+
+
 def tokenize(text: str, known: Callable[[str], bool], memo: dict[str, str] | None = None) -> list[Token]:
     """Tokens of ``text`` with lemmas (``known``: does the lexicon have a word; ``memo``: lemma cache)."""
     if memo is None:

@@ -52,7 +52,7 @@ def register(app: typer.Typer) -> None:
         from progport.dsl.executor import ProgramExecutor
         from progport.rollout.episode import InstructionCache, run_episode
         from progport.tasks.env import TabletopEnv
-        from progport.tasks.seeds import episode_seeds
+        from progport.tasks.seeds import split_seed
 
         options: dict[str, Any] = {"device": device}
         executor = ProgramExecutor(
@@ -61,7 +61,7 @@ def register(app: typer.Typer) -> None:
         )
         parses = InstructionCache(Parser(load_lexicon(lexicon)))
         env = TabletopEnv(task, split=split, renderer=renderer)
-        seeds = episode_seeds(split, episodes, start=seed)
+        seeds = [split_seed(split, i) if seed is None else seed + 2 * i for i in range(episodes)]
         if viz is not None:
             viz.mkdir(parents=True, exist_ok=True)
         results = []

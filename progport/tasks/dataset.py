@@ -19,7 +19,9 @@ import hashlib
 import io
 import json
 import os
+import struct
 import zipfile
+import zlib
 from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -226,7 +228,7 @@ def load_episode(path: str | os.PathLike[str]) -> Episode:
         raise
     except FileNotFoundError:
         raise DataError(f"{where}: episode file does not exist") from None
-    except (OSError, ValueError, EOFError, zipfile.BadZipFile, KeyError, UnicodeDecodeError) as err:
+    except (OSError, ValueError, EOFError, zipfile.BadZipFile, KeyError, UnicodeDecodeError, zlib.error, struct.error) as err:
         raise DataError(f"{where}: truncated or corrupt episode file ({type(err).__name__}: {err})") from None
     version = meta.get("format_version")
     if version != FORMAT_VERSION:

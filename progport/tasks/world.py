@@ -58,8 +58,17 @@ def _silenced_stdout() -> Iterator[None]:
             os.dup2(null.fileno(), 1)
             yield
     finally:
+        _flush_c_stdio()  # C stdio buffers a pipe: drop what PyBullet printed before fd 1 comes back
         os.dup2(saved, 1)
         os.close(saved)
+
+
+def _flush_c_stdio() -> None:
+    """``fflush(NULL)`` in the C library, so buffered C-level prints go where fd 1 points now."""
+    import ctypes
+
+    with contextlib.suppress(OSError, AttributeError):
+        ctypes.CDLL(None).fflush(None)
 
 
 class World:

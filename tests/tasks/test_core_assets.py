@@ -18,8 +18,16 @@ from progport.tasks.robot import robot_urdf
 from progport.tasks.world import World
 
 ASSETS: dict[str, tuple[Callable[[AssetCache], Path], tuple[float, float, float] | None, bool]] = {
-    "container-small": (lambda c: container_urdf(c, (0.05, 0.07, 0.05)), container_size((0.05, 0.07, 0.05)), True),
-    "container-large": (lambda c: container_urdf(c, (0.3, 0.25, 0.05)), container_size((0.3, 0.25, 0.05)), True),
+    "container-small": (
+        lambda c: container_urdf(c, (0.05, 0.07, 0.05)),
+        container_size((0.05, 0.07, 0.05)),
+        True,
+    ),
+    "container-large": (
+        lambda c: container_urdf(c, (0.3, 0.25, 0.05)),
+        container_size((0.3, 0.25, 0.05)),
+        True,
+    ),
     "box": (lambda c: box_urdf(c, (0.11, 0.06, 0.05)), (0.11, 0.06, 0.05), False),
     "block": (lambda c: block_urdf(c, BLOCK), BLOCK.size, False),
     "small-block": (lambda c: block_urdf(c, SMALL_BLOCK), SMALL_BLOCK.size, False),
@@ -54,7 +62,9 @@ def test_asset_loads_and_rests(name: str, world: World, sim_cache: str) -> None:
     if not fixed:
         world.step(240)
         pos, _ = c.getBasePositionAndOrientation(body)
-        assert pos[2] == pytest.approx(size[2] / 2 if size else 0.0, abs=2e-3), f"{name} does not rest on the table"
+        assert pos[2] == pytest.approx(size[2] / 2 if size else 0.0, abs=2e-3), (
+            f"{name} does not rest on the table"
+        )
 
 
 def test_asset_cache_reuses_files(sim_cache: str) -> None:

@@ -31,7 +31,9 @@ def test_yaw_round_trip(yaw: float) -> None:
 
 
 @given(coord, coord, coord, angle, coord, coord, angle)
-def test_invert_undoes_multiply(x: float, y: float, z: float, yaw: float, px: float, py: float, pyaw: float) -> None:
+def test_invert_undoes_multiply(
+    x: float, y: float, z: float, yaw: float, px: float, py: float, pyaw: float
+) -> None:
     a = make_pose(x, y, z, yaw)
     b = make_pose(px, py, 0.0, pyaw)
     back = multiply(invert(a), multiply(a, b))
@@ -65,7 +67,7 @@ def test_region_contains_respects_yaw() -> None:
     across = apply(make_pose(0.5, 0.0, 0.0, math.pi / 4), [[0.0, 0.05, 0.0]])
     assert region.contains(along).all()
     assert not region.contains(across).any()
-    assert not region.contains(along + [0, 0, 0.5], z_max=0.28).any()
+    assert not region.contains(np.add(along, [0.0, 0.0, 0.5]), z_max=0.28).any()
     corners = region.corners()
     assert corners.shape == (4, 2)
     assert np.allclose(corners.mean(axis=0), (0.5, 0.0))

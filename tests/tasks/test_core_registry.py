@@ -47,7 +47,7 @@ def test_every_task_is_well_formed(name: str) -> None:
 
 def test_register_task_validates() -> None:
     class NoId(Task):
-        def build(self, scene: object) -> None:  # type: ignore[override]
+        def build(self, scene: object) -> None:
             pass
 
     with pytest.raises(ConfigError, match="has no id"):

@@ -20,7 +20,9 @@ def world() -> Iterator[World]:
     w.close()
 
 
-def _box(world: World, centre: tuple[float, float], half: tuple[float, float, float], rgba: list[float]) -> int:
+def _box(
+    world: World, centre: tuple[float, float], half: tuple[float, float, float], rgba: list[float]
+) -> int:
     c = world.client
     col = c.createCollisionShape(c.GEOM_BOX, halfExtents=list(half))
     vis = c.createVisualShape(c.GEOM_BOX, halfExtents=list(half), rgbaColor=rgba)

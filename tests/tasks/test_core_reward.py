@@ -36,7 +36,14 @@ def scene(sim_cache: str) -> Iterator[Scene]:
 def _blocks(scene: Scene, n: int) -> list[int]:
     urdf = block_urdf(scene.assets, BLOCK)
     return [
-        scene.add(urdf, make_pose(0.3 + 0.06 * i, -0.3, 0.02), name="b", category="block", concepts={"block"}, size=BLOCK.size)
+        scene.add(
+            urdf,
+            make_pose(0.3 + 0.06 * i, -0.3, 0.02),
+            name="b",
+            category="block",
+            concepts={"block"},
+            size=BLOCK.size,
+        )
         for i in range(n)
     ]
 
@@ -94,7 +101,7 @@ def test_tracker_freezes_finished_goals(scene: Scene) -> None:
 def test_tracker_rejects_bad_shares(scene: Scene) -> None:
     (a,) = _blocks(scene, 1)
     scene.add_goal(Goal(objects=(a,), targets=(make_pose(0.5, 0, 0),), share=0.4))
-    with pytest.raises(ConfigError, match="shares sum to 0.4"):
+    with pytest.raises(ConfigError, match=r"shares sum to 0\.4"):
         GoalTracker(_Dummy(), scene)
 
 

@@ -49,8 +49,12 @@ def test_home_pose_is_invisible(robot: tuple[World, Robot]) -> None:
 def test_suction_attaches_only_movable_bodies(robot: tuple[World, Robot], sim_cache: str) -> None:
     world, arm = robot
     c = world.client
-    fixed = c.createMultiBody(0, c.createCollisionShape(c.GEOM_BOX, halfExtents=[0.02] * 3), basePosition=[0.5, 0, 0.02])
-    movable = c.createMultiBody(0.1, c.createCollisionShape(c.GEOM_BOX, halfExtents=[0.02] * 3), basePosition=[0.6, 0, 0.02])
+    fixed = c.createMultiBody(
+        0, c.createCollisionShape(c.GEOM_BOX, halfExtents=[0.02] * 3), basePosition=[0.5, 0, 0.02]
+    )
+    movable = c.createMultiBody(
+        0.1, c.createCollisionShape(c.GEOM_BOX, halfExtents=[0.02] * 3), basePosition=[0.6, 0, 0.02]
+    )
     assert not arm.attach(fixed)
     assert arm.attach(movable) and arm.held == movable
     arm.release()

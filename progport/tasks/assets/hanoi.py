@@ -9,6 +9,7 @@ it is drawn as a smooth annulus mesh. Ring origins are the centres of their bott
 
 from __future__ import annotations
 
+import itertools
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -111,7 +112,9 @@ def ring_urdf(cache: AssetCache, spec: RingSpec) -> Path:
         visual = Shape("mesh", (1.0, 1.0, 1.0), mesh="ring.obj", extent=extent, collision=False)
         write_obj(folder / "ring_collision.obj", [extrude(p, spec.height) for p in ring_sectors(spec)])
         collision = Shape("mesh", (1.0, 1.0, 1.0), mesh="ring_collision.obj", extent=extent, visual=False)
-        link = Link(shapes=(visual, collision), mass=spec.mass, contact=Contact(lateral_friction=spec.friction))
+        link = Link(
+            shapes=(visual, collision), mass=spec.mass, contact=Contact(lateral_friction=spec.friction)
+        )
         return write_link_urdf(folder, "hanoi_ring", link)
 
     return cache.get("hanoi-ring", params, build)
@@ -129,7 +132,7 @@ def ring_sectors(spec: RingSpec) -> list[Polygon]:
                 (spec.inner * math.cos(b), spec.inner * math.sin(b)),
             ]
         )
-        for a, b in zip(angles[:-1], angles[1:], strict=True)
+        for a, b in itertools.pairwise(angles)
     ]
 
 

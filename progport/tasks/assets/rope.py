@@ -8,6 +8,7 @@ faces the front of the table (world +x) and "front left tip" etc. agree with wor
 
 from __future__ import annotations
 
+import itertools
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -130,7 +131,7 @@ def bead_targets(start: np.ndarray, end: np.ndarray, n_beads: int) -> np.ndarray
 def tie_beads(client: Any, beads: Sequence[int], spec: RopeSpec) -> list[int]:
     """Tie consecutive beads with ball joints at their current midpoints; returns the constraint ids."""
     constraints = []
-    for a, b in zip(beads[:-1], beads[1:], strict=True):
+    for a, b in itertools.pairwise(beads):
         pa, qa = client.getBasePositionAndOrientation(a)
         pb_, qb = client.getBasePositionAndOrientation(b)
         mid = 0.5 * (np.asarray(pa) + np.asarray(pb_))
@@ -143,13 +144,21 @@ def tie_beads(client: Any, beads: Sequence[int], spec: RopeSpec) -> list[int]:
     return constraints
 
 
-def rope_curve(rng: np.random.Generator, spec: RopeSpec, max_turn: float = 0.35) -> np.ndarray:
+def rope_curve(rng: np.random.Generator, spec: RopeSpec, max_turn: float = 0.8) -> np.ndarray:
     """A random smooth planar rope shape: (n, 2) points ``spacing`` apart, centred on the origin.
 
-    Headings follow a smoothed random walk of at most ``max_turn`` radians per bead.
+    Headings follow a smoothed random walk of at most ``max_turn`` radians per bead; shapes where
+    two beads that are not neighbours come closer than 1.5 bead sizes are drawn again.
     """
-    turns = np.convolve(rng.uniform(-max_turn, max_turn, size=spec.n_beads - 1), np.ones(3) / 3, mode="same")
-    heading = rng.uniform(-math.pi, math.pi) + np.cumsum(turns)
-    steps = spec.spacing * np.stack([np.cos(heading), np.sin(heading)], axis=1)
-    points = np.vstack([np.zeros(2), np.cumsum(steps, axis=0)])
-    return np.asarray(points - points.mean(axis=0))
+    apart = ~np.eye(spec.n_beads, k=0, dtype=bool) & ~np.eye(spec.n_beads, k=1, dtype=bool)
+    apart &= apart.T
+    while True:
+        turns = np.convolve(
+            rng.uniform(-max_turn, max_turn, size=spec.n_beads - 1), np.ones(3) / 3, mode="same"
+        )
+        heading = rng.uniform(-math.pi, math.pi) + np.cumsum(turns)
+        steps = spec.spacing * np.stack([np.cos(heading), np.sin(heading)], axis=1)
+        points = np.vstack([np.zeros(2), np.cumsum(steps, axis=0)])
+        gaps = np.linalg.norm(points[:, None] - points[None], axis=-1)
+        if gaps[apart].min() >= 1.5 * spec.bead_size:
+            return np.asarray(points - points.mean(axis=0))

@@ -3,13 +3,13 @@
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 
 import numpy as np
 
 from progport.tasks import workspace as ws
 from progport.tasks.assets.rope import (
     ROPE_RGBA,
+    SQUARE_POINTS,
     SQUARE_RGBA,
     RopeSpec,
     SquareSpec,
@@ -23,17 +23,28 @@ from progport.tasks.assets.rope import (
 from progport.tasks.base import Goal, Task, register_task
 from progport.tasks.geometry import disc_polygon, make_pose
 from progport.tasks.instructions import ROPE_DIRECTIONS, TEMPLATES
-from progport.tasks.primitives import Primitive, PrimitiveResult, _Motion, height_at
+from progport.tasks.library._careful_pick_place import CarefulMotion, CarefulPickPlace
+from progport.tasks.primitives import Primitive
 from progport.tasks.records import Action, Observation, SE2Pose
-from progport.tasks.robot import Robot
 from progport.tasks.scene import Scene
-from progport.tasks.world import World
 
 ROPE = RopeSpec()
 SQUARE = SquareSpec()
 MAX_YAW = math.radians(30)  # the open side keeps facing front, so spatial words stay true
 POS_EPS = 0.02
 PART_RADIUS = 0.015
+END_EPS = 0.008  # the oracle re-lays an end bead farther than this from its target
+# Beads are carried 6 mm up, slowly, braking at the end: a fast or high swing whips the rope.
+BEAD_MOTION = CarefulMotion(
+    approach_speed=0.0015,
+    unstick=0.006,
+    lift=0.006,
+    carry_speed=0.002,
+    brake=0.03,
+    brake_speed=0.0005,
+    lower="grip",
+    lower_speed=0.0015,
+)
 
 
 def endpoints(direction: str) -> tuple[str, str]:
@@ -74,10 +85,9 @@ class AlignRope(Task):
             fixed=True,
             rgba=SQUARE_RGBA,
         )
-        parts = {}
-        for name in ("front left tip", "front right tip", "back left corner", "back right corner"):
+        for name in SQUARE_POINTS:
             x, y = square_point(SQUARE, square_pose, name)
-            parts[name] = scene.add_virtual(
+            scene.add_virtual(
                 disc_polygon(float(x), float(y), PART_RADIUS, sides=12),
                 name=name,
                 category=name.split()[-1],
@@ -87,7 +97,9 @@ class AlignRope(Task):
             )
         beads = self._rope(scene)
         start, end = endpoints(direction)
-        targets = bead_targets(square_point(SQUARE, square_pose, start), square_point(SQUARE, square_pose, end), ROPE.n_beads)
+        targets = bead_targets(
+            square_point(SQUARE, square_pose, start), square_point(SQUARE, square_pose, end), ROPE.n_beads
+        )
         n = ROPE.n_beads
         scene.add_goal(
             Goal(
@@ -99,7 +111,6 @@ class AlignRope(Task):
             )
         )
         scene.extras["targets"] = targets
-        scene.extras["parts"] = (parts[start], parts[end])
         scene.instruction = TEMPLATES[self.id].format(direction=direction)
 
     @staticmethod
@@ -121,7 +132,8 @@ class AlignRope(Task):
             rgba=ROPE_RGBA,
         )
         beads = [first] + [
-            scene.load(urdf, make_pose(float(x), float(y), z), rgba=ROPE_RGBA, part_of=first) for x, y in points[1:]
+            scene.load(urdf, make_pose(float(x), float(y), z), rgba=ROPE_RGBA, part_of=first)
+            for x, y in points[1:]
         ]
         tie_beads(scene.client, beads, ROPE)
         return beads
@@ -131,8 +143,29 @@ class AlignRope(Task):
         errors = bead_errors(scene)
         return float(max((errors[0] <= POS_EPS).mean(), (errors[1] <= POS_EPS).mean()))
 
+    def make_primitive(self) -> Primitive:
+        """Beads are moved with the slow, low ``BEAD_MOTION``."""
+        return CarefulPickPlace(BEAD_MOTION)
+
     def oracle(self, scene: Scene, obs: Observation) -> Action | None:
-        raise NotImplementedError
+        """Lay the ends on their targets first, then the bead farthest from its target.
+
+        The rope direction (which end goes where) is chosen once per episode, by the smaller total
+        distance; with both ends in place the taut rope is straight, so 2-5 moves usually suffice.
+        """
+        if "forward" not in scene.extras:
+            errors = bead_errors(scene)
+            scene.extras["forward"] = bool(errors[0].sum() <= errors[1].sum())
+        targets = np.asarray(scene.extras["targets"])
+        if not scene.extras["forward"]:
+            targets = targets[::-1]
+        pos = bead_positions(scene)
+        err = np.linalg.norm(pos - targets, axis=1)
+        end = 0 if err[0] >= err[-1] else len(err) - 1
+        i = end if err[end] > END_EPS else int(np.argmax(err))
+        pick = pixel_pose(float(pos[i, 0]), float(pos[i, 1]))
+        dx, dy = pos[i, 0] - pick.x, pos[i, 1] - pick.y
+        return Action(pick, SE2Pose(float(targets[i, 0] - dx), float(targets[i, 1] - dy), 0.0))
 
 
 def bead_positions(scene: Scene) -> np.ndarray:
@@ -152,79 +185,3 @@ def pixel_pose(x: float, y: float) -> SE2Pose:
     u, v = ws.xy_to_pix(x, y)
     px, py = ws.pix_to_xy(u, v)
     return SE2Pose(float(px), float(py), 0.0)
-
-
-def nearest_touching(robot: Robot, x: float, y: float) -> int | None:
-    """The body touching the suction cup whose contact lies nearest to (x, y): the cup covers two beads."""
-    best: tuple[float, int] | None = None
-    for pt in robot.client.getContactPoints(bodyA=robot.body, linkIndexA=robot.tool_link):
-        if pt[2] == robot.body:
-            continue
-        d = math.hypot(pt[5][0] - x, pt[5][1] - y)
-        if best is None or d < best[0]:
-            best = (d, int(pt[2]))
-    return None if best is None else best[1]
-
-
-@dataclass(frozen=True)
-class RopeMotion:
-    """Low, slow carrying for beads (metres, metres per step): a fast swing would whip the rope."""
-
-    lift: float = 0.015
-    carry_speed: float = 0.002
-    brake: float = 0.03  # the last part of the carry is slow, so dragged beads do not slide on
-    brake_speed: float = 0.0005
-    slow: float = 0.0015
-    approach: float = 0.03
-    overshoot: float = 0.02
-    transit: float = 0.15
-    release_gap: float = 0.002  # let go this far above the grip height: pressing beads in would fling them
-    release_steps: int = 20
-
-
-class RopePickPlace(Primitive):
-    """Suction pick-and-place that carries the bead just above the table in a straight line.
-
-    Above pose0 -> descend until the cup touches -> attach -> lift ``lift`` -> straight line to
-    above pose1 at ``carry_speed`` -> lower to the pick height -> release -> home.
-    """
-
-    name = "pick_place"
-    tool = "suction"
-
-    def __init__(self, motion: RopeMotion | None = None) -> None:
-        super().__init__()
-        self.motion = motion or RopeMotion()
-
-    def execute(self, robot: Robot, world: World, action: Action, height: np.ndarray, bodies: np.ndarray) -> PrimitiveResult:
-        cfg, m = self.motion, _Motion(robot, world)
-        x0, y0, yaw = action.pose0.as_tuple()
-        x1, y1, _ = action.pose1.as_tuple()
-        z0 = float(height_at(height, x0, y0))
-        if not m.joints_to((x0, y0, cfg.transit), yaw):
-            m.home()
-            return PrimitiveResult(False, m.steps, "pick pose unreachable")
-        m.line(m.tip(), (x0, y0, z0 + cfg.approach), yaw, self.config.fast)
-        touched, _ = m.line(m.tip(), (x0, y0, z0 - cfg.overshoot), yaw, cfg.slow, stop=lambda: robot.touching() is not None)
-        body = nearest_touching(robot, x0, y0) if touched else None
-        if body is None or not robot.attach(body):
-            m.line(m.tip(), (x0, y0, cfg.transit), yaw, self.config.fast)
-            m.home()
-            return PrimitiveResult(False, m.steps, "nothing movable under the suction cup at pose0")
-        grip_z = m.tip()[2]
-        m.line(m.tip(), (x0, y0, grip_z + cfg.lift), yaw, cfg.slow)
-        start = np.asarray(m.tip()[:2])
-        path = np.array([x1, y1]) - start
-        brake = max(0.0, 1.0 - cfg.brake / max(float(np.linalg.norm(path)), 1e-9))
-        bx, by = (float(c) for c in start + brake * path)
-        _, solved = m.line(m.tip(), (bx, by, grip_z + cfg.lift), yaw, cfg.carry_speed)
-        if solved:
-            _, solved = m.line(m.tip(), (x1, y1, grip_z + cfg.lift), yaw, cfg.brake_speed)
-        m.line(m.tip(), (x1, y1, grip_z + cfg.release_gap), yaw, cfg.slow)
-        robot.release()
-        for _ in range(cfg.release_steps):
-            m.tick()
-            m.steps += 1
-        m.line(m.tip(), (x1, y1, cfg.transit), yaw, self.config.fast)
-        m.home()
-        return PrimitiveResult(solved, m.steps, None if solved else "carry path unreachable")

@@ -10,7 +10,9 @@ from progport.tasks.assets.hanoi import RINGS, StandSpec, peg_points, ring_urdf,
 from progport.tasks.base import Goal, Task, register_task
 from progport.tasks.geometry import disc_polygon, make_pose
 from progport.tasks.instructions import HANOI_LOCATIONS, TEMPLATES
+from progport.tasks.library._careful_pick_place import CarefulMotion, CarefulPickPlace
 from progport.tasks.oracle import place_action
+from progport.tasks.primitives import Primitive
 from progport.tasks.records import Action, Observation
 from progport.tasks.scene import Scene
 from progport.tasks.vocabulary import colors_for
@@ -26,6 +28,7 @@ SITE_CONCEPTS: tuple[frozenset[str], ...] = (
     frozenset({"stand", "side", "brown", "darker"}),
 )
 
+RING_MOTION = CarefulMotion()
 Move = tuple[int, int, int]  # (ring index, from peg, to peg)
 
 
@@ -118,6 +121,10 @@ class TowersOfHanoi(Task):
         scene.extras["pegs"] = pegs[:, :2]
         scene.extras["peg_top"] = float(pegs[0][2]) + STAND.peg_height
         scene.instruction = scene.goals[0].instruction or ""
+
+    def make_primitive(self) -> Primitive:
+        """Rings are sucked off and lowered onto stacks gently, so the rings below stay put."""
+        return CarefulPickPlace(RING_MOTION)
 
     def progress(self, scene: Scene, goal_index: int) -> float | None:
         """1 when the move's ring sits on its peg: centre near the peg's axis and below its top."""

@@ -61,6 +61,7 @@ class FiLM(nn.Module):
         nn.init.zeros_(self.linear.bias)
 
     def forward(self, x: Tensor, cond: Tensor) -> Tensor:
+        """Modulate (B, C, H, W) features by (B, cond_dim) conditioning."""
         gamma, beta = self.linear(cond)[:, :, None, None].chunk(2, dim=1)
         return x * (1.0 + gamma) + beta
 
@@ -81,6 +82,7 @@ class ResBlock(nn.Module):
             )
 
     def forward(self, x: Tensor) -> Tensor:
+        """relu(norm(conv(relu(norm(conv(x))))) + shortcut(x))."""
         y = F.relu(self.norm1(self.conv1(x)))
         y = self.norm2(self.conv2(y))
         return F.relu(y + self.shortcut(x))
@@ -95,6 +97,7 @@ class DecoderStage(nn.Module):
         self.film = FiLM(cond_dim, c_out)
 
     def forward(self, x: Tensor, skip: Tensor, cond: Tensor, grounding: Tensor) -> Tensor:
+        """Decode one level up; ``grounding`` is the full-resolution (B, 1, H, W) map."""
         x = F.interpolate(x, size=skip.shape[-2:], mode="bilinear", align_corners=False)
         x = self.film(self.block(torch.cat([x, skip], dim=1)), cond)
         return x * resize_map(grounding, (x.shape[-2], x.shape[-1]))
@@ -129,6 +132,7 @@ class FusedFCN(nn.Module):
         self.head = nn.Conv2d(widths[0], c_out, 1)
 
     def forward(self, image: Tensor, grounding: Tensor, cond: Tensor) -> Tensor:
+        """Raw (B, C_out, H, W) output, gated by ``grounding`` inside the decoder."""
         x = torch.cat([image, grounding], dim=1) if self.mask_as_input else image
         x = self.stem(x)
         skips = []

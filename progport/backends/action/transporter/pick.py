@@ -20,6 +20,7 @@ class PickModule(nn.Module):
         self.fcn = FusedFCN(config, IN_CHANNELS, 1, self.constants.dim)
 
     def forward(self, image: Tensor, pick_map: Tensor, action_id: Tensor, relation_id: Tensor) -> Tensor:
+        """Fused pick logits (B, H, W)."""
         cond = self.constants(action_id, relation_id)
         logits = self.fcn(image, pick_map, cond)[:, 0]
         return fuse_output(logits, pick_map[:, 0], self.config.mask_floor)

@@ -101,6 +101,7 @@ class PlaceModule(nn.Module):
         relation_id: Tensor,
         pick_pixel: Tensor,
     ) -> Tensor:
+        """Fused place logits (B, R, H, W) for the given pick pixels."""
         cfg = self.config
         cond = self.constants(action_id, relation_id)
         key = self.key(image, place_map, cond)

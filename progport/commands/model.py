@@ -1,0 +1,38 @@
+"""``progport model info``: parameters and FLOPs of the Transporter action networks per profile or checkpoint."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import typer
+
+
+def register(app: typer.Typer) -> None:
+    """Add the ``progport model`` command group to the app."""
+    model_app = typer.Typer(help="Inspect the learned action modules.", no_args_is_help=True)
+    app.add_typer(model_app, name="model")
+
+    @model_app.command("info")
+    def info(
+        profile: str = typer.Option("cpu-small", "--profile", help="Profile to describe: cpu-small or paper."),
+        checkpoint: Path | None = typer.Option(None, "--checkpoint", help="Describe this checkpoint instead."),
+        as_json: bool = typer.Option(False, "--json", help="Print JSON."),
+    ) -> None:
+        """Print parameter counts and FLOPs per action of Q_pick and Q_place."""
+        from progport.backends.action.transporter.config import profile as get_profile
+        from progport.backends.action.transporter.model import build_model
+        from progport.backends.action.transporter.model_io import load_model, summarize
+
+        if checkpoint is not None:
+            model, _ = load_model(checkpoint)
+            source = str(checkpoint)
+        else:
+            model = build_model(get_profile(profile).model)
+            source = f"profile {profile}"
+        summary = summarize(model)
+        if as_json:
+            typer.echo(json.dumps({"source": source, **summary.as_dict()}))
+        else:
+            typer.echo(f"{source}:")
+            typer.echo(summary.as_text())

@@ -1,0 +1,1 @@
+"""Evaluation of trained runs: episodes per task, results tables in the layout of the paper."""

@@ -1,0 +1,73 @@
+"""Results tables in the layout of the paper's Tables 1-3: task columns, one row per model setting.
+
+Every ``progport eval`` of a run adds (or replaces) one row keyed by (grounding, split) in
+``RUN/eval/results.json``; ``results.md`` is regenerated from all rows, so evaluating the same run
+with ``--grounding gt`` and ``--grounding oracle`` gives the paper's ground-truth ablation table.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Mapping
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any
+
+from progport.errors import DataError
+from progport.io.atomic import atomic_write_text
+
+RESULTS_JSON = "results.json"
+RESULTS_MD = "results.md"
+
+
+@dataclass(frozen=True)
+class ResultRow:
+    """Scores (mean reward x100) of one run under one grounding on one split."""
+
+    method: str  # e.g. "progport transporter (multi)"
+    grounding: str
+    split: str
+    demos: int
+    episodes: int
+    scores: Mapping[str, float]
+
+    @property
+    def key(self) -> str:
+        return f"{self.grounding}/{self.split}"
+
+
+def load_rows(folder: Path) -> list[ResultRow]:
+    """Rows recorded so far in ``folder`` (empty when none)."""
+    path = folder / RESULTS_JSON
+    if not path.exists():
+        return []
+    try:
+        data = json.loads(path.read_text())
+        return [ResultRow(**row) for row in data["rows"]]
+    except (ValueError, KeyError, TypeError) as err:
+        raise DataError(f"{path}: not a progport results file ({err})") from None
+
+
+def markdown(rows: list[ResultRow]) -> str:
+    """The table: one column per task, one row per (method, grounding, split)."""
+    tasks = sorted({task for row in rows for task in row.scores})
+    header = ["Method", "Grounding", "Split", "# demos", "Episodes", *tasks, "Mean"]
+    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    for row in rows:
+        cells = [f"{row.scores[t]:.1f}" if t in row.scores else "-" for t in tasks]
+        mean = sum(row.scores.values()) / len(row.scores) if row.scores else 0.0
+        lines.append(
+            "| "
+            + " | ".join([row.method, row.grounding, row.split, str(row.demos), str(row.episodes), *cells, f"{mean:.1f}"])
+            + " |"
+        )
+    return "\n".join(lines) + "\n"
+
+
+def record(folder: Path, row: ResultRow) -> list[ResultRow]:
+    """Add ``row`` (replacing the row with the same key), rewrite JSON and Markdown atomically."""
+    rows = [r for r in load_rows(folder) if r.key != row.key] + [row]
+    payload: dict[str, Any] = {"rows": [asdict(r) | {"scores": dict(r.scores)} for r in rows]}
+    atomic_write_text(folder / RESULTS_JSON, json.dumps(payload, indent=2, sort_keys=True))
+    atomic_write_text(folder / RESULTS_MD, markdown(rows))
+    return rows

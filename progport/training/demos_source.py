@@ -1,0 +1,49 @@
+"""Training demonstrations on disk: make sure N train episodes exist per task, then list their steps.
+
+Demonstrations are ``progport demos`` folders (``DATA/<task>-train/``); missing ones are generated
+with the same resumable code path, so ``progport train`` works from nothing and never regenerates
+what exists.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Iterator
+from pathlib import Path
+
+from progport.errors import DataError
+from progport.tasks.dataset import Dataset
+from progport.tasks.demos import DemoConfig, DemoSummary, generate
+from progport.training.samples import DemoStep
+
+
+def ensure_demos(
+    task: str,
+    n: int,
+    data_dir: Path,
+    workers: int = 1,
+    on_progress: Callable[[int, int], None] | None = None,
+) -> tuple[Path, DemoSummary | None]:
+    """The folder holding at least ``n`` train episodes of ``task`` (generated or completed as needed).
+
+    A folder that already holds ``n`` or more episodes is used as it is (None summary): a larger
+    dataset is never trimmed to the number asked for here.
+    """
+    config = DemoConfig(task=task, split="train", n=n, out=data_dir, workers=workers)
+    if config.folder.is_dir() and len(Dataset(config.folder)) >= n:
+        return config.folder, None
+    return config.folder, generate(config, on_progress)
+
+
+def demo_steps(folder: Path, n: int) -> Iterator[DemoStep]:
+    """Every step of the first ``n`` episodes of a dataset folder, with each instruction's repeat index."""
+    dataset = Dataset(folder)
+    if len(dataset) < n:
+        raise DataError(f"{folder}: {len(dataset)} episodes, {n} needed")
+    for index in range(n):
+        episode = dataset[index]
+        previous, repeat = None, 0
+        for t in range(episode.steps):
+            obs = episode.observation(t)
+            repeat = repeat + 1 if obs.instruction == previous else 0
+            previous = obs.instruction
+            yield DemoStep(obs, episode.action(t), repeat)

@@ -1,0 +1,65 @@
+"""``progport run`` and ``progport act`` through the real CLI on real simulated episodes."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from PIL import Image
+
+from progport.tasks.env import TabletopEnv
+
+
+def progport(*args: str, cache: Path) -> subprocess.CompletedProcess[str]:
+    env = {"PROGPORT_CACHE": str(cache), "PATH": "/usr/bin:/bin"}
+    return subprocess.run(
+        [sys.executable, "-m", "progport.cli", *args], capture_output=True, text=True, timeout=300, env=env, check=False
+    )
+
+
+@pytest.mark.slow
+def test_run_json_contract_and_viz(tmp_path: Path) -> None:
+    viz = tmp_path / "viz"
+    done = progport(
+        "run", "packing-shapes", "--grounding", "oracle", "--action", "heuristic", "--episodes", "2", "--json",
+        "--viz", str(viz), cache=tmp_path / "cache",
+    )  # fmt: skip
+    assert done.returncode == 0, done.stderr
+    summary = json.loads(done.stdout.strip().splitlines()[-1])
+    assert set(summary) == {"task", "grounding", "action", "episodes", "score", "parse_failures"}
+    assert summary["task"] == "packing-shapes" and summary["episodes"] == 2
+    assert summary["score"] == 100.0 and summary["parse_failures"] == 0
+    pictures = sorted(viz.glob("*.png"))
+    assert len(pictures) == 2
+    assert Image.open(pictures[0]).size[0] > 600
+
+
+def test_run_unknown_task_is_one_line(tmp_path: Path) -> None:
+    done = progport("run", "packing-shape", cache=tmp_path)
+    assert done.returncode == 2
+    lines = done.stderr.strip().splitlines()
+    assert len(lines) == 1 and "did you mean 'packing-shapes'" in lines[0]
+
+
+def test_act_on_files_from_a_simulated_observation(tmp_path: Path) -> None:
+    env = TabletopEnv("put-blocks-in-bowls", split="test", cache_dir=str(tmp_path / "cache"))
+    try:
+        obs, _ = env.reset(seed=10001)
+    finally:
+        env.close()
+    Image.fromarray(obs.rgb).save(tmp_path / "rgb.png")
+    np.save(tmp_path / "depth.npy", obs.height)
+    np.save(tmp_path / "segm.npy", obs.segm)
+    files = ["--rgb", str(tmp_path / "rgb.png"), "--depth", str(tmp_path / "depth.npy")]
+    # Without scene metadata the oracle cannot ground anything: a clear error naming the module.
+    done = progport("act", obs.instruction, *files, "--segm", str(tmp_path / "segm.npy"), "--grounding", "oracle",
+                    cache=tmp_path)  # fmt: skip
+    assert done.returncode == 2 and "nothing in the scene matches" in done.stderr
+    bad = tmp_path / "small.npy"
+    np.save(bad, np.zeros((10, 10), np.float32))
+    done = progport("act", obs.instruction, "--rgb", str(tmp_path / "rgb.png"), "--depth", str(bad), cache=tmp_path)
+    assert done.returncode == 2 and "(320, 160)" in done.stderr

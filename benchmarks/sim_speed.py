@@ -108,6 +108,7 @@ def measure(task: str, split: str, episodes: int, cache_dir: str | None) -> Task
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Measure the chosen tasks and print (and optionally save) the table."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--tasks", nargs="*", help="task ids (default: every registered task)")
     parser.add_argument("--split", default="test", choices=["train", "val", "test"])

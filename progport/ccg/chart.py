@@ -10,9 +10,10 @@ from __future__ import annotations
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass
+from heapq import heapify, heappop, heappush
 
 from progport.ccg.bootstrap import NovelSense
-from progport.ccg.categories import Category
+from progport.ccg.categories import Category, Functor
 from progport.ccg.lexicon import LexicalEntry
 from progport.ccg.rules import Match, Rule, TypeOracle
 from progport.ccg.semantics import Term
@@ -84,8 +85,9 @@ class Item:
         return len(self.sense.phrase) if self.sense is not None else 0
 
 
-Pair = tuple[Category, Category, Match, dict[tuple[Term, Term], Term | None]]
-"""A combinable category pair: left and right category, the rule's match, its meaning memo."""
+Pair = tuple[Category, Category, Match, dict[tuple[Term, Term], Term | None], Category, str]
+"""A combinable category pair: left and right category, the rule's match, its meaning memo, and
+the match's result category and rule name."""
 
 
 class Signature:
@@ -126,7 +128,20 @@ class MatchCache:
         self._meanings: dict[tuple[str, Category], dict[tuple[Term, Term], Term | None]] = {}
         self._n_meanings = 0
         self._terms: dict[Term, Term] = {}
+        self._categories: dict[Category, Category] = {}
         self._signatures: dict[tuple[Category, ...], Signature] = {}
+
+    def category(self, cat: Category) -> Category:
+        """The canonical instance of ``cat`` (its parts canonical too): the chart's categories are
+        canonical, so cell and memo lookups succeed on identity instead of comparing categories."""
+        found = self._categories.get(cat)
+        if found is None:
+            if isinstance(cat, Functor):
+                result, arg = self.category(cat.result), self.category(cat.arg)
+                if result is not cat.result or arg is not cat.arg:
+                    cat = Functor(result, cat.slash, arg)
+            found = self._categories[cat] = cat
+        return found
 
     def intern(self, term: Term) -> Term:
         """The canonical instance of ``term``: equal meanings become one object, so memo and cell
@@ -171,7 +186,11 @@ class MatchCache:
         found = self.memo.get(key)
         if found is None:
             found = tuple(
-                m for m in (r.match(left, right, self.grammar, at_end) for r in self.rules) if m is not None
+                m
+                if m.result is (canonical := self.category(m.result))
+                else Match(m.rule, canonical, m.meaning)
+                for m in (r.match(left, right, self.grammar, at_end) for r in self.rules)
+                if m is not None
             )
             if len(self.memo) < 100_000:
                 self.memo[key] = found
@@ -193,7 +212,7 @@ class MatchCache:
         found = partners.get(right)
         if found is None:
             found = tuple(
-                (lcat, rcat, match, self.meanings(match))
+                (lcat, rcat, match, self.meanings(match), match.result, match.rule)
                 for lcat in left.categories
                 for rcat in right.categories
                 for match in self.matches(lcat, rcat, at_end)
@@ -271,9 +290,17 @@ class Chart:
         if signature is not None:
             self.signatures[start][start + 1] = signature
 
+    def share_cells(self, cells: Sequence[tuple[Cell, int, Signature] | None]) -> None:
+        """``share_cell`` for every word: ``cells[i]`` is (cell, size, signature) of ``[i, i + 1)`` or None."""
+        rows, sizes, signatures = self.rows, self.sizes, self.signatures
+        for start, shared in enumerate(cells):
+            if shared is not None:
+                end = start + 1
+                rows[start][end], sizes[(start, end)], signatures[start][end] = shared
+
     def add_lexical(self, start: int, end: int, sense: Sense) -> None:
         """Seed the chart with one lexical (or bootstrapped) sense over ``[start, end)``."""
-        cat = sense.category
+        cat = self.matcher.category(sense.category)
         if self.useful is not None and (start, end, cat) not in self.useful:
             return
         by_meaning = self.rows[start].setdefault(end, {}).setdefault(cat, {})
@@ -307,19 +334,25 @@ class Chart:
         max_items = self.limits.max_cell_items
         signature = self.matcher.signature
         pairs = self.matcher.pairs
-        combine = self._combine
+        compute = self.matcher.compute
+        new_item = object.__new__
         rows = self.rows
         signatures = self.signatures
+        sizes = self.sizes
         oversized = self.oversized
-        ends: list[list[int]] = [[] for _ in range(n + 1)]
         for start in range(n - 1, -1, -1):
             if time.perf_counter() > deadline:
                 self.timed_out = True
                 return False
             row = rows[start]
             row_signatures = signatures[start]
-            for mid in range(start + 1, min(n, start + limit)):
-                left = row.get(mid)
+            max_end = start + limit
+            stop = min(n, max_end)  # left parts end before stop
+            todo = [mid for mid in row if mid < stop]  # a heap of the row's cells still to use as left parts
+            heapify(todo)
+            while todo:
+                mid = heappop(todo)
+                left = row[mid]
                 if not left:
                     continue
                 if oversized and (start, mid) in oversized:
@@ -328,78 +361,76 @@ class Chart:
                 lsig = row_signatures.get(mid)
                 if lsig is None:  # (start, mid) is complete: every split point below mid is done
                     lsig = row_signatures[mid] = signature(left)
-                lpartners = lsig.partners
-                right_row, right_signatures = rows[mid], signatures[mid]
-                for end in ends[mid]:
-                    if end - start > limit:
-                        break
+                partners = lsig.partners
+                right_row = rows[mid]
+                # the finished non-empty cells starting at mid: their signatures were set when row mid
+                # was done; any order of ends is fine, as each end is a different target cell
+                for end, rsig in signatures[mid].items():
+                    if end > max_end:
+                        continue
                     at_end = end == n
-                    rsig = right_signatures[end]
-                    found = lpartners[at_end].get(rsig)
+                    found = partners[at_end].get(rsig)
                     if found is None:
                         found = pairs(lsig, rsig, at_end)
                     if not found:
                         continue
                     right = right_row[end]
-                    for lcat, rcat, match, meanings in found:
-                        if useful is None or (start, end, match.result) in useful:
-                            cell = row.get(end)
-                            if cell is None:
-                                cell = row[end] = {}
-                            combine(cell, match, meanings, left[lcat], right[rcat], start, end)
+                    for lcat, rcat, match, meanings, result, rule in found:
+                        if useful is not None and (start, end, result) not in useful:
+                            continue
+                        cell = row.get(end)
+                        if cell is None:
+                            cell = row[end] = {}
+                            if end < stop:
+                                heappush(todo, end)
+                        by_meaning = cell.get(result) if cell else None
+                        if by_meaning is None:
+                            by_meaning = cell[result] = {}
+                        ritems = right[rcat]
+                        added = 0
+                        for li in left[lcat].values():
+                            lmeaning = li.meaning
+                            for ri in ritems.values():
+                                combined = meanings.get((lmeaning, ri.meaning), _MISSING)
+                                if combined is _MISSING:
+                                    combined = compute(match, meanings, lmeaning, ri.meaning)
+                                if combined is None:
+                                    continue
+                                meaning: Term = combined  # type: ignore[assignment]
+                                score = li.score + ri.score
+                                item = by_meaning.get(meaning) if by_meaning else None
+                                if item is None:  # a new item (Item.__init__ inlined: the hottest allocation)
+                                    item = new_item(Item)
+                                    item.category, item.meaning, item.score = result, meaning, score
+                                    item.count, item.rule, item.left, item.right = (
+                                        li.count * ri.count,
+                                        rule,
+                                        li,
+                                        ri,
+                                    )
+                                    item.sense, item.novel = None, li.novel or ri.novel
+                                    by_meaning[meaning] = item
+                                    added += 1
+                                else:
+                                    item.count += li.count * ri.count
+                                    if score > item.score:
+                                        item.score, item.rule, item.left, item.right = score, rule, li, ri
+                                        item.novel = li.novel or ri.novel
+                        if added:
+                            span = (start, end)
+                            size = sizes[span] = sizes.get(span, 0) + added
+                            if size > max_items:
+                                oversized.add(span)
+                        elif not by_meaning:
+                            del cell[result]
             if oversized and (start, n) in oversized:
                 row[n] = self._prune(row[n], max_items, (start, n))
                 row_signatures.pop(n, None)
-            finished = []
-            for end, cell in sorted(row.items()):
-                if cell:
-                    finished.append(end)
-                    if end not in row_signatures:
+            if start:  # the row is finished: sign every non-empty cell (start 0 is never a right part)
+                for end, cell in row.items():
+                    if cell and end not in row_signatures:
                         row_signatures[end] = signature(cell)
-            ends[start] = finished
         return True
-
-    def _combine(
-        self,
-        cell: Cell,
-        match: Match,
-        meanings: dict[tuple[Term, Term], Term | None],
-        litems: dict[Term, Item],
-        ritems: dict[Term, Item],
-        start: int,
-        end: int,
-    ) -> None:
-        result = match.result
-        rule = match.rule
-        by_meaning = cell.get(result)
-        if by_meaning is None:
-            by_meaning = cell[result] = {}
-        added = 0
-        for li in litems.values():
-            lmeaning = li.meaning
-            for ri in ritems.values():
-                found = meanings.get((lmeaning, ri.meaning), _MISSING)
-                if found is _MISSING:
-                    found = self.matcher.compute(match, meanings, lmeaning, ri.meaning)
-                if found is None:
-                    continue
-                meaning: Term = found  # type: ignore[assignment]
-                score = li.score + ri.score
-                item = by_meaning.get(meaning)
-                if item is None:
-                    by_meaning[meaning] = Item(result, meaning, score, li.count * ri.count, rule, li, ri)
-                    added += 1
-                else:
-                    item.count += li.count * ri.count
-                    if score > item.score:
-                        item.score, item.rule, item.left, item.right = score, rule, li, ri
-                        item.novel = li.novel or ri.novel
-        if added:
-            size = self.sizes[(start, end)] = self.sizes.get((start, end), 0) + added
-            if size > self.limits.max_cell_items:
-                self.oversized.add((start, end))
-        elif not by_meaning:
-            del cell[result]
 
     def _prune(self, cell: Cell, max_items: int, span: tuple[int, int]) -> Cell:
         self.pruned = True
@@ -427,7 +458,7 @@ class SyntaxChart:
 
     def add(self, start: int, end: int, cat: Category) -> None:
         """Seed a lexical category."""
-        self.cells.setdefault((start, end), set()).add(cat)
+        self.cells.setdefault((start, end), set()).add(self.matcher.category(cat))
 
     def fill(self, deadline: float) -> bool:
         """Combine all spans (same order as ``Chart.fill``); False if the deadline was hit."""

@@ -89,9 +89,9 @@ class Parser:
     def __init__(self, lexicon: Lexicon | None = None, config: ParserConfig | None = None) -> None:
         self.lexicon = lexicon if lexicon is not None else load_lexicon()
         self.config = config or ParserConfig()
-        self.start = Primitive(START)
         self.rules = build_rules(self.config.rules)
         self.matcher = MatchCache(self.rules, _Grammar(self.lexicon))
+        self.start = self.matcher.category(Primitive(START))
         self.model = BootstrapModel(self.lexicon, self.config.alpha)
         self.limits = ChartLimits(self.config.max_cell_items, self.config.time_limit_s)
         self._known_words = self.lexicon.words
@@ -220,10 +220,8 @@ class Parser:
     ) -> Chart:
         chart = Chart(len(words), self.matcher, self.limits, useful)
         if useful is None:  # share prebuilt one-word cells; add phrases
-            for i, word in enumerate(words):
-                shared = self._word_cell(word)
-                if shared is not None:
-                    chart.share_cell(i, *shared)
+            built = self._word_cells
+            chart.share_cells([built.get(word) or self._word_cell(word) for word in words])
             for start, end, entry in entries:
                 if end - start > 1:
                     chart.add_lexical(start, end, entry)
@@ -277,7 +275,8 @@ class Parser:
 
     def _roots(self, chart: Chart) -> list[Item]:
         roots = chart.category_items(0, chart.n, self.start)
-        roots.sort(key=lambda it: -it.score)  # stable: ties keep chart order (deterministic)
+        if len(roots) > 1:
+            roots.sort(key=lambda it: -it.score)  # stable: ties keep chart order (deterministic)
         return roots
 
     def _readings(self, chart: Chart, surface: tuple[str, ...], nbest: int) -> list[Reading]:
@@ -287,11 +286,15 @@ class Parser:
                 program = self._builder.convert(item.meaning, expected=DslType.PLAN)
             except SemTypeError:
                 continue
-            novel = tuple(
-                NovelWord(
-                    sense.word, pos, str(sense.category), str(sense.semantics), sense.template.log_prior
+            novel = (
+                tuple(
+                    NovelWord(
+                        sense.word, pos, str(sense.category), str(sense.semantics), sense.template.log_prior
+                    )
+                    for pos, sense in novel_leaves(item)
                 )
-                for pos, sense in novel_leaves(item)
+                if item.novel
+                else ()
             )
             readings.append(Reading(program, item.score, novel, item.count, item, surface))
             if len(readings) >= max(nbest, 2):

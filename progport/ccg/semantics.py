@@ -48,11 +48,11 @@ class Var(Term):
     name: str
 
     def __init__(self, index: int, name: str = "x") -> None:
-        _set(self, "index", index)
-        _set(self, "name", name)
-        _set(self, "_hash", hash(("var", index)))
-        _set(self, "_free", index + 1)
-        _set(self, "_normal", True)
+        _var_index(self, index)
+        _var_name(self, name)
+        _term_hash(self, hash(("var", index)))
+        _term_free(self, index + 1)
+        _term_normal(self, True)
 
     __hash__ = Term.__hash__
 
@@ -69,12 +69,12 @@ class Lam(Term):
     name: str
 
     def __init__(self, body: Term, name: str = "x") -> None:
-        _set(self, "body", body)
-        _set(self, "name", name)
-        _set(self, "_hash", hash(("lam", body._hash)))
+        _lam_body(self, body)
+        _lam_name(self, name)
+        _term_hash(self, hash(("lam", body._hash)))
         free = body._free
-        _set(self, "_free", free - 1 if free > 0 else 0)
-        _set(self, "_normal", body._normal)
+        _term_free(self, free - 1 if free > 0 else 0)
+        _term_normal(self, body._normal)
 
     __hash__ = Term.__hash__
 
@@ -93,12 +93,12 @@ class App(Term):
     arg: Term
 
     def __init__(self, fn: Term, arg: Term) -> None:
-        _set(self, "fn", fn)
-        _set(self, "arg", arg)
-        _set(self, "_hash", hash(("app", fn._hash, arg._hash)))
+        _app_fn(self, fn)
+        _app_arg(self, arg)
+        _term_hash(self, hash(("app", fn._hash, arg._hash)))
         free, arg_free = fn._free, arg._free
-        _set(self, "_free", free if free >= arg_free else arg_free)
-        _set(self, "_normal", fn._normal and arg._normal and not isinstance(fn, Lam))
+        _term_free(self, free if free >= arg_free else arg_free)
+        _term_normal(self, fn._normal and arg._normal and not isinstance(fn, Lam))
 
     __hash__ = Term.__hash__
 
@@ -119,10 +119,10 @@ class Const(Term):
     name: str
 
     def __init__(self, name: str) -> None:
-        _set(self, "name", name)
-        _set(self, "_hash", hash(("const", name)))
-        _set(self, "_free", 0)
-        _set(self, "_normal", True)
+        _const_name(self, name)
+        _term_hash(self, hash(("const", name)))
+        _term_free(self, 0)
+        _term_normal(self, True)
 
     __hash__ = Term.__hash__
 
@@ -139,20 +139,34 @@ class Op(Term):
     args: tuple[Term, ...]
 
     def __init__(self, op: str, args: tuple[Term, ...] = ()) -> None:
+        # hash of ("op", op, *argument hashes); the usual arities unrolled (the parser's hot loop)
         args = tuple(args)
-        key: list[object] = ["op", op]  # hash of ("op", op, *argument hashes)
-        free, normal = 0, True
-        for a in args:  # one pass instead of three generators (terms are built in the parser's hot loop)
-            key.append(a._hash)
-            if a._free > free:
-                free = a._free
-            if not a._normal:
-                normal = False
-        _set(self, "op", op)
-        _set(self, "args", args)
-        _set(self, "_hash", hash(tuple(key)))
-        _set(self, "_free", free)
-        _set(self, "_normal", normal)
+        n = len(args)
+        if n == 2:
+            a, b = args
+            key = hash(("op", op, a._hash, b._hash))
+            free = a._free if a._free >= b._free else b._free
+            normal = a._normal and b._normal
+        elif n == 3:
+            a, b, c = args
+            key = hash(("op", op, a._hash, b._hash, c._hash))
+            free = max(a._free, b._free, c._free)
+            normal = a._normal and b._normal and c._normal
+        else:
+            hashes: list[object] = ["op", op]
+            free, normal = 0, True
+            for a in args:
+                hashes.append(a._hash)
+                if a._free > free:
+                    free = a._free
+                if not a._normal:
+                    normal = False
+            key = hash(tuple(hashes))
+        _op_op(self, op)
+        _op_args(self, args)
+        _term_hash(self, key)
+        _term_free(self, free)
+        _term_normal(self, normal)
 
     __hash__ = Term.__hash__
 
@@ -180,6 +194,21 @@ class WordSlot(Term):
     def __eq__(self, other: object) -> bool:
         return isinstance(other, WordSlot)
 
+
+# slot setters of the constructors: terms block attribute assignment, and writing through the
+# slot descriptors is about twice as fast as object.__setattr__ (terms are built in the hot loop)
+_term_hash = Term.__dict__["_hash"].__set__
+_term_free = Term.__dict__["_free"].__set__
+_term_normal = Term.__dict__["_normal"].__set__
+_var_index = Var.__dict__["index"].__set__
+_var_name = Var.__dict__["name"].__set__
+_lam_body = Lam.__dict__["body"].__set__
+_lam_name = Lam.__dict__["name"].__set__
+_app_arg = App.__dict__["arg"].__set__
+_app_fn = App.__dict__["fn"].__set__
+_const_name = Const.__dict__["name"].__set__
+_op_args = Op.__dict__["args"].__set__
+_op_op = Op.__dict__["op"].__set__
 
 WORD = WordSlot()
 NOTHING = Const("empty")
@@ -240,8 +269,12 @@ def _substitute_closed(term: Term, index: int, value: Term) -> Term:
     if isinstance(term, Op):
         args, changed = [], False
         for a in term.args:
-            if a._free > index:
-                b = _substitute_closed(a, index, value)
+            if a._free > index:  # variables inline: they are most of the arguments with free variables
+                b = (
+                    (value if a.index == index else a)
+                    if a.__class__ is Var
+                    else _substitute_closed(a, index, value)
+                )
                 if b is not a:
                     changed = True
                     a = b
@@ -251,8 +284,19 @@ def _substitute_closed(term: Term, index: int, value: Term) -> Term:
         return value if term.index == index else term
     if isinstance(term, App):
         fn, arg = term.fn, term.arg
-        new_fn = _substitute_closed(fn, index, value) if fn._free > index else fn
-        new_arg = _substitute_closed(arg, index, value) if arg._free > index else arg
+        new_fn, new_arg = fn, arg
+        if fn._free > index:
+            new_fn = (
+                (value if fn.index == index else fn)
+                if fn.__class__ is Var
+                else _substitute_closed(fn, index, value)
+            )
+        if arg._free > index:
+            new_arg = (
+                (value if arg.index == index else arg)
+                if arg.__class__ is Var
+                else _substitute_closed(arg, index, value)
+            )
         return term if new_fn is fn and new_arg is arg else App(new_fn, new_arg)
     if isinstance(term, Lam):
         body = term.body
@@ -267,7 +311,11 @@ def _contract(lam: Lam, arg: Term) -> Term:
     """One beta step: ``(lambda. body) arg``."""
     if arg._free == 0 and lam._free == 0:  # closed into closed: no free variable to shift back
         body = lam.body
-        return _substitute_closed(body, 0, arg) if body._free > 0 else body
+        if body._free == 0:
+            return body
+        if body.__class__ is Var:  # the identity (its only free variable is the bound one)
+            return arg
+        return _substitute_closed(body, 0, arg)
     return shift(substitute(lam.body, 0, shift(arg, 1)), -1)
 
 

@@ -69,7 +69,12 @@ def normalize_text(text: str) -> str:
 
 def words(text: str) -> list[str]:
     """The words of ``text`` after normalisation; punctuation and symbols are dropped."""
-    return [w[:MAX_WORD_CHARS] for w in _TOKEN.findall(normalize_text(text))]
+    text = normalize_text(text)
+    found = text.split()
+    # plain ASCII words between whitespace (the usual instruction) split as the pattern would
+    if not (text.isascii() and "".join(found).isalnum()):
+        found = _TOKEN.findall(text)
+    return [w[:MAX_WORD_CHARS] for w in found]
 
 
 def lemmatize(word: str, known: Callable[[str], bool]) -> str:

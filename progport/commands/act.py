@@ -16,17 +16,33 @@ def register(app: typer.Typer) -> None:
 
     @app.command("act")
     def act(
-        instruction: str = typer.Argument(..., help="The instruction, e.g. 'pack the red block in the brown box'."),
-        rgb: Path = typer.Option(..., "--rgb", help="Top-down RGB heightmap image (320 rows along y x 160 cols)."),
-        depth: Path = typer.Option(..., "--depth", help="Heights above the table in metres, .npy of shape (320, 160)."),
-        segm: Path | None = typer.Option(None, "--segm", help="Optional object-id map (.npy, int) for scene()."),
-        grounding: str = typer.Option("maskclip", "--grounding", help="Grounding backend (maskclip for real images)."),
+        instruction: str = typer.Argument(
+            ..., help="The instruction, e.g. 'pack the red block in the brown box'."
+        ),
+        rgb: Path = typer.Option(
+            ..., "--rgb", help="Top-down RGB heightmap image (320 rows along y x 160 cols)."
+        ),
+        depth: Path = typer.Option(
+            ..., "--depth", help="Heights above the table in metres, .npy of shape (320, 160)."
+        ),
+        segm: Path | None = typer.Option(
+            None, "--segm", help="Optional object-id map (.npy, int) for scene()."
+        ),
+        grounding: str = typer.Option(
+            "maskclip", "--grounding", help="Grounding backend (maskclip for real images)."
+        ),
         action: str = typer.Option("heuristic", "--action", help="Action backend: heuristic, transporter."),
-        checkpoint: Path | None = typer.Option(None, "--checkpoint", help="Transporter run folder or checkpoint."),
-        clip_checkpoint: Path | None = typer.Option(None, "--clip-checkpoint", help="CLIP weights for maskclip."),
+        checkpoint: Path | None = typer.Option(
+            None, "--checkpoint", help="Transporter run folder or checkpoint."
+        ),
+        clip_checkpoint: Path | None = typer.Option(
+            None, "--clip-checkpoint", help="CLIP weights for maskclip."
+        ),
         device: str = typer.Option("cpu", "--device", help="Torch device: cpu, cuda."),
         viz: Path | None = typer.Option(None, "--viz", help="Write the step picture to this PNG."),
-        lexicon: Path | None = typer.Option(None, "--lexicon", help="Lexicon file (default: the shipped one)."),
+        lexicon: Path | None = typer.Option(
+            None, "--lexicon", help="Lexicon file (default: the shipped one)."
+        ),
     ) -> None:
         """Parse the instruction, ground it on the given heightmap and print the chosen action as JSON."""
         from progport.backends.action.base import create_action

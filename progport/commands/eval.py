@@ -17,12 +17,21 @@ def register(app: typer.Typer) -> None:
         tasks: str | None = typer.Option(None, "--tasks", help="Tasks (default: the run's training tasks)."),
         split: str = typer.Option("test", "--split", help="Split to evaluate on."),
         episodes: int = typer.Option(100, "--episodes", min=1, help="Episodes per task."),
-        grounding: str = typer.Option("gt", "--grounding", help="Grounding at evaluation time: gt, oracle, maskclip."),
+        grounding: str = typer.Option(
+            "gt", "--grounding", help="Grounding at evaluation time: gt, oracle, maskclip."
+        ),
         device: str = typer.Option("cpu", "--device", help="Torch device: cpu or cuda."),
-        clip_checkpoint: Path | None = typer.Option(None, "--clip-checkpoint", help="CLIP weights for maskclip."),
+        threads: int | None = typer.Option(
+            None, "--threads", min=1, help="CPU threads for torch (1 is fastest on a busy machine)."
+        ),
+        clip_checkpoint: Path | None = typer.Option(
+            None, "--clip-checkpoint", help="CLIP weights for maskclip."
+        ),
         out: Path | None = typer.Option(None, "--out", help="Where the tables go (default: RUN/eval)."),
         as_json: bool = typer.Option(False, "--json", help="Print one JSON summary line last on stdout."),
-        lexicon: Path | None = typer.Option(None, "--lexicon", help="Lexicon file (default: the shipped one)."),
+        lexicon: Path | None = typer.Option(
+            None, "--lexicon", help="Lexicon file (default: the shipped one)."
+        ),
     ) -> None:
         """Run the trained action modules inside the program executor and tabulate the scores."""
         from rich.console import Console
@@ -31,13 +40,14 @@ def register(app: typer.Typer) -> None:
         from progport.backends.action.transporter.backend import TransporterAction
         from progport.backends.grounding.base import create_grounding
         from progport.ccg import Parser, load_lexicon
-        from progport.commands.train import split_tasks
+        from progport.commands.train import set_threads, split_tasks
         from progport.dsl.executor import ProgramExecutor
         from progport.evaluation.table import ResultRow, markdown, record
         from progport.rollout.episode import InstructionCache, run_episode
         from progport.tasks.env import TabletopEnv
         from progport.tasks.seeds import split_seed
 
+        set_threads(threads)
         action = TransporterAction(checkpoint=run, device=device)
         trained = [str(t) for t in action.metadata.get("tasks", [])]
         task_list = split_tasks(tasks) if tasks else trained
@@ -45,7 +55,9 @@ def register(app: typer.Typer) -> None:
             from progport.errors import ConfigError
 
             raise ConfigError(f"{run} records no training tasks: pass --tasks")
-        executor = ProgramExecutor(create_grounding(grounding, device=device, clip_checkpoint=clip_checkpoint), action)
+        executor = ProgramExecutor(
+            create_grounding(grounding, device=device, clip_checkpoint=clip_checkpoint), action
+        )
         parses = InstructionCache(Parser(load_lexicon(lexicon)))
         scores: dict[str, float] = {}
         console = Console(stderr=True)
@@ -75,8 +87,15 @@ def register(app: typer.Typer) -> None:
         rows = record(folder, row)
         if as_json:
             typer.echo(
-                json.dumps({"run": str(run), "grounding": grounding, "split": split, "episodes": episodes,
-                            "scores": scores})  # fmt: skip
+                json.dumps(
+                    {
+                        "run": str(run),
+                        "grounding": grounding,
+                        "split": split,
+                        "episodes": episodes,
+                        "scores": scores,
+                    }
+                )
             )
         else:
             typer.echo(markdown(rows))

@@ -15,8 +15,12 @@ def register(app: typer.Typer) -> None:
 
     @model_app.command("info")
     def info(
-        profile: str = typer.Option("cpu-small", "--profile", help="Profile to describe: cpu-small or paper."),
-        checkpoint: Path | None = typer.Option(None, "--checkpoint", help="Describe this checkpoint instead."),
+        profile: str = typer.Option(
+            "cpu-small", "--profile", help="Profile to describe: cpu-small or paper."
+        ),
+        checkpoint: Path | None = typer.Option(
+            None, "--checkpoint", help="Describe this checkpoint instead."
+        ),
         as_json: bool = typer.Option(False, "--json", help="Print JSON."),
     ) -> None:
         """Print parameter counts and FLOPs per action of Q_pick and Q_place."""

@@ -31,17 +31,28 @@ def register(app: typer.Typer) -> None:
         tasks: str = typer.Option(..., "--tasks", help="Task id or comma-separated ids (multi-task)."),
         out: Path = typer.Option(..., "--out", help="Run folder (checkpoints, metrics.csv, loss curve)."),
         demos: int = typer.Option(100, "--demos", min=1, help="Train demonstrations per task."),
-        grounding: str = typer.Option("gt", "--grounding", help="Grounding of the training maps: gt, oracle, maskclip."),
+        grounding: str = typer.Option(
+            "gt", "--grounding", help="Grounding of the training maps: gt, oracle, maskclip."
+        ),
         iters: int | None = typer.Option(None, "--iters", min=1, help="Iterations (default: the profile's)."),
         batch: int | None = typer.Option(None, "--batch", min=1, help="Batch size (default: the profile's)."),
-        profile: str = typer.Option("cpu-small", "--profile", help="Model/training profile: cpu-small or paper."),
+        profile: str = typer.Option(
+            "cpu-small", "--profile", help="Model/training profile: cpu-small or paper."
+        ),
         device: str = typer.Option("cpu", "--device", help="Torch device: cpu or cuda."),
+        threads: int | None = typer.Option(
+            None, "--threads", min=1, help="CPU threads for torch (1 is fastest on a busy machine)."
+        ),
         data: Path | None = typer.Option(None, "--data", help="Demonstrations folder (default: RUN/demos)."),
         workers: int = typer.Option(1, "--workers", min=1, help="Processes for generating missing demos."),
         resume: bool = typer.Option(False, "--resume", help="Continue the run in --out."),
-        clip_checkpoint: Path | None = typer.Option(None, "--clip-checkpoint", help="CLIP weights for maskclip."),
+        clip_checkpoint: Path | None = typer.Option(
+            None, "--clip-checkpoint", help="CLIP weights for maskclip."
+        ),
         seed: int = typer.Option(0, "--seed", help="Training seed (model init, sampling, augmentation)."),
-        lexicon: Path | None = typer.Option(None, "--lexicon", help="Lexicon file (default: the shipped one)."),
+        lexicon: Path | None = typer.Option(
+            None, "--lexicon", help="Lexicon file (default: the shipped one)."
+        ),
     ) -> None:
         """Train Q_pick/Q_place with the cross-entropy of Eq. 5 on grounded demonstrations."""
         from progport.backends.action.heuristic import HeuristicAction
@@ -54,6 +65,7 @@ def register(app: typer.Typer) -> None:
         from progport.training.demos_source import demo_steps, ensure_demos
         from progport.training.samples import build_bank
 
+        set_threads(threads)
         task_list = split_tasks(tasks)
         chosen = get_profile(profile)
         changes: dict[str, int] = {"seed": seed}
@@ -100,3 +112,11 @@ def _result_json(result: object) -> dict[str, object]:
     if is_dataclass(result) and not isinstance(result, type):
         return {k: (str(v) if isinstance(v, Path) else v) for k, v in asdict(result).items()}
     return {}
+
+
+def set_threads(threads: int | None) -> None:
+    """Limit torch's CPU threads (oversubscribed threads are many times slower on a shared machine)."""
+    if threads is not None:
+        import torch
+
+        torch.set_num_threads(threads)

@@ -58,7 +58,17 @@ def markdown(rows: list[ResultRow]) -> str:
         mean = sum(row.scores.values()) / len(row.scores) if row.scores else 0.0
         lines.append(
             "| "
-            + " | ".join([row.method, row.grounding, row.split, str(row.demos), str(row.episodes), *cells, f"{mean:.1f}"])
+            + " | ".join(
+                [
+                    row.method,
+                    row.grounding,
+                    row.split,
+                    str(row.demos),
+                    str(row.episodes),
+                    *cells,
+                    f"{mean:.1f}",
+                ]
+            )
             + " |"
         )
     return "\n".join(lines) + "\n"

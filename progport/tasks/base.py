@@ -46,6 +46,7 @@ from progport.tasks.records import Action, Observation, Primitive
 from progport.tasks.vocabulary import SPLITS
 
 if TYPE_CHECKING:
+    from progport.tasks.primitives import Primitive as PrimitiveImpl
     from progport.tasks.scene import Scene
 
 Metric = Literal["pose", "zone"]
@@ -138,6 +139,12 @@ class Task(ABC):
     @abstractmethod
     def build(self, scene: Scene) -> None:
         """Populate ``scene`` for one episode: bodies, virtual parts, goals and the instruction."""
+
+    def make_primitive(self) -> PrimitiveImpl:
+        """The motion primitive that runs this task's actions (default: the one registered as ``primitive``)."""
+        from progport.tasks.primitives import create_primitive
+
+        return create_primitive(self.primitive)
 
     def oracle(self, scene: Scene, obs: Observation) -> Action | None:
         """A task-specific scripted action for the current state, or None to use the generic oracle."""

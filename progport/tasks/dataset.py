@@ -61,10 +61,12 @@ class Episode:
 
     @property
     def steps(self) -> int:
+        """Number of actions."""
         return int(self.actions.shape[0])
 
     @property
     def total_reward(self) -> float:
+        """Sum of the step rewards (the episode's score in [0, 1])."""
         return float(self.rewards.sum())
 
     def observation(self, t: int) -> Observation:
@@ -80,6 +82,7 @@ class Episode:
         )
 
     def action(self, t: int) -> Action:
+        """Action ``t`` (0 <= t < steps)."""
         a = self.actions[t]
         return Action(SE2Pose(*map(float, a[:3])), SE2Pose(*map(float, a[3:])), self.primitives[t])  # type: ignore[arg-type]
 
@@ -94,9 +97,11 @@ class EpisodeRecorder:
         self.rewards: list[float] = []
 
     def observe(self, obs: Observation) -> None:
+        """Record an observation (the first after reset, then one after each action)."""
         self.observations.append(obs)
 
     def act(self, action: Action, reward: float) -> None:
+        """Record an action and the reward it earned."""
         self.actions.append(action)
         self.rewards.append(float(reward))
 
@@ -228,7 +233,16 @@ def load_episode(path: str | os.PathLike[str]) -> Episode:
         raise
     except FileNotFoundError:
         raise DataError(f"{where}: episode file does not exist") from None
-    except (OSError, ValueError, EOFError, zipfile.BadZipFile, KeyError, UnicodeDecodeError, zlib.error, struct.error) as err:
+    except (
+        OSError,
+        ValueError,
+        EOFError,
+        zipfile.BadZipFile,
+        KeyError,
+        UnicodeDecodeError,
+        zlib.error,
+        struct.error,
+    ) as err:
         raise DataError(f"{where}: truncated or corrupt episode file ({type(err).__name__}: {err})") from None
     version = meta.get("format_version")
     if version != FORMAT_VERSION:

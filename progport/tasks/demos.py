@@ -57,6 +57,7 @@ class DemoConfig:
 
     @property
     def folder(self) -> Path:
+        """Where this task/split's episodes go."""
         return self.out / f"{self.task}-{self.split}"
 
 
@@ -72,6 +73,7 @@ class DemoSummary:
     seconds_per_episode: float
 
     def as_json(self) -> str:
+        """The one-line JSON summary printed by ``progport demos --json``."""
         return json.dumps(
             {
                 "task": self.task,
@@ -150,6 +152,7 @@ class Progress:
                     del self.rewards[seed]
 
     def save(self) -> None:
+        """Write ``progress.json`` atomically."""
         data = {
             "task": self.config.task,
             "split": self.config.split,

@@ -22,7 +22,6 @@ from progport.tasks import workspace as ws
 from progport.tasks.assets.cache import AssetCache
 from progport.tasks.base import Task
 from progport.tasks.oracle import pick_place_action, push_action
-from progport.tasks.primitives import create_primitive
 from progport.tasks.records import Action, Observation, SE2Pose
 from progport.tasks.registry import get_task
 from progport.tasks.render import Frame, create_renderer
@@ -109,7 +108,7 @@ class TabletopEnv(gymnasium.Env):
         self.render_mode = render_mode
         self.assets = AssetCache(cache_dir)
         self.renderer = create_renderer(renderer)
-        self.primitive = create_primitive(self.task.primitive)
+        self.primitive = self.task.make_primitive()
         self.world = World(PhysicsConfig(), table_visual=self.renderer.needs_table_visual)
         self.observation_space = spaces.Dict(
             {
@@ -237,4 +236,5 @@ class TabletopEnv(gymnasium.Env):
         return None if self.obs is None else self.obs.rgb
 
     def close(self) -> None:
+        """Disconnect the env's PyBullet clients."""
         self.world.close()

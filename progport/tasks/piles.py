@@ -25,6 +25,7 @@ from progport.tasks.scene import Scene
 PILE_CENTRE = (0.5, 0.0)
 PILE_HALF = 0.1  # the pile covers x, y within +-10 cm of PILE_CENTRE
 ZONE_FOOTPRINT = (ZONE_SIZE, ZONE_SIZE, 0.0)
+ZONE_MARGIN = 0.03  # squares keep this clear of the table border so spilled blocks stay reachable
 BLADE_HALF = 0.003
 BLADE_WIDTH = 0.09  # spatula blade width (progport.tasks.robot)
 HEAP_PACKING = 1.6  # blocks heaped in front of the blade fill about 1/1.6 of the heap's area
@@ -136,42 +137,52 @@ def scatter_blocks(scene: Scene, layout: PileLayout) -> list[int]:
     return blocks
 
 
-def entry_distance(zone: Region, dx: float, dy: float) -> float:
-    """Distance from the zone centre to its border along the direction (-dx, -dy) (square zones)."""
+def border_distance(zone: Region, point: tuple[float, float], direction: tuple[float, float]) -> float:
+    """Distance from ``point`` (inside the square zone) along ``direction`` to the zone's border."""
     yaw = quat_yaw(zone.pose[1])
     c, s = math.cos(yaw), math.sin(yaw)
-    lx, ly = c * dx + s * dy, -s * dx + c * dy
+    px, py = point[0] - zone.pose[0][0], point[1] - zone.pose[0][1]
+    local = (c * px + s * py, -s * px + c * py)
+    heading = (c * direction[0] + s * direction[1], -s * direction[0] + c * direction[1])
     half = 0.5 * zone.size[0]
-    return half / max(abs(lx), abs(ly), 1e-6)
+    t = math.inf
+    for p_, d_ in zip(local, heading, strict=True):
+        if d_ > 1e-9:
+            t = min(t, (half - p_) / d_)
+        elif d_ < -1e-9:
+            t = min(t, (-half - p_) / d_)
+    return max(t, 0.0)
 
 
 def sweep_action(scene: Scene, goal: Goal) -> Action | None:
     """Push the block farthest from the zone centre (among those not fully inside) into the zone.
 
-    The blade starts just behind that block. The blocks in its swath heap up in front of it, so the
-    stroke stops where that heap (its depth estimated from the swath's block area over the blade
-    width) ends up centred in the zone along the stroke, never past the far border.
+    The blade starts just behind that block and heads for the zone centre. The blocks in its swath
+    heap up in front of the blade; the stroke stops where that heap (depth estimated from the
+    swath's block area over the blade width) ends up centred in the zone along the stroke, never
+    past the far border.
     """
     assert goal.zone is not None
+    zone = goal.zone
     fractions = zone_fractions(scene, goal)
     todo = [i for i in range(len(goal.objects)) if fractions[i] < 1.0]
     if not todo:
         return None
-    zx, zy = goal.zone.pose[0][0], goal.zone.pose[0][1]
+    zx, zy = zone.pose[0][0], zone.pose[0][1]
     every = np.array([scene.pose(o)[0][:2] for o in goal.objects])
     positions = every[todo]
-    dists = np.hypot(positions[:, 0] - zx, positions[:, 1] - zy)
-    k = int(np.argmax(dists))
+    k = int(np.argmax(np.hypot(positions[:, 0] - zx, positions[:, 1] - zy)))
     ox, oy = float(positions[k, 0]), float(positions[k, 1])
-    dist = float(dists[k])
-    if dist < 1e-3:
-        return None
-    dx, dy = (zx - ox) / dist, (zy - oy) / dist
     side = float(scene.record(goal.objects[todo[k]]).info.size[0])
     half = 0.5 * side * math.sqrt(2)
-    back = half + BLADE_HALF + 0.01
-    entry = entry_distance(goal.zone, dx, dy)  # centre -> near border along the stroke
-    exit_ = entry_distance(goal.zone, -dx, -dy)  # centre -> far border
+
+    aim = (zx, zy)
+    dist = math.hypot(aim[0] - ox, aim[1] - oy)
+    if dist < 1e-3:
+        return None
+    dx, dy = (aim[0] - ox) / dist, (aim[1] - oy) / dist
+    entry = border_distance(zone, aim, (-dx, -dy))  # aim -> near border along the stroke
+    exit_ = border_distance(zone, aim, (dx, dy))  # aim -> far border
     span = entry + exit_
     # Blocks the blade will collect: inside its swath, ahead of the start, before the far border.
     rel = every - np.array([ox, oy])
@@ -181,9 +192,9 @@ def sweep_action(scene: Scene, goal: Goal) -> Action | None:
     depth = max(side, HEAP_PACKING * int(swath.sum()) * side * side / BLADE_WIDTH)
     # Blade stop measured from the near border into the zone (s = 0 at the border).
     stop_in = float(np.clip(0.5 * (span - depth), 0.005, max(span - depth - 0.01, 0.005)))
-    back = free_start(every, (ox, oy), (dx, dy), back, side)
+    back = free_start(every, (ox, oy), (dx, dy), half + BLADE_HALF + 0.01, side)
     start = (ox - dx * back, oy - dy * back)
-    end = (zx - dx * (entry - stop_in), zy - dy * (entry - stop_in))
+    end = (aim[0] - dx * (entry - stop_in), aim[1] - dy * (entry - stop_in))
     if (end[0] - start[0]) * dx + (end[1] - start[1]) * dy < MIN_STROKE:  # block already past the stop
         end = (start[0] + dx * (back + half + 0.01), start[1] + dy * (back + half + 0.01))
     start = clamp_to_workspace(start)

@@ -41,8 +41,9 @@ class MotionConfig:
     fast: float = 0.008  # free-space straight motions
     slow: float = 0.0015  # final approach until contact
     push_speed: float = 0.003
-    brake_speed: float = 0.001  # over the last ``brake_distance`` of a push
-    brake_distance: float = 0.025
+    brake_distance: float = 0.06  # decelerate over the last 6 cm of a push (about 4 m/s^2)
+    brake_segments: int = 4
+    min_push_speed: float = 0.0005
     approach: float = 0.03  # start the slow approach this far above the expected contact
     overshoot: float = 0.02  # search this far below the expected pick contact
     clearance: float = 0.08  # transit this far above the tallest thing on the table
@@ -129,6 +130,7 @@ class _Motion:
         self.world.step()
 
     def joints_to(self, pos: Vec3, yaw: float) -> bool:
+        """Free-space joint move above a target."""
         q = self.robot.ik(pos, yaw)
         if q is None:
             return False
@@ -137,14 +139,21 @@ class _Motion:
         return True
 
     def line(
-        self, start: Vec3, end: Vec3, yaw: float, speed: float, stop: Callable[[], bool] | None = None
+        self,
+        start: Vec3,
+        end: Vec3,
+        yaw: float,
+        speed: float,
+        stop: Callable[[], bool] | None = None,
+        settle: bool = True,
     ) -> tuple[bool, bool]:
-        used, stopped, solved = self.robot.move_line(start, end, yaw, speed, self.tick, stop)
+        used, stopped, solved = self.robot.move_line(start, end, yaw, speed, self.tick, stop, settle=settle)
         self.steps += used
         return stopped, solved
 
     def home(self) -> None:
-        used, _ = self.robot.move_joints(self.robot.home_q, self.tick)
+        """Back to the parking pose above the camera's near plane."""
+        used, _ = self.robot.move_joints(self.robot.home_q, self.tick, settle=False)
         self.steps += used
 
     def tip(self) -> Vec3:
@@ -178,18 +187,18 @@ class PickPlace(Primitive):
         )
         contact = robot.touching() if touched else None
         if contact is None or not robot.attach(*contact):
-            m.line(m.tip(), (x0, y0, transit), yaw0, cfg.fast)
+            m.line(m.tip(), (x0, y0, transit), yaw0, cfg.fast, settle=False)
             m.home()
             return PrimitiveResult(False, m.steps, "nothing movable under the suction cup at pose0")
         held = robot.held
         assert held is not None
-        m.line(m.tip(), (x0, y0, transit), yaw0, cfg.fast)
+        m.line(m.tip(), (x0, y0, transit), yaw0, cfg.fast, settle=False)
         lo, _ = world.client.getAABB(held)
         hang = max(m.tip()[2] - float(lo[2]), 0.0)
         z1 = landing_height(height, bodies == held, (x0, y0), (x1, y1), yaw1 - yaw0)
         lift = float(np.clip(max(transit, top + hang + 0.03), cfg.min_transit, cfg.max_transit + 0.1))
         if lift > transit:
-            m.line(m.tip(), (x0, y0, lift), yaw0, cfg.fast)
+            m.line(m.tip(), (x0, y0, lift), yaw0, cfg.fast, settle=False)
         if not m.joints_to((x1, y1, lift), yaw1):
             robot.release()
             m.home()
@@ -198,7 +207,7 @@ class PickPlace(Primitive):
         # Search down to the table if the surface under the object is lower than the heightmap said.
         m.line(m.tip(), (x1, y1, hang), yaw1, cfg.slow, stop=lambda: robot.touching() is not None)
         robot.release()
-        m.line(m.tip(), (x1, y1, min(m.tip()[2] + 0.06, cfg.max_transit)), yaw1, cfg.fast)
+        m.line(m.tip(), (x1, y1, min(m.tip()[2] + 0.06, cfg.max_transit)), yaw1, cfg.fast, settle=False)
         m.home()
         return PrimitiveResult(True, m.steps)
 
@@ -225,14 +234,21 @@ class Push(Primitive):
             m.home()
             return PrimitiveResult(False, m.steps, "push start unreachable")
         m.line(m.tip(), (x0, y0, cfg.push_height), yaw, cfg.fast)
-        # Slow down over the last centimetres so pushed objects do not slide past the end point.
+        # Decelerate over the last ``brake_distance`` (constant deceleration below friction's), so
+        # pushed objects stay against the blade and stop with it instead of sliding on.
         length = math.hypot(dx, dy)
-        brake = min(cfg.brake_distance, 0.5 * length) / length
-        xb, yb = x1 - dx * brake, y1 - dy * brake
-        _, solved = m.line(m.tip(), (xb, yb, cfg.push_height), yaw, cfg.push_speed)
-        if solved:
-            _, solved = m.line(m.tip(), (x1, y1, cfg.push_height), yaw, cfg.brake_speed)
-        m.line(m.tip(), (m.tip()[0], m.tip()[1], transit), yaw, cfg.fast)
+        ramp = min(cfg.brake_distance, 0.5 * length)
+        n = cfg.brake_segments
+        marks = [1.0 - ramp / length * (1.0 - k / n) for k in range(n + 1)]  # fractions of the path
+        xb, yb = x0 + dx * marks[0], y0 + dy * marks[0]
+        _, solved = m.line(m.tip(), (xb, yb, cfg.push_height), yaw, cfg.push_speed, settle=False)
+        for k in range(n):
+            if not solved:
+                break
+            speed = max(cfg.push_speed * math.sqrt(1.0 - (k + 0.5) / n), cfg.min_push_speed)
+            end = (x0 + dx * marks[k + 1], y0 + dy * marks[k + 1], cfg.push_height)
+            _, solved = m.line(m.tip(), end, yaw, speed, settle=k == n - 1)
+        m.line(m.tip(), (m.tip()[0], m.tip()[1], transit), yaw, cfg.fast, settle=False)
         m.home()
         return PrimitiveResult(solved, m.steps, None if solved else "push path unreachable")
 

@@ -35,10 +35,12 @@ class TaskRegistry(Registry["type[Task]"]):
                 importlib.import_module(f"{library.__name__}.{info.name}")
 
     def get(self, name: str) -> type[Task]:
+        """The task class ``name`` (after importing the library)."""
         self.load_library()
         return super().get(name)
 
     def names(self) -> list[str]:
+        """Every task id, built-in and from entry points."""
         self.load_library()
         return super().names()
 

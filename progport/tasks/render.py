@@ -29,6 +29,7 @@ class Lighting:
     specular: float = 0.0
 
     def kwargs(self) -> dict[str, Any]:
+        """Keyword arguments of ``getCameraImage`` for this lighting."""
         return {
             "lightDirection": list(self.direction),
             "lightColor": [1.0, 1.0, 1.0],

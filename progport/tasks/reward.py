@@ -117,6 +117,7 @@ class GoalTracker:
         return self.scene.goals[self.current] if self.current < len(self.scene.goals) else None
 
     def progress(self, index: int) -> float:
+        """Progress in [0, 1] of goal ``index`` (the task's custom measure or the goal's metric)."""
         custom = self.task.progress(self.scene, index)
         value = metric_progress(self.scene, self.scene.goals[index]) if custom is None else custom
         return float(np.clip(value, 0.0, 1.0))
@@ -138,9 +139,11 @@ class GoalTracker:
         return reward
 
     def done(self) -> bool:
+        """Whether every goal is finished."""
         return self.goal is None
 
     def instruction(self) -> str:
+        """The instruction of the current goal (or the scene's)."""
         goal = self.goal
         if goal is not None and goal.instruction is not None:
             return goal.instruction

@@ -275,6 +275,7 @@ class Robot:
 
     # ----- state ------------------------------------------------------------------------------
     def joint_positions(self) -> np.ndarray:
+        """Current (carriage, arm joints) positions."""
         return np.array([s[0] for s in self.client.getJointStates(self.body, self.joints)])
 
     def reset_joints(self, q: np.ndarray) -> None:
@@ -284,6 +285,7 @@ class Robot:
         self._command(q)
 
     def tip_pose(self) -> tuple[np.ndarray, np.ndarray]:
+        """World position and orientation (xyzw) of the tool tip."""
         state = self.client.getLinkState(self.body, self.tip_link, computeForwardKinematics=True)
         return np.asarray(state[4]), np.asarray(state[5])
 
@@ -346,8 +348,12 @@ class Robot:
         step: Callable[[], None],
         stop: Callable[[], bool] | None = None,
         waypoint: float = 0.02,
+        settle: bool = True,
     ) -> tuple[int, bool, bool]:
-        """Straight tip motion at ``speed`` m/step; returns (steps, stopped by ``stop``, every IK solved)."""
+        """Straight tip motion at ``speed`` m/step; returns (steps, stopped by ``stop``, every IK solved).
+
+        ``settle`` waits at the end for the joints to track the last waypoint (precise stops only).
+        """
         a, b = np.asarray(start, dtype=np.float64), np.asarray(end, dtype=np.float64)
         length = float(np.linalg.norm(b - a))
         segments = max(1, math.ceil(length / waypoint))
@@ -358,7 +364,9 @@ class Robot:
             q = self.ik((float(point[0]), float(point[1]), float(point[2])), yaw)
             if q is None:
                 return used, False, False
-            steps, stopped = self.move_joints(q, step, stop, n_steps=seg_steps, settle=s == segments)
+            steps, stopped = self.move_joints(
+                q, step, stop, n_steps=seg_steps, settle=settle and s == segments
+            )
             used += steps
             if stopped:
                 return used, True, True

@@ -21,6 +21,7 @@ class RolloutResult:
 
     @property
     def success(self) -> bool:
+        """Whether the episode would be kept as a demonstration (total reward > 0.99)."""
         return self.total_reward > SUCCESS_THRESHOLD
 
 

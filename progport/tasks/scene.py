@@ -85,6 +85,7 @@ class FreeSpace:
         self.occupied = np.zeros((ws.HEIGHT, ws.WIDTH), dtype=bool)
 
     def reserve(self, polygon: npt.ArrayLike) -> None:
+        """Mark the cells under a world-xy polygon as occupied."""
         self.occupied |= polygon_mask(polygon)
 
     def sample(
@@ -317,6 +318,7 @@ class Scene:
         )
 
     def yaw(self, obj: int) -> float:
+        """Current yaw of a body (radians)."""
         return quat_yaw(self.pose(obj)[1])
 
     def set_pose(self, obj: int, pose: Pose) -> None:
@@ -324,6 +326,7 @@ class Scene:
         self.client.resetBasePositionAndOrientation(obj, pose[0], pose[1])
 
     def record(self, obj: int) -> ObjectRecord:
+        """The stored metadata and zone-metric points of an object."""
         if obj not in self._records:
             raise ConfigError(f"object {obj} has no metadata in this scene")
         return self._records[obj]
@@ -373,9 +376,8 @@ class Scene:
             lows.append(lo)
             highs.append(hi)
         c.resetBasePositionAndOrientation(body, pos, orn)
-        aabb_margin = 0.0  # PyBullet pads AABBs by its collision margin; remove it for thin parts
-        lower = np.min(np.asarray(lows), axis=0) - np.array([0, 0, 5]) + aabb_margin
-        upper = np.max(np.asarray(highs), axis=0) - np.array([0, 0, 5]) - aabb_margin
+        lower = np.min(np.asarray(lows), axis=0) - np.array([0, 0, 5])
+        upper = np.max(np.asarray(highs), axis=0) - np.array([0, 0, 5])
         return lower, upper
 
     # ----- segmentation -----------------------------------------------------------------------

@@ -11,11 +11,11 @@ import os
 import sys
 from collections.abc import Iterator
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 
 from progport.tasks import workspace as ws
+from progport.tasks.client import Client
 
 TABLE_RGBA = (0.16, 0.16, 0.17, 1.0)
 
@@ -31,17 +31,14 @@ class PhysicsConfig:
     settle_steps: int = 120  # at most this many steps to wait for bodies to come to rest
 
 
-def connect() -> Any:
+def connect() -> Client:
     """A new PyBullet client in DIRECT mode (never the implicit default client).
 
     PyBullet's C code prints "argv[0]=" on stdout when connecting; it is silenced so that commands
     whose stdout is machine-readable (``progport demos --json``) stay clean.
     """
-    import pybullet
-    from pybullet_utils.bullet_client import BulletClient
-
     with _silenced_stdout():
-        return BulletClient(connection_mode=pybullet.DIRECT)
+        return Client()
 
 
 @contextlib.contextmanager
@@ -146,10 +143,10 @@ class World:
 
     def close(self) -> None:
         """Disconnect both clients."""
-        for client in (self.client, self.twin):
-            with contextlib.suppress(Exception):  # already disconnected
-                client.disconnect()
+        self.client.close()
+        self.twin.close()
 
     def body_pose(self, body: int) -> tuple[np.ndarray, np.ndarray]:
+        """Base position and orientation of a body."""
         pos, orn = self.client.getBasePositionAndOrientation(body)
         return np.asarray(pos), np.asarray(orn)

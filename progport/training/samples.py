@@ -102,7 +102,10 @@ def build_bank(
                 pick_pixel=torch.from_numpy(full_to_model_pixel(full_pick, config)),
                 place_pixel=torch.from_numpy(full_to_model_pixel(full_place, config)),
                 place_rotation_bin=torch.tensor(
-                    [yaw_to_bin(p[0].action.pose1.yaw - p[0].action.pose0.yaw, config.n_rotations) for p in pending],
+                    [
+                        yaw_to_bin(p[0].action.pose1.yaw - p[0].action.pose0.yaw, config.n_rotations)
+                        for p in pending
+                    ],
                     dtype=torch.int64,
                 ),
             )
@@ -121,7 +124,9 @@ def build_bank(
             continue
         assert isinstance(plan, Plan)
         chosen = plan.steps[min(step.repeat, len(plan.steps) - 1)]
-        pending.append((step, chosen.goal.pick.mask, chosen.goal.place.mask, chosen.action, chosen.goal.relation))
+        pending.append(
+            (step, chosen.goal.pick.mask, chosen.goal.place.mask, chosen.action, chosen.goal.relation)
+        )
         if len(pending) >= CHUNK:
             flush()
     flush()

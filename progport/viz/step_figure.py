@@ -73,7 +73,9 @@ def step_figure_png(
     flat[0].imshow(rgb)
     flat[0].set_title("scene", fontsize=8)
     if result is not None:
-        flat[0].plot(*_marker(result.action.pose0.x, result.action.pose0.y), "o", mfc="none", mec="lime", ms=10)
+        flat[0].plot(
+            *_marker(result.action.pose0.x, result.action.pose0.y), "o", mfc="none", mec="lime", ms=10
+        )
         flat[0].plot(*_marker(result.action.pose1.x, result.action.pose1.y), "x", color="red", ms=10, mew=2)
     for ax, (label, mask) in zip(flat[1:], masks, strict=False):
         ax.imshow(rgb, alpha=0.35)
@@ -87,7 +89,9 @@ def step_figure_png(
         ):
             ax.imshow(_view(scores), cmap="viridis")
             ax.plot(*_marker(pose.x, pose.y), style, color="red", ms=10, mew=2, mfc="none")
-            ax.set_title(f"{name} scores ({pose.x:.3f}, {pose.y:.3f}, {math.degrees(pose.yaw):.0f} deg)", fontsize=7)
+            ax.set_title(
+                f"{name} scores ({pose.x:.3f}, {pose.y:.3f}, {math.degrees(pose.yaw):.0f} deg)", fontsize=7
+            )
     header = title or obs.instruction
     fig.suptitle("\n".join([header, *textwrap.wrap(program_text, 150)]), fontsize=8)
     fig.tight_layout()

@@ -17,7 +17,12 @@ from progport.tasks.env import TabletopEnv
 def progport(*args: str, cache: Path) -> subprocess.CompletedProcess[str]:
     env = {"PROGPORT_CACHE": str(cache), "PATH": "/usr/bin:/bin"}
     return subprocess.run(
-        [sys.executable, "-m", "progport.cli", *args], capture_output=True, text=True, timeout=300, env=env, check=False
+        [sys.executable, "-m", "progport.cli", *args],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        env=env,
+        check=False,
     )
 
 
@@ -61,5 +66,7 @@ def test_act_on_files_from_a_simulated_observation(tmp_path: Path) -> None:
     assert done.returncode == 2 and "nothing in the scene matches" in done.stderr
     bad = tmp_path / "small.npy"
     np.save(bad, np.zeros((10, 10), np.float32))
-    done = progport("act", obs.instruction, "--rgb", str(tmp_path / "rgb.png"), "--depth", str(bad), cache=tmp_path)
+    done = progport(
+        "act", obs.instruction, "--rgb", str(tmp_path / "rgb.png"), "--depth", str(bad), cache=tmp_path
+    )
     assert done.returncode == 2 and "(320, 160)" in done.stderr

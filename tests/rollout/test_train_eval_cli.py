@@ -14,7 +14,12 @@ import pytest
 def progport(*args: str, cache: Path) -> subprocess.CompletedProcess[str]:
     env = {"PROGPORT_CACHE": str(cache), "PATH": "/usr/bin:/bin", "OMP_NUM_THREADS": "1"}
     return subprocess.run(
-        [sys.executable, "-m", "progport.cli", *args], capture_output=True, text=True, timeout=600, env=env, check=False
+        [sys.executable, "-m", "progport.cli", *args],
+        capture_output=True,
+        text=True,
+        timeout=600,
+        env=env,
+        check=False,
     )
 
 
@@ -22,7 +27,18 @@ def progport(*args: str, cache: Path) -> subprocess.CompletedProcess[str]:
 def test_train_resume_eval_model_info(tmp_path: Path) -> None:
     run = tmp_path / "run"
     cache = tmp_path / "cache"
-    common = ["--tasks", "packing-shapes", "--demos", "2", "--batch", "2", "--out", str(run), "--grounding", "gt"]
+    common = [
+        "--tasks",
+        "packing-shapes",
+        "--demos",
+        "2",
+        "--batch",
+        "2",
+        "--out",
+        str(run),
+        "--grounding",
+        "gt",
+    ]
     done = progport("train", *common, "--iters", "2", cache=cache)
     assert done.returncode == 0, done.stderr
     summary = json.loads(done.stdout.strip().splitlines()[-1])

@@ -19,6 +19,7 @@ from progport.tasks.assets.hanoi import (
     ring_sectors,
     ring_urdf,
     stand_urdf,
+    tower_bottoms,
 )
 from progport.tasks.geometry import make_pose
 from progport.tasks.world import World
@@ -97,11 +98,13 @@ def test_a_tower_of_three_rings_stands_still(cache: AssetCache, world: World) ->
     c = world.client
     _, pegs = _load_stand(world, cache, yaw=-1.2)
     x, y, z = pegs[0]
-    rings = []
-    for i, spec in enumerate(RINGS):
-        bottom = z + sum(r.height for r in RINGS[i + 1 :])
-        rings.append(c.loadURDF(str(ring_urdf(cache, spec)), [x, y, bottom]))
+    bottoms = tower_bottoms(float(z))
+    rings = [
+        c.loadURDF(str(ring_urdf(cache, spec)), [x, y, b]) for spec, b in zip(RINGS, bottoms, strict=True)
+    ]
+    world.step(60)  # the rings drop onto each other (1 mm per level)
     start = np.array([c.getBasePositionAndOrientation(r)[0] for r in rings])
+    assert np.abs(start[:, :2] - (x, y)).max() < 1e-3
     world.step(240)
     end = np.array([c.getBasePositionAndOrientation(r)[0] for r in rings])
-    assert np.abs(end - start).max() < 1e-3
+    assert np.abs(end - start).max() < 5e-4

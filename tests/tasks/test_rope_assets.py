@@ -59,14 +59,14 @@ def test_square_outline_is_three_flat_bars_without_collision(cache: AssetCache, 
     assert len(visuals) == 3 and all(v[2] == c.GEOM_BOX for v in visuals)
     assert all(v[3][2] == pytest.approx(SQUARE.bar_height) for v in visuals)
     assert c.getCollisionShapeData(body, -1) == ()
-    # No bar lies on the open (+x) side: every bar's centre has x <= 0 or is a side bar spanning x.
+    # The open side is +x: the back bar sits at x = -side/2, the side bars are centred on x = 0.
     centres = [v[5] for v in visuals]
     assert max(x for x, _, _ in centres) == pytest.approx(0.0, abs=1e-9)
 
 
 def test_tied_rope_lies_still_and_keeps_its_length(cache: AssetCache, world: World) -> None:
     c = world.client
-    shape = rope_curve(np.random.default_rng(3), ROPE) + (0.5, 0.0)
+    shape = rope_curve(np.random.default_rng(3), ROPE) + np.array([0.5, 0.0])
     urdf = str(bead_urdf(cache, ROPE))
     beads = [c.loadURDF(urdf, [x, y, ROPE.bead_size / 2]) for x, y in shape]
     constraints = tie_beads(c, beads, ROPE)
@@ -123,8 +123,13 @@ def test_bead_targets_are_spaced_like_the_rope() -> None:
 def test_point_names_agree_with_world_directions(yaw: float, x: float, y: float) -> None:
     """Within the task's yaw range, "front" points have larger x and "left" points smaller y (workspace.DIRECTIONS)."""
     pose = make_pose(x, y, 0.0, yaw)
-    p = {name: square_point(SQUARE, pose, name) for name in ("front left tip", "front right tip", "back left corner", "back right corner")}
-    assert min(p["front left tip"][0], p["front right tip"][0]) > max(p["back left corner"][0], p["back right corner"][0])
+    p = {
+        name: square_point(SQUARE, pose, name)
+        for name in ("front left tip", "front right tip", "back left corner", "back right corner")
+    }
+    assert min(p["front left tip"][0], p["front right tip"][0]) > max(
+        p["back left corner"][0], p["back right corner"][0]
+    )
     assert p["front left tip"][1] < p["front right tip"][1]
     assert p["back left corner"][1] < p["back right corner"][1]
     assert np.linalg.norm(p["front left tip"] - p["back left corner"]) == pytest.approx(SQUARE.side)

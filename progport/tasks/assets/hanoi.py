@@ -136,6 +136,14 @@ def ring_sectors(spec: RingSpec) -> list[Polygon]:
     ]
 
 
+def tower_bottoms(base_z: float, gap: float = 0.001) -> list[float]:
+    """Bottom heights of ``RINGS`` stacked on a peg whose foot is at ``base_z`` (largest lowest).
+
+    Each level starts ``gap`` higher than touching, so contact margins do not make the tower jump.
+    """
+    return [base_z + sum(r.height + gap for r in RINGS[i + 1 :]) + gap for i in range(len(RINGS))]
+
+
 def peg_points(spec: StandSpec, stand_pose: Pose) -> np.ndarray:
     """(3, 3) world points of the peg feet (on the base's top), lighter side first."""
     return apply(stand_pose, spec.peg_offsets())

@@ -1,7 +1,8 @@
 """Align-rope assets: a rope of beads tied by ball-joint constraints and a 3-sided square outline.
 
-As in Ravens, each bead is its own rigid body (a cube for contact, so it does not roll, drawn as a
-sphere) and neighbours are tied at their midpoints, so the rope bends freely but keeps its length.
+As in Ravens, each bead is its own rigid body and neighbours are tied at their midpoints, so the
+rope bends freely but keeps its length. Beads collide as spheres with rolling friction (Ravens uses
+cubes, but a tilted cube levers its neighbour's joint into the table, and the rope then jumps).
 The square is three flat bars without collision; its open side is local +x, so with a small yaw it
 faces the front of the table (world +x) and "front left tip" etc. agree with world geometry.
 """
@@ -30,7 +31,7 @@ class RopeSpec:
     """Geometry and physics of the rope: ``n_beads`` beads ``spacing`` apart (centre to centre)."""
 
     n_beads: int = 20
-    bead_size: float = 0.01  # edge of the collision cube
+    bead_size: float = 0.01  # diameter of the collision sphere
     visual_radius: float = 0.0075  # spheres overlap slightly so the rope looks continuous
     spacing: float = 0.2828 / 20
     mass: float = 0.1

@@ -66,6 +66,7 @@ class Shape:
         return np.stack([centre - half, centre + half])
 
     def geometry_xml(self) -> str:
+        """The URDF ``<geometry>`` child element of this shape."""
         if self.kind == "box":
             return f'<box size="{_fmt(self.size)}"/>'
         if self.kind == "cylinder":
@@ -94,6 +95,7 @@ class Link:
     contact: Contact = field(default_factory=Contact)
 
     def bounds(self) -> np.ndarray:
+        """Axis-aligned (2, 3) bounds of all shapes in the link frame (zeros if none)."""
         if not self.shapes:
             return np.zeros((2, 3))
         boxes = np.stack([s.bounds() for s in self.shapes])

@@ -62,10 +62,12 @@ class _Steps:
         self.robot, self.world, self.steps = robot, world, 0
 
     def tick(self) -> None:
+        """One simulation step."""
         self.world.step()
         self.steps += 1
 
     def tip(self) -> Vec3:
+        """The tool tip's position now."""
         pos, _ = self.robot.tip_pose()
         return (float(pos[0]), float(pos[1]), float(pos[2]))
 
@@ -87,6 +89,7 @@ class _Steps:
             prev = now
 
     def home(self) -> None:
+        """Back to the parked pose above the camera's near plane."""
         self.robot.move_joints(self.robot.home_q, self.tick)
 
 
@@ -152,7 +155,7 @@ class CarefulPickPlace(Primitive):
         grip = m.tip()[2]
         m.to(x0, y0, grip + cfg.unstick, yaw0, cfg.approach_speed)
         assert robot.held is not None
-        hang = grip - float(world.client.getAABB(robot.held)[0][2])
+        hang = m.tip()[2] - float(world.client.getAABB(robot.held)[0][2])  # tip above the object's bottom
         carry = grip + cfg.lift if cfg.lift is not None else float(height.max()) + hang + cfg.clearance
         carry = max(carry, grip + cfg.unstick)
         m.to(x0, y0, carry, yaw0, cfg.fast)

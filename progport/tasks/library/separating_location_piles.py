@@ -6,7 +6,7 @@ from progport.tasks.assets.blocks import SMALL_BLOCK
 from progport.tasks.base import register_task
 from progport.tasks.geometry import Pose, Region, make_pose
 from progport.tasks.instructions import TEMPLATES
-from progport.tasks.piles import PILE_CENTRE, PILE_HALF, ZONE_FOOTPRINT, PileLayout, PileTask
+from progport.tasks.piles import PILE_CENTRE, PILE_HALF, ZONE_FOOTPRINT, ZONE_MARGIN, PileLayout, PileTask
 from progport.tasks.scene import Scene
 from progport.tasks.vocabulary import colors_for
 from progport.tasks.workspace import X_MAX, X_MIN, Y_MAX, Y_MIN
@@ -42,8 +42,8 @@ class SeparatingLocationPiles(PileTask):
         return PileLayout(SMALL_BLOCK, 50, block, (zone, zone))
 
     def zone_poses(self, scene: Scene) -> tuple[Pose, Pose]:
-        left = scene.random_pose(ZONE_FOOTPRINT, z=0.0, within=side_region("left"))
-        right = scene.random_pose(ZONE_FOOTPRINT, z=0.0, within=side_region("right"))
+        left = scene.random_pose(ZONE_FOOTPRINT, z=0.0, margin=ZONE_MARGIN, within=side_region("left"))
+        right = scene.random_pose(ZONE_FOOTPRINT, z=0.0, margin=ZONE_MARGIN, within=side_region("right"))
         return left, right
 
     def target_and_instruction(

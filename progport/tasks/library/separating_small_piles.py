@@ -6,7 +6,7 @@ from progport.tasks.assets.blocks import SMALL_BLOCK
 from progport.tasks.base import register_task
 from progport.tasks.geometry import Pose
 from progport.tasks.instructions import TEMPLATES
-from progport.tasks.piles import ZONE_FOOTPRINT, PileLayout, PileTask
+from progport.tasks.piles import ZONE_FOOTPRINT, ZONE_MARGIN, PileLayout, PileTask
 from progport.tasks.scene import Scene
 from progport.tasks.vocabulary import colors_for
 
@@ -32,7 +32,8 @@ class SeparatingSmallPiles(PileTask):
         return PileLayout(self.block, self.count, block, (zone_a, zone_b))
 
     def zone_poses(self, scene: Scene) -> tuple[Pose, Pose]:
-        return scene.random_pose(ZONE_FOOTPRINT, z=0.0), scene.random_pose(ZONE_FOOTPRINT, z=0.0)
+        first = scene.random_pose(ZONE_FOOTPRINT, z=0.0, margin=ZONE_MARGIN)
+        return first, scene.random_pose(ZONE_FOOTPRINT, z=0.0, margin=ZONE_MARGIN)
 
     def target_and_instruction(
         self, scene: Scene, zones: tuple[int, int], layout: PileLayout

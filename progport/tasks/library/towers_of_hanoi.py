@@ -6,7 +6,7 @@ import numpy as np
 from scipy.ndimage import distance_transform_edt
 
 from progport.tasks import workspace as ws
-from progport.tasks.assets.hanoi import RINGS, StandSpec, peg_points, ring_urdf, stand_urdf
+from progport.tasks.assets.hanoi import RINGS, StandSpec, peg_points, ring_urdf, stand_urdf, tower_bottoms
 from progport.tasks.base import Goal, Task, register_task
 from progport.tasks.geometry import disc_polygon, make_pose
 from progport.tasks.instructions import HANOI_LOCATIONS, TEMPLATES
@@ -53,7 +53,7 @@ class TowersOfHanoi(Task):
     Randomizations: the stand's position and yaw (any), the three ring colours (distinct, from the
     split's colours).
     Success: fraction of the 7 moves done; a move counts when its ring sits on the named peg (centre
-    within 1.1 cm of the peg's axis, below the peg's top).
+    within 1.2 cm of the peg's axis, below the peg's top).
     """
 
     id = "towers-of-hanoi"
@@ -91,8 +91,7 @@ class TowersOfHanoi(Task):
         colors = [str(c) for c in rng.choice(colors_for(scene.split), len(RINGS), replace=False)]
         rings = []
         x, y, z = pegs[START_PEG]
-        for i, spec in enumerate(RINGS):
-            bottom = z + sum(r.height for r in RINGS[i + 1 :])
+        for i, (spec, bottom) in enumerate(zip(RINGS, tower_bottoms(float(z)), strict=True)):
             rings.append(
                 scene.add(
                     ring_urdf(scene.assets, spec),

@@ -1,7 +1,7 @@
 """Training iterations/s and inference ms per action of the Transporter profiles, batched vs batch size 1.
 
 Usage: ``python benchmarks/train_speed.py [--profiles cpu-small,paper] [--device cpu|cuda|all]
-[--batch 8] [--iters 5] [--threads N] [--json OUT.json]``. Batches come from the synthetic kitting source, so no
+[--batch 8] [--iters 5] [--warmup 1] [--threads N] [--json OUT.json]``. Batches come from the synthetic kitting source, so no
 simulator or dataset is needed. "looped" runs the same network one sample at a time (CLIPort's batch
 size 1): training takes one AdamW step per sample, inference one forward pass per action.
 """
@@ -48,15 +48,18 @@ def _sync(device: torch.device) -> None:
         torch.cuda.synchronize(device)
 
 
-def _timed(device: torch.device, fn: Callable[[], None], repeats: int) -> float:
-    """Mean seconds per call after one warm-up call."""
-    fn()
+def _timed(device: torch.device, fn: Callable[[], None], repeats: int, warmup: int) -> float:
+    """Mean seconds per call after ``warmup`` untimed calls; reports the phase on stderr."""
+    for _ in range(warmup):
+        fn()
     _sync(device)
     start = time.perf_counter()
     for _ in range(repeats):
         fn()
     _sync(device)
-    return (time.perf_counter() - start) / repeats
+    seconds = (time.perf_counter() - start) / repeats
+    print(f"  {getattr(fn, '__name__', 'phase')}: {seconds:.3f} s per call", file=sys.stderr, flush=True)
+    return seconds
 
 
 def _train_step(model: TransporterNet, optimizer: torch.optim.Optimizer, batch: TransporterBatch) -> None:
@@ -67,7 +70,7 @@ def _train_step(model: TransporterNet, optimizer: torch.optim.Optimizer, batch: 
     optimizer.step()
 
 
-def measure(name: str, device: torch.device, batch_size: int, iters: int) -> SpeedRow:
+def measure(name: str, device: torch.device, batch_size: int, iters: int, warmup: int = 1) -> SpeedRow:
     """Time batched and looped training and inference for profile ``name`` on ``device``."""
     config = profile(name).model
     model = build_model(config).to(device)
@@ -95,9 +98,11 @@ def measure(name: str, device: torch.device, batch_size: int, iters: int) -> Spe
             infer(model, one.image, one.pick_map, one.place_map, one.action_id, one.relation_id)
 
     model.train()
-    train_s, train_loop_s = _timed(device, train_batched, iters), _timed(device, train_looped, iters)
+    train_s = _timed(device, train_batched, iters, warmup)
+    train_loop_s = _timed(device, train_looped, iters, warmup)
     model.eval()
-    infer_s, infer_loop_s = _timed(device, infer_batched, iters), _timed(device, infer_looped, iters)
+    infer_s = _timed(device, infer_batched, iters, warmup)
+    infer_loop_s = _timed(device, infer_looped, iters, warmup)
     return SpeedRow(
         profile=name,
         device=torch.cuda.get_device_name(device)
@@ -138,7 +143,8 @@ def main(argv: list[str] | None = None) -> int:
         "--device", default="all", choices=["cpu", "cuda", "all"], help="all = cpu and, if present, cuda"
     )
     parser.add_argument("--batch", type=int, default=8)
-    parser.add_argument("--iters", type=int, default=5, help="timed repetitions after one warm-up")
+    parser.add_argument("--iters", type=int, default=5, help="timed repetitions of each phase")
+    parser.add_argument("--warmup", type=int, default=1, help="untimed calls before each phase")
     parser.add_argument("--threads", type=int, default=None, help="torch intra-op threads (default: torch's)")
     parser.add_argument("--json", dest="json_path", default=None, help="also write the rows as JSON here")
     args = parser.parse_args(argv)
@@ -153,7 +159,8 @@ def main(argv: list[str] | None = None) -> int:
     rows = []
     for name in args.profiles.split(","):
         for device in devices:
-            rows.append(measure(name.strip(), device, args.batch, args.iters))
+            print(f"{name.strip()} on {device}:", file=sys.stderr, flush=True)
+            rows.append(measure(name.strip(), device, args.batch, args.iters, args.warmup))
             print(markdown(rows[-1:]).splitlines()[-1], file=sys.stderr, flush=True)
     print(markdown(rows), end="")
     if args.json_path:

@@ -180,6 +180,7 @@ def generate(config: DemoConfig, on_progress: Callable[[int, int], None] | None 
     """Generate (or resume) the dataset; ``on_progress(successes, attempts)`` is called as results arrive."""
     config.folder.mkdir(parents=True, exist_ok=True)
     progress = Progress(config)
+    existing = set(progress.rewards)  # never deleted below: a smaller --n must not lose data
     started = time.perf_counter()
     ran = 0
 
@@ -203,7 +204,7 @@ def generate(config: DemoConfig, on_progress: Callable[[int, int], None] | None 
             record(seed, reward)
     else:
         _run_parallel(config, progress, record)
-    _drop_extras(config, progress)
+    _drop_extras(config, progress, keep=existing)
     done, tried, rewards = progress.prefix()
     elapsed = time.perf_counter() - started
     return DemoSummary(
@@ -247,10 +248,13 @@ def _run_parallel(config: DemoConfig, progress: Progress, record: Callable[[int,
         pool.join()
 
 
-def _drop_extras(config: DemoConfig, progress: Progress) -> None:
-    """Forget attempts after the n-th success (run speculatively by parallel workers) and delete their files."""
+def _drop_extras(config: DemoConfig, progress: Progress, keep: set[int]) -> None:
+    """Forget this run's attempts after the n-th success (run speculatively by parallel workers), delete their files.
+
+    Seeds in ``keep`` (episodes that were on disk before this run) always stay.
+    """
     _, tried, _ = progress.prefix()
-    keep = {split_seed(config.split, k) for k in range(tried)}
+    keep = keep | {split_seed(config.split, k) for k in range(tried)}
     extras = [s for s in progress.rewards if s not in keep]
     for seed in extras:
         del progress.rewards[seed]

@@ -85,9 +85,9 @@ class Item:
         return len(self.sense.phrase) if self.sense is not None else 0
 
 
-Pair = tuple[Category, Category, Match, dict[tuple[Term, Term], Term | None], Category, str]
-"""A combinable category pair: left and right category, the rule's match, its meaning memo, and
-the match's result category and rule name."""
+Pair = tuple[Category, Category, Match, dict[tuple[Term, Term], Term | None], Category, str, "Signature"]
+"""A combinable category pair: left and right category, the rule's match, its meaning memo, the
+match's result category and rule name, and the signature of a cell holding only that category."""
 
 
 class Signature:
@@ -198,7 +198,10 @@ class MatchCache:
 
     def signature(self, cell: Cell) -> Signature:
         """The interned signature of a cell's categories (in cell order)."""
-        categories = tuple(cell)
+        return self.signature_of(tuple(cell))
+
+    def signature_of(self, categories: tuple[Category, ...]) -> Signature:
+        """The interned signature of these categories (in cell order)."""
         found = self._signatures.get(categories)
         if found is None:
             if len(self._signatures) >= self.MAX_SIGNATURES:
@@ -212,7 +215,15 @@ class MatchCache:
         found = partners.get(right)
         if found is None:
             found = tuple(
-                (lcat, rcat, match, self.meanings(match), match.result, match.rule)
+                (
+                    lcat,
+                    rcat,
+                    match,
+                    self.meanings(match),
+                    match.result,
+                    match.rule,
+                    self.signature_of((match.result,)),
+                )
                 for lcat in left.categories
                 for rcat in right.categories
                 for match in self.matches(lcat, rcat, at_end)
@@ -375,17 +386,24 @@ class Chart:
                     if not found:
                         continue
                     right = right_row[end]
-                    for lcat, rcat, match, meanings, result, rule in found:
+                    for lcat, rcat, match, meanings, result, rule, alone in found:
                         if useful is not None and (start, end, result) not in useful:
                             continue
+                        # the cell's signature is kept exact: set with its first category, dropped
+                        # (to be recomputed) when another category comes or one goes
                         cell = row.get(end)
                         if cell is None:
                             cell = row[end] = {}
                             if end < stop:
                                 heappush(todo, end)
-                        by_meaning = cell.get(result) if cell else None
-                        if by_meaning is None:
                             by_meaning = cell[result] = {}
+                            row_signatures[end] = alone
+                        else:
+                            existing = cell.get(result)
+                            if existing is None:
+                                existing = cell[result] = {}
+                                row_signatures.pop(end, None)
+                            by_meaning = existing
                         ritems = right[rcat]
                         added = 0
                         for li in left[lcat].values():
@@ -423,6 +441,7 @@ class Chart:
                                 oversized.add(span)
                         elif not by_meaning:
                             del cell[result]
+                            row_signatures.pop(end, None)
             if oversized and (start, n) in oversized:
                 row[n] = self._prune(row[n], max_items, (start, n))
                 row_signatures.pop(n, None)

@@ -108,7 +108,13 @@ def attempt(config: DemoConfig, seed: int) -> tuple[int, float, int]:
 
 
 def _quiet_worker() -> None:
-    signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent handles Ctrl-C and terminates workers
+    """Worker setup: the parent handles Ctrl-C; termination unwinds (so temp files are removed)."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, _exit_on_term)
+
+
+def _exit_on_term(signum: int, frame: object) -> None:
+    raise SystemExit(128 + signum)
 
 
 def write_gif(path: Path, episode: Episode, scale: int = 2) -> None:
@@ -179,6 +185,9 @@ class Progress:
 def generate(config: DemoConfig, on_progress: Callable[[int, int], None] | None = None) -> DemoSummary:
     """Generate (or resume) the dataset; ``on_progress(successes, attempts)`` is called as results arrive."""
     config.folder.mkdir(parents=True, exist_ok=True)
+    for pattern in (".episode-*.tmp", f".{PROGRESS}.*.tmp"):  # left by a killed run (kill -9)
+        for stale in config.folder.glob(pattern):
+            stale.unlink(missing_ok=True)
     progress = Progress(config)
     existing = set(progress.rewards)  # never deleted below: a smaller --n must not lose data
     started = time.perf_counter()

@@ -35,3 +35,13 @@ def test_inside_refuses_escapes(tmp_path: Path) -> None:
         inside(tmp_path, "../evil.png")
     with pytest.raises(ConfigError):
         inside(tmp_path, "/etc/passwd")
+
+
+def test_written_files_get_the_usual_mode(tmp_path: Path) -> None:
+    import os
+
+    target = tmp_path / "f.bin"
+    atomic_write_bytes(target, b"x")
+    mask = os.umask(0o022)
+    os.umask(mask)
+    assert target.stat().st_mode & 0o777 == 0o666 & ~mask

@@ -124,6 +124,7 @@ def test_generate_is_resumable_and_worker_independent(tmp_path: Path, sim_cache:
     assert (resumed.episodes, resumed.attempts) == (first.episodes, first.attempts)
     assert resumed.mean_reward == pytest.approx(first.mean_reward)
     assert files[1].exists()
+    assert not (folder / ".episode-000099.npz.tmp").exists()  # stale temp files are cleared
     # The same episodes come out byte-identical with two workers.
     parallel = DemoConfig(task=TASK, split="val", n=3, out=tmp_path / "b", workers=2, cache_dir=sim_cache)
     generate(parallel)

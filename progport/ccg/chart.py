@@ -162,7 +162,7 @@ class MatchCache:
         """``match.meaning(left, right)``, interned and stored in ``memo`` (from ``meanings``)."""
         meaning = match.meaning(left, right)
         if meaning is not None:
-            meaning = self.intern(meaning)
+            meaning = self._terms.setdefault(meaning, meaning)  # intern
         if self._n_meanings >= self.MAX_ENTRIES:
             for table in self._meanings.values():
                 table.clear()  # in place: signatures' pairs hold these tables
@@ -358,13 +358,13 @@ class Chart:
             row = rows[start]
             row_signatures = signatures[start]
             max_end = start + limit
-            stop = min(n, max_end)  # left parts end before stop
-            todo = [mid for mid in row if mid < stop]  # a heap of the row's cells still to use as left parts
+            stop = max_end if max_end < n else n  # left parts end before stop
+            todo = list(row)  # a heap of the row's cells still to use as left parts (ends >= stop skipped)
             heapify(todo)
             while todo:
                 mid = heappop(todo)
                 left = row[mid]
-                if not left:
+                if not left or mid >= stop:
                     continue
                 if oversized and (start, mid) in oversized:
                     left = row[mid] = self._prune(left, max_items, (start, mid))

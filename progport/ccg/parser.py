@@ -200,8 +200,10 @@ class Parser:
     def _phrases(self, words: tuple[str, ...]) -> tuple[list[tuple[int, int, LexicalEntry]], list[bool]]:
         """(start, end, entry) of every multi-word sense in ``words``, and which words senses cover."""
         found: list[tuple[int, int, LexicalEntry]] = []
-        covered = [w in self._single for w in words]
+        covered = list(map(self._single.__contains__, words))
         by_first = self._phrases_by_first
+        if by_first.keys().isdisjoint(words):  # the usual case: no word starts a phrase
+            return found, covered
         for i, word in enumerate(words):
             for entry in by_first.get(word, ()):
                 end = i + len(entry.phrase)

@@ -272,7 +272,7 @@ def _substitute_closed(term: Term, index: int, value: Term) -> Term:
             if a._free > index:  # variables inline: they are most of the arguments with free variables
                 b = (
                     (value if a.index == index else a)
-                    if a.__class__ is Var
+                    if type(a) is Var
                     else _substitute_closed(a, index, value)
                 )
                 if b is not a:
@@ -288,13 +288,13 @@ def _substitute_closed(term: Term, index: int, value: Term) -> Term:
         if fn._free > index:
             new_fn = (
                 (value if fn.index == index else fn)
-                if fn.__class__ is Var
+                if type(fn) is Var
                 else _substitute_closed(fn, index, value)
             )
         if arg._free > index:
             new_arg = (
                 (value if arg.index == index else arg)
-                if arg.__class__ is Var
+                if type(arg) is Var
                 else _substitute_closed(arg, index, value)
             )
         return term if new_fn is fn and new_arg is arg else App(new_fn, new_arg)
@@ -313,7 +313,7 @@ def _contract(lam: Lam, arg: Term) -> Term:
         body = lam.body
         if body._free == 0:
             return body
-        if body.__class__ is Var:  # the identity (its only free variable is the bound one)
+        if type(body) is Var:  # the identity (its only free variable is the bound one)
             return arg
         return _substitute_closed(body, 0, arg)
     return shift(substitute(lam.body, 0, shift(arg, 1)), -1)

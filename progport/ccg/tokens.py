@@ -74,6 +74,8 @@ def words(text: str) -> list[str]:
     # plain ASCII words between whitespace (the usual instruction) split as the pattern would
     if not (text.isascii() and "".join(found).isalnum()):
         found = _TOKEN.findall(text)
+    if len(text) <= MAX_WORD_CHARS:  # no word can be too long
+        return found
     return [w[:MAX_WORD_CHARS] for w in found]
 
 
@@ -102,15 +104,15 @@ def surface_and_lemmas(
 ) -> tuple[tuple[str, ...], tuple[str, ...]]:
     """The surface words and lemmas of ``tokenize(text, known, memo)``, without building ``Token``s."""
     surface = tuple(words(text))
-    lemmas = []
-    for word in surface:
-        lemma = memo.get(word)
-        if lemma is None:
-            lemma = lemmatize(word, known)
-            if len(memo) < 100_000:
-                memo[word] = lemma
-        lemmas.append(lemma)
-    return surface, tuple(lemmas)
+    lemmas = list(map(memo.get, surface))
+    if None in lemmas:  # words not seen before
+        for i, word in enumerate(surface):
+            if lemmas[i] is None:
+                lemma = lemmatize(word, known)
+                if len(memo) < 100_000:
+                    memo[word] = lemma
+                lemmas[i] = lemma
+    return surface, tuple(lemmas)  # type: ignore[arg-type]
 
 
 def tokenize(text: str, known: Callable[[str], bool], memo: dict[str, str] | None = None) -> list[Token]:

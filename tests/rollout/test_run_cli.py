@@ -3,9 +3,9 @@
 from __future__ import annotations
 
 import json
-import subprocess
-import sys
+from collections.abc import Callable
 from pathlib import Path
+from subprocess import CompletedProcess
 
 import numpy as np
 import pytest
@@ -13,21 +13,11 @@ from PIL import Image
 
 from progport.tasks.env import TabletopEnv
 
-
-def progport(*args: str, cache: Path) -> subprocess.CompletedProcess[str]:
-    env = {"PROGPORT_CACHE": str(cache), "PATH": "/usr/bin:/bin"}
-    return subprocess.run(
-        [sys.executable, "-m", "progport.cli", *args],
-        capture_output=True,
-        text=True,
-        timeout=300,
-        env=env,
-        check=False,
-    )
+Runner = Callable[..., CompletedProcess[str]]  # the `progport` fixture of conftest.py
 
 
 @pytest.mark.slow
-def test_run_json_contract_and_viz(tmp_path: Path) -> None:
+def test_run_json_contract_and_viz(progport: Runner, tmp_path: Path) -> None:
     viz = tmp_path / "viz"
     done = progport(
         "run", "packing-shapes", "--grounding", "oracle", "--action", "heuristic", "--episodes", "2", "--json",
@@ -43,14 +33,14 @@ def test_run_json_contract_and_viz(tmp_path: Path) -> None:
     assert Image.open(pictures[0]).size[0] > 600
 
 
-def test_run_unknown_task_is_one_line(tmp_path: Path) -> None:
+def test_run_unknown_task_is_one_line(progport: Runner, tmp_path: Path) -> None:
     done = progport("run", "packing-shape", cache=tmp_path)
     assert done.returncode == 2
     lines = done.stderr.strip().splitlines()
     assert len(lines) == 1 and "did you mean 'packing-shapes'" in lines[0]
 
 
-def test_act_on_files_from_a_simulated_observation(tmp_path: Path) -> None:
+def test_act_on_files_from_a_simulated_observation(progport: Runner, tmp_path: Path) -> None:
     env = TabletopEnv("put-blocks-in-bowls", split="test", cache_dir=str(tmp_path / "cache"))
     try:
         obs, _ = env.reset(seed=10001)

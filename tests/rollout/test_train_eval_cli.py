@@ -4,27 +4,17 @@ from __future__ import annotations
 
 import csv
 import json
-import subprocess
-import sys
+from collections.abc import Callable
 from pathlib import Path
+from subprocess import CompletedProcess
 
 import pytest
 
-
-def progport(*args: str, cache: Path) -> subprocess.CompletedProcess[str]:
-    env = {"PROGPORT_CACHE": str(cache), "PATH": "/usr/bin:/bin", "OMP_NUM_THREADS": "1"}
-    return subprocess.run(
-        [sys.executable, "-m", "progport.cli", *args],
-        capture_output=True,
-        text=True,
-        timeout=600,
-        env=env,
-        check=False,
-    )
+Runner = Callable[..., CompletedProcess[str]]  # the `progport` fixture of conftest.py
 
 
 @pytest.mark.slow
-def test_train_resume_eval_model_info(tmp_path: Path) -> None:
+def test_train_resume_eval_model_info(progport: Runner, tmp_path: Path) -> None:
     run = tmp_path / "run"
     cache = tmp_path / "cache"
     common = [

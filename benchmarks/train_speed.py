@@ -128,8 +128,8 @@ def markdown(rows: list[SpeedRow]) -> str:
     )
     body = "".join(
         f"| {r.profile} | {r.device} | {r.batch} | {r.parameters / 1e6:.2f}M | {r.gflops_per_action:.1f} | "
-        f"{r.train_it_per_s:.3f} | {r.train_samples_per_s:.2f} | {r.looped_train_samples_per_s:.2f} | "
-        f"{r.infer_ms_per_action:.1f} | {r.looped_infer_ms_per_action:.1f} |\n"
+        f"{r.train_it_per_s:.3g} | {r.train_samples_per_s:.3g} | {r.looped_train_samples_per_s:.3g} | "
+        f"{r.infer_ms_per_action:.4g} | {r.looped_infer_ms_per_action:.4g} |\n"
         for r in rows
     )
     return head + body

@@ -12,6 +12,7 @@ from __future__ import annotations
 import math
 from collections import Counter
 from dataclasses import dataclass
+from functools import cached_property
 
 from progport.ccg.categories import CONJ, EMPTY, Category
 from progport.ccg.lexicon import Lexicon
@@ -57,6 +58,16 @@ class NovelSense:
     def text(self) -> str:
         """The word."""
         return self.word
+
+    @cached_property
+    def category_text(self) -> str:
+        """``str(category)``, formatted once (results report it for every reading)."""
+        return str(self.category)
+
+    @cached_property
+    def semantics_text(self) -> str:
+        """``str(semantics)``, formatted once."""
+        return str(self.semantics)
 
 
 class BootstrapModel:

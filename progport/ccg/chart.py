@@ -16,10 +16,11 @@ from progport.ccg.bootstrap import NovelSense
 from progport.ccg.categories import Category, Functor
 from progport.ccg.lexicon import LexicalEntry
 from progport.ccg.rules import Match, Rule, TypeOracle
-from progport.ccg.semantics import Term
+from progport.ccg.semantics import Const, Term
 
 Key = tuple[Category, Term]
 _MISSING = object()
+_NOT_COMBINED: Term = Const("<not yet combined>")  # a typed "missing" for the meaning memos
 Sense = LexicalEntry | NovelSense
 Useful = set[tuple[int, int, Category]]
 
@@ -129,18 +130,28 @@ class MatchCache:
         self._n_meanings = 0
         self._terms: dict[Term, Term] = {}
         self._categories: dict[Category, Category] = {}
-        self._signatures: dict[tuple[Category, ...], Signature] = {}
+        # id(category object) -> (that object, its canonical instance): most lookups are of the same
+        # few objects (a lexicon's entries), found here without hashing or comparing categories
+        self._canonical_by_id: dict[int, tuple[Category, Category]] = {}
+        # signatures by the ids of their categories (each signature keeps its categories alive)
+        self._signatures: dict[tuple[int, ...], Signature] = {}
 
     def category(self, cat: Category) -> Category:
         """The canonical instance of ``cat`` (its parts canonical too): the chart's categories are
         canonical, so cell and memo lookups succeed on identity instead of comparing categories."""
+        seen = self._canonical_by_id.get(id(cat))
+        if seen is not None and seen[0] is cat:
+            return seen[1]
         found = self._categories.get(cat)
         if found is None:
+            canonical = cat
             if isinstance(cat, Functor):
                 result, arg = self.category(cat.result), self.category(cat.arg)
                 if result is not cat.result or arg is not cat.arg:
-                    cat = Functor(result, cat.slash, arg)
-            found = self._categories[cat] = cat
+                    canonical = Functor(result, cat.slash, arg)
+            found = self._categories[canonical] = canonical
+        if len(self._canonical_by_id) < 100_000:  # the entry keeps cat alive, so its id stays unique
+            self._canonical_by_id[id(cat)] = (cat, found)
         return found
 
     def intern(self, term: Term) -> Term:
@@ -202,11 +213,12 @@ class MatchCache:
 
     def signature_of(self, categories: tuple[Category, ...]) -> Signature:
         """The interned signature of these categories (in cell order)."""
-        found = self._signatures.get(categories)
+        key = tuple(map(id, categories))  # no category hashing (canonical categories share ids)
+        found = self._signatures.get(key)
         if found is None:
             if len(self._signatures) >= self.MAX_SIGNATURES:
                 self._signatures.clear()
-            found = self._signatures[categories] = Signature(categories)
+            found = self._signatures[key] = Signature(categories)
         return found
 
     def pairs(self, left: Signature, right: Signature, at_end: bool) -> tuple[Pair, ...]:
@@ -409,24 +421,24 @@ class Chart:
                         for li in left[lcat].values():
                             lmeaning = li.meaning
                             for ri in ritems.values():
-                                combined = meanings.get((lmeaning, ri.meaning), _MISSING)
-                                if combined is _MISSING:
-                                    combined = compute(match, meanings, lmeaning, ri.meaning)
-                                if combined is None:
+                                meaning = meanings.get((lmeaning, ri.meaning), _NOT_COMBINED)
+                                if meaning is _NOT_COMBINED:
+                                    meaning = compute(match, meanings, lmeaning, ri.meaning)
+                                if meaning is None:
                                     continue
-                                meaning: Term = combined  # type: ignore[assignment]
                                 score = li.score + ri.score
                                 item = by_meaning.get(meaning) if by_meaning else None
                                 if item is None:  # a new item (Item.__init__ inlined: the hottest allocation)
                                     item = new_item(Item)
-                                    item.category, item.meaning, item.score = result, meaning, score
-                                    item.count, item.rule, item.left, item.right = (
-                                        li.count * ri.count,
-                                        rule,
-                                        li,
-                                        ri,
-                                    )
-                                    item.sense, item.novel = None, li.novel or ri.novel
+                                    item.category = result
+                                    item.meaning = meaning
+                                    item.score = score
+                                    item.count = li.count * ri.count
+                                    item.rule = rule
+                                    item.left = li
+                                    item.right = ri
+                                    item.sense = None
+                                    item.novel = li.novel or ri.novel
                                     by_meaning[meaning] = item
                                     added += 1
                                 else:
@@ -474,38 +486,69 @@ class SyntaxChart:
         self.matcher = matcher
         self.cells: dict[tuple[int, int], set[Category]] = {}
         self.links: dict[tuple[int, int, Category], list[tuple[int, Category, Category]]] = {}
+        self._seeded: dict[tuple[int, int], Signature] = {}  # signatures of cells seeded whole
 
     def add(self, start: int, end: int, cat: Category) -> None:
         """Seed a lexical category."""
         self.cells.setdefault((start, end), set()).add(self.matcher.category(cat))
+        self._seeded.pop((start, end), None)
+
+    def seed(self, start: int, end: int, signature: Signature) -> None:
+        """Seed every (canonical) category of ``signature``, e.g. all senses of a word, at once."""
+        cell = self.cells.get((start, end))
+        if cell is None:
+            self.cells[(start, end)] = set(signature.categories)
+            self._seeded[(start, end)] = signature
+        else:
+            cell.update(signature.categories)
+            self._seeded.pop((start, end), None)
 
     def fill(self, deadline: float) -> bool:
         """Combine all spans (same order as ``Chart.fill``); False if the deadline was hit."""
         n = self.n
         cells = self.cells
         links = self.links
-        matches = self.matcher.matches
-        ends: list[list[int]] = [[] for _ in range(n + 1)]
+        signature_of = self.matcher.signature_of
+        pairs = self.matcher.pairs
+        rows: list[dict[int, set[Category]]] = [{} for _ in range(n + 1)]  # rows[start][end] = cells[...]
+        for (start, end), cats in cells.items():
+            rows[start][end] = cats
+        # signatures[start][end]: a finished cell's categories in set order; the category pairs of two
+        # cells are looked up by their signatures (in the order of iterating both sets)
+        signatures: list[dict[int, Signature]] = [{} for _ in range(n + 1)]
+        for (start, end), signature in self._seeded.items():
+            signatures[start][end] = signature  # nothing combines into a seeded one-word cell
         for start in range(n - 1, -1, -1):
-            for mid in range(start + 1, n):
+            row, row_signatures = rows[start], signatures[start]
+            todo = list(row)  # a heap of the row's cells to use as left parts, by increasing end
+            heapify(todo)
+            while todo:
+                mid = heappop(todo)
+                lefts = row[mid]
+                if mid >= n or not lefts:
+                    continue
                 if time.perf_counter() > deadline:
                     return False
-                lefts = cells.get((start, mid))
-                if not lefts:
-                    continue
-                for end in ends[mid]:
-                    rights = cells[(mid, end)]
+                lsig = row_signatures.get(mid)
+                if lsig is None:  # (start, mid) is complete
+                    lsig = row_signatures[mid] = signature_of(tuple(lefts))
+                partners = lsig.partners
+                for end, rsig in signatures[mid].items():  # any order: each end is another cell
                     at_end = end == n
-                    for lcat in lefts:
-                        for rcat in rights:
-                            for match in matches(lcat, rcat, at_end):
-                                result = match.result
-                                cell = cells.get((start, end))
-                                if cell is None:
-                                    cell = cells[(start, end)] = set()
-                                cell.add(result)
-                                links.setdefault((start, end, result), []).append((mid, lcat, rcat))
-            ends[start] = [e for e in range(start + 1, n + 1) if cells.get((start, e))]
+                    found = partners[at_end].get(rsig)
+                    if found is None:
+                        found = pairs(lsig, rsig, at_end)
+                    for lcat, rcat, _, _, result, _, _ in found:
+                        cell = row.get(end)
+                        if cell is None:
+                            cell = row[end] = cells[(start, end)] = set()
+                            heappush(todo, end)
+                        cell.add(result)
+                        links.setdefault((start, end, result), []).append((mid, lcat, rcat))
+            if start:  # sign the finished row (start 0 is never a right part)
+                for end, cell in row.items():
+                    if cell and end not in row_signatures:
+                        row_signatures[end] = signature_of(tuple(cell))
         return True
 
     def useful(self, goal: Category) -> Useful:

@@ -10,7 +10,7 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass
 
-from progport.ccg.bootstrap import BootstrapModel
+from progport.ccg.bootstrap import BootstrapModel, NovelSense
 from progport.ccg.categories import Category, Primitive
 from progport.ccg.chart import (
     Cell,
@@ -105,6 +105,10 @@ class Parser:
             table = self._single if len(entry.phrase) == 1 else self._phrases_by_first
             table[entry.phrase[0]] = (*table.get(entry.phrase[0], ()), entry)
         self._lemmas: dict[str, str] = {}  # memo of word -> lemma
+        self._word_syntax: dict[str, Signature] = {}  # a word's one-word categories (syntax pass)
+        self._novel_senses: dict[tuple[str, int], NovelSense] = {}  # (word, template index) -> sense
+        cats = {self.matcher.category(t.category): None for t in self.model.templates}
+        self._template_categories = self.matcher.signature_of(tuple(cats))  # an unknown word's
 
     def known(self, word: str) -> bool:
         """True when some lexicon entry contains ``word``."""
@@ -227,17 +231,33 @@ class Parser:
             for start, end, entry in entries:
                 if end - start > 1:
                     chart.add_lexical(start, end, entry)
-        else:
+        else:  # a word's prebuilt cell when the syntax pass keeps all its senses, else the kept ones
+            shared = {}
+            for i, word in enumerate(words):
+                cell = self._word_cells.get(word) or self._word_cell(word)
+                if cell is not None and all((i, i + 1, cat) in useful for cat in cell[2].categories):
+                    shared[i] = cell
+            chart.share_cells([shared.get(i) for i in range(len(words))])
             for start, end, entry in entries:
-                chart.add_lexical(start, end, entry)
+                if end - start > 1 or start not in shared:
+                    chart.add_lexical(start, end, entry)
         if bootstrap:
             for i, word in enumerate(words):
                 if covered[i]:
                     continue
-                for template in self.model.templates:  # instantiate only templates the syntax allows
+                for index, template in enumerate(self.model.templates):  # only those the syntax allows
                     if useful is None or (i, i + 1, template.category) in useful:
-                        chart.add_lexical(i, i + 1, self.model.instantiate(word, template))
+                        chart.add_lexical(i, i + 1, self._novel_sense(word, index))
         return chart
+
+    def _novel_sense(self, word: str, index: int) -> NovelSense:
+        """The bootstrapping template ``index`` instantiated with ``word`` (memoised)."""
+        found = self._novel_senses.get((word, index))
+        if found is None:
+            found = self.model.instantiate(word, self.model.templates[index])
+            if len(self._novel_senses) < 100_000:
+                self._novel_senses[(word, index)] = found
+        return found
 
     def _word_cell(self, word: str) -> tuple[Cell, int, Signature] | None:
         """The one-word lexical cell of ``word``, its size and signature (built once; None when no
@@ -266,14 +286,25 @@ class Parser:
     ) -> tuple[Useful, bool]:
         syntax = SyntaxChart(len(words), self.matcher)
         for start, end, entry in entries:
-            syntax.add(start, end, entry.category)
-        if bootstrap:
-            for i in range(len(words)):
-                if not covered[i]:
-                    for template in self.model.templates:
-                        syntax.add(i, i + 1, template.category)
+            if end - start > 1:
+                syntax.add(start, end, entry.category)
+        for i, word in enumerate(words):  # one-word senses: all categories of a word at once
+            if word in self._single:
+                syntax.seed(i, i + 1, self._word_categories(word))
+            elif bootstrap and not covered[i]:
+                syntax.seed(i, i + 1, self._template_categories)
         complete = syntax.fill(deadline)
         return syntax.useful(self.start), complete
+
+    def _word_categories(self, word: str) -> Signature:
+        """The categories of the one-word senses of a lexicon ``word`` (memoised)."""
+        found = self._word_syntax.get(word)
+        if found is None:
+            cats = {self.matcher.category(entry.category) for entry in self._single[word]}
+            found = self.matcher.signature_of(tuple(cats))
+            if len(self._word_syntax) < 100_000:
+                self._word_syntax[word] = found
+        return found
 
     def _roots(self, chart: Chart) -> list[Item]:
         roots = chart.category_items(0, chart.n, self.start)
@@ -291,7 +322,7 @@ class Parser:
             novel = (
                 tuple(
                     NovelWord(
-                        sense.word, pos, str(sense.category), str(sense.semantics), sense.template.log_prior
+                        sense.word, pos, sense.category_text, sense.semantics_text, sense.template.log_prior
                     )
                     for pos, sense in novel_leaves(item)
                 )

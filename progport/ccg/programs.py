@@ -14,7 +14,8 @@ from progport.dsl.signatures import SIGNATURES
 from progport.dsl.types import DslType
 
 MAX_MEMO = 100_000
-Slots = tuple[tuple[DslType, bool], ...]  # each argument's type and whether it is a constant
+# each argument's type and, for a constant slot, the memo of that type's constant leaves by name
+Slots = tuple[tuple[DslType, dict[str, Constant] | None], ...]
 
 
 class ProgramBuilder:
@@ -25,7 +26,7 @@ class ProgramBuilder:
 
     def __init__(self, memo: dict[Term, Call] | None = None) -> None:
         self.memo: dict[Term, Call] = memo if memo is not None else {}
-        self._constants: dict[tuple[DslType, str], Constant] = {}
+        self._constants: dict[DslType, dict[str, Constant]] = {}
         self._slots: dict[tuple[str, int], Slots | None] = {}
 
     def convert(self, term: Term, expected: DslType | None = None) -> Call:
@@ -40,17 +41,13 @@ class ProgramBuilder:
         if key in self._slots:
             return self._slots[key]
         wanted = SIGNATURES[op].param_types(n_args)
-        slots = None if wanted is None else tuple((want, want.is_constant) for want in wanted)
+        slots = None
+        if wanted is not None:
+            slots = tuple(
+                (want, self._constants.setdefault(want, {}) if want.is_constant else None) for want in wanted
+            )
         self._slots[key] = slots
         return slots
-
-    def _constant(self, want: DslType, name: str) -> Constant:
-        found = self._constants.get((want, name))
-        if found is None:
-            found = Constant(want, name)
-            if len(self._constants) < MAX_MEMO:
-                self._constants[(want, name)] = found
-        return found
 
     def _convert(self, term: Term) -> tuple[Call, DslType]:
         if not isinstance(term, Op):
@@ -66,11 +63,16 @@ class ProgramBuilder:
                 f"{term.op} takes {sig.arity_text()} but got {len(term.args)} argument(s) in {term}"
             )
         args: list[Call | Constant] = []
-        for arg, (want, is_constant) in zip(term.args, slots, strict=True):
-            if is_constant:
+        for arg, (want, constants) in zip(term.args, slots, strict=True):
+            if constants is not None:
                 if not isinstance(arg, Const):
                     raise SemTypeError(f"argument of {term.op} must be a {want} constant, got {arg}")
-                args.append(self._constant(want, arg.name))
+                leaf = constants.get(arg.name)
+                if leaf is None:
+                    leaf = Constant(want, arg.name)
+                    if len(constants) < MAX_MEMO:
+                        constants[arg.name] = leaf
+                args.append(leaf)
             else:
                 sub, got = self._convert(arg)
                 if got is not want:

@@ -14,8 +14,6 @@ from collections.abc import Iterator
 
 from progport.dsl.signatures import SIGNATURES
 
-_set = object.__setattr__  # terms block attribute assignment; constructors write through this
-
 
 class Term:
     """Base of all terms; immutable, hash cached, equality up to alpha-equivalence."""
@@ -185,9 +183,9 @@ class WordSlot(Term):
     __slots__ = ()
 
     def __init__(self) -> None:
-        _set(self, "_hash", hash("$WORD"))
-        _set(self, "_free", 0)
-        _set(self, "_normal", True)
+        _term_hash(self, hash("$WORD"))
+        _term_free(self, 0)
+        _term_normal(self, True)
 
     __hash__ = Term.__hash__
 
@@ -195,8 +193,9 @@ class WordSlot(Term):
         return isinstance(other, WordSlot)
 
 
-# slot setters of the constructors: terms block attribute assignment, and writing through the
-# slot descriptors is about twice as fast as object.__setattr__ (terms are built in the hot loop)
+# slot setters of the constructors: terms block attribute assignment (__setattr__ raises), and
+# writing through the slot descriptors is about twice as fast as object.__setattr__ (the parser
+# builds terms in its hot loop)
 _term_hash = Term.__dict__["_hash"].__set__
 _term_free = Term.__dict__["_free"].__set__
 _term_normal = Term.__dict__["_normal"].__set__
@@ -348,7 +347,8 @@ def normalize(term: Term) -> Term:
 def apply(fn: Term, arg: Term) -> Term:
     """Normal form of ``fn(arg)`` for normal-form ``fn`` and ``arg``."""
     if isinstance(fn, Lam):
-        return normalize(_contract(fn, arg))
+        result = _contract(fn, arg)
+        return result if result._normal else normalize(result)
     return App(fn, arg)
 
 

@@ -1,0 +1,45 @@
+"""The checkpoint shipped in the package loads and acts inside the program executor on a real episode."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from progport.backends.action.transporter.backend import default_checkpoint
+from progport.backends.action.transporter.model_io import load_model
+from progport.backends.grounding import create_grounding
+from progport.ccg import Parser
+from progport.dsl.executor import Plan, ProgramExecutor
+from progport.tasks import workspace
+from progport.tasks.env import TabletopEnv
+
+pytestmark = pytest.mark.skipif(default_checkpoint() is None, reason="this install ships no checkpoint")
+
+
+def test_shipped_checkpoint_records_how_it_was_trained() -> None:
+    path = default_checkpoint()
+    assert path is not None and path.stat().st_size < 8_000_000
+    _, metadata = load_model(path)
+    assert metadata["grounding"] == "oracle" and len(metadata["tasks"]) > 1 and metadata["demos"] >= 1
+
+
+def test_shipped_checkpoint_acts_on_a_simulated_observation(tmp_path: Path) -> None:
+    from progport.backends.action import create_action
+
+    env = TabletopEnv("packing-shapes", split="test", cache_dir=str(tmp_path))
+    try:
+        obs, _ = env.reset(seed=10001)
+        program = Parser().parse(obs.instruction).program
+        assert program is not None
+        executor = ProgramExecutor(create_grounding("oracle"), create_action("transporter"))
+        plan = executor.execute(program, obs).value
+        assert isinstance(plan, Plan)
+        result = executor.act(plan, obs)
+        for pose in (result.action.pose0, result.action.pose1):
+            assert workspace.in_workspace(pose.x, pose.y)
+        u, v = workspace.xy_to_pix(result.action.pose0.x, result.action.pose0.y)
+        near = plan.steps[0].goal.pick.mask[max(u - 2, 0) : u + 3, max(v - 2, 0) : v + 3]
+        assert near.max() > 0  # the fused pick map keeps the pick on the grounded object (model pixels are 2x2)
+    finally:
+        env.close()

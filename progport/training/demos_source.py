@@ -13,7 +13,7 @@ from pathlib import Path
 from progport.errors import DataError
 from progport.tasks.dataset import Dataset
 from progport.tasks.demos import DemoConfig, DemoSummary, generate
-from progport.training.samples import DemoStep
+from progport.training.samples import RecordedStep
 
 
 def ensure_demos(
@@ -34,7 +34,7 @@ def ensure_demos(
     return config.folder, generate(config, on_progress)
 
 
-def demo_steps(folder: Path, n: int) -> Iterator[DemoStep]:
+def demo_steps(folder: Path, n: int) -> Iterator[RecordedStep]:
     """Every step of the first ``n`` episodes of a dataset folder, with each instruction's repeat index."""
     dataset = Dataset(folder)
     if len(dataset) < n:
@@ -46,4 +46,4 @@ def demo_steps(folder: Path, n: int) -> Iterator[DemoStep]:
             obs = episode.observation(t)
             repeat = repeat + 1 if obs.instruction == previous else 0
             previous = obs.instruction
-            yield DemoStep(obs, episode.action(t), repeat)
+            yield RecordedStep(obs, episode.action(t), repeat)

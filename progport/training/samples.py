@@ -9,27 +9,25 @@ kept at model resolution in one ``SampleBank`` that draws batches from the train
 from __future__ import annotations
 
 from collections.abc import Iterable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 import torch
 
 from progport.backends.action.transporter.batch import TransporterBatch
 from progport.backends.action.transporter.config import TransporterConfig
-from progport.backends.action.transporter.inference import yaw_to_bin
-from progport.backends.action.transporter.preprocess import full_to_model_pixel, heightmap_input, map_input
+from progport.backends.action.transporter.samples import DemoStep, batch_from_steps
 from progport.dsl.executor import ExecutionError, Plan, ProgramExecutor
 from progport.errors import DataError
 from progport.rollout.episode import InstructionCache
-from progport.tasks import workspace
 from progport.tasks.records import Action, Observation
 
 CHUNK = 64  # observations converted to tensors at a time
 
 
 @dataclass(frozen=True)
-class DemoStep:
-    """One expert step: the observation it was taken in, its action, and the instruction's repeat index."""
+class RecordedStep:
+    """One recorded expert step before grounding: its observation, its action, the instruction's repeat index."""
 
     obs: Observation
     action: Action
@@ -63,13 +61,8 @@ class SampleBank:
         )
 
 
-def _pixel(x: float, y: float) -> tuple[int, int]:
-    u, v = workspace.xy_to_pix(x, y)
-    return int(np.clip(u, 0, workspace.HEIGHT - 1)), int(np.clip(v, 0, workspace.WIDTH - 1))
-
-
 def build_bank(
-    steps: Iterable[DemoStep],
+    steps: Iterable[RecordedStep],
     config: TransporterConfig,
     executor: ProgramExecutor,
     parses: InstructionCache,
@@ -80,37 +73,21 @@ def build_bank(
     exactly the cases in which the executor could not act at test time either.
     """
     parts: list[TransporterBatch] = []
-    pending: list[tuple[DemoStep, np.ndarray, np.ndarray, str, str]] = []
+    pending: list[DemoStep] = []
     skipped = 0
 
     def flush() -> None:
-        if not pending:
-            return
-        rgb = np.stack([p[0].obs.rgb for p in pending])
-        height = np.stack([p[0].obs.height for p in pending])
-        picks = np.stack([p[1] for p in pending])
-        places = np.stack([p[2] for p in pending])
-        full_pick = [_pixel(p[0].action.pose0.x, p[0].action.pose0.y) for p in pending]
-        full_place = [_pixel(p[0].action.pose1.x, p[0].action.pose1.y) for p in pending]
-        parts.append(
-            TransporterBatch(
-                image=heightmap_input(rgb, height, config).half(),
-                pick_map=map_input(picks, config).half(),
-                place_map=map_input(places, config).half(),
-                action_id=torch.tensor([config.action_id(p[3]) for p in pending], dtype=torch.int64),
-                relation_id=torch.tensor([config.relation_id(p[4]) for p in pending], dtype=torch.int64),
-                pick_pixel=torch.from_numpy(full_to_model_pixel(full_pick, config)),
-                place_pixel=torch.from_numpy(full_to_model_pixel(full_place, config)),
-                place_rotation_bin=torch.tensor(
-                    [
-                        yaw_to_bin(p[0].action.pose1.yaw - p[0].action.pose0.yaw, config.n_rotations)
-                        for p in pending
-                    ],
-                    dtype=torch.int64,
-                ),
+        if pending:
+            batch = batch_from_steps(pending, config)  # full precision; stored as float16 to halve memory
+            parts.append(
+                replace(
+                    batch,
+                    image=batch.image.half(),
+                    pick_map=batch.pick_map.half(),
+                    place_map=batch.place_map.half(),
+                )
             )
-        )
-        pending.clear()
+            pending.clear()
 
     for step in steps:
         parsed = parses.parse(step.obs.instruction)
@@ -124,8 +101,9 @@ def build_bank(
             continue
         assert isinstance(plan, Plan)
         chosen = plan.steps[min(step.repeat, len(plan.steps) - 1)]
+        goal = chosen.goal
         pending.append(
-            (step, chosen.goal.pick.mask, chosen.goal.place.mask, chosen.action, chosen.goal.relation)
+            DemoStep(step.obs, goal.pick.mask, goal.place.mask, step.action, chosen.action, goal.relation)
         )
         if len(pending) >= CHUNK:
             flush()

@@ -40,6 +40,8 @@ def test_shipped_checkpoint_acts_on_a_simulated_observation(tmp_path: Path) -> N
             assert workspace.in_workspace(pose.x, pose.y)
         u, v = workspace.xy_to_pix(result.action.pose0.x, result.action.pose0.y)
         near = plan.steps[0].goal.pick.mask[max(u - 2, 0) : u + 3, max(v - 2, 0) : v + 3]
-        assert near.max() > 0  # the fused pick map keeps the pick on the grounded object (model pixels are 2x2)
+        assert (
+            near.max() > 0
+        )  # the fused pick map keeps the pick on the grounded object (model pixels are 2x2)
     finally:
         env.close()

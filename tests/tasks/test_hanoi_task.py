@@ -17,7 +17,6 @@ from progport.tasks.library.towers_of_hanoi import (
     SITE_CONCEPTS,
     STAND,
     START_PEG,
-    TowersOfHanoi,
     solve_hanoi,
 )
 from progport.tasks.seeds import split_seed
@@ -28,9 +27,7 @@ MakeEnv = Callable[..., TabletopEnv]
 
 @pytest.fixture(scope="module")
 def env(make_env: MakeEnv) -> TabletopEnv:
-    made = make_env("towers-of-hanoi", "test")
-    made.primitive = TowersOfHanoi().make_primitive()  # until TabletopEnv asks the task for its primitive
-    return made
+    return make_env("towers-of-hanoi", "test")
 
 
 @given(st.integers(1, 7), st.permutations([0, 1, 2]))

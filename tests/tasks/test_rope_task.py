@@ -13,7 +13,6 @@ from progport.tasks.library._careful_pick_place import CarefulPickPlace
 from progport.tasks.library.align_rope import (
     POS_EPS,
     ROPE,
-    AlignRope,
     bead_errors,
     bead_positions,
     endpoints,
@@ -27,9 +26,7 @@ MakeEnv = Callable[..., TabletopEnv]
 
 @pytest.fixture(scope="module")
 def env(make_env: MakeEnv) -> TabletopEnv:
-    made = make_env("align-rope", "test")
-    made.primitive = AlignRope().make_primitive()  # until TabletopEnv asks the task for its primitive
-    return made
+    return make_env("align-rope", "test")
 
 
 def _parts(objects: Mapping[int, ObjectInfo]) -> dict[str, np.ndarray]:

@@ -6,7 +6,9 @@ from collections.abc import Callable, Iterator
 
 import pytest
 
+from progport.tasks.assets.cache import AssetCache
 from progport.tasks.env import TabletopEnv
+from progport.tasks.world import World
 
 
 @pytest.fixture(scope="session")
@@ -29,3 +31,18 @@ def make_env(sim_cache: str) -> Iterator[Callable[..., TabletopEnv]]:
     yield factory
     for env in made.values():
         env.close()
+
+
+@pytest.fixture(scope="module")
+def cache(tmp_path_factory: pytest.TempPathFactory) -> AssetCache:
+    """A fresh asset cache per test module (asset tests build into it)."""
+    return AssetCache(tmp_path_factory.mktemp("assets"))
+
+
+@pytest.fixture()
+def world() -> Iterator[World]:
+    """A reset PyBullet world per test (some modules override it with a module-scoped one)."""
+    w = World()
+    w.reset()
+    yield w
+    w.close()

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import math
-from collections.abc import Iterator
 
 import numpy as np
 import pytest
@@ -25,19 +24,6 @@ from progport.tasks.geometry import make_pose
 from progport.tasks.world import World
 
 STAND = StandSpec()
-
-
-@pytest.fixture(scope="module")
-def cache(tmp_path_factory: pytest.TempPathFactory) -> AssetCache:
-    return AssetCache(tmp_path_factory.mktemp("assets"))
-
-
-@pytest.fixture()
-def world() -> Iterator[World]:
-    w = World()
-    w.reset()
-    yield w
-    w.close()
 
 
 def _load_stand(world: World, cache: AssetCache, yaw: float = 0.4) -> tuple[int, np.ndarray]:

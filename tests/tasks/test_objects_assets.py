@@ -19,11 +19,6 @@ ALL = (*TRAIN_OBJECTS, *TEST_OBJECTS)
 
 
 @pytest.fixture(scope="module")
-def cache(tmp_path_factory: pytest.TempPathFactory) -> AssetCache:
-    return AssetCache(tmp_path_factory.mktemp("objects"))
-
-
-@pytest.fixture(scope="module")
 def urdfs(cache: AssetCache) -> dict[str, Path]:
     return {name: object_urdf(name, cache) for name in ALL}
 

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import math
-from collections.abc import Iterator
 
 import numpy as np
 import pytest
@@ -26,19 +25,6 @@ from progport.tasks.world import World
 
 ROPE = RopeSpec()
 SQUARE = SquareSpec()
-
-
-@pytest.fixture(scope="module")
-def cache(tmp_path_factory: pytest.TempPathFactory) -> AssetCache:
-    return AssetCache(tmp_path_factory.mktemp("assets"))
-
-
-@pytest.fixture()
-def world() -> Iterator[World]:
-    w = World()
-    w.reset()
-    yield w
-    w.close()
 
 
 def test_bead_urdf_is_a_sphere_drawn_and_colliding(cache: AssetCache, world: World) -> None:

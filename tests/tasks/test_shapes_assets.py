@@ -33,11 +33,6 @@ SYMMETRIES = {  # benchmark-facts.md: yaw period of each shape (0 = any yaw)
 }
 
 
-@pytest.fixture(scope="module")
-def cache(tmp_path_factory: pytest.TempPathFactory) -> AssetCache:
-    return AssetCache(tmp_path_factory.mktemp("assets"))
-
-
 @pytest.fixture()
 def client() -> Iterator[int]:
     cid = p.connect(p.DIRECT)

@@ -11,10 +11,11 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from progport.tasks.assets.containers import WALL, container_urdf
+from progport.tasks.assets.containers import WALL
 from progport.tasks.assets.objects.slots import Slot, split_container
 from progport.tasks.assets.objects.source import Fitted, ObjectSource
 from progport.tasks.geometry import Pose, Region, make_pose, multiply
+from progport.tasks.library._brown_box import add_brown_box
 from progport.tasks.scene import Scene
 
 BOX_SIDES = (0.2, 0.35)  # outer side range of the box (m), as CLIPort's zone_size
@@ -37,16 +38,7 @@ def add_box(scene: Scene) -> tuple[int, Region, list[Slot]]:
     outer = (float(rng.uniform(*BOX_SIDES)), float(rng.uniform(*BOX_SIDES)), BOX_HEIGHT)
     interior = (outer[0] - 2 * WALL, outer[1] - 2 * WALL, BOX_HEIGHT - WALL)
     pose = scene.random_pose(outer, z=0.0)
-    box = scene.add(
-        container_urdf(scene.assets, interior),
-        pose,
-        name="brown box",
-        category="box",
-        concepts={"box", "brown"},
-        color="brown",
-        size=outer,
-        fixed=True,
-    )
+    box = add_brown_box(scene, interior, pose)
     return box, Region(pose, outer), split_container(rng, (interior[0], interior[1]))
 
 

@@ -8,10 +8,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from progport.tasks.assets.blocks import box_urdf
-from progport.tasks.assets.containers import WALL, container_size, container_urdf
+from progport.tasks.assets.containers import WALL, container_size
 from progport.tasks.base import Goal, Task, register_task
 from progport.tasks.geometry import Region, make_pose, multiply
 from progport.tasks.instructions import TEMPLATES
+from progport.tasks.library._brown_box import add_brown_box
 from progport.tasks.scene import Scene
 from progport.tasks.vocabulary import colors_for
 
@@ -66,16 +67,7 @@ class PackingBoxesPairs(Task):
         interior = (float(rng.uniform(0.05, 0.3)), float(rng.uniform(0.05, 0.3)), HEIGHT)
         outer = container_size(interior)
         box_pose = scene.random_pose(outer, z=0.0)
-        container = scene.add(
-            container_urdf(scene.assets, interior),
-            box_pose,
-            name="brown box",
-            category="box",
-            concepts={"box", "brown"},
-            color="brown",
-            size=outer,
-            fixed=True,
-        )
+        container = add_brown_box(scene, interior, box_pose)
         half = (interior[0] / 2 - MARGIN / 2, interior[1] / 2 - MARGIN / 2)
         cells = split_cells(rng, Cell((-half[0], -half[1]), half))
         chosen = [str(c) for c in rng.choice(colors, 2, replace=False)]

@@ -18,6 +18,7 @@ from progport.backends.action.transporter.model import build_model
 from progport.backends.action.transporter.model_io import save_model
 from progport.backends.action.transporter.preprocess import (
     full_to_model_pixel,
+    grounding_maps,
     heightmap_input,
     map_input,
 )
@@ -80,6 +81,10 @@ def test_act_returns_a_valid_action_inside_the_grounded_regions(
     result = backend.act(ActionRequest(_observation(0), pick, place, verb, "in"))
     action = result.action
     assert action.primitive == primitive
+    if primitive == "push":  # a push may start up to push_reach (6 model px = 24 heightmap px) off its mask
+        rows, cols = (4 * r for r in QUARTER.push_reach_pixels)
+        pick = np.zeros_like(pick)
+        pick[100 - rows : 120 + rows, 40 - cols : 60 + cols] = 1.0
     for pose, mask in ((action.pose0, pick), (action.pose1, place)):
         assert workspace.in_workspace(pose.x, pose.y)
         u, v = workspace.xy_to_pix(pose.x, pose.y)
@@ -134,6 +139,38 @@ def test_inputs_are_normalised_and_resized() -> None:
     assert resized.shape == (1, 1, 80, 40) and resized[0, 0, 27, 12] == 1.0 and resized[0, 0, 60, 30] == 0.0
     with pytest.raises(DataError, match=r"rgb has shape \(1, 100, 160, 3\)"):
         heightmap_input(obs.rgb[None, :100], obs.height[None], QUARTER)
+
+
+def test_push_pick_maps_are_dilated_by_the_push_reach_and_others_are_not() -> None:
+    pick, place = _masks()
+    assert QUARTER.push_reach_pixels == (6, 6)  # 8 cm at 12.5 mm per model pixel
+    maps, places = grounding_maps(np.stack([pick, pick]), np.stack([place, place]), ["push", "pack"], QUARTER)
+    plain = map_input(pick[None], QUARTER)[0, 0]
+    torch.testing.assert_close(maps[1, 0], plain)
+    torch.testing.assert_close(places, map_input(np.stack([place, place]), QUARTER))
+    grown = maps[0, 0] > 0.5
+    rows, cols = torch.nonzero(plain > 0.5, as_tuple=True)
+    assert grown.sum() > (plain > 0.5).sum()
+    expected = torch.zeros_like(grown)
+    expected[int(rows.min()) - 6 : int(rows.max()) + 7, int(cols.min()) - 6 : int(cols.max()) + 7] = True
+    assert torch.equal(grown, expected)
+    none = QUARTER.replace(push_reach=0.0)
+    torch.testing.assert_close(grounding_maps(pick[None], place[None], ["push"], none)[0][0, 0], plain)
+    with pytest.raises(ConfigError, match="push_reach"):
+        QUARTER.replace(push_reach=-0.01)
+    with pytest.raises(DataError, match="1 action words for 2 grounding maps"):
+        grounding_maps(np.stack([pick, pick]), np.stack([place, place]), ["push"], QUARTER)
+
+
+def test_poses_on_the_far_workspace_edge_belong_to_the_last_pixel() -> None:
+    pick, place = _masks()
+    edge = Action(SE2Pose(workspace.X_MAX, workspace.Y_MAX, 0.0), SE2Pose(0.5, 0.0, 0.0), "push")
+    step = DemoStep(_observation(9), pick, place, edge, "push", "into")
+    batch = batch_from_steps([step], QUARTER)
+    assert batch.pick_pixel.tolist() == [[79, 39]]
+    off = Action(SE2Pose(workspace.X_MAX + 0.01, 0.0, 0.0), SE2Pose(0.5, 0.0, 0.0), "push")
+    with pytest.raises(DataError, match=r"expert pose0 \(0\.760, 0\.000\) lies outside"):
+        batch_from_steps([DemoStep(_observation(9), pick, place, off, "push", "into")], QUARTER)
 
 
 def test_missing_or_absent_checkpoints_are_config_errors(tmp_path: Path) -> None:

@@ -18,7 +18,7 @@ from progport.backends.action.base import ACTION, ActionBackend, ActionRequest, 
 from progport.backends.action.transporter.inference import Inference, infer, to_action
 from progport.backends.action.transporter.model import TransporterNet
 from progport.backends.action.transporter.model_io import load_model
-from progport.backends.action.transporter.preprocess import heightmap_input, map_input
+from progport.backends.action.transporter.preprocess import grounding_maps, heightmap_input
 from progport.backends.action.transporter.trainer import resolve_device
 from progport.errors import ConfigError
 from progport.tasks import workspace
@@ -63,8 +63,13 @@ class TransporterAction(ActionBackend):
         image = heightmap_input(
             np.stack([r.obs.rgb for r in requests]), np.stack([r.obs.height for r in requests]), cfg
         ).to(dev)
-        pick_map = map_input(np.stack([r.pick_mask for r in requests]), cfg).to(dev)
-        place_map = map_input(np.stack([r.place_mask for r in requests]), cfg).to(dev)
+        pick_map, place_map = grounding_maps(
+            np.stack([r.pick_mask for r in requests]),
+            np.stack([r.place_mask for r in requests]),
+            [r.action for r in requests],
+            cfg,
+        )
+        pick_map, place_map = pick_map.to(dev), place_map.to(dev)
         action_id = torch.tensor([cfg.action_id(r.action) for r in requests], device=dev)
         relation_id = torch.tensor([cfg.relation_id(r.relation) for r in requests], device=dev)
         result = infer(self.model, image, pick_map, place_map, action_id, relation_id)

@@ -63,6 +63,7 @@ class TransporterConfig(_Frozen):
     actions: tuple[str, ...] = ("pack", "put", "push", "move", "align", "place")
     relations: tuple[str, ...] = ("in", "into", "to", "on", "from")
     push_actions: tuple[str, ...] = ("push",)  # action constants executed as a push, not pick-and-place
+    push_reach: float = 0.08  # metres: a push starts behind its object, so its pick map is dilated this far
 
     @field_validator("height", "width", "n_rotations", "crop_size", "blocks_per_level", "feature_dim")
     @classmethod
@@ -83,6 +84,13 @@ class TransporterConfig(_Frozen):
     def _floor(cls, value: float) -> float:
         if not 0.0 < value < 1.0:
             raise ValueError("must lie strictly between 0 and 1")
+        return value
+
+    @field_validator("push_reach")
+    @classmethod
+    def _reach(cls, value: float) -> float:
+        if not value >= 0.0:
+            raise ValueError("must be zero or positive (metres)")
         return value
 
     @field_validator("actions", "relations")
@@ -115,6 +123,14 @@ class TransporterConfig(_Frozen):
     def scale(self) -> tuple[float, float]:
         """Full-resolution heightmap pixels per model pixel, (rows, columns)."""
         return workspace.HEIGHT / self.height, workspace.WIDTH / self.width
+
+    @property
+    def push_reach_pixels(self) -> tuple[int, int]:
+        """``push_reach`` in model pixels, (rows, columns)."""
+        rows, cols = self.scale
+        return round(self.push_reach / (workspace.PIXEL_SIZE * rows)), round(
+            self.push_reach / (workspace.PIXEL_SIZE * cols)
+        )
 
     def action_id(self, word: str) -> int:
         """Embedding index of an action constant (0 = unknown)."""

@@ -2,10 +2,13 @@
 
 The input is CLIPort's: RGB on [0, 1] and the height repeated three times, each normalised with the
 constants in ``progport.tasks.workspace``. The model may run below the 320x160 heightmap resolution;
-images are area-averaged and maps resized bilinearly (antialiased) to it.
+images are area-averaged and maps resized bilinearly (antialiased) to it. ``grounding_maps`` is the
+one place where grounding masks become the model's pick/place maps, for training and inference alike.
 """
 
 from __future__ import annotations
+
+from collections.abc import Sequence
 
 import numpy as np
 import numpy.typing as npt
@@ -46,6 +49,36 @@ def map_input(masks: npt.NDArray[np.floating] | npt.NDArray[np.bool_], config: T
     _check("grounding map", masks, (workspace.HEIGHT, workspace.WIDTH))
     tensor = torch.from_numpy(np.ascontiguousarray(masks, dtype=np.float32))[:, None].clamp_(0.0, 1.0)
     return resize_map(tensor, (config.height, config.width)).clamp_(0.0, 1.0).contiguous()
+
+
+def dilate_maps(maps: Tensor, radius: tuple[int, int]) -> Tensor:
+    """Grey dilation of (B, 1, H, W) maps by a (2 * rows + 1) x (2 * cols + 1) rectangle."""
+    rows, cols = radius
+    if rows == 0 and cols == 0:
+        return maps
+    return F.max_pool2d(maps, (2 * rows + 1, 2 * cols + 1), stride=1, padding=(rows, cols))
+
+
+def grounding_maps(
+    pick_masks: npt.NDArray[np.floating] | npt.NDArray[np.bool_],
+    place_masks: npt.NDArray[np.floating] | npt.NDArray[np.bool_],
+    action_words: Sequence[str],
+    config: TransporterConfig,
+) -> tuple[Tensor, Tensor]:
+    """The pick and place maps the model is fused with, (B, 1, H, W) each, for training and inference alike.
+
+    The pick map of a push action (``config.push_actions``) is dilated by ``config.push_reach``: a
+    push starts behind its object, outside the object's mask, and the output fusion would otherwise
+    suppress exactly the expert's start pixel.
+    """
+    pick = map_input(pick_masks, config)
+    place = map_input(place_masks, config)
+    push = torch.tensor([word in config.push_actions for word in action_words], dtype=torch.bool)
+    if len(push) != len(pick):
+        raise DataError(f"{len(action_words)} action words for {len(pick)} grounding maps")
+    if push.any():
+        pick[push] = dilate_maps(pick[push], config.push_reach_pixels)
+    return pick, place
 
 
 def full_to_model_pixel(pixels: npt.ArrayLike, config: TransporterConfig) -> npt.NDArray[np.int64]:

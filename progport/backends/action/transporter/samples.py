@@ -16,7 +16,11 @@ import torch
 from progport.backends.action.transporter.batch import TransporterBatch
 from progport.backends.action.transporter.config import TransporterConfig
 from progport.backends.action.transporter.inference import yaw_to_bin
-from progport.backends.action.transporter.preprocess import full_to_model_pixel, heightmap_input, map_input
+from progport.backends.action.transporter.preprocess import (
+    full_to_model_pixel,
+    grounding_maps,
+    heightmap_input,
+)
 from progport.errors import DataError
 from progport.tasks import workspace
 from progport.tasks.records import Action, Observation, SE2Pose
@@ -35,11 +39,17 @@ class DemoStep:
 
 
 def pose_pixel(pose: SE2Pose, config: TransporterConfig, what: str) -> tuple[int, int]:
-    """Model (row, col) of a world pose; poses off the heightmap raise DataError naming ``what``."""
-    u, v = workspace.xy_to_pix(pose.x, pose.y)
-    if not (0 <= int(u) < workspace.HEIGHT and 0 <= int(v) < workspace.WIDTH):
+    """Model (row, col) of a world pose; poses off the workspace raise DataError naming ``what``.
+
+    The workspace is closed: a pose on its far edge (a push start clamped to the table's border)
+    belongs to the last pixel row or column.
+    """
+    if not workspace.in_workspace(pose.x, pose.y):
         raise DataError(f"{what} ({pose.x:.3f}, {pose.y:.3f}) lies outside the workspace heightmap")
-    row, col = full_to_model_pixel([int(u), int(v)], config)
+    u, v = workspace.xy_to_pix(pose.x, pose.y)
+    row, col = full_to_model_pixel(
+        [min(int(u), workspace.HEIGHT - 1), min(int(v), workspace.WIDTH - 1)], config
+    )
     return int(row), int(col)
 
 
@@ -50,12 +60,18 @@ def batch_from_steps(steps: Sequence[DemoStep], config: TransporterConfig) -> Tr
     pick = [pose_pixel(s.action.pose0, config, "expert pose0") for s in steps]
     place = [pose_pixel(s.action.pose1, config, "expert pose1") for s in steps]
     bins = [yaw_to_bin(s.action.pose1.yaw - s.action.pose0.yaw, config.n_rotations) for s in steps]
+    pick_map, place_map = grounding_maps(
+        np.stack([s.pick_mask for s in steps]),
+        np.stack([s.place_mask for s in steps]),
+        [s.action_word for s in steps],
+        config,
+    )
     batch = TransporterBatch(
         image=heightmap_input(
             np.stack([s.obs.rgb for s in steps]), np.stack([s.obs.height for s in steps]), config
         ),
-        pick_map=map_input(np.stack([s.pick_mask for s in steps]), config),
-        place_map=map_input(np.stack([s.place_mask for s in steps]), config),
+        pick_map=pick_map,
+        place_map=place_map,
         action_id=torch.tensor([config.action_id(s.action_word) for s in steps], dtype=torch.long),
         relation_id=torch.tensor([config.relation_id(s.relation_word) for s in steps], dtype=torch.long),
         pick_pixel=torch.tensor(pick, dtype=torch.long),

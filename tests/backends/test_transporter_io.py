@@ -41,7 +41,7 @@ def _batch_outputs(model: TransporterNet) -> tuple[torch.Tensor, torch.Tensor]:
     ids = torch.tensor([1, 3])
     pick_pixel = torch.tensor([[4, 5], [20, 9]])
     with torch.no_grad():
-        return model.pick(image, maps, ids, ids), model.place(image, maps, maps, ids, ids, pick_pixel)
+        return model.pick(image, maps, maps, ids, ids), model.place(image, maps, maps, ids, ids, pick_pixel)
 
 
 @pytest.mark.parametrize("norm", ["group", "batch"])
@@ -108,3 +108,14 @@ def test_summary_counts_parameters_and_flops() -> None:
     info = s_conv.as_dict()
     assert info["flops"] == s_conv.pick_flops + s_conv.place_flops and info["n_rotations"] == 4
     assert f"total {s_conv.parameters:,}" in s_conv.as_text()
+
+
+def test_configs_saved_before_a_field_existed_load_with_it_off() -> None:
+    saved = TINY.model_dump(mode="json")
+    for field in ("push_reach", "pick_sees_goal"):
+        del saved[field]
+    legacy = TransporterConfig.from_saved(saved, source="old.safetensors")
+    assert legacy.push_reach == 0.0 and legacy.pick_sees_goal is False
+    assert TransporterConfig.from_saved(TINY.model_dump(mode="json"), source="new") == TINY
+    with pytest.raises(ConfigError, match=r"old\.safetensors: crop_size"):
+        TransporterConfig.from_saved({**saved, "crop_size": 0}, source="old.safetensors")

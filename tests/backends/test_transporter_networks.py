@@ -16,6 +16,7 @@ from progport.backends.action.transporter.config import PROFILES, TrainConfig, T
 from progport.backends.action.transporter.inference import argmax_place, bin_to_yaw, yaw_to_bin
 from progport.backends.action.transporter.model import build_model
 from progport.backends.action.transporter.networks import DecoderStage, FiLM
+from progport.backends.action.transporter.pick import goal_channels
 from progport.backends.action.transporter.place import correlate_conv, correlate_fft, rotated_crops
 from progport.backends.action.transporter.synthetic import SyntheticKitting
 from progport.errors import ConfigError
@@ -185,9 +186,38 @@ def test_pick_output_follows_the_pick_map() -> None:
     for i, (u, v) in enumerate(targets):
         pick_map[i, 0, u, v] = 1.0
     with torch.no_grad():
-        logits = model.pick(batch.image, pick_map, batch.action_id, batch.relation_id)
+        logits = model.pick(batch.image, pick_map, batch.place_map, batch.action_id, batch.relation_id)
     flat = logits.flatten(1).argmax(1)
     assert [(int(f) // TINY.width, int(f) % TINY.width) for f in flat] == targets
+
+
+def test_goal_channels_measure_offsets_from_the_place_map_centroid() -> None:
+    place = torch.zeros(3, 1, 16, 8)
+    place[0, 0, 2:4, 1:3] = 1.0  # centroid (2.5, 1.5)
+    place[1, 0, 10, 6] = 0.5  # a soft single pixel: centroid (10, 6)
+    goal = goal_channels(place)  # sample 2 is empty: offsets from the image centre (7.5, 3.5)
+    assert goal.shape == (3, 4, 16, 8)
+    torch.testing.assert_close(goal[:, 0], place[:, 0])
+    for i, (r, c) in enumerate([(2.5, 1.5), (10.0, 6.0), (7.5, 3.5)]):
+        torch.testing.assert_close(goal[i, 1, 0, 0], torch.tensor(-r / 16))
+        torch.testing.assert_close(goal[i, 2, 0, 0], torch.tensor(-c / 16))
+        torch.testing.assert_close(goal[i, 3, 0, 0], torch.tensor(math.hypot(r, c) / 16))
+    # Translating the goal translates the channels: the offset field is the same relative to it.
+    moved = goal_channels(torch.roll(place[:1], shifts=(5, 2), dims=(2, 3)))
+    torch.testing.assert_close(moved[0, 1:, 5:, 2:], goal[0, 1:, :-5, :-2])
+
+
+def test_the_pick_stream_sees_the_goal_only_when_configured() -> None:
+    batch = random_batch(TINY, 1, seed=9)
+    ones = torch.ones_like(batch.pick_map)
+    left, right = torch.zeros_like(ones), torch.zeros_like(ones)
+    left[..., :4], right[..., -4:] = 1.0, 1.0
+    for config, differs in ((TINY, True), (TINY.replace(pick_sees_goal=False), False)):
+        model = build_model(config, seed=10).eval()
+        with torch.no_grad():
+            a = model.pick(batch.image, ones, left, batch.action_id, batch.relation_id)
+            b = model.pick(batch.image, ones, right, batch.action_id, batch.relation_id)
+        assert bool((a - b).abs().max() > 1e-4) is differs
 
 
 def test_constants_condition_the_output_through_film() -> None:
@@ -198,8 +228,8 @@ def test_constants_condition_the_output_through_film() -> None:
     batch = random_batch(TINY, 1, seed=8)
     ones = torch.ones_like(batch.pick_map)
     with torch.no_grad():
-        a = model.pick(batch.image, ones, torch.tensor([TINY.action_id("pack")]), torch.tensor([1]))
-        b = model.pick(batch.image, ones, torch.tensor([TINY.action_id("push")]), torch.tensor([1]))
+        a = model.pick(batch.image, ones, ones, torch.tensor([TINY.action_id("pack")]), torch.tensor([1]))
+        b = model.pick(batch.image, ones, ones, torch.tensor([TINY.action_id("push")]), torch.tensor([1]))
     assert (a - b).abs().max() > 1e-3
     assert TINY.action_id("juggle") == 0 and TINY.relation_id("beneath") == 0
 

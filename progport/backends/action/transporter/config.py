@@ -43,8 +43,19 @@ def _describe(err: ValidationError) -> str:
     return "; ".join(parts)
 
 
+# Values of fields added after the first checkpoints were written, for configs that lack them: such
+# checkpoints were trained without the feature, so a missing field means "off", not the new default.
+LEGACY_FIELDS: dict[str, Any] = {"push_reach": 0.0, "pick_sees_goal": False}
+
+
 class TransporterConfig(_Frozen):
     """Architecture of Q_pick and Q_place: resolution, rotations, crop, widths and constant vocabularies."""
+
+    @classmethod
+    def from_saved(cls, data: dict[str, Any], source: str) -> TransporterConfig:
+        """A config read back from a checkpoint or run folder (fields it predates take their legacy value)."""
+        config: TransporterConfig = cls.from_dict({**LEGACY_FIELDS, **data}, source=source)
+        return config
 
     height: int = workspace.HEIGHT  # model input rows (world y); the heightmap is resized to it
     width: int = workspace.WIDTH  # model input columns (world x)
@@ -64,6 +75,7 @@ class TransporterConfig(_Frozen):
     relations: tuple[str, ...] = ("in", "into", "to", "on", "from")
     push_actions: tuple[str, ...] = ("push",)  # action constants executed as a push, not pick-and-place
     push_reach: float = 0.08  # metres: a push starts behind its object, so its pick map is dilated this far
+    pick_sees_goal: bool = True  # Q_pick also gets the place map and goal-relative coordinates as inputs
 
     @field_validator("height", "width", "n_rotations", "crop_size", "blocks_per_level", "feature_dim")
     @classmethod

@@ -55,7 +55,7 @@ def infer(
     relation_id: Tensor,
 ) -> Inference:
     """Pick = argmax of Q_pick; place = argmax over rotations x pixels of Q_place at that pick pixel."""
-    pick_logits = model.pick(image, pick_map, action_id, relation_id)
+    pick_logits = model.pick(image, pick_map, place_map, action_id, relation_id)
     pick_pixel = argmax_pixel(pick_logits)
     place_logits = model.place(image, pick_map, place_map, action_id, relation_id, pick_pixel)
     place_pixel, rotation = argmax_place(place_logits)

@@ -95,7 +95,7 @@ def load_model(path: str | Path, device: str | torch.device = "cpu") -> tuple[Tr
     """Load a checkpoint file or run folder; returns the model in eval mode and its metadata."""
     target = resolve_checkpoint(path)
     tensors, header = read_tensors(target, "model")
-    config = TransporterConfig.from_dict(header.get("config", {}), source=f"{target} (config)")
+    config = TransporterConfig.from_saved(header.get("config", {}), source=f"{target} (config)")
     model = TransporterNet(config)
     try:
         model.load_state_dict(tensors, strict=True)
@@ -182,7 +182,7 @@ def summarize(model: TransporterNet) -> ModelSummary:
     flops = []
     with torch.no_grad():
         for run in (
-            lambda: model.pick(batch.image, batch.pick_map, zeros, zeros),
+            lambda: model.pick(batch.image, batch.pick_map, batch.place_map, zeros, zeros),
             lambda: model.place(batch.image, batch.pick_map, batch.place_map, zeros, zeros, batch.pick_pixel),
         ):
             counter = FlopCounterMode(display=False)

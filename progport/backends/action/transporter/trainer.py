@@ -158,7 +158,7 @@ class Trainer:
     def _resume(self, state_path: Path) -> None:
         saved = read_state(state_path)
         run = saved.run
-        saved_model = TransporterConfig.from_dict(run["model"], source=f"{state_path} (model config)")
+        saved_model = TransporterConfig.from_saved(run["model"], source=f"{state_path} (model config)")
         if saved_model != self.model_config:
             fields = [
                 f

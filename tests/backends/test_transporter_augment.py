@@ -2,10 +2,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Iterator
-
 import numpy as np
-import pytest
 import torch
 from hypothesis import given, settings
 from hypothesis import strategies as st
@@ -18,15 +15,6 @@ from progport.backends.action.transporter.synthetic import SyntheticKitting
 CONFIG = TransporterConfig(
     height=64, width=32, n_rotations=8, crop_size=8, widths=(8, 16), blocks_per_level=1, embed_dim=4
 )
-
-
-@pytest.fixture(autouse=True, scope="module")
-def _one_thread() -> Iterator[None]:
-    """Tiny models run fastest on one intra-op thread, and do not oversubscribe a shared CPU."""
-    before = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(before)
 
 
 def _marked_batch(seed: int, b: int = 6) -> TransporterBatch:

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import math
-from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
@@ -30,15 +29,6 @@ from progport.tasks.records import Action, Observation, SE2Pose
 QUARTER = TransporterConfig(  # model at a quarter of the heightmap resolution
     height=80, width=40, n_rotations=6, crop_size=8, widths=(8, 16), blocks_per_level=1, embed_dim=4
 )
-
-
-@pytest.fixture(autouse=True, scope="module")
-def _one_thread() -> Iterator[None]:
-    """Tiny models run fastest on one intra-op thread, and do not oversubscribe a shared CPU."""
-    before = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(before)
 
 
 def _observation(seed: int) -> Observation:

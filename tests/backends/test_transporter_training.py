@@ -6,7 +6,6 @@ import csv
 import math
 import os
 import signal
-from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
@@ -26,15 +25,6 @@ TINY = TransporterConfig(
     height=48, width=32, n_rotations=4, crop_size=8, widths=(8, 16), blocks_per_level=1, embed_dim=4
 )
 QUICK = TrainConfig(iterations=6, batch_size=2, checkpoint_every=3, log_every=2, seed=11)
-
-
-@pytest.fixture(autouse=True, scope="module")
-def _one_thread() -> Iterator[None]:
-    """Tiny models run fastest on one intra-op thread, and do not oversubscribe a shared CPU."""
-    before = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(before)
 
 
 def test_loss_is_the_cross_entropy_of_the_expert_cells() -> None:

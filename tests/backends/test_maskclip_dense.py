@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import math
-from collections.abc import Iterator
 
 import open_clip
 import pytest
@@ -19,15 +18,6 @@ from progport.backends.grounding.maskclip.tiny import tiny_architecture, tiny_cl
 from progport.errors import ConfigError
 
 ATOL = 1e-5
-
-
-@pytest.fixture(autouse=True, scope="module")
-def one_torch_thread() -> Iterator[None]:
-    """Tiny models gain nothing from threads; on shared CPUs extra threads only contend."""
-    before = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(before)
 
 
 @pytest.fixture(scope="module")

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
@@ -28,15 +27,6 @@ from progport.tasks import workspace as ws
 from progport.tasks.records import Observation
 
 HEIGHTMAP = (ws.HEIGHT, ws.WIDTH)
-
-
-@pytest.fixture(autouse=True, scope="module")
-def one_torch_thread() -> Iterator[None]:
-    """Tiny models gain nothing from threads; on shared CPUs extra threads only contend."""
-    before = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(before)
 
 
 def heightmap_rgb(seed: int) -> np.ndarray:

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import json
 import warnings
-from collections.abc import Iterator
 from pathlib import Path
 
 import open_clip
@@ -23,15 +22,6 @@ from progport.backends.grounding.maskclip.tiny import tiny_architecture, tiny_cl
 from progport.errors import ConfigError, DataError, UnknownNameError
 
 MISSING = "MaskCLIP needs CLIP weights: pass --clip-checkpoint PATH or set PROGPORT_CLIP_CHECKPOINT ("
-
-
-@pytest.fixture(autouse=True, scope="module")
-def one_torch_thread() -> Iterator[None]:
-    """Tiny models gain nothing from threads; on shared CPUs extra threads only contend."""
-    before = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(before)
 
 
 @pytest.fixture(autouse=True)

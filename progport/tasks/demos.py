@@ -190,6 +190,7 @@ def generate(config: DemoConfig, on_progress: Callable[[int, int], None] | None 
             stale.unlink(missing_ok=True)
     progress = Progress(config)
     existing = set(progress.rewards)  # never deleted below: a smaller --n must not lose data
+    on_disk = {path.name for path in config.folder.glob("episode-*")}
     started = time.perf_counter()
     ran = 0
 
@@ -213,7 +214,7 @@ def generate(config: DemoConfig, on_progress: Callable[[int, int], None] | None 
             record(seed, reward)
     else:
         _run_parallel(config, progress, record)
-    _drop_extras(config, progress, keep=existing)
+    _drop_extras(config, progress, keep=existing, on_disk=on_disk)
     done, tried, rewards = progress.prefix()
     elapsed = time.perf_counter() - started
     return DemoSummary(
@@ -257,17 +258,20 @@ def _run_parallel(config: DemoConfig, progress: Progress, record: Callable[[int,
         pool.join()
 
 
-def _drop_extras(config: DemoConfig, progress: Progress, keep: set[int]) -> None:
+def _drop_extras(config: DemoConfig, progress: Progress, keep: set[int], on_disk: set[str]) -> None:
     """Forget this run's attempts after the n-th success (run speculatively by parallel workers), delete their files.
 
-    Seeds in ``keep`` (episodes that were on disk before this run) always stay.
+    Seeds in ``keep`` and files in ``on_disk`` (there before this run) always stay. Files of attempts
+    that were still in flight when the n-th success arrived were never recorded; they go too.
     """
     _, tried, _ = progress.prefix()
     keep = keep | {split_seed(config.split, k) for k in range(tried)}
     extras = [s for s in progress.rewards if s not in keep]
     for seed in extras:
         del progress.rewards[seed]
-        for name in (episode_name(seed), f"episode-{seed:06d}.gif"):
-            (config.folder / name).unlink(missing_ok=True)
+    wanted = on_disk | {name for s in keep for name in (episode_name(s), f"episode-{s:06d}.gif")}
+    for path in config.folder.glob("episode-*"):
+        if path.name not in wanted:
+            path.unlink(missing_ok=True)
     if extras:
         progress.save()

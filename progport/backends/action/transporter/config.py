@@ -51,12 +51,6 @@ LEGACY_FIELDS: dict[str, Any] = {"push_reach": 0.0, "pick_sees_goal": False}
 class TransporterConfig(_Frozen):
     """Architecture of Q_pick and Q_place: resolution, rotations, crop, widths and constant vocabularies."""
 
-    @classmethod
-    def from_saved(cls, data: dict[str, Any], source: str) -> TransporterConfig:
-        """A config read back from a checkpoint or run folder (fields it predates take their legacy value)."""
-        config: TransporterConfig = cls.from_dict({**LEGACY_FIELDS, **data}, source=source)
-        return config
-
     height: int = workspace.HEIGHT  # model input rows (world y); the heightmap is resized to it
     width: int = workspace.WIDTH  # model input columns (world x)
     n_rotations: int = 36  # place rotation bins over 360 degrees
@@ -125,6 +119,12 @@ class TransporterConfig(_Frozen):
         if missing:
             raise ValueError(f"push_actions {missing} are not in actions {list(self.actions)}")
         return self
+
+    @classmethod
+    def from_saved(cls, data: dict[str, Any], source: str) -> TransporterConfig:
+        """A config read back from a checkpoint or run folder (fields it predates take their legacy value)."""
+        config: TransporterConfig = cls.from_dict({**LEGACY_FIELDS, **data}, source=source)
+        return config
 
     @property
     def stride(self) -> int:

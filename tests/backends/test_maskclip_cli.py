@@ -54,3 +54,28 @@ def test_act_without_weights_prints_how_to_give_them(tmp_path: Path) -> None:
     done = progport(["act", *heightmap_files(tmp_path), INSTRUCTION, "--grounding", "maskclip"], env)
     assert done.returncode == 2
     assert done.stderr.startswith("error: MaskCLIP needs CLIP weights: pass --clip-checkpoint PATH or set")
+
+
+def fake_distribution(folder: Path, name: str, version: str) -> None:
+    """An installed-package record (dist-info) that ``importlib.metadata`` finds before the real one."""
+    info = folder / f"{name.replace('-', '_')}-{version}.dist-info"
+    info.mkdir(parents=True)
+    (info / "METADATA").write_text(f"Metadata-Version: 2.1\nName: {name}\nVersion: {version}\n")
+
+
+@pytest.mark.parametrize(
+    ("package", "version"), [("open-clip-torch", "5.0.0"), ("open-clip-torch", "2.20.0")]
+)
+def test_untested_open_clip_is_one_clear_line(tmp_path: Path, package: str, version: str) -> None:
+    fake_distribution(tmp_path / "site", package, version)
+    env = {
+        **os.environ,
+        "PYTHONPATH": str(tmp_path / "site"),
+        CHECKPOINT_ENV: str(tmp_path / "x.safetensors"),
+    }
+    done = progport(["act", *heightmap_files(tmp_path), INSTRUCTION, "--grounding", "maskclip"], env)
+    assert done.returncode == 2, done.stderr
+    line = done.stderr.strip()
+    assert "\n" not in line and "Traceback" not in line
+    assert line.startswith(f"error: the maskclip grounding backend supports {package} >=")
+    assert f"but {package} {version} is installed" in line

@@ -68,8 +68,9 @@ def test_vit_uniform_image_dense_equals_global_embedding() -> None:
 
 
 def test_hand_split_qkv_reproduces_multihead_attention(vit: open_clip.CLIP) -> None:
-    """Check 3: q, k, v split from in_proj (rows q, k, v) give nn.MultiheadAttention's output."""
-    attn = vit.visual.transformer.resblocks[-1].attn
+    """Check 3: q, k, v split from in_proj (rows q, k, v) give the block's attention output (open_clip 3 and 4)."""
+    block = vit.visual.transformer.resblocks[-1]
+    attn = block.attn
     x = torch.randn(2, 7, 64, generator=torch.Generator().manual_seed(3))
     q, k, v = (F.linear(x, p.weight, p.bias) for p in split_qkv(attn))
     heads, head_dim = attn.num_heads, 64 // attn.num_heads
@@ -80,7 +81,7 @@ def test_hand_split_qkv_reproduces_multihead_attention(vit: open_clip.CLIP) -> N
     weights = (split(q) @ split(k).transpose(-1, -2) / math.sqrt(head_dim)).softmax(dim=-1)
     merged = (weights @ split(v)).transpose(1, 2).reshape(2, 7, 64)
     with torch.no_grad():
-        expected = attn(x, x, x, need_weights=False)[0]
+        expected = block.attention(q_x=x)
         assert torch.allclose(attn.out_proj(merged), expected, atol=ATOL)
 
 

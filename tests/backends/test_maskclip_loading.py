@@ -94,23 +94,62 @@ def test_wrapped_training_checkpoint_with_module_prefix(tmp_path: Path) -> None:
     assert same_weights(loaded.model, model)
 
 
-@pytest.mark.slow
-def test_openai_torchscript_file(tmp_path: Path) -> None:
-    """An OpenAI-style TorchScript archive goes through open_clip.load_openai_model (fp16-rounded weights)."""
-    architecture = tiny_architecture("vit")
+def traced_openai_file(tmp_path: Path, kind: str) -> tuple[Path, open_clip.CLIP]:
+    """A TorchScript archive of a tiny CLIP, as OpenAI ships theirs (64-wide heads, no causal-mask buffer)."""
+    architecture = tiny_architecture(kind)
     architecture["vision_cfg"]["head_width"] = 64  # OpenAI files imply 64-wide heads
     model = open_clip.CLIP(**architecture).eval()
     mask = model.attn_mask
     del model._buffers["attn_mask"]  # OpenAI's archives keep the causal mask out of the state dict
     model.attn_mask = mask
     image, text = torch.ones(1, 3, 224, 224), torch.zeros(1, 77, dtype=torch.long)
+    path = tmp_path / f"{kind}-tiny.pt"
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         traced = torch.jit.trace_module(model, {"encode_image": (image,), "encode_text": (text,)})
-        torch.jit.save(traced, str(tmp_path / "ViT-tiny.pt"))
-    loaded = load_clip(MaskCLIPConfig(clip_model="ViT-B-16-quickgelu", checkpoint=tmp_path / "ViT-tiny.pt"))
-    assert same_weights(loaded.model, model, atol=2e-3)
-    assert loaded.model.visual.conv1.out_channels == 64
+        torch.jit.save(traced, str(path))
+    return path, model
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("kind", ["vit", "resnet"])
+def test_openai_torchscript_file(tmp_path: Path, kind: str) -> None:
+    """An OpenAI-style TorchScript archive loads by its tensors alone: the architecture comes from their shapes."""
+    path, model = traced_openai_file(tmp_path, kind)
+    loaded = load_clip(MaskCLIPConfig(clip_model="ViT-B-16-quickgelu", checkpoint=path))
+    assert same_weights(loaded.model, model)
+    with torch.no_grad():
+        image = torch.rand(1, 3, 224, 224, generator=torch.Generator().manual_seed(0))
+        assert torch.allclose(loaded.model.encode_image(image), model.encode_image(image), atol=1e-5)
+    assert loaded.tokenizer(["a blue block"]).shape == (1, 77)
+
+
+def test_torchscript_archive_that_is_not_clip(tmp_path: Path) -> None:
+    path = tmp_path / "linear.pt"
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        torch.jit.save(torch.jit.script(torch.nn.Linear(2, 2)), str(path))
+    with pytest.raises(DataError, match=r"linear\.pt lacks '[a-z0-9_.]+': not a CLIP checkpoint"):
+        load_clip(MaskCLIPConfig(checkpoint=path))
+
+
+class Payload:
+    """Unpickling this would run code (create a file): no loading path may do it."""
+
+    def __init__(self, marker: Path) -> None:
+        self.marker = marker
+
+    def __reduce__(self) -> tuple[object, tuple[str]]:
+        return (Path.touch, (str(self.marker),))  # type: ignore[return-value]
+
+
+@pytest.mark.parametrize("name", ["payload.pt", "payload.bin", "payload.pth"])
+def test_no_path_unpickles_python_objects(tmp_path: Path, name: str) -> None:
+    marker = tmp_path / "pwned"
+    torch.save({"visual.proj": Payload(marker)}, tmp_path / name)
+    with pytest.raises(DataError, match="not a weights-only torch file"):
+        load_clip(MaskCLIPConfig(architecture=tiny_architecture("vit"), checkpoint=tmp_path / name))
+    assert not marker.exists()
 
 
 def test_missing_weights_message_is_exact() -> None:

@@ -5,3 +5,7 @@ Modules: ``config`` (profiles), ``networks``/``pick``/``place``/``model`` (Q_pic
 ``trainer`` (``train(...)``), ``synthetic`` (a sanity task) and ``backend`` (action backend
 ``transporter``). Submodules import torch; this package module does not.
 """
+
+from progport.requirements import check_installed
+
+check_installed("torch", "the transporter action backend")

@@ -32,14 +32,17 @@ class QKV(NamedTuple):
     v: Projection
 
 
-def split_qkv(attn: nn.MultiheadAttention) -> QKV:
-    """Split ``in_proj_weight`` (3C x C, rows q, k, v) and ``in_proj_bias`` into three projections."""
-    if attn.in_proj_weight is None:
+def split_qkv(attn: nn.Module) -> QKV:
+    """Split ``in_proj_weight`` (3C x C, rows q, k, v) and ``in_proj_bias`` into three projections.
+
+    ``attn`` is ``nn.MultiheadAttention`` (open_clip 3) or open_clip 4's ``Attention``: both pack q, k, v.
+    """
+    weight: torch.Tensor | None = getattr(attn, "in_proj_weight", None)
+    bias: torch.Tensor | None = getattr(attn, "in_proj_bias", None)
+    if weight is None:
         raise ConfigError("MaskCLIP needs attention with a packed in_proj_weight (q, k, v of one width)")
-    weights = attn.in_proj_weight.chunk(3, dim=0)
-    biases: tuple[torch.Tensor | None, ...] = (
-        attn.in_proj_bias.chunk(3, dim=0) if attn.in_proj_bias is not None else (None, None, None)
-    )
+    weights = weight.chunk(3, dim=0)
+    biases: tuple[torch.Tensor | None, ...] = bias.chunk(3, dim=0) if bias is not None else (None, None, None)
     q, k, v = (Projection(w, b) for w, b in zip(weights, biases, strict=True))
     return QKV(q, k, v)
 
@@ -75,7 +78,7 @@ class DenseViT(nn.Module):
         blocks = visual.transformer.resblocks
         if not all(isinstance(block, ResidualAttentionBlock) for block in blocks):
             raise ConfigError("MaskCLIP supports ViTs built from standard residual attention blocks")
-        if not visual.transformer.batch_first:
+        if not getattr(visual.transformer, "batch_first", True):  # open_clip 4 is always batch-first
             raise ConfigError("MaskCLIP expects a batch-first open_clip transformer")
         self.visual = visual
         self.patch = tuple(visual.patch_size)

@@ -1,9 +1,9 @@
 """Builds the open_clip model for MaskCLIP and fills it with user-supplied weights, offline.
 
 The architecture is built with ``pretrained=None`` (random weights), then a local checkpoint is
-loaded safely (safetensors, or ``torch.load(weights_only=True)``); OpenAI's TorchScript files go
-through ``open_clip.load_openai_model``. A pretrained tag reaches open_clip (and the network) only
-when the user asks for one.
+loaded safely (safetensors, or ``torch.load(weights_only=True)``); OpenAI's TorchScript files are read
+by ``openai_archive`` (tensors only, architecture from their shapes). No path unpickles Python objects.
+A pretrained tag reaches open_clip (and the network) only when the user asks for one.
 """
 
 from __future__ import annotations
@@ -13,8 +13,6 @@ import logging
 import os
 import pickle
 import re
-import warnings
-import zipfile
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -28,6 +26,11 @@ from torch import nn
 
 from progport.backends.grounding.maskclip.checkpoint import read_architecture
 from progport.backends.grounding.maskclip.config import CHECKPOINT_ENV, RN50, VIT_B16, MaskCLIPConfig
+from progport.backends.grounding.maskclip.openai_archive import (
+    infer_architecture,
+    is_torchscript,
+    read_torchscript_state,
+)
 from progport.errors import ConfigError, DataError, UnknownNameError
 
 log = logging.getLogger(__name__)
@@ -116,15 +119,6 @@ def check_model_name(name: str) -> None:
         )
 
 
-def is_torchscript(path: Path) -> bool:
-    """Whether ``path`` is a TorchScript archive (a zip holding ``code/`` and ``constants.pkl``)."""
-    if not zipfile.is_zipfile(path):
-        return False
-    with zipfile.ZipFile(path) as archive:
-        names = archive.namelist()
-    return any(name.endswith("/constants.pkl") or "/code/" in name for name in names)
-
-
 def read_error_reason(error: BaseException) -> str:
     """One line saying why a file did not load (torch's weights-only messages span many lines)."""
     text = re.sub(r"\x1b\[[0-9;]*m", "", str(error))
@@ -206,13 +200,16 @@ def load_checkpoint_file(config: MaskCLIPConfig, source: WeightsSource) -> tuple
         )
     if is_torchscript(path):
         try:
-            with warnings.catch_warnings():
-                warnings.simplefilter("ignore", FutureWarning)  # torch.jit's deprecation notice
-                return open_clip.load_openai_model(str(path), precision="fp32", device="cpu"), False
+            state = read_torchscript_state(path)
         except (*_READ_ERRORS, KeyError) as error:
             raise DataError(
                 f"cannot load OpenAI TorchScript CLIP {path}: {read_error_reason(error)}"
             ) from None
+        state = {key: value for key, value in state.items() if not key.endswith("attn_mask")}
+        architecture = infer_architecture(state, path)
+        model = build_architecture(config.model_copy(update={"architecture": architecture}))
+        load_state_into(model, state, path, "OpenAI TorchScript")
+        return model, False
     state = read_state_dict(path)  # before building: a bad file fails fast
     if config.architecture is None and (stored := read_architecture(path)) is not None:
         config = config.model_copy(update={"architecture": stored})  # a self-describing file

@@ -14,10 +14,10 @@ import numpy as np
 import pybullet as pb
 from PIL import Image, ImageDraw
 
+from progport.core.vocabulary import TEST_OBJECTS, TRAIN_OBJECTS
 from progport.tasks.assets.cache import AssetCache
 from progport.tasks.assets.objects import HOUSEHOLD_OBJECTS, object_spec
 from progport.tasks.assets.objects.writer import object_urdf
-from progport.tasks.vocabulary import TEST_OBJECTS, TRAIN_OBJECTS
 
 TILE = 200  # pixels per view
 EXTENT = 0.1  # half-width of the view (m)

@@ -2,14 +2,15 @@
 
 Run: ``.venv/bin/python benchmarks/parse_speed.py [--sentences 3000] [--nltk-sentences 400]``.
 
-It samples task instructions from the 16 templates (``progport.ccg.templates``), parses the
+It samples task instructions from the 16 templates (``progport.testing.templates``), parses the
 distinct ones in-process and prints sentences/s (wall clock and CPU time) and p50/p99 latency.
 It then converts the lexicon automatically into an NLTK CCG lexicon and parses the same
 sentences with ``nltk.ccg.chart.CCGChartParser`` (application rules), interleaved sentence by
 sentence with a fresh progport parser so that load changes on a shared machine hit both alike,
 and checks that both give the same meaning. NLTK has no empty categories, no
-phrases, no coordination rule and no bootstrapping, so the converter (1) deletes words whose only
-sense is ``empty`` from the token list, (2) joins phrases into one token (``and_then``), (3) expands
+phrases, no coordination rule and no bootstrapping, so the converter (1) deletes the words progport's
+best derivation uses as ``empty`` from the token list, (2) joins the phrases it uses into one token
+(``and_then``), (3) expands
 each ``conj`` entry into one ``(X\\X)/X`` entry per coordinable category X of the lexicon with the
 same pointwise meaning, and (4) skips sentences with words outside the lexicon (e.g. "ring").
 """
@@ -32,9 +33,9 @@ from progport.ccg.programs import program_to_term
 from progport.ccg.rules import coordinate
 from progport.ccg.semantics import App, Const, Lam, Op, Term, Var
 from progport.ccg.semtypes import arguments, final_result
-from progport.ccg.templates import TemplateSentence, sample_sentences
 from progport.ccg.tokens import tokenize
 from progport.dsl.signatures import SIGNATURES
+from progport.testing.templates import TemplateSentence, sample_sentences
 
 
 def to_nltk_logic(term: Term, scope: tuple[str, ...] = (), tag: int = 0) -> str:
@@ -99,27 +100,17 @@ def nltk_lexicon_text(lexicon: Lexicon) -> str:
 
 
 def nltk_tokens(lexicon: Lexicon, parser: Parser, text: str) -> list[str] | None:
-    """The token list NLTK parses: lemmas, phrases joined, empty-only words dropped (None: unknown word)."""
+    """The token list NLTK parses (None: a word outside the lexicon).
+
+    The words of progport's best derivation: lemmas, the phrases it uses joined ("and_then"), the
+    words it uses as ``empty`` dropped (a word may have empty and other senses: "all", "object").
+    """
     words = [t.lemma for t in tokenize(text, parser.known)]
-    phrases = sorted((e.phrase for e in lexicon if len(e.phrase) > 1), key=len, reverse=True)
-    out: list[str] = []
-    i = 0
-    while i < len(words):
-        for phrase in phrases:
-            if tuple(words[i : i + len(phrase)]) == phrase:
-                token, width = "_".join(phrase), len(phrase)
-                break
-        else:
-            token, width = words[i], 1
-        senses = lexicon.senses(token.replace("_", " "))
-        if not senses:
-            return None
-        if any(s.category == EMPTY for s in senses):
-            assert all(s.category == EMPTY for s in senses), f"{token!r} has empty and other senses"
-        else:
-            out.append(token)
-        i += width
-    return out
+    result = parser.parse(text)
+    if not result.ok or result.novel_words:
+        return None
+    leaves = result.best.derivation.leaves()
+    return ["_".join(words[leaf.start : leaf.end]) for leaf in leaves if leaf.category != EMPTY]
 
 
 @dataclass(frozen=True)

@@ -63,20 +63,20 @@ def measure(task: str, split: str, episodes: int, cache_dir: str | None) -> Task
     for k in range(episodes):
         seed = split_seed(split, k)
         wall0, cpu0 = time.perf_counter(), time.process_time()
-        obs, _ = env.reset(seed=seed)
+        env.reset(seed=seed)
         resets.append(time.perf_counter() - wall0)
         recorder = EpisodeRecorder(task, split, seed, "fast")
-        recorder.observe(obs)
+        recorder.observe(env.current())
         total, n = 0.0, 0
         while True:
             action = env.oracle_action()
             if action is None:
                 break
             t = time.perf_counter()
-            obs, reward, terminated, truncated, _ = env.step(action)
+            _, reward, terminated, truncated, _ = env.step(action)
             steps.append(time.perf_counter() - t)
             recorder.act(action, reward)
-            recorder.observe(obs)
+            recorder.observe(env.current())
             total += reward
             n += 1
             if terminated or truncated:

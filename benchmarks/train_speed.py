@@ -24,7 +24,7 @@ from progport.backends.action.transporter.inference import infer
 from progport.backends.action.transporter.loss import transporter_loss
 from progport.backends.action.transporter.model import TransporterNet, build_model
 from progport.backends.action.transporter.model_io import summarize
-from progport.backends.action.transporter.synthetic import SyntheticKitting
+from progport.testing.synthetic_transporter import SyntheticKitting
 
 
 @dataclass(frozen=True)

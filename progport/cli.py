@@ -3,6 +3,9 @@
 Each module in ``progport/commands/`` defines ``register(app)``; modules import their heavy
 dependencies (torch, pybullet) inside the command functions so ``progport --help`` stays fast.
 A ``ProgportError`` raised by a command becomes a one-line message on stderr and exit status 2.
+SIGINT and SIGTERM are handled alike (``progport.signals``): each interrupts the command as Ctrl-C
+does (the trainer checkpoints first, atomic writes clean up), then the process exits with the
+shell's status for the signal: 130 for SIGINT, 143 for SIGTERM.
 """
 
 from __future__ import annotations
@@ -13,7 +16,7 @@ import sys
 
 import typer
 
-from progport import __version__, commands
+from progport import __version__, commands, signals
 from progport.errors import ProgportError
 
 
@@ -36,6 +39,8 @@ def build_app() -> typer.Typer:
             raise typer.Exit(0)
 
     for info in sorted(pkgutil.iter_modules(commands.__path__), key=lambda m: m.name):
+        if info.name.startswith("_"):  # shared helpers of the commands, not commands
+            continue
         module = importlib.import_module(f"{commands.__name__}.{info.name}")
         module.register(app)
     return app
@@ -45,23 +50,32 @@ def main(argv: list[str] | None = None) -> None:
     """Console-script entry point: every failure ends as one line on stderr and a non-zero status."""
     app = build_app()
     try:
-        code = app(args=argv, standalone_mode=False, prog_name="progport")
+        with signals.interrupts_alike():
+            code = app(args=argv, standalone_mode=False, prog_name="progport")
     except ProgportError as err:
         typer.echo(f"error: {err}", err=True)
         sys.exit(2)
-    except KeyboardInterrupt:
-        typer.echo("interrupted", err=True)
-        sys.exit(130)
+    except KeyboardInterrupt as err:
+        _interrupted(signals.exit_status(err))
     except typer.Exit as exc:
         sys.exit(exc.exit_code)
-    except typer.Abort:
+    except typer.Abort as exc:
+        if isinstance(exc.__cause__, KeyboardInterrupt):  # click versions that wrap the interrupt
+            _interrupted(signals.exit_status(exc.__cause__))
         typer.echo("aborted", err=True)
         sys.exit(130)
     except typer.TyperException as exc:  # usage errors: unknown option, bad value, missing argument
         message = exc.format_message() if hasattr(exc, "format_message") else str(exc)
         typer.echo(f"error: {' '.join(message.split())}", err=True)
         sys.exit(getattr(exc, "exit_code", 2))
+    if code == 130:  # typer turns KeyboardInterrupt (and so Terminated) into Exit(130) and returns it
+        _interrupted(signals.exit_status())
     sys.exit(code if isinstance(code, int) else 0)
+
+
+def _interrupted(status: int) -> None:
+    typer.echo("interrupted" if status == 130 else f"terminated ({signals.signal_name(status)})", err=True)
+    sys.exit(status)
 
 
 if __name__ == "__main__":

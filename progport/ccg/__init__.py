@@ -1,6 +1,14 @@
 """The CCG of ProgramPort: lexicon files, categories, lambda terms, the chart parser, bootstrapping."""
 
-from progport.ccg.categories import CONJ, EMPTY, Category, Functor, Primitive, format_category, parse_category
+from progport.ccg.categories import (
+    CONJ,
+    EMPTY,
+    AtomicCategory,
+    Category,
+    Functor,
+    format_category,
+    parse_category,
+)
 from progport.ccg.lexicon import (
     LexicalEntry,
     Lexicon,
@@ -24,6 +32,7 @@ from progport.ccg.semantics import Term, format_term, parse_term
 __all__ = [
     "CONJ",
     "EMPTY",
+    "AtomicCategory",
     "Category",
     "FailedCombination",
     "Fragment",
@@ -36,7 +45,6 @@ __all__ = [
     "ParseResult",
     "Parser",
     "ParserConfig",
-    "Primitive",
     "Reading",
     "Term",
     "UnknownWord",

@@ -14,9 +14,9 @@ from collections import Counter
 from dataclasses import dataclass
 from functools import cached_property
 
-from progport.ccg.categories import CONJ, EMPTY, Category
+from progport.ccg.categories import CONJ, EMPTY, AtomicCategory, Category
 from progport.ccg.lexicon import Lexicon
-from progport.ccg.semantics import Term, fill_word, normalize
+from progport.ccg.semantics import Term, constants, fill_word, normalize
 
 
 @dataclass(frozen=True)
@@ -70,8 +70,20 @@ class NovelSense:
         return str(self.semantics)
 
 
+def _fixed_meaning(template: Term, category: Category) -> bool:
+    """A template without ``$WORD`` that is a whole object (an atomic category) or names a constant."""
+    if fill_word(template, "\x00") != template:
+        return False
+    return isinstance(category, AtomicCategory) or bool(constants(template))
+
+
 class BootstrapModel:
-    """p(semantics | syntax) estimated from a lexicon's single-word entries (conj and empty excluded)."""
+    """p(semantics | syntax) estimated from a lexicon's single-word entries.
+
+    Conj and empty entries are excluded, and so are fixed meanings (``_fixed_meaning``): a generic
+    noun (``object := N : scene()``) or a synonym of another constant (``place := verb(put)``) is
+    no template for an unknown word, which must not silently become ``scene()`` or ``put``.
+    """
 
     def __init__(self, lexicon: Lexicon, alpha: float = 0.5) -> None:
         if alpha <= 0:
@@ -80,6 +92,8 @@ class BootstrapModel:
         pairs: Counter[tuple[Category, Term]] = Counter()
         for entry in lexicon.entries:
             if entry.template is None or entry.category in (CONJ, EMPTY) or len(entry.phrase) != 1:
+                continue
+            if _fixed_meaning(entry.template, entry.category):
                 continue
             pairs[(entry.category, entry.template)] += 1
         per_cat: Counter[Category] = Counter()

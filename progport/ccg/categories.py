@@ -38,7 +38,7 @@ class Category:
         return 0
 
 
-class Primitive(Category):
+class AtomicCategory(Category):
     """A primitive category such as ``N``."""
 
     __slots__ = ("name",)
@@ -53,10 +53,10 @@ class Primitive(Category):
     __hash__ = Category.__hash__
 
     def __eq__(self, other: object) -> bool:
-        return self is other or (isinstance(other, Primitive) and other.name == self.name)
+        return self is other or (isinstance(other, AtomicCategory) and other.name == self.name)
 
-    def __reduce__(self) -> tuple[type[Primitive], tuple[str]]:
-        return (Primitive, (self.name,))
+    def __reduce__(self) -> tuple[type[AtomicCategory], tuple[str]]:
+        return (AtomicCategory, (self.name,))
 
 
 class Functor(Category):
@@ -101,9 +101,9 @@ def _wrap(cat: Category) -> str:
     return f"({cat})" if isinstance(cat, Functor) else str(cat)
 
 
-CONJ = Primitive("conj")
+CONJ = AtomicCategory("conj")
 """Category of coordinating words (``and``, ``and then``); their semantics name a DSL operation."""
-EMPTY = Primitive("empty")
+EMPTY = AtomicCategory("empty")
 """Category of function words that vanish (``all``, ``pile of``); they carry no meaning."""
 BUILTIN_PRIMITIVES = frozenset({CONJ.name, EMPTY.name})
 

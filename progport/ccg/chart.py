@@ -2,12 +2,12 @@
 
 Each packed item keeps its best score, a back-pointer to the best derivation and the number of
 derivations it stands for, so spurious ambiguity costs nothing. Every span [i, j) is combined from
-every split point (right- and left-branching alike).
+every split point (right- and left-branching alike). A ``WorkBudget`` counts the chart items a
+parse builds, so an over-ambiguous sentence stops at the same point on every machine.
 """
 
 from __future__ import annotations
 
-import time
 from collections.abc import Sequence
 from dataclasses import dataclass
 from heapq import heapify, heappop, heappush
@@ -16,9 +16,17 @@ from progport.ccg.bootstrap import NovelSense
 from progport.ccg.categories import Category, Functor
 from progport.ccg.lexicon import LexicalEntry
 from progport.ccg.rules import Match, Rule, TypeOracle
-from progport.ccg.semantics import Const, Term
+from progport.ccg.semantics import App, Const, Lam, Op, Term
 
 Key = tuple[Category, Term]
+MAX_CATEGORY_CHARS = 256
+"""Longest category (in printed characters) a combination may build; longer results are dropped.
+
+Coordination doubles a category (``conj X => X\\X``), so "and and ... and red" would build
+categories of exponential size (2^k for k nested coordinations) long before any budget of chart
+items is spent. 256 characters allow five nested coordinations of ``N/N``; no sensible sentence
+needs two (the shipped lexicon's categories print in at most 11).
+"""
 _MISSING = object()
 _NOT_COMBINED: Term = Const("<not yet combined>")  # a typed "missing" for the meaning memos
 Sense = LexicalEntry | NovelSense
@@ -32,7 +40,7 @@ class Item:
     between sentences; derivations recover positions from the lengths of their leaves.
     """
 
-    __slots__ = ("category", "count", "left", "meaning", "novel", "right", "rule", "score", "sense")
+    __slots__ = ("category", "count", "left", "meaning", "novel", "right", "rule", "score", "sense", "size")
 
     category: Category
     meaning: Term
@@ -43,6 +51,7 @@ class Item:
     right: Item | None
     sense: Sense | None
     novel: bool
+    size: int  # term nodes of the lexical meanings of its first derivation (its cost, see WorkBudget)
 
     def __init__(
         self,
@@ -54,9 +63,11 @@ class Item:
         left: Item | None = None,
         right: Item | None = None,
         sense: Sense | None = None,
+        size: int | None = None,
     ) -> None:
         self.category = category
         self.meaning = meaning
+        self.size = term_size(meaning) if size is None else size
         self.score = score
         self.count = count
         self.rule = rule
@@ -84,6 +95,25 @@ class Item:
         if self.left is not None and self.right is not None:
             return self.left.width + self.right.width
         return len(self.sense.phrase) if self.sense is not None else 0
+
+
+def term_size(term: Term) -> int:
+    """Number of nodes of ``term`` (iteratively: a meaning can be deeper than Python's stack)."""
+    size = 0
+    stack = [term]
+    pop, push, extend = stack.pop, stack.append, stack.extend
+    while stack:
+        t = pop()
+        size += 1
+        kind = type(t)
+        if kind is Op:
+            extend(t.args)  # type: ignore[attr-defined]
+        elif kind is App:
+            push(t.fn)  # type: ignore[attr-defined]
+            push(t.arg)  # type: ignore[attr-defined]
+        elif kind is Lam:
+            push(t.body)  # type: ignore[attr-defined]
+    return size
 
 
 Pair = tuple[Category, Category, Match, dict[tuple[Term, Term], Term | None], Category, str, "Signature"]
@@ -129,6 +159,7 @@ class MatchCache:
         self._meanings: dict[tuple[str, Category], dict[tuple[Term, Term], Term | None]] = {}
         self._n_meanings = 0
         self._terms: dict[Term, Term] = {}
+        self._sizes: dict[Term, int] = {}  # term_size of lexical meanings
         self._categories: dict[Category, Category] = {}
         # id(category object) -> (that object, its canonical instance): most lookups are of the same
         # few objects (a lexicon's entries), found here without hashing or comparing categories
@@ -159,6 +190,15 @@ class MatchCache:
         lookups succeed on identity instead of comparing term trees."""
         return self._terms.setdefault(term, term)
 
+    def size(self, term: Term) -> int:
+        """``term_size(term)``, memoised (the size of a lexical item, see ``WorkBudget``)."""
+        found = self._sizes.get(term)
+        if found is None:
+            found = term_size(term)
+            if len(self._sizes) < self.MAX_ENTRIES:
+                self._sizes[term] = found
+        return found
+
     def meanings(self, match: Match) -> dict[tuple[Term, Term], Term | None]:
         """The memo of ``match``'s meanings, shared by every match with its rule and result."""
         key = (match.rule, match.result)
@@ -172,13 +212,13 @@ class MatchCache:
     ) -> Term | None:
         """``match.meaning(left, right)``, interned and stored in ``memo`` (from ``meanings``)."""
         meaning = match.meaning(left, right)
-        if meaning is not None:
-            meaning = self._terms.setdefault(meaning, meaning)  # intern
         if self._n_meanings >= self.MAX_ENTRIES:
             for table in self._meanings.values():
                 table.clear()  # in place: signatures' pairs hold these tables
             self._terms.clear()
             self._n_meanings = 0
+        if meaning is not None:
+            meaning = self._terms.setdefault(meaning, meaning)  # intern
         memo[(left, right)] = meaning
         self._n_meanings += 1
         return meaning
@@ -192,7 +232,8 @@ class MatchCache:
         return self.compute(match, memo, left, right)
 
     def matches(self, left: Category, right: Category, at_end: bool) -> tuple[Match, ...]:
-        """Every rule's match for the pair (memoised)."""
+        """Every rule's match for the pair (memoised), but none whose category is longer than
+        ``MAX_CATEGORY_CHARS`` (printed; the length is cached, so checking it costs nothing)."""
         key = (left, right, at_end)
         found = self.memo.get(key)
         if found is None:
@@ -201,7 +242,7 @@ class MatchCache:
                 if m.result is (canonical := self.category(m.result))
                 else Match(m.rule, canonical, m.meaning)
                 for m in (r.match(left, right, self.grammar, at_end) for r in self.rules)
-                if m is not None
+                if m is not None and len(str(m.result)) <= MAX_CATEGORY_CHARS
             )
             if len(self.memo) < 100_000:
                 self.memo[key] = found
@@ -245,12 +286,51 @@ class MatchCache:
         return found
 
 
+DEFAULT_MAX_CHART_ITEMS = 20_000
+"""Default work budget of one sentence, in chart items built (see ``WorkBudget``).
+
+No sentence of the benchmark templates or of the tests needs more than 300; coordinating seven
+modifiers ("the red and blue and ... and cyan blocks") needs about 10,400; at 20,000 the slowest
+input found within the length limits stops after 0.2-0.3 s of CPU time on the 2-core
+development machine (docs/parser.md, "Limits").
+"""
+NODES_PER_ITEM = 4
+"""Term nodes of the lexical meanings combined that cost one more chart item (big meanings cost more)."""
+
+
 @dataclass(frozen=True)
 class ChartLimits:
-    """Safety limits: items kept per cell (best first) and a wall-clock deadline (seconds)."""
+    """Safety limits: items kept per cell (best first) and the work budget in chart items built."""
 
     max_cell_items: int = 400
-    time_limit_s: float = 0.5
+    max_chart_items: int = DEFAULT_MAX_CHART_ITEMS
+
+
+class WorkBudget:
+    """How many chart items a parse may still build; shared by the charts of one sentence.
+
+    A semantic chart spends one item per pair of items it combines (whether the pair makes a new
+    item, merges into one or fails to type-check), plus one per ``NODES_PER_ITEM`` term nodes of
+    the lexical meanings the two items are built from, since building a meaning takes time in
+    proportion to its size (and a meaning is about as big as its lexical parts together); a
+    category-only chart spends one per category pair it links. The count depends only on the
+    sentence and the lexicon, never on the machine, its load or what the parser's memos hold, so a
+    sentence parses, or runs out of budget, identically everywhere.
+    """
+
+    __slots__ = ("limit", "used")
+
+    def __init__(self, limit: int) -> None:
+        self.limit = limit
+        self.used = 0
+
+    @property
+    def exhausted(self) -> bool:
+        """True once a chart stopped because the next step would have gone over the limit."""
+        return self.used > self.limit
+
+    def __repr__(self) -> str:
+        return f"WorkBudget(used={self.used}, limit={self.limit})"
 
 
 Cell = dict[Category, dict[Term, Item]]
@@ -275,7 +355,8 @@ class Chart:
         self.signatures: list[dict[int, Signature]] = [{} for _ in range(n + 1)]
         self.sizes: dict[tuple[int, int], int] = {}  # items per cell
         self.oversized: set[tuple[int, int]] = set()  # cells with more than max_cell_items items
-        self.timed_out = False
+        self.exhausted = False  # fill stopped on its work budget
+        self.budget: WorkBudget | None = None  # the budget of the last fill (its ``used`` is the work)
         self.pruned = False
 
     @property
@@ -331,7 +412,7 @@ class Chart:
         item = by_meaning.get(meaning)
         score = sense.log_weight
         if item is None:
-            by_meaning[meaning] = Item(cat, meaning, score, 1, sense=sense)
+            by_meaning[meaning] = Item(cat, meaning, score, 1, sense=sense, size=self.matcher.size(meaning))
             size = self.sizes[(start, end)] = self.sizes.get((start, end), 0) + 1
             if size > self.limits.max_cell_items:
                 self.oversized.add((start, end))
@@ -341,16 +422,19 @@ class Chart:
                 item.score, item.sense = score, sense
                 item.novel = isinstance(sense, NovelSense)
 
-    def fill(self, deadline: float | None = None, max_width: int | None = None) -> bool:
-        """Combine all spans (up to ``max_width`` tokens wide); False if ``deadline`` was hit.
+    def fill(self, budget: WorkBudget | None = None, max_width: int | None = None) -> bool:
+        """Combine all spans (up to ``max_width`` tokens wide); False if ``budget`` ran out.
 
         Starts are processed right to left and, for each start, left parts by increasing end, so
         every part is complete before it is combined; only non-empty cells are visited, and each
-        pair of cells looks up the category pairs it forms by the cells' signatures.
-        ``deadline`` is a ``time.perf_counter()`` time (default: now + the chart's time limit).
+        pair of cells looks up the category pairs it forms by the cells' signatures. The first pair
+        of items that would take ``budget`` over its limit is not built: the chart keeps what it
+        has and ``budget.exhausted`` is set (default budget: the chart's ``max_chart_items``).
         """
-        if deadline is None:
-            deadline = time.perf_counter() + self.limits.time_limit_s
+        if budget is None:
+            budget = WorkBudget(self.limits.max_chart_items)
+        self.budget = budget
+        used, allowed = budget.used, budget.limit
         n = self.n
         useful = self.useful
         limit = n if max_width is None else max_width
@@ -358,15 +442,13 @@ class Chart:
         signature = self.matcher.signature
         pairs = self.matcher.pairs
         compute = self.matcher.compute
+        nodes = NODES_PER_ITEM
         new_item = object.__new__
         rows = self.rows
         signatures = self.signatures
         sizes = self.sizes
         oversized = self.oversized
         for start in range(n - 1, -1, -1):
-            if time.perf_counter() > deadline:
-                self.timed_out = True
-                return False
             row = rows[start]
             row_signatures = signatures[start]
             max_end = start + limit
@@ -418,9 +500,16 @@ class Chart:
                             by_meaning = existing
                         ritems = right[rcat]
                         added = 0
+                        over = False
                         for li in left[lcat].values():
                             lmeaning = li.meaning
+                            lsize = li.size
                             for ri in ritems.values():
+                                # a pair costs one item, plus one per `nodes` nodes of its lexical meanings
+                                used += 1 + (lsize + ri.size) // nodes
+                                if used > allowed:  # over budget: this pair is not built
+                                    over = True
+                                    break
                                 meaning = meanings.get((lmeaning, ri.meaning), _NOT_COMBINED)
                                 if meaning is _NOT_COMBINED:
                                     meaning = compute(match, meanings, lmeaning, ri.meaning)
@@ -439,6 +528,7 @@ class Chart:
                                     item.right = ri
                                     item.sense = None
                                     item.novel = li.novel or ri.novel
+                                    item.size = lsize + ri.size
                                     by_meaning[meaning] = item
                                     added += 1
                                 else:
@@ -446,6 +536,8 @@ class Chart:
                                     if score > item.score:
                                         item.score, item.rule, item.left, item.right = score, rule, li, ri
                                         item.novel = li.novel or ri.novel
+                            if over:
+                                break
                         if added:
                             span = (start, end)
                             size = sizes[span] = sizes.get(span, 0) + added
@@ -454,6 +546,10 @@ class Chart:
                         elif not by_meaning:
                             del cell[result]
                             row_signatures.pop(end, None)
+                        if over:  # the chart keeps what it has built
+                            budget.used = used
+                            self.exhausted = True
+                            return False
             if oversized and (start, n) in oversized:
                 row[n] = self._prune(row[n], max_items, (start, n))
                 row_signatures.pop(n, None)
@@ -461,6 +557,7 @@ class Chart:
                 for end, cell in row.items():
                     if cell and end not in row_signatures:
                         row_signatures[end] = signature(cell)
+        budget.used = used
         return True
 
     def _prune(self, cell: Cell, max_items: int, span: tuple[int, int]) -> Cell:
@@ -503,8 +600,13 @@ class SyntaxChart:
             cell.update(signature.categories)
             self._seeded.pop((start, end), None)
 
-    def fill(self, deadline: float) -> bool:
-        """Combine all spans (same order as ``Chart.fill``); False if the deadline was hit."""
+    def fill(self, budget: WorkBudget) -> bool:
+        """Combine all spans (same order as ``Chart.fill``); False if ``budget`` ran out.
+
+        Each category pair linked costs one item; a cell pair whose links would take the budget
+        over its limit is not linked, and the pass stops (its ``useful`` is then incomplete).
+        """
+        used, allowed = budget.used, budget.limit
         n = self.n
         cells = self.cells
         links = self.links
@@ -527,8 +629,6 @@ class SyntaxChart:
                 lefts = row[mid]
                 if mid >= n or not lefts:
                     continue
-                if time.perf_counter() > deadline:
-                    return False
                 lsig = row_signatures.get(mid)
                 if lsig is None:  # (start, mid) is complete
                     lsig = row_signatures[mid] = signature_of(tuple(lefts))
@@ -538,6 +638,12 @@ class SyntaxChart:
                     found = partners[at_end].get(rsig)
                     if found is None:
                         found = pairs(lsig, rsig, at_end)
+                    if not found:
+                        continue
+                    used += len(found)
+                    if used > allowed:
+                        budget.used = used
+                        return False
                     for lcat, rcat, _, _, result, _, _ in found:
                         cell = row.get(end)
                         if cell is None:
@@ -549,6 +655,7 @@ class SyntaxChart:
                 for end, cell in row.items():
                     if cell and end not in row_signatures:
                         row_signatures[end] = signature_of(tuple(cell))
+        budget.used = used
         return True
 
     def useful(self, goal: Category) -> Useful:

@@ -1,8 +1,9 @@
 """Explaining a failed parse from its chart: the smallest fragment cover and the first failed pair.
 
 The cover is found by dynamic programming over the chart's non-empty spans (a token no entry
-covers is a fragment of its own), so every token is accounted for. For the first adjacent pair
-of fragments the explanation says which rule was closest and what category it wanted.
+covers is a fragment of its own), so every token is accounted for, in time linear in the number of
+cells. For the first adjacent pair of fragments the explanation says which rule was closest and
+what category it wanted.
 """
 
 from __future__ import annotations
@@ -17,18 +18,25 @@ MAX_CATEGORIES = 4
 
 
 def fragment_cover(chart: Chart, words: Sequence[str]) -> list[Fragment]:
-    """Fewest chart spans covering ``words`` left to right (longest first fragment on ties)."""
+    """Fewest chart spans covering ``words`` left to right (on ties, each fragment starts as early
+    as it can: the last one is the longest).
+
+    A forward pass over the chart's non-empty cells (plus every one-token span), so the cost is
+    linear in the number of cells, not quadratic in the number of words.
+    """
     n = len(words)
     if n == 0:
         return []
-    best = [0] + [n + 1] * n
-    back = [0] * (n + 1)
-    for end in range(1, n + 1):
-        for start in range(0, end):
-            if best[start] + 1 >= best[end]:
-                continue
-            if chart.has(start, end) or end == start + 1:
-                best[end], back[end] = best[start] + 1, start
+    best = [0] + [n + 1] * n  # best[end]: fewest fragments covering words[:end]
+    back = [0] * (n + 1)  # back[end]: where the last of them starts
+    rows = chart.rows
+    for start in range(n):  # best[start] is final here: every shorter prefix has been extended
+        count = best[start] + 1
+        if count < best[start + 1]:
+            best[start + 1], back[start + 1] = count, start
+        for end, cell in rows[start].items():  # starts in increasing order: the earliest wins ties
+            if cell and end <= n and count < best[end]:
+                best[end], back[end] = count, start
     spans: list[tuple[int, int]] = []
     end = n
     while end > 0:

@@ -22,6 +22,7 @@ from progport.ccg.semtypes import SemType, SemTypeError, category_type, check_ty
 from progport.ccg.syntax import (
     CategoryDecl,
     CcgSyntaxError,
+    CcgSyntaxErrors,
     Direct,
     EmptyRhs,
     EntryDecl,
@@ -179,6 +180,8 @@ def lexicon_from_text(text: str, source: str = "<string>") -> Lexicon:
     """Build a lexicon from the text of a ``.lex`` file; all problems raise one ``LexiconError``."""
     try:
         statements = read_statements(text, source)
+    except CcgSyntaxErrors as err:  # every syntax error; the other checks need a parsed file
+        raise LexiconError([str(e) for e in err.errors]) from None
     except CcgSyntaxError as err:
         raise LexiconError([str(err)]) from None
     return _Loader(text, source).load(statements)

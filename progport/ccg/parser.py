@@ -2,17 +2,19 @@
 
 ``Parser(lexicon).parse(text, nbest)`` never raises for any input text: a sentence that does not
 parse yields a ``ParseResult`` whose ``failure`` explains why (unknown words with close matches,
-the smallest fragment cover, the first failed combination).
+the smallest fragment cover, the first failed combination). Its work is bounded by input limits
+(``ParserConfig.max_chars``, ``max_words``) and a budget of chart items, never by a clock, so a
+sentence gets the same result on every machine.
 """
 
 from __future__ import annotations
 
-import time
 from dataclasses import dataclass
 
 from progport.ccg.bootstrap import BootstrapModel, NovelSense
-from progport.ccg.categories import Category, Primitive
+from progport.ccg.categories import AtomicCategory, Category
 from progport.ccg.chart import (
+    DEFAULT_MAX_CHART_ITEMS,
     Cell,
     Chart,
     ChartLimits,
@@ -22,6 +24,7 @@ from progport.ccg.chart import (
     Signature,
     SyntaxChart,
     Useful,
+    WorkBudget,
 )
 from progport.ccg.derivation import novel_leaves
 from progport.ccg.failure import explain_pair, fragment_cover
@@ -40,37 +43,56 @@ from progport.ccg.rules import DEFAULT_RULES, TypeOracle, build_rules
 from progport.ccg.semantics import Term
 from progport.ccg.semtypes import SemType, SemTypeError
 from progport.ccg.tokens import surface_and_lemmas
+from progport.ccg.tokens import words as split_words
 from progport.dsl.program import Call
 from progport.dsl.types import DslType
 from progport.errors import ConfigError
 
+MAX_CHARS = 1000
+"""Default limit on an instruction's length in characters (Unicode code points, before tokenising)."""
+MAX_WORDS = 60
+"""Default limit on an instruction's length in words (after tokenising)."""
+
 
 @dataclass(frozen=True)
 class ParserConfig:
-    """Parser options; limits keep garbage input fast (well under a second)."""
+    """Parser options; the input limits and the work budget keep garbage input fast (well under a
+    second) with the same outcome on every machine."""
 
     rules: tuple[str, ...] = DEFAULT_RULES
     bootstrap: bool = True
     alpha: float = 0.5  # add-alpha smoothing of the bootstrapping prior
     max_novel_words: int = 6  # more unknown words than this: no bootstrapping
     max_novel_fraction: float = 0.5  # nor when more than this share of the words is unknown
-    max_tokens: int = 60  # longer input is not parsed (fragments only)
+    max_chars: int = MAX_CHARS  # longer text is not parsed (nor tokenised)
+    max_words: int = MAX_WORDS  # more words than this are not parsed (fragments only)
     max_cell_items: int = 400
-    time_limit_s: float = 0.5
+    max_chart_items: int = DEFAULT_MAX_CHART_ITEMS  # work budget of a sentence (chart items built)
     near_tie: float = 0.1  # margin below which the best reading is flagged as a near tie
     fragment_width: int = 8  # span limit of the fragment chart for over-long input
     prune_with_syntax: bool = True  # bootstrapping: build meanings only where a syntax pass reaches S
 
     def __post_init__(self) -> None:
-        for name in ("max_tokens", "max_cell_items", "fragment_width"):
+        for name in ("max_chars", "max_words", "max_cell_items", "max_chart_items", "fragment_width"):
             if getattr(self, name) < 1:
                 raise ConfigError(f"ParserConfig.{name} must be at least 1, got {getattr(self, name)}")
         if self.max_novel_words < 0:
             raise ConfigError(f"ParserConfig.max_novel_words must be >= 0, got {self.max_novel_words}")
         if self.alpha <= 0:
             raise ConfigError(f"ParserConfig.alpha must be positive, got {self.alpha}")
-        if self.time_limit_s <= 0:
-            raise ConfigError(f"ParserConfig.time_limit_s must be positive, got {self.time_limit_s}")
+
+    def length_problem(self, text: str) -> str | None:
+        """Why ``text`` is over the input limits (``None`` when it is within them).
+
+        Cheap and checked before any parsing: characters first (no tokenising of huge text), then
+        words. Callers such as ``progport parse`` check every input with it before parsing any.
+        """
+        if len(text) > self.max_chars:
+            return f"instruction too long: {len(text)} characters (at most {self.max_chars})"
+        n = len(split_words(text))
+        if n > self.max_words:
+            return f"instruction too long: {n} words (at most {self.max_words})"
+        return None
 
 
 class _Grammar(TypeOracle):
@@ -91,9 +113,9 @@ class Parser:
         self.config = config or ParserConfig()
         self.rules = build_rules(self.config.rules)
         self.matcher = MatchCache(self.rules, _Grammar(self.lexicon))
-        self.start = self.matcher.category(Primitive(START))
+        self.start = self.matcher.category(AtomicCategory(START))
         self.model = BootstrapModel(self.lexicon, self.config.alpha)
-        self.limits = ChartLimits(self.config.max_cell_items, self.config.time_limit_s)
+        self.limits = ChartLimits(self.config.max_cell_items, self.config.max_chart_items)
         self._known_words = self.lexicon.words
         self._programs: dict[Term, Call] = {}  # memo of meaning -> program conversions
         self._builder = ProgramBuilder(self._programs)
@@ -105,6 +127,12 @@ class Parser:
             table = self._single if len(entry.phrase) == 1 else self._phrases_by_first
             table[entry.phrase[0]] = (*table.get(entry.phrase[0], ()), entry)
         self._lemmas: dict[str, str] = {}  # memo of word -> lemma
+        in_phrases: dict[str, set[str]] = {}  # word -> the multi-word phrases it occurs in
+        for phrase in self.lexicon.phrases:
+            if " " in phrase:
+                for word in phrase.split():
+                    in_phrases.setdefault(word, set()).add(phrase)
+        self._in_phrases = {word: tuple(sorted(found)) for word, found in in_phrases.items()}
         self._word_syntax: dict[str, Signature] = {}  # a word's one-word categories (syntax pass)
         self._novel_senses: dict[tuple[str, int], NovelSense] = {}  # (word, template index) -> sense
         cats = {self.matcher.category(t.category): None for t in self.model.templates}
@@ -118,20 +146,38 @@ class Parser:
         """Parse one instruction; ``nbest`` distinct programs at most, best first."""
         if nbest < 1:
             raise ConfigError(f"nbest must be at least 1, got {nbest}")
+        try:
+            return self._parse(text, nbest)
+        except RecursionError:  # a custom lexicon whose terms compose into very deep meanings
+            return ParseResult(
+                text,
+                (),
+                failure=ParseFailure(
+                    "parse abandoned: the meanings of this sentence nest too deeply to build "
+                    "(its lexicon's terms are deep; see MAX_NESTING in progport.ccg.syntax)"
+                ),
+            )
+
+    def _parse(self, text: str, nbest: int) -> ParseResult:
+        """``parse`` without its guard against meanings too deep for Python's stack."""
         cfg = self.config
-        deadline = time.perf_counter() + cfg.time_limit_s
+        if len(text) > cfg.max_chars:  # not even tokenised
+            too_long = cfg.length_problem(text)
+            assert too_long is not None
+            return ParseResult(text, (), failure=ParseFailure(too_long))
+        budget = WorkBudget(cfg.max_chart_items)
         surface, words = surface_and_lemmas(text, self.known, self._lemmas)
         if not words:
             return ParseResult(
                 text, surface, failure=ParseFailure("empty instruction: no words after removing punctuation")
             )
         phrases, covered = self._phrases(words)
-        if len(words) > cfg.max_tokens:
+        if len(words) > cfg.max_words:  # fragments only, from a chart of short spans
             entries = self._lexical(words)[0]
-            chart = self._chart(words, entries, covered, bootstrap=False)
-            chart.fill(deadline, max_width=cfg.fragment_width)
-            too_long = f"instruction too long: {len(words)} words (at most {cfg.max_tokens})"
-            failure = self._failure(chart, words, surface, covered, too_long)
+            fragments = self._chart(words, entries, covered, bootstrap=False)
+            fragments.fill(budget, max_width=cfg.fragment_width)
+            too_long = f"instruction too long: {len(words)} words (at most {cfg.max_words})"
+            failure = self._failure(fragments, words, surface, covered, too_long)
             return ParseResult(text, surface, lemmas=words, failure=failure)
         unknown = covered.count(False)
         bootstrap = (
@@ -141,13 +187,14 @@ class Parser:
         )
         complete = True
         useful: Useful | None = None
+        chart: Chart | None = None
         entries = phrases  # all that _chart needs without pruning (one-word senses: shared cells)
         if cfg.prune_with_syntax and bootstrap:  # candidates multiply the chart: prune by syntax first
             entries = self._lexical(words)[0]
-            useful, complete = self._useful(words, entries, covered, bootstrap, deadline)
+            useful, complete = self._useful(words, entries, covered, bootstrap, budget)
         if complete and (useful is None or useful):
             chart = self._chart(words, entries, covered, bootstrap, useful)
-            complete = chart.fill(deadline)
+            complete = chart.fill(budget)
             readings = self._readings(chart, surface, nbest)
             if readings:
                 margin = readings[0].score - readings[1].score if len(readings) > 1 else None
@@ -159,22 +206,33 @@ class Parser:
                     margin=margin,
                     near_tie_threshold=cfg.near_tie,
                 )
-        # explain the failure with the lexicon's own senses and an unpruned chart (small extra budget)
-        chart = self._chart(words, self._lexical(words)[0], covered, bootstrap=False)
-        chart.fill(max(deadline, time.perf_counter()) + cfg.time_limit_s / 4)
-        reason = None if complete else f"parse abandoned after {cfg.time_limit_s:g} s (too many combinations)"
+        # explain the failure with the lexicon's own senses and an unpruned chart: the chart just
+        # filled when it was that one, else a new one with a small extra budget of its own
+        if chart is None or bootstrap:
+            chart = self._chart(words, self._lexical(words)[0], covered, bootstrap=False)
+            chart.fill(WorkBudget(max(cfg.max_chart_items // 4, 1)))
+        reason = (
+            None
+            if complete
+            else f"parse abandoned: work budget of {cfg.max_chart_items} chart items exhausted "
+            "(too many combinations)"
+        )
         failure = self._failure(chart, words, surface, covered, reason, tried=bootstrap)
         return ParseResult(text, surface, lemmas=words, failure=failure)
 
     # --- chart ---------------------------------------------------------------------------------
 
     def chart(self, words: tuple[str, ...], bootstrap: bool = True, prune: bool = False) -> Chart:
-        """A filled chart for lemmatised ``words`` (unpruned by default; for inspection and tests)."""
-        deadline = time.perf_counter() + self.config.time_limit_s
+        """A filled chart for lemmatised ``words`` (unpruned by default; for inspection and tests).
+
+        The syntax pass and the chart share one budget of ``max_chart_items``; ``chart.exhausted``
+        tells whether the chart stopped on it.
+        """
+        budget = WorkBudget(self.config.max_chart_items)
         entries, covered = self._lexical(words)
-        useful = self._useful(words, entries, covered, bootstrap, deadline)[0] if prune else None
+        useful = self._useful(words, entries, covered, bootstrap, budget)[0] if prune else None
         chart = self._chart(words, entries, covered, bootstrap, useful)
-        chart.fill(deadline)
+        chart.fill(budget)
         return chart
 
     def lexical_senses(self, words: tuple[str, ...], bootstrap: bool = True) -> list[tuple[int, int, Sense]]:
@@ -282,7 +340,7 @@ class Parser:
         entries: list[tuple[int, int, LexicalEntry]],
         covered: list[bool],
         bootstrap: bool,
-        deadline: float,
+        budget: WorkBudget,
     ) -> tuple[Useful, bool]:
         syntax = SyntaxChart(len(words), self.matcher)
         for start, end, entry in entries:
@@ -293,7 +351,7 @@ class Parser:
                 syntax.seed(i, i + 1, self._word_categories(word))
             elif bootstrap and not covered[i]:
                 syntax.seed(i, i + 1, self._template_categories)
-        complete = syntax.fill(deadline)
+        complete = syntax.fill(budget)
         return syntax.useful(self.start), complete
 
     def _word_categories(self, word: str) -> Signature:
@@ -355,7 +413,7 @@ class Parser:
         return ParseFailure(reason, unknown, fragments, failed)
 
     def _unknown(self, lemma: str, word: str, position: int) -> UnknownWord:
-        phrases = tuple(sorted(p for p in self.lexicon.phrases if lemma in p.split()))
+        phrases = self._in_phrases.get(lemma, ())
         close = () if phrases or position >= 20 else tuple(self.lexicon.close_words(lemma))
         return UnknownWord(word, position, close, phrases)
 
@@ -374,7 +432,7 @@ class Parser:
             more = f" and {len(distinct) - 8} more" if len(distinct) > 8 else ""
             if tried:
                 parts.append(f"no sense of the unknown word(s) {listed}{more} lets the sentence parse")
-            elif self.config.bootstrap and len(words) <= self.config.max_tokens:
+            elif self.config.bootstrap and len(words) <= self.config.max_words:
                 parts.append(
                     f"too many unknown words to bootstrap ({len(unknown)} of {len(words)}; at most "
                     f"{self.config.max_novel_words} and {self.config.max_novel_fraction:.0%}): {listed}{more}"

@@ -10,7 +10,7 @@ from __future__ import annotations
 from collections.abc import Mapping
 from dataclasses import dataclass
 
-from progport.ccg.categories import Category, Functor, Primitive
+from progport.ccg.categories import AtomicCategory, Category, Functor
 from progport.ccg.semantics import App, Const, Lam, Op, Term, Var, WordSlot
 from progport.dsl.signatures import SIGNATURES
 from progport.dsl.types import DslType
@@ -64,7 +64,7 @@ def arguments(t: SemType) -> list[SemType]:
 
 def category_type(cat: Category, primitives: Mapping[str, SemType]) -> SemType:
     """The semantic type of a category: ``X/Y`` and ``X\\Y`` are ``type(Y) -> type(X)``."""
-    if isinstance(cat, Primitive):
+    if isinstance(cat, AtomicCategory):
         try:
             return primitives[cat.name]
         except KeyError:

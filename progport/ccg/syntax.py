@@ -2,23 +2,26 @@
 
 A Lark ``Transformer`` (methods named after grammar rules) turns the parse tree into statements;
 names in terms are then resolved to de Bruijn variables, DSL operations or constants. Every error
-is a ``CcgSyntaxError`` with line:column and a caret.
+is a ``CcgSyntaxError`` with line:column and a caret; a lexicon file's errors are all collected
+(``CcgSyntaxErrors``). Terms, categories and types nested deeper than ``MAX_NESTING`` are refused
+before they are built, since building and checking them recurses once per level.
 """
 
 from __future__ import annotations
 
 import difflib
 import json
+from collections.abc import Sequence
 from dataclasses import dataclass
 from functools import cache
 from importlib import resources
 from typing import Any
 
-from lark import Lark, Token, Transformer, v_args
+from lark import Lark, Token, Transformer, Tree, v_args
 from lark.exceptions import UnexpectedInput, VisitError
 from lark.tree import Meta
 
-from progport.ccg.categories import Category, Functor, Primitive, Slash
+from progport.ccg.categories import AtomicCategory, Category, Functor, Slash
 from progport.ccg.semantics import WORD, App, Const, Lam, Op, Term, Var
 from progport.ccg.semtypes import Arrow, SemType
 from progport.dsl.lark_errors import caret_context, describe_lark_error, location
@@ -49,6 +52,16 @@ TERMINAL_NAMES = {
 }
 
 
+MAX_NESTING = 64
+"""Deepest nesting allowed in a term, category or semantic type (the shipped lexicon needs 6).
+
+Loading, type-checking and combining meanings recurse once or a few times per level, so a much
+deeper one would exhaust Python's stack; it is reported as a syntax error instead. A lambda, a call
+and a pair of parentheses each add a level; so does each argument of a lambda variable's call
+(``g(a, b)`` is ``g(a)(b)``) and each slash of a category (``N/N/N`` is ``(N/N)/N``).
+"""
+
+
 class CcgSyntaxError(ProgportError, ValueError):
     """Malformed lexicon, category or term text; the message has (file:)line:column and a caret."""
 
@@ -56,6 +69,15 @@ class CcgSyntaxError(ProgportError, ValueError):
         super().__init__(message)
         self.line = line
         self.column = column
+
+
+class CcgSyntaxErrors(CcgSyntaxError):
+    """Every syntax error of one lexicon text, in line order; it reads as the first one."""
+
+    def __init__(self, errors: Sequence[CcgSyntaxError]) -> None:
+        first = errors[0]
+        super().__init__(str(first), first.line, first.column)
+        self.errors = list(errors)
 
 
 @dataclass(frozen=True)
@@ -297,6 +319,62 @@ def _parser() -> Lark:
     )
 
 
+_NESTED_KINDS = {"lam": "term", "apply": "term", "category": "category", "semtype": "semantic type"}
+_SLASHES = ("SLASH", "BACKSLASH")
+
+
+def _nesting(root: Tree[Token]) -> dict[int, int]:
+    """Nesting depth (see ``MAX_NESTING``) of every subtree of ``root``, by ``id``; iterative, as
+    the tree may be far deeper than Python's stack."""
+    depth: dict[int, int] = {}
+    stack: list[tuple[Tree[Token], bool]] = [(root, False)]
+    while stack:
+        node, ready = stack.pop()
+        subtrees = [c for c in node.children if isinstance(c, Tree)]
+        if not ready:
+            stack.append((node, True))
+            stack.extend((c, False) for c in subtrees)
+            continue
+        levels = 1 + max((depth[id(c)] for c in subtrees), default=0)
+        if node.data == "category":  # left-associative slashes nest: N/N/N is (N/N)/N
+            levels += sum(1 for c in node.children if isinstance(c, Token) and c.type in _SLASHES)
+        elif node.data == "apply":  # a lambda variable's call is curried: g(a, b) is g(a)(b)
+            head = node.children[0]
+            is_op = isinstance(head, Tree) and head.data == "name" and str(head.children[0]) in SIGNATURES
+            levels += 0 if is_op else len(node.children) - 1
+        depth[id(node)] = levels
+    return depth
+
+
+def _too_deep(root: Tree[Token], source: str | None, line: int | None = None) -> CcgSyntaxError | None:
+    """An error for the first (outermost) term, category or type nested deeper than ``MAX_NESTING``.
+
+    ``line``: the line number to report when ``root`` was parsed from that line alone.
+    """
+    depth = _nesting(root)
+    if depth[id(root)] <= MAX_NESTING:
+        return None
+    stack = [root]
+    while stack:
+        node = stack.pop()
+        levels = depth[id(node)]
+        if levels <= MAX_NESTING:
+            continue  # nothing inside is deeper
+        kind = _NESTED_KINDS.get(str(node.data))
+        if kind is not None:
+            meta = node.meta
+            row = line if line is not None else getattr(meta, "line", 1)
+            column = getattr(meta, "column", 1)
+            return CcgSyntaxError(
+                f"{location(source, row, column)}: {kind} nested too deeply: {levels} levels "
+                f"(at most {MAX_NESTING})",
+                row,
+                column,
+            )
+        stack.extend(reversed([c for c in node.children if isinstance(c, Tree)]))
+    return None
+
+
 def parse_text(text: str, start: str, source: str | None = None) -> Any:
     """Parse ``text`` from rule ``start`` and transform it; errors become ``CcgSyntaxError``."""
     try:
@@ -304,6 +382,9 @@ def parse_text(text: str, start: str, source: str | None = None) -> Any:
     except UnexpectedInput as err:
         message, line, column = describe_lark_error(err, text, source, TERMINAL_NAMES)
         raise CcgSyntaxError(message, line, column) from None
+    deep = _too_deep(tree, source)
+    if deep is not None:
+        raise deep
     try:
         return _ToStatements().transform(tree)
     except VisitError as err:
@@ -311,6 +392,32 @@ def parse_text(text: str, start: str, source: str | None = None) -> Any:
         if isinstance(failure, _Failure):
             raise fail(failure.args[0], failure.pos, text, source) from None
         raise
+
+
+def _line_error(text: str, row: str, number: int, source: str | None) -> CcgSyntaxError | None:
+    """The syntax error of line ``number`` of a lexicon ``text`` (``row``, with its newline), if any.
+
+    A statement never spans lines (the grammar separates statements by newlines and allows none
+    inside one), so parsing a line alone finds the error the whole text would report there.
+    """
+    try:
+        tree = _parser().parse(row, start="lexicon")
+    except UnexpectedInput as err:
+        message, _, column = describe_lark_error(err, row, None, TERMINAL_NAMES)
+        prefix = f"{location(None, 1, column)}: "  # the line alone is line 1: say where it is
+        what = message[len(prefix) :] if message.startswith(prefix) else message.split(": ", 1)[-1]
+        return CcgSyntaxError(f"{location(source, number, column)}: {what}", number, column)
+    deep = _too_deep(tree, source, number)
+    if deep is not None:
+        return deep
+    try:
+        _ToStatements().transform(tree)
+    except VisitError as err:
+        failure = err.orig_exc
+        if isinstance(failure, _Failure):
+            return fail(failure.args[0], Pos(number, failure.pos.column), text, source)
+        raise
+    return None
 
 
 def fail(message: str, pos: Pos, text: str, source: str | None) -> CcgSyntaxError:
@@ -328,7 +435,7 @@ def fail(message: str, pos: Pos, text: str, source: str | None) -> CcgSyntaxErro
 def build_category(raw: RawCategory) -> Category:
     """Category from raw syntax (primitive names are checked by the lexicon loader)."""
     if isinstance(raw, RawPrim):
-        return Primitive(raw.name)
+        return AtomicCategory(raw.name)
     return Functor(build_category(raw.result), raw.slash, build_category(raw.arg))
 
 
@@ -395,8 +502,20 @@ def read_term(text: str, allow_slot: bool = True) -> Term:
 
 
 def read_statements(text: str, source: str | None = None) -> list[Statement]:
-    """Parse a lexicon file into its statements (names inside terms are resolved by the loader)."""
-    result: list[Statement] = parse_text(text, "lexicon", source)
+    """Parse a lexicon file into its statements (names inside terms are resolved by the loader).
+
+    A text with syntax errors raises ``CcgSyntaxErrors`` with all of them, one per bad line.
+    """
+    try:
+        result: list[Statement] = parse_text(text, "lexicon", source)
+    except CcgSyntaxError as first:  # find every error: line by line
+        rows = text.split("\n")
+        errors = [
+            found
+            for number, row in enumerate(rows, 1)
+            if (found := _line_error(text, row if number == len(rows) else row + "\n", number, source))
+        ]
+        raise CcgSyntaxErrors(errors or [first]) from None
     return result
 
 

@@ -7,6 +7,8 @@ from typing import Annotated
 
 import typer
 
+from progport.commands import _options as opt
+
 
 def register(app: typer.Typer) -> None:
     """Add ``progport demos`` to the app."""
@@ -19,20 +21,34 @@ def register(app: typer.Typer) -> None:
             Path, typer.Option("--out", help="Output folder; episodes go to OUT/<task>-<split>/.")
         ],
         split: Annotated[str, typer.Option("--split", help="train, val or test.")] = "train",
-        workers: Annotated[int, typer.Option("--workers", help="Parallel worker processes.")] = 1,
+        workers: Annotated[
+            int | None,
+            typer.Option("--workers", help="Parallel workers (default 1; with a Ray cluster, all its CPUs)."),
+        ] = None,
         as_json: Annotated[
             bool, typer.Option("--json", help="Print the summary as one JSON line (last line).")
         ] = False,
         gif: Annotated[bool, typer.Option("--gif", help="Also write a GIF of each kept episode.")] = False,
         renderer: Annotated[str, typer.Option("--renderer", help="fast (default) or cliport.")] = "fast",
+        executor: Annotated[str, typer.Option("--executor", help=opt.EXECUTOR_HELP)] = "local",
+        ray_address: Annotated[str | None, typer.Option("--ray-address", help=opt.RAY_ADDRESS_HELP)] = None,
     ) -> None:
         """Write N successful oracle episodes of TASK; rerunning skips the episodes already written."""
         from rich.console import Console
         from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
-        from progport.tasks.demos import DemoConfig, generate
+        from progport.commands._options import check_cache_dir, check_output_folder
+        from progport.executors import open_executor
+        from progport.tasks.demos import DemoConfig, folder_lock, generate
+        from progport.tasks.render import renderer_class
 
-        config = DemoConfig(task=task, split=split, n=n, out=out, workers=workers, gif=gif, renderer=renderer)
+        check_output_folder(out, "--out")
+        check_cache_dir()
+        renderer_class(renderer)
+        where = opt.executor_config(executor, workers, ray_address)
+        config = DemoConfig(
+            task=task, split=split, n=n, out=out, workers=workers or 1, gif=gif, renderer=renderer
+        )
         console = Console(stderr=True)
         columns = (
             TextColumn(f"{task} {split}"),
@@ -41,13 +57,17 @@ def register(app: typer.Typer) -> None:
             TextColumn("{task.fields[attempts]} attempts"),
             TimeElapsedColumn(),
         )
-        with Progress(*columns, console=console, transient=as_json) as bar:
+        with (
+            folder_lock(config.folder),
+            open_executor(where) as pool,
+            Progress(*columns, console=console, transient=as_json) as bar,
+        ):
             job = bar.add_task("episodes", total=n, attempts=0)
 
             def update(done: int, attempts: int) -> None:
                 bar.update(job, completed=done, attempts=attempts)
 
-            summary = generate(config, update)
+            summary = generate(config, update, pool)
         if as_json:
             typer.echo(summary.as_json())
         else:

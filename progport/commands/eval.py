@@ -7,6 +7,8 @@ from pathlib import Path
 
 import typer
 
+from progport.commands import _options as opt
+
 
 def register(app: typer.Typer) -> None:
     """Add ``progport eval`` to the app."""
@@ -17,74 +19,86 @@ def register(app: typer.Typer) -> None:
         tasks: str | None = typer.Option(None, "--tasks", help="Tasks (default: the run's training tasks)."),
         split: str = typer.Option("test", "--split", help="Split to evaluate on."),
         episodes: int = typer.Option(100, "--episodes", min=1, help="Episodes per task."),
-        grounding: str = typer.Option(
-            "gt", "--grounding", help="Grounding at evaluation time: gt, oracle, maskclip."
-        ),
-        device: str = typer.Option("cpu", "--device", help="Torch device: cpu or cuda."),
+        grounding: str = opt.grounding_option("gt"),
+        device: str = opt.device_option(),
         threads: int | None = typer.Option(
             None, "--threads", min=1, help="CPU threads for torch (1 is fastest on a busy machine)."
         ),
-        clip_checkpoint: Path | None = typer.Option(
-            None, "--clip-checkpoint", help="CLIP weights for maskclip."
-        ),
+        clip_checkpoint: Path | None = opt.clip_checkpoint_option(),
         out: Path | None = typer.Option(None, "--out", help="Where the tables go (default: RUN/eval)."),
         as_json: bool = typer.Option(False, "--json", help="Print one JSON summary line last on stdout."),
-        lexicon: Path | None = typer.Option(
-            None, "--lexicon", help="Lexicon file (default: the shipped one)."
-        ),
+        lexicon: Path | None = opt.lexicon_option(),
+        workers: int | None = opt.workers_option("episodes"),
+        executor: str = opt.executor_option(),
+        ray_address: str | None = opt.ray_address_option(),
     ) -> None:
-        """Run the trained action modules inside the program executor and tabulate the scores."""
+        """Run the trained action modules inside the program executor and tabulate the scores.
+
+        Each finished episode is recorded in OUT/episodes-<grounding>-<split>.jsonl; a rerun of the
+        same evaluation (same checkpoint bytes and settings) continues from there.
+        """
         from rich.console import Console
         from rich.progress import Progress
 
-        from progport.backends.action.transporter.backend import TransporterAction
-        from progport.backends.grounding.base import create_grounding
-        from progport.ccg import Parser, load_lexicon
-        from progport.commands.train import set_threads, split_tasks
-        from progport.dsl.executor import ProgramExecutor
-        from progport.evaluation.table import ResultRow, markdown, record
-        from progport.rollout.episode import InstructionCache, run_episode
-        from progport.tasks.env import TabletopEnv
-        from progport.tasks.seeds import split_seed
+        from progport.backends.action.base import create_action
+        from progport.backends.action.transporter.model_io import resolve_checkpoint
+        from progport.errors import ConfigError
+        from progport.executors import open_executor
+        from progport.pipeline.evaluation.episode_log import EpisodeLog, fingerprint, log_name
+        from progport.pipeline.evaluation.evaluate import evaluate_tasks
+        from progport.pipeline.evaluation.table import ResultRow, markdown, record
+        from progport.pipeline.rollout.build import build_policy
+        from progport.pipeline.rollout.episode import EpisodeResult
+        from progport.pipeline.training.run import set_threads, split_tasks
 
+        folder = out if out is not None else (run if run.is_dir() else run.parent) / "eval"
+        opt.check_output_folder(folder, "--out")
+        opt.check_cache_dir()
+        if not run.exists():
+            raise ConfigError(f"run {run}: no such run folder or checkpoint")
+        requested = split_tasks(tasks) if tasks else None
+        where = opt.executor_config(executor, workers, ray_address)
         set_threads(threads)
-        action = TransporterAction(checkpoint=run, device=device)
-        trained = [str(t) for t in action.metadata.get("tasks", [])]
-        task_list = split_tasks(tasks) if tasks else trained
-        if not task_list:
-            from progport.errors import ConfigError
-
-            raise ConfigError(f"{run} records no training tasks: pass --tasks")
-        executor = ProgramExecutor(
-            create_grounding(grounding, device=device, clip_checkpoint=clip_checkpoint), action
+        config = opt.run_config(
+            grounding=grounding,
+            action="transporter",
+            device=device,
+            checkpoint=run,
+            clip_checkpoint=clip_checkpoint,
+            lexicon=lexicon,
+            episodes={"count": episodes},
         )
-        parses = InstructionCache(Parser(load_lexicon(lexicon)))
-        scores: dict[str, float] = {}
+        action = create_action(config.action.name, config.action.options)
+        trained = [str(t) for t in getattr(action, "metadata", {}).get("tasks", [])]
+        task_list = requested or trained
+        if not task_list:
+            raise ConfigError(f"{run} records no training tasks: pass --tasks")
+        policy = build_policy(config, action)
+        folder.mkdir(parents=True, exist_ok=True)
+        log = EpisodeLog(folder / log_name(grounding, split), fingerprint(config, resolve_checkpoint(run)))
         console = Console(stderr=True)
-        with Progress(console=console, transient=as_json) as bar:
-            for task in task_list:
-                env = TabletopEnv(task, split=split)
-                job = bar.add_task(task, total=episodes)
-                total = 0.0
-                try:
-                    for i in range(episodes):
-                        total += run_episode(env, parses, executor, split_seed(split, i)).reward
-                        bar.advance(job)
-                finally:
-                    env.close()
-                scores[task] = round(100 * total / episodes, 2)
-                console.print(f"{task}: {scores[task]:.1f}", highlight=False)
+        with open_executor(where) as pool, Progress(console=console, transient=as_json) as bar:
+            jobs = {task: bar.add_task(task, total=episodes) for task in task_list}
+
+            def advance(task: str, _result: EpisodeResult) -> None:
+                bar.advance(jobs[task])
+
+            scores = evaluate_tasks(
+                policy, config, task_list, split, episodes, advance, executor=pool, log=log, threads=threads
+            )
+            for task, value in scores.items():
+                console.print(f"{task}: {value:.1f}", highlight=False)
         mode = "multi" if len(trained) > 1 else "single"
         row = ResultRow(
             method=f"progport transporter ({mode})",
             grounding=grounding,
             split=split,
-            demos=int(action.metadata.get("demos", 0)),
+            demos=int(getattr(action, "metadata", {}).get("demos", 0)),
             episodes=episodes,
             scores=scores,
         )
-        folder = out if out is not None else (run if run.is_dir() else run.parent) / "eval"
         rows = record(folder, row)
+        config.save(folder, f"run-config-{grounding}-{split}.json")
         if as_json:
             typer.echo(
                 json.dumps(

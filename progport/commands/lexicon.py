@@ -1,4 +1,8 @@
-"""``progport lexicon check PATH``: validate a CCG lexicon file and print its size or its errors."""
+"""``progport lexicon check PATH``: validate a CCG lexicon file and print its size or its errors.
+
+An invalid file gets one line per problem (``file:line:column: message``, every syntax error of
+the file, or once it parses every other problem), a summary line, and exit status 2.
+"""
 
 from __future__ import annotations
 
@@ -16,16 +20,16 @@ def register(app: typer.Typer) -> None:
     def check(
         path: Annotated[Path, typer.Argument(metavar="PATH", help="The lexicon (.lex) file to validate.")],
     ) -> None:
-        """Validate a lexicon: syntax, declared categories, families, semantic types (exit 1 if invalid)."""
+        """Validate a lexicon: syntax, declared categories, families, semantic types (exit 2 if invalid)."""
         from progport.ccg.lexicon import LexiconError, load_lexicon
 
         try:
             lexicon = load_lexicon(path)
         except LexiconError as err:
-            for problem in err.errors:
-                typer.echo(problem)
+            for problem in err.errors:  # the located message, without the caret context under it
+                typer.echo(problem.splitlines()[0])
             typer.echo(f"{path}: invalid ({len(err.errors)} problem(s))")
-            raise typer.Exit(1) from None
+            raise typer.Exit(2) from None
         typer.echo(
             f"{path}: ok: {len(lexicon)} entries, {len(lexicon.phrases)} words and phrases, "
             f"{len(lexicon.families)} families, {len(lexicon.primitives)} categories"

@@ -15,6 +15,9 @@ def register(app: typer.Typer) -> None:
 
     @model_app.command("info")
     def info(
+        run: Path | None = typer.Argument(
+            None, help="Training run folder or checkpoint file to describe (same as --checkpoint)."
+        ),
         profile: str = typer.Option(
             "cpu-small", "--profile", help="Profile to describe: cpu-small or paper."
         ),
@@ -27,7 +30,11 @@ def register(app: typer.Typer) -> None:
         from progport.backends.action.transporter.config import profile as get_profile
         from progport.backends.action.transporter.model import build_model
         from progport.backends.action.transporter.model_io import load_model, summarize
+        from progport.errors import ConfigError
 
+        if run is not None and checkpoint is not None and run != checkpoint:
+            raise ConfigError(f"give the run once: {run} as argument or --checkpoint {checkpoint}, not both")
+        checkpoint = checkpoint if checkpoint is not None else run
         if checkpoint is not None:
             model, _ = load_model(checkpoint)
             source = str(checkpoint)

@@ -5,11 +5,10 @@ from __future__ import annotations
 import json
 import time
 from pathlib import Path
-from typing import Any
 
 import typer
 
-from progport.errors import ConfigError
+from progport.commands import _options as opt
 
 
 def register(app: typer.Typer) -> None:
@@ -18,55 +17,61 @@ def register(app: typer.Typer) -> None:
     @app.command("run")
     def run(
         task: str = typer.Argument(..., help="Task id (see `progport tasks`)."),
-        grounding: str = typer.Option(
-            "oracle", "--grounding", help="Grounding backend: gt, oracle, maskclip."
-        ),
-        action: str = typer.Option("heuristic", "--action", help="Action backend: heuristic, transporter."),
+        grounding: str = opt.grounding_option("oracle"),
+        action: str = opt.action_option("heuristic"),
         split: str = typer.Option("test", "--split", help="Dataset split whose seeds and vocabulary to use."),
         episodes: int = typer.Option(10, "--episodes", min=1, help="Number of episodes."),
         seed: int | None = typer.Option(
-            None, "--seed", help="First episode seed (default: the split's first)."
+            None, "--seed", min=0, help="First episode seed (default: the split's first)."
         ),
         viz: Path | None = typer.Option(
-            None, "--viz", help="Write a PNG per step (masks, pick, place) here."
+            None, "--viz", help="Write a PNG per step (masks, pick, place) and run-config.json here."
         ),
         as_json: bool = typer.Option(False, "--json", help="Print one JSON summary line last on stdout."),
-        checkpoint: Path | None = typer.Option(
-            None, "--checkpoint", help="Transporter run folder or checkpoint."
-        ),
-        clip_checkpoint: Path | None = typer.Option(
-            None, "--clip-checkpoint", help="CLIP weights for maskclip (or set PROGPORT_CLIP_CHECKPOINT)."
-        ),
-        device: str = typer.Option("cpu", "--device", help="Torch device for neural backends: cpu, cuda."),
-        renderer: str = typer.Option("fast", "--renderer", help="Observation renderer: fast or faithful."),
-        lexicon: Path | None = typer.Option(
-            None, "--lexicon", help="Lexicon file (default: the shipped one)."
-        ),
+        checkpoint: Path | None = opt.checkpoint_option(),
+        clip_checkpoint: Path | None = opt.clip_checkpoint_option(),
+        device: str = opt.device_option(),
+        renderer: str = typer.Option("fast", "--renderer", help=opt.RENDERER_HELP),
+        lexicon: Path | None = opt.lexicon_option(),
+        workers: int | None = opt.workers_option("episodes"),
+        executor: str = opt.executor_option(),
+        ray_address: str | None = opt.ray_address_option(),
     ) -> None:
         """Run episodes: each step parses the instruction, executes the program and acts."""
+        from rich.console import Console
         from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
-        from progport.backends.action.base import create_action
-        from progport.backends.grounding.base import create_grounding
-        from progport.ccg import Parser, load_lexicon
-        from progport.dsl.executor import ProgramExecutor
-        from progport.rollout.episode import InstructionCache, run_episode
-        from progport.tasks.env import TabletopEnv
+        from progport.executors import open_executor
+        from progport.pipeline.rollout.build import build_policy
+        from progport.pipeline.rollout.episode import EpisodeResult, score
+        from progport.pipeline.rollout.units import EpisodeJob, adopt, play_episodes, release
         from progport.tasks.seeds import split_seed
 
-        options: dict[str, Any] = {"device": device}
-        executor = ProgramExecutor(
-            create_grounding(grounding, **options, clip_checkpoint=clip_checkpoint),
-            create_action(action, **options, checkpoint=checkpoint),
+        opt.check_output_folder(viz, "--viz")
+        opt.check_cache_dir()
+        where = opt.executor_config(executor, workers, ray_address)
+        config = opt.run_config(
+            grounding=grounding,
+            action=action,
+            device=device,
+            checkpoint=checkpoint,
+            clip_checkpoint=clip_checkpoint,
+            lexicon=lexicon,
+            env={"task": task, "split": split, "renderer": renderer},
+            episodes={"count": episodes, "first_seed": seed},
         )
-        parses = InstructionCache(Parser(load_lexicon(lexicon)))
-        env = TabletopEnv(task, split=split, renderer=renderer)
+        policy = build_policy(config)  # here too: a bad checkpoint or lexicon fails before any work
         seeds = [split_seed(split, i) if seed is None else seed + 2 * i for i in range(episodes)]
         if viz is not None:
-            viz.mkdir(parents=True, exist_ok=True)
-        results = []
+            config.save(viz)
+        results: list[EpisodeResult] = []
         started = time.perf_counter()
-        console_err = _stderr_console()
+        console = Console(stderr=True)
+        pool = open_executor(where)
+        if pool.kind == "serial":
+            adopt(config, policy)  # episodes run in this process, on the policy just built
+        parallel = pool.kind != "serial"
+        jobs = [EpisodeJob(config, s, viz=viz is not None, threads=1 if parallel else None) for s in seeds]
         try:
             with Progress(
                 TextColumn("[bold]{task.description}"),
@@ -74,28 +79,30 @@ def register(app: typer.Typer) -> None:
                 MofNCompleteColumn(),
                 TimeElapsedColumn(),
                 TextColumn("{task.fields[score]}"),
-                console=console_err,
+                console=console,
                 transient=as_json,
             ) as bar:
                 job = bar.add_task(f"{task} {grounding}+{action}", total=len(seeds), score="")
-                for s in seeds:
-                    result = run_episode(env, parses, executor, s, viz)
+
+                def report(_job: EpisodeJob, result: EpisodeResult) -> None:
                     results.append(result)
-                    line = f"episode seed {s}: {100 * result.reward:.1f}"
+                    line = f"episode seed {result.seed}: {100 * result.reward:.1f}"
                     if result.errors:
                         line += f"  ({result.errors[0]})"
-                    (console_err if as_json else bar.console).print(line, highlight=False, markup=False)
-                    mean = 100 * sum(r.reward for r in results) / len(results)
-                    bar.update(job, advance=1, score=f"mean {mean:.1f}")
+                    (console if as_json else bar.console).print(line, highlight=False, markup=False)
+                    bar.update(job, advance=1, score=f"mean {score(results):.1f}")
+
+                results = play_episodes(jobs, pool, viz, on_result=report)  # in seed order
         finally:
-            env.close()
-        score = 100 * sum(r.reward for r in results) / len(results)
+            pool.close()
+            release()
+        mean = score(results)
         summary = {
             "task": task,
             "grounding": grounding,
             "action": action,
             "episodes": len(results),
-            "score": round(score, 2),
+            "score": round(mean, 2),
             "parse_failures": sum(r.parse_failures for r in results),
         }
         elapsed = time.perf_counter() - started
@@ -103,15 +110,7 @@ def register(app: typer.Typer) -> None:
             typer.echo(json.dumps(summary))
         else:
             typer.echo(
-                f"{task} [{split}] grounding={grounding} action={action}: score {score:.1f} over "
+                f"{task} [{split}] grounding={grounding} action={action}: score {mean:.1f} over "
                 f"{len(results)} episodes ({elapsed / len(results):.2f} s/episode, "
                 f"{summary['parse_failures']} parse failures)"
             )
-        if not results:
-            raise ConfigError("no episode ran")
-
-
-def _stderr_console() -> Any:
-    from rich.console import Console
-
-    return Console(stderr=True)

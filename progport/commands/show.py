@@ -18,7 +18,7 @@ def register(app: typer.Typer) -> None:
         task: Annotated[
             str, typer.Argument(help="Task id, e.g. put-blocks-in-bowls (see `progport tasks`).")
         ],
-        seed: Annotated[int, typer.Option("--seed", help="Episode seed.")],
+        seed: Annotated[int, typer.Option("--seed", min=0, help="Episode seed (0 or more).")],
         out: Annotated[Path, typer.Option("--out", help="PNG file to write.")],
         split: Annotated[
             str | None, typer.Option("--split", help="train, val or test (default: the seed's split).")
@@ -30,10 +30,12 @@ def register(app: typer.Typer) -> None:
         scale: Annotated[int, typer.Option("--scale", min=1, max=8, help="Pixels per heightmap cell.")] = 3,
     ) -> None:
         """Write the top-down scene of TASK at SEED with the instruction under it."""
+        from progport.commands._options import check_cache_dir, check_output_file
         from progport.tasks.env import TabletopEnv
         from progport.tasks.registry import get_task
+        from progport.tasks.render import renderer_class
+        from progport.tasks.scene_picture import scene_picture
         from progport.tasks.seeds import seed_split
-        from progport.tasks.viz import scene_picture
 
         cls = get_task(task)
         chosen = split or (
@@ -41,11 +43,14 @@ def register(app: typer.Typer) -> None:
         )
         if out.suffix.lower() != ".png":
             raise ConfigError(f"--out {str(out)!r} must end in .png")
+        check_output_file(out, "--out")
+        check_cache_dir()
+        renderer_class(renderer)
         env = TabletopEnv(task, split=chosen, renderer=renderer)
         try:
             if gif:
                 from progport.tasks.demos import write_gif
-                from progport.tasks.rollout import run_oracle
+                from progport.tasks.oracle_run import run_oracle
 
                 result = run_oracle(env, seed, record=True)
                 assert result.episode is not None
@@ -53,8 +58,9 @@ def register(app: typer.Typer) -> None:
                 typer.echo(
                     f"wrote {out.with_suffix('.gif')} ({result.steps} steps, total reward {result.total_reward:.3f})"
                 )
-            obs, _ = env.reset(seed=seed)
-            scene_picture(obs.rgb, obs.instruction, scale).save(out)
+            obs, info = env.reset(seed=seed)
+            instruction = str(info["instruction"])
+            scene_picture(obs["rgb"], instruction, scale).save(out)
         finally:
             env.close()
-        typer.echo(f"wrote {out}: {task} ({chosen}, seed {seed}): {obs.instruction}")
+        typer.echo(f"wrote {out}: {task} ({chosen}, seed {seed}): {instruction}")

@@ -1,11 +1,12 @@
-"""Executes programs on observations: grounding masks per module, goals, and plans for an action backend.
+"""Executes programs on observations: grounding masks per module, goals, and the plan they make.
 
-Semantics (issue 4): ``scene()`` is every object pixel; ``filter(x, c)`` is the elementwise min of x
-and the grounding of c, except for spatial words, which select among the instances of x;
+Semantics: ``scene()`` is the grounding's map of every object (the simulator's segmentation for
+privileged groundings, the paper's uniform map otherwise); ``filter(x, c)`` is the elementwise min of
+x and the grounding of c, except for spatial words, which select among the instances of x;
 ``obj_union`` is the elementwise max; ``relate`` keeps instances of x on side rel of y; ``goal`` pairs
 the object to move with its target (dropping instances already ``in`` the target); ``do`` binds
-goals to an action constant; ``action_concat`` runs plans in sequence. The action backend is called
-per plan step on the current observation (``act``), so a sequential plan sees the scene it changed.
+goals to an action constant; ``action_concat`` runs plans in sequence. Acting on a plan step is the
+pipeline's business (``progport.pipeline.rollout``): execution knows nothing of action modules.
 """
 
 from __future__ import annotations
@@ -16,15 +17,14 @@ from typing import Any
 import numpy as np
 from scipy import ndimage
 
-from progport.backends.action.base import ActionBackend, ActionRequest, ActionResult
-from progport.backends.grounding.base import GroundingBackend
+from progport.core.records import Observation, Privileged
 from progport.dsl import spatial
+from progport.dsl.grounding import AnyGrounding, PrivilegedGrounding
 from progport.dsl.interpreter import Execution, Interpreter, OpTable, Trace
-from progport.dsl.objects import THRESHOLD, ObjectSet
+from progport.dsl.objects import ObjectSet
 from progport.dsl.printer import format_program
 from progport.dsl.program import Call
 from progport.errors import ProgportError
-from progport.tasks.records import Observation
 
 IN_RELATIONS = frozenset({"in", "into"})
 INSIDE_FRACTION = 0.6
@@ -61,28 +61,60 @@ class Plan:
 
     steps: tuple[PlanStep, ...]
 
+    def step(self, index: int) -> PlanStep:
+        """Plan step ``index`` (the last step repeats past the end)."""
+        if not self.steps:
+            raise ExecutionError("the plan has no steps")
+        return self.steps[min(index, len(self.steps) - 1)]
+
 
 @dataclass(frozen=True)
 class Context:
-    """What every op implementation sees: the observation and the grounding backend."""
+    """What every op implementation sees: the observation, the grounding, and privileged data if any.
+
+    ``privileged`` is handed on only to a ``PrivilegedGrounding``: ops reach perception through
+    ``ground`` and ``scene``, never through the record itself (the gt op table aside, which is a
+    privileged variant by construction).
+    """
 
     obs: Observation
-    grounding: GroundingBackend
+    grounding: AnyGrounding
+    privileged: Privileged | None = None
+
+    def _simulator(self) -> Privileged:
+        if self.privileged is None:
+            raise ExecutionError(
+                f"grounding {self.grounding.name!r} reads the simulator's segmentation and object metadata, "
+                "which this observation does not carry (e.g. an image given by file)"
+            )
+        return self.privileged
+
+    def ground(self, concept: str) -> np.ndarray:
+        """The grounding of ``concept`` as float32 in [0, 1]."""
+        if isinstance(self.grounding, PrivilegedGrounding):
+            raw = self.grounding.ground(self.obs, self._simulator(), concept)
+        else:
+            raw = self.grounding.ground(self.obs, concept)
+        return np.clip(raw, 0.0, 1.0).astype(np.float32)
+
+    def scene(self) -> np.ndarray:
+        """The grounding's map of every object."""
+        if isinstance(self.grounding, PrivilegedGrounding):
+            raw = self.grounding.scene(self.obs, self._simulator())
+        else:
+            raw = self.grounding.scene(self.obs)
+        return np.clip(raw, 0.0, 1.0).astype(np.float32)
 
 
 def _scene(ctx: Context) -> ObjectSet:
-    segm = ctx.obs.segm
-    if segm is not None and (segm > 0).any():
-        return ObjectSet((segm > 0).astype(np.float32))
-    return ObjectSet(np.ones(ctx.obs.height.shape, dtype=np.float32))  # uniform, as in the paper
+    return ObjectSet(ctx.scene())
 
 
 def _filter(ctx: Context, objects: ObjectSet, concept: str) -> ObjectSet:
     if spatial.is_spatial(concept):
         result = spatial.select(objects, concept)
     else:
-        grounded = np.clip(ctx.grounding.ground(ctx.obs, concept), 0.0, 1.0).astype(np.float32)
-        result = ObjectSet(np.minimum(objects.mask, grounded))
+        result = ObjectSet(np.minimum(objects.mask, ctx.ground(concept)))
     if result.empty:
         raise EmptyGroundingError(f"nothing in the scene matches {concept!r}")
     return result
@@ -101,7 +133,7 @@ def _union(ctx: Context, a: ObjectSet, b: ObjectSet) -> ObjectSet:
 
 def outstanding(pick: ObjectSet, place: ObjectSet) -> ObjectSet:
     """Instances of ``pick`` not yet inside ``place`` (inside = within the filled place footprint)."""
-    region = ndimage.binary_fill_holes(place.mask >= THRESHOLD)
+    region = ndimage.binary_fill_holes(place.support)
     remaining = [
         inst for inst in pick.instances if (inst.mask & region).sum() < INSIDE_FRACTION * inst.pixels
     ]
@@ -109,9 +141,6 @@ def outstanding(pick: ObjectSet, place: ObjectSet) -> ObjectSet:
 
 
 def _goal(ctx: Context, pick: ObjectSet, place: ObjectSet, relation: str) -> GoalValue:
-    override = ctx.grounding.goal_masks(ctx.obs)
-    if override is not None:
-        return GoalValue(ObjectSet(override[0]), ObjectSet(override[1]), relation)
     if relation in IN_RELATIONS:
         pick = outstanding(pick, place)
     return GoalValue(pick, place, relation)
@@ -151,23 +180,23 @@ class _NodeNamingInterpreter(Interpreter):
 
 
 class ProgramExecutor:
-    """Runs programs with one grounding backend and hands plan steps to one action backend."""
+    """Runs programs with one grounding (and the op table it asks for, the standard one otherwise)."""
 
-    def __init__(self, grounding: GroundingBackend, action: ActionBackend, ops: OpTable = MASK_OPS) -> None:
+    def __init__(self, grounding: AnyGrounding, ops: OpTable | None = None) -> None:
         self.grounding = grounding
-        self.action = action
-        self.interpreter = _NodeNamingInterpreter(ops)
+        self.interpreter = _NodeNamingInterpreter(ops or grounding.ops or MASK_OPS)
 
-    def execute(self, program: Call, obs: Observation) -> Execution:
-        """Evaluate ``program`` on ``obs``; the value is a ``Plan`` and the trace holds every mask."""
-        return self.interpreter.run(program, Context(obs, self.grounding))
+    def execute(self, program: Call, obs: Observation, privileged: Privileged | None = None) -> Execution:
+        """Evaluate ``program`` on ``obs``; the value is a ``Plan`` and the trace holds every mask.
 
-    def act(self, plan: Plan, obs: Observation, step: int = 0) -> ActionResult:
-        """Call the action backend for plan step ``step`` (the last step repeats past the end)."""
-        if not plan.steps:
-            raise ExecutionError("the plan has no steps")
-        chosen = plan.steps[min(step, len(plan.steps) - 1)]
-        request = ActionRequest(
-            obs, chosen.goal.pick.mask, chosen.goal.place.mask, chosen.action, chosen.goal.relation
-        )
-        return self.action.act(request)
+        ``privileged`` reaches only a privileged grounding; vision-only groundings never see it.
+        """
+        handed = privileged if self.grounding.privileged else None
+        return self.interpreter.run(program, Context(obs, self.grounding, handed))
+
+    def plan(self, program: Call, obs: Observation, privileged: Privileged | None = None) -> Plan:
+        """The plan ``program`` denotes on ``obs`` (``execute`` without the trace)."""
+        value = self.execute(program, obs, privileged).value
+        if not isinstance(value, Plan):
+            raise ExecutionError(f"{format_program(program)} does not denote a plan")
+        return value

@@ -1,7 +1,10 @@
 """``Object`` values of the executor: a soft mask over the heightmap plus its instances.
 
-Instances are the connected components of the mask above ``THRESHOLD`` (components smaller than
-``MIN_PIXELS`` are noise); spatial filters, ``relate`` and ``goal`` work on them.
+Soft maps are first-class. A map's *support* is every pixel at or above ``RELATIVE`` times the map's
+own peak: for binary privileged masks (peak 1) that is the usual 0.5 cut, and a weak map (a MaskCLIP
+map whose peak is 0.2) keeps its strongest region instead of vanishing. A map is empty only when its
+peak is below ``EMPTY_PEAK``. Instances are the connected components of the support (components
+smaller than ``MIN_PIXELS`` are noise); spatial filters, ``relate`` and ``goal`` work on them.
 """
 
 from __future__ import annotations
@@ -12,10 +15,19 @@ from functools import cached_property
 import numpy as np
 from scipy import ndimage
 
-from progport.tasks import workspace
+from progport.core import workspace
 
-THRESHOLD = 0.5
+RELATIVE = 0.5
+EMPTY_PEAK = 1e-3
 MIN_PIXELS = 6
+
+
+def support(mask: np.ndarray) -> np.ndarray:
+    """Boolean pixels of ``mask`` at or above ``RELATIVE`` x its peak (all False when the peak < ``EMPTY_PEAK``)."""
+    peak = float(mask.max()) if mask.size else 0.0
+    if peak < EMPTY_PEAK:
+        return np.zeros(mask.shape, dtype=bool)
+    return np.asarray(mask >= RELATIVE * peak)
 
 
 @dataclass(frozen=True)
@@ -39,12 +51,18 @@ class ObjectSet:
 
     @property
     def empty(self) -> bool:
-        return not bool((self.mask >= THRESHOLD).any())
+        """Whether the map's peak is below ``EMPTY_PEAK`` (nothing to act on)."""
+        return not bool(self.support.any())
+
+    @cached_property
+    def support(self) -> np.ndarray:
+        """The map's support (see the module docstring)."""
+        return support(self.mask)
 
     @cached_property
     def instances(self) -> tuple[Instance, ...]:
-        """Connected components of the thresholded mask, ordered by size (largest first)."""
-        labels, count = ndimage.label(self.mask >= THRESHOLD)
+        """Connected components of the support, ordered by size (largest first)."""
+        labels, count = ndimage.label(self.support)
         found = []
         for index in range(1, count + 1):
             component = labels == index

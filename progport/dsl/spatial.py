@@ -1,6 +1,6 @@
 """Spatial words computed from geometry: descriptors that select instances, relations between sets.
 
-Directions follow ``progport.tasks.workspace.DIRECTIONS`` (as seen from across the table). A
+Directions follow ``progport.core.workspace.DIRECTIONS`` (as seen from across the table). A
 descriptor used as a filter ("the left box") keeps the extreme instance along its direction;
 "middle" keeps the instance nearest the centre of all instances. ``relate(x, y, rel)`` keeps the
 instances of x lying on side ``rel`` of y's centroid.
@@ -12,9 +12,9 @@ from collections.abc import Callable
 
 import numpy as np
 
+from progport.core.workspace import DIRECTIONS
 from progport.dsl.objects import Instance, ObjectSet
 from progport.registry import Registry
-from progport.tasks.workspace import DIRECTIONS
 
 Selector = Callable[[tuple[Instance, ...]], list[Instance]]
 DESCRIPTORS: Registry[Selector] = Registry("spatial descriptor")

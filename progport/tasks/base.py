@@ -40,13 +40,13 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, ClassVar, Literal, TypeVar
 
+from progport.core.records import Action, PrimitiveName, Privileged
+from progport.core.vocabulary import SPLITS
 from progport.errors import ConfigError
 from progport.tasks.geometry import Pose, Region
-from progport.tasks.records import Action, Observation, Primitive
-from progport.tasks.vocabulary import SPLITS
 
 if TYPE_CHECKING:
-    from progport.tasks.primitives import Primitive as PrimitiveImpl
+    from progport.tasks.primitives import MotionPrimitive
     from progport.tasks.scene import Scene
 
 Metric = Literal["pose", "zone"]
@@ -134,19 +134,19 @@ class Task(ABC):
     id: ClassVar[str] = ""
     splits: ClassVar[tuple[str, ...]] = SPLITS
     max_steps: ClassVar[int] = 10
-    primitive: ClassVar[Primitive] = "pick_place"
+    primitive: ClassVar[PrimitiveName] = "pick_place"
 
     @abstractmethod
     def build(self, scene: Scene) -> None:
         """Populate ``scene`` for one episode: bodies, virtual parts, goals and the instruction."""
 
-    def make_primitive(self) -> PrimitiveImpl:
+    def make_primitive(self) -> MotionPrimitive:
         """The motion primitive that runs this task's actions (default: the one registered as ``primitive``)."""
         from progport.tasks.primitives import create_primitive
 
         return create_primitive(self.primitive)
 
-    def oracle(self, scene: Scene, obs: Observation) -> Action | None:
+    def oracle(self, scene: Scene, privileged: Privileged) -> Action | None:
         """A task-specific scripted action for the current state, or None to use the generic oracle."""
         return None
 

@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from progport.tasks import workspace as ws
+from progport.core import workspace as ws
 from progport.tasks.render import RENDERERS, Frame, Renderer, top_down
 
 

@@ -3,18 +3,29 @@
 Seeds follow ``progport.tasks.seeds``; an attempt is kept only if its total reward exceeds 0.99.
 ``progress.json`` in the output folder records every attempted seed and its reward (written
 atomically after each attempt), so an interrupted run resumes where it stopped and reports the same
-attempt counts. Workers are separate processes, each with its own env; results are merged in seed
-order, so the saved episodes do not depend on the number of workers.
+attempt counts. Attempts are units of work (``progport.executors``: this process, a local process
+pool or Ray workers, each with its own env); a worker returns the episode's bytes and this process
+writes them (atomically, as each attempt finishes), so a worker that dies leaves no partial file and
+is simply run again. The kept episodes are the first ``n`` successes in seed order, whatever ran
+where, so the saved files do not depend on the number of workers or on the executor.
+
+One run at a time per folder: ``generate`` holds an exclusive ``flock`` on ``.demos.lock`` inside it
+(a second run fails at once naming the folder; the lock goes with the process, even on kill -9).
+``n`` is checked against the split's seed capacity before anything runs (val has 5000 seeds).
+With ``gif`` a rerun also writes the GIFs missing for episodes already on disk.
 """
 
 from __future__ import annotations
 
+import errno
+import fcntl
 import functools
 import json
-import multiprocessing
-import signal
+import math
+import os
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from contextlib import closing, contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -22,11 +33,27 @@ from typing import Any
 import numpy as np
 
 from progport.errors import ConfigError, DataError
+from progport.executors import Executor, ExecutorConfig, open_executor
 from progport.io.atomic import atomic_write_bytes, atomic_write_text
-from progport.tasks.dataset import FORMAT_VERSION, Episode, episode_name, load_episode, save_episode
-from progport.tasks.seeds import split_seed
+from progport.tasks.dataset import (
+    FORMAT_VERSION,
+    READABLE_VERSIONS,
+    Episode,
+    encode,
+    episode_name,
+    load_episode,
+)
+from progport.tasks.seeds import SEED_START, VAL_LIMIT, split_seed
 
 PROGRESS = "progress.json"
+LOCK = ".demos.lock"
+
+
+def seed_capacity(split: str) -> int | None:
+    """How many attempts ``split`` has seeds for (None: unbounded); see ``progport.tasks.seeds``."""
+    if split == "val":
+        return (VAL_LIMIT - SEED_START["val"] + 1) // 2
+    return None
 
 
 @dataclass(frozen=True)
@@ -54,6 +81,12 @@ class DemoConfig:
             raise ConfigError(f"--n must be at least 1, got {self.n}")
         if self.workers < 1:
             raise ConfigError(f"--workers must be at least 1, got {self.workers}")
+        capacity = seed_capacity(self.split)
+        if capacity is not None and self.n > capacity:
+            raise ConfigError(
+                f"--n {self.n} is more than the {self.split} split has seeds for: {capacity} attempts at most "
+                f"(each attempt uses one seed, failed ones too); ask for at most {capacity}"
+            )
 
     @property
     def folder(self) -> Path:
@@ -94,36 +127,59 @@ def _env(task: str, split: str, renderer: str, cache_dir: str | None) -> Any:
     return TabletopEnv(task, split=split, renderer=renderer, cache_dir=cache_dir)
 
 
-def attempt(config: DemoConfig, seed: int) -> tuple[int, float, int]:
-    """Run the oracle on ``seed``; save the episode (and GIF) if it succeeded. Returns (seed, reward, steps)."""
-    from progport.tasks.rollout import run_oracle
+@dataclass(frozen=True)
+class Attempt:
+    """What one attempt gives back to the process that records it: the episode file's bytes on success."""
+
+    seed: int
+    reward: float
+    steps: int
+    episode: bytes | None = None  # the ``episode-SSSSSS.npz`` file (successes only)
+    gif: bytes | None = None  # its GIF, when asked for
+
+    def store(self, config: DemoConfig) -> None:
+        """Write the episode (and GIF) into ``config.folder``, each file atomically."""
+        if self.episode is not None:
+            atomic_write_bytes(config.folder / episode_name(self.seed), self.episode)
+            if self.gif is not None:
+                atomic_write_bytes(config.folder / gif_name(self.seed), self.gif)
+
+
+def run_attempt(config: DemoConfig, seed: int) -> Attempt:
+    """Run the oracle on ``seed`` (in any process) and return the result with the files' bytes; writes nothing."""
+    from progport.tasks.oracle_run import run_oracle
 
     env = _env(config.task, config.split, config.renderer, config.cache_dir)
     result = run_oracle(env, seed, record=True)
     if result.success and result.episode is not None:
-        save_episode(config.folder / episode_name(seed), result.episode)
-        if config.gif:
-            write_gif(config.folder / f"episode-{seed:06d}.gif", result.episode)
-    return seed, result.total_reward, result.steps
+        gif = gif_bytes(result.episode) if config.gif else None
+        return Attempt(seed, result.total_reward, result.steps, encode(result.episode), gif)
+    return Attempt(seed, result.total_reward, result.steps)
 
 
-def _quiet_worker() -> None:
-    """Worker setup: the parent handles Ctrl-C; termination unwinds (so temp files are removed)."""
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-    signal.signal(signal.SIGTERM, _exit_on_term)
+def attempt(config: DemoConfig, seed: int) -> tuple[int, float, int]:
+    """Run the oracle on ``seed``; save the episode (and GIF) if it succeeded. Returns (seed, reward, steps)."""
+    outcome = run_attempt(config, seed)
+    outcome.store(config)
+    return seed, outcome.reward, outcome.steps
 
 
-def _exit_on_term(signum: int, frame: object) -> None:
-    raise SystemExit(128 + signum)
+def gif_name(seed: int) -> str:
+    """File name of the GIF of the episode of ``seed``."""
+    return f"episode-{seed:06d}.gif"
 
 
 def write_gif(path: Path, episode: Episode, scale: int = 2) -> None:
     """A GIF of the episode's observations as seen from across the table (transposed), ``scale``x enlarged."""
+    atomic_write_bytes(path, gif_bytes(episode, scale))
+
+
+def gif_bytes(episode: Episode, scale: int = 2) -> bytes:
+    """The bytes of ``write_gif``'s file."""
     import imageio.v3 as iio
 
     frames = [np.repeat(np.repeat(np.transpose(f, (1, 0, 2)), scale, 0), scale, 1) for f in episode.rgb]
-    data = iio.imwrite("<bytes>", np.stack(frames), extension=".gif", duration=600, loop=0)
-    atomic_write_bytes(path, data)
+    return bytes(iio.imwrite("<bytes>", np.stack(frames), extension=".gif", duration=600, loop=0))
 
 
 class Progress:
@@ -138,17 +194,38 @@ class Progress:
 
     def _load(self) -> None:
         try:
-            data = json.loads(self.path.read_text())
-        except (OSError, ValueError) as err:
+            data = json.loads(self.path.read_bytes().decode("utf-8"))
+        except (OSError, ValueError, RecursionError) as err:  # ValueError: bad UTF-8 or JSON
             raise DataError(
                 f"{self.path}: unreadable progress file ({err}); delete it to start over"
             ) from None
-        expected = {"task": self.config.task, "split": self.config.split, "format_version": FORMAT_VERSION}
-        found = {k: data.get(k) for k in expected}
-        if found != expected:
-            raise DataError(f"{self.path}: belongs to {found}, not {expected}; use another --out folder")
-        for seed, reward in data.get("attempts", {}).items():
-            self.rewards[int(seed)] = float(reward)
+        if not isinstance(data, dict):
+            raise DataError(
+                f"{self.path}: malformed progress file (not a JSON object); delete it to start over"
+            )
+        expected = {"task": self.config.task, "split": self.config.split}
+        found = {k: data.get(k) for k in (*expected, "format_version")}
+        if {k: found[k] for k in expected} != expected or found["format_version"] not in READABLE_VERSIONS:
+            wanted = {**expected, "format_version": FORMAT_VERSION}
+            raise DataError(f"{self.path}: belongs to {found}, not {wanted}; use another --out folder")
+        attempts = data.get("attempts", {})
+        if not isinstance(attempts, dict):
+            raise DataError(
+                f"{self.path}: malformed progress file ('attempts' is not an object); delete it to start over"
+            )
+        for seed, reward in attempts.items():
+            try:
+                number, value = int(seed), float(reward)
+                if split_seed(self.config.split, (number - SEED_START[self.config.split]) // 2) != number:
+                    raise ValueError(f"seed {number} is not a {self.config.split} seed")
+                if not math.isfinite(value):
+                    raise ValueError(f"reward {value} is not a number")
+            except (ValueError, TypeError, ConfigError) as err:
+                raise DataError(
+                    f"{self.path}: malformed progress file (attempt {seed!r}: {reward!r}: {err}); "
+                    "delete it to start over"
+                ) from None
+            self.rewards[number] = value
         # An attempt recorded as a success must still have a valid episode file; otherwise redo it.
         for seed, reward in list(self.rewards.items()):
             if reward > 0.99:
@@ -172,7 +249,8 @@ class Progress:
         """(successes, attempts, rewards) over the longest run of known seeds from attempt 0, up to n successes."""
         successes, rewards = 0, []
         k = 0
-        while successes < self.config.n:
+        capacity = seed_capacity(self.config.split)
+        while successes < self.config.n and (capacity is None or k < capacity):
             seed = split_seed(self.config.split, k)
             if seed not in self.rewards:
                 break
@@ -182,9 +260,77 @@ class Progress:
         return successes, k, rewards
 
 
-def generate(config: DemoConfig, on_progress: Callable[[int, int], None] | None = None) -> DemoSummary:
-    """Generate (or resume) the dataset; ``on_progress(successes, attempts)`` is called as results arrive."""
+_held: dict[Path, int] = {}  # folders this process has locked, and how deep
+
+
+@contextmanager
+def folder_lock(folder: Path) -> Iterator[None]:
+    """Create ``folder`` if needed and hold its exclusive lock for the block (ConfigError at once if taken).
+
+    Re-entrant within a process, so a caller (the CLI, before it draws a progress bar) can take it
+    around ``generate``, which takes it again; another process holding it is the error.
+    """
+    key = folder.resolve()
+    if key in _held:
+        _held[key] += 1
+        try:
+            yield
+        finally:
+            _held[key] -= 1
+        return
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        fd = os.open(folder / LOCK, os.O_RDWR | os.O_CREAT, 0o666)
+    except OSError as err:
+        raise DataError(f"{folder}: cannot create its lock file {LOCK} ({err.strerror or err})") from None
+    try:
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError as err:
+            if err.errno in (errno.EWOULDBLOCK, errno.EAGAIN, errno.EACCES):
+                raise ConfigError(
+                    f"{folder} is in use by another `progport demos` run (it holds {LOCK}); "
+                    "wait for it to finish or use another --out"
+                ) from None
+            raise DataError(f"{folder}: cannot lock {LOCK} ({err.strerror or err})") from None
+        _held[key] = 1
+        try:
+            yield
+        finally:
+            del _held[key]
+    finally:
+        os.close(fd)  # releases the lock (pool workers are spawned: they never hold it)
+
+
+def generate(
+    config: DemoConfig,
+    on_progress: Callable[[int, int], None] | None = None,
+    executor: Executor[Any, Any] | None = None,
+) -> DemoSummary:
+    """Generate (or resume) the dataset; ``on_progress(successes, attempts)`` is called as results arrive.
+
+    Attempts run on ``executor`` (default: this process, or a local pool of ``config.workers``), which
+    stays open for the caller's next use. Holds the folder's lock throughout (see ``folder_lock``): a
+    second run on it fails at once.
+    """
     config.folder.mkdir(parents=True, exist_ok=True)
+    with folder_lock(config.folder):
+        if executor is not None:
+            return _generate_locked(config, on_progress, executor)
+        with open_executor(ExecutorConfig(workers=config.workers)) as own:
+            return _generate_locked(config, on_progress, own)
+
+
+def _out_of_seeds(config: DemoConfig, done: int) -> ConfigError:
+    return ConfigError(
+        f"the {config.split} split ran out of seeds: {done} successful episodes of {config.task} from all "
+        f"{seed_capacity(config.split)} attempts, {config.n} asked for (they are kept in {config.folder})"
+    )
+
+
+def _generate_locked(
+    config: DemoConfig, on_progress: Callable[[int, int], None] | None, executor: Executor[Any, Any]
+) -> DemoSummary:
     for pattern in (".episode-*.tmp", f".{PROGRESS}.*.tmp"):  # left by a killed run (kill -9)
         for stale in config.folder.glob(pattern):
             stale.unlink(missing_ok=True)
@@ -194,9 +340,10 @@ def generate(config: DemoConfig, on_progress: Callable[[int, int], None] | None 
     started = time.perf_counter()
     ran = 0
 
-    def record(seed: int, reward: float) -> None:
+    def record(outcome: Attempt) -> None:
         nonlocal ran
-        progress.rewards[seed] = reward
+        outcome.store(config)  # the files first: a recorded success always has its episode
+        progress.rewards[outcome.seed] = outcome.reward
         progress.save()
         ran += 1
         if on_progress is not None:
@@ -206,15 +353,10 @@ def generate(config: DemoConfig, on_progress: Callable[[int, int], None] | None 
     if on_progress is not None:
         done, tried, _ = progress.prefix()
         on_progress(done, tried)
-    if config.workers == 1:
-        while progress.prefix()[0] < config.n:
-            _, k, _ = progress.prefix()
-            seed = split_seed(config.split, k)
-            _, reward, _ = attempt(config, seed)
-            record(seed, reward)
-    else:
-        _run_parallel(config, progress, record)
+    _run_attempts(config, progress, record, executor)
     _drop_extras(config, progress, keep=existing, on_disk=on_disk)
+    if config.gif:
+        write_missing_gifs(config, progress)
     done, tried, rewards = progress.prefix()
     elapsed = time.perf_counter() - started
     return DemoSummary(
@@ -227,35 +369,50 @@ def generate(config: DemoConfig, on_progress: Callable[[int, int], None] | None 
     )
 
 
-def _run_parallel(config: DemoConfig, progress: Progress, record: Callable[[int, float], None]) -> None:
-    """Keep ``2 * workers`` attempts in flight, scheduled in seed order, until n successes are known."""
-    pool = multiprocessing.get_context().Pool(config.workers, initializer=_quiet_worker)
-    pending: dict[int, Any] = {}
-    try:
+def _run_attempts(
+    config: DemoConfig, progress: Progress, record: Callable[[Attempt], None], executor: Executor[Any, Any]
+) -> None:
+    """Attempt the unrecorded seeds in seed order, ``2 * slots`` in flight, until n successes are known.
+
+    Results are recorded as they finish (any order); once the first ``n`` successes in seed order are
+    known the attempts still in flight are abandoned (nothing of theirs was written).
+    """
+    if progress.prefix()[0] >= config.n:
+        return
+    capacity = seed_capacity(config.split)
+
+    def unrecorded() -> Iterator[int]:
         k = 0
-        while True:
-            done, _, _ = progress.prefix()
-            if done >= config.n:
-                break
-            while len(pending) < 2 * config.workers:
-                seed = split_seed(config.split, k)
-                k += 1
-                if seed not in progress.rewards:
-                    pending[seed] = pool.apply_async(attempt, (config, seed))
-            finished = [s for s, res in pending.items() if res.ready()]
-            if not finished:
-                time.sleep(0.02)
-                continue
-            for seed in sorted(finished):
-                _, reward, _ = pending.pop(seed).get()
-                record(seed, reward)
-        pool.close()
-    except BaseException:
-        pool.terminate()
-        raise
-    finally:
-        pool.terminate()
-        pool.join()
+        while capacity is None or k < capacity:
+            seed = split_seed(config.split, k)
+            k += 1
+            if seed not in progress.rewards:
+                yield seed
+
+    unit = functools.partial(run_attempt, config)
+    with closing(executor.map(unit, unrecorded(), in_flight=2 * executor.slots)) as results:
+        for _, outcome in results:
+            record(outcome)
+            if progress.prefix()[0] >= config.n:
+                return
+    raise _out_of_seeds(config, progress.prefix()[0])
+
+
+def write_missing_gifs(config: DemoConfig, progress: Progress) -> int:
+    """Write the GIF of each kept episode (of the first ``n`` successes) that has none; returns how many.
+
+    Episodes made by a run without ``--gif`` (or interrupted between episode and GIF) get theirs here,
+    rendered from the stored episode file.
+    """
+    _, tried, _ = progress.prefix()
+    written = 0
+    for k in range(tried):
+        seed = split_seed(config.split, k)
+        gif = config.folder / gif_name(seed)
+        if progress.rewards[seed] > 0.99 and not gif.exists():
+            write_gif(gif, load_episode(config.folder / episode_name(seed)))
+            written += 1
+    return written
 
 
 def _drop_extras(config: DemoConfig, progress: Progress, keep: set[int], on_disk: set[str]) -> None:
@@ -269,7 +426,7 @@ def _drop_extras(config: DemoConfig, progress: Progress, keep: set[int], on_disk
     extras = [s for s in progress.rewards if s not in keep]
     for seed in extras:
         del progress.rewards[seed]
-    wanted = on_disk | {name for s in keep for name in (episode_name(s), f"episode-{s:06d}.gif")}
+    wanted = on_disk | {name for s in keep for name in (episode_name(s), gif_name(s))}
     for path in config.folder.glob("episode-*"):
         if path.name not in wanted:
             path.unlink(missing_ok=True)

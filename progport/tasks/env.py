@@ -1,10 +1,13 @@
-"""The Gymnasium-style tabletop environment: one task, one split, one PyBullet client.
+"""The tabletop benchmark as a standard Gymnasium environment: one task, one split, one PyBullet client.
 
 ``reset(seed=...)`` rebuilds the world and the task's episode from ``numpy.random.default_rng(seed)``
 alone, so (task, split, seed) fixes every observation byte. ``step(action)`` runs the task's primitive
 with the arm, lets objects settle, measures goal progress and returns
-``(obs, reward, terminated, truncated, info)``. Invalid actions (NaN, outside the workspace, wrong
-primitive) end the step without moving and say why in ``info["invalid_action"]``.
+``(obs, reward, terminated, truncated, info)``. Observations are dicts of arrays inside
+``observation_space``: ``rgb`` and ``height`` (what a real robot's heightmap gives), plus ``segm``
+only with ``privileged=True``, which also puts object metadata and the current goal's target masks
+into ``info``; the instruction is ``info["instruction"]``. Invalid actions (NaN, outside the
+workspace, wrong primitive) end the step without moving and say why in ``info["invalid_action"]``.
 """
 
 from __future__ import annotations
@@ -17,12 +20,12 @@ import gymnasium
 import numpy as np
 from gymnasium import spaces
 
+from progport.core import workspace as ws
+from progport.core.records import Action, Observation, Privileged, SE2Pose
 from progport.errors import ConfigError
-from progport.tasks import workspace as ws
 from progport.tasks.assets.cache import AssetCache
 from progport.tasks.base import Task
 from progport.tasks.oracle import pick_place_action, push_action
-from progport.tasks.records import Action, Observation, SE2Pose
 from progport.tasks.registry import get_task
 from progport.tasks.render import Frame, create_renderer
 from progport.tasks.reward import GoalTracker
@@ -34,21 +37,39 @@ BUILD_ATTEMPTS = 8
 SETTLE_STEPS = 120  # at most this many steps for objects to come to rest after each action
 
 
+RENDER_MODES = ("rgb_array",)
+
+
 @dataclass(frozen=True)
 class EnvConfig:
-    """Options of a ``TabletopEnv`` (validated on creation)."""
+    """Options of a ``TabletopEnv`` (validated on creation); ``split`` None = the task's first split."""
 
     task: str
-    split: str = "train"
+    split: str | None = None
     renderer: str = "fast"
     cache_dir: str | None = None
+    render_mode: str | None = None
+    privileged: bool = False
+    step_limit: bool = True
 
     def __post_init__(self) -> None:
         cls = get_task(self.task)
+        if self.split is None:
+            object.__setattr__(self, "split", cls.splits[0])
         if self.split not in cls.splits:
             raise ConfigError(
                 f"task {self.task!r} has no split {self.split!r} (valid: {', '.join(cls.splits)})"
             )
+        if self.render_mode is not None and self.render_mode not in RENDER_MODES:
+            raise ConfigError(
+                f"render_mode {self.render_mode!r} is not supported (valid: None, {', '.join(RENDER_MODES)})"
+            )
+
+    @property
+    def split_name(self) -> str:
+        """The split (resolved in ``__post_init__``)."""
+        assert self.split is not None
+        return self.split
 
 
 def parse_action(action: Any) -> tuple[Action | None, str | None]:
@@ -86,37 +107,56 @@ def check_action(action: Action, primitive: str) -> str | None:
     return None
 
 
-class TabletopEnv(gymnasium.Env):
-    """A benchmark task as a Gymnasium env; observations are ``Observation`` records (see records.py).
+ObsDict = dict[str, np.ndarray]
 
-    ``observation_space`` describes the array fields of ``Observation``; ``action_space`` the 6 numbers
-    (x0, y0, yaw0, x1, y1, yaw1) that ``step`` also accepts instead of an ``Action``.
+
+def observation_space(privileged: bool) -> spaces.Dict:
+    """The space of the env's observation dicts (``segm`` only for privileged envs)."""
+    fields: dict[str, spaces.Space[Any]] = {
+        "rgb": spaces.Box(0, 255, (ws.HEIGHT, ws.WIDTH, 3), np.uint8),
+        "height": spaces.Box(0.0, ws.Z_MAX, (ws.HEIGHT, ws.WIDTH), np.float32),
+    }
+    if privileged:
+        fields["segm"] = spaces.Box(0, np.iinfo(np.int32).max, (ws.HEIGHT, ws.WIDTH), np.int32)
+    return spaces.Dict(fields)
+
+
+class TabletopEnv(gymnasium.Env[ObsDict, np.ndarray]):
+    """A benchmark task as a Gymnasium env (see the module docstring for observations and info).
+
+    ``action_space`` holds the 6 numbers (x0, y0, yaw0, x1, y1, yaw1); ``step`` also accepts an
+    ``Action`` record or a dict with pose0/pose1/primitive. ``current()`` gives the current state as
+    progport's records. ``step_limit=False`` leaves truncation to ``EpisodeStepLimit`` (``gym.make``).
     """
 
-    metadata = {"render_modes": ["rgb_array"]}  # noqa: RUF012  (Gymnasium declares it an instance attribute)
+    metadata = {"render_modes": list(RENDER_MODES), "render_fps": 2}  # noqa: RUF012  (Gymnasium's API)
 
     def __init__(
         self,
         task: str,
-        split: str = "train",
+        split: str | None = None,
         renderer: str = "fast",
         cache_dir: str | None = None,
         render_mode: str | None = None,
+        privileged: bool = False,
+        step_limit: bool = True,
     ) -> None:
-        self.config = EnvConfig(task=task, split=split, renderer=renderer, cache_dir=cache_dir)
+        self.config = EnvConfig(
+            task=task,
+            split=split,
+            renderer=renderer,
+            cache_dir=cache_dir,
+            render_mode=render_mode,
+            privileged=privileged,
+            step_limit=step_limit,
+        )
         self.task: Task = get_task(task)()
         self.render_mode = render_mode
         self.assets = AssetCache(cache_dir)
         self.renderer = create_renderer(renderer)
         self.primitive = self.task.make_primitive()
         self.world = World(PhysicsConfig(), table_visual=self.renderer.needs_table_visual)
-        self.observation_space = spaces.Dict(
-            {
-                "rgb": spaces.Box(0, 255, (ws.HEIGHT, ws.WIDTH, 3), np.uint8),
-                "height": spaces.Box(0.0, ws.Z_MAX, (ws.HEIGHT, ws.WIDTH), np.float32),
-                "segm": spaces.Box(0, np.iinfo(np.int32).max, (ws.HEIGHT, ws.WIDTH), np.int32),
-            }
-        )
+        self.observation_space = observation_space(privileged)  # type: ignore[assignment]
         low = np.array([ws.X_MIN, ws.Y_MIN, -math.pi] * 2, dtype=np.float32)
         high = np.array([ws.X_MAX, ws.Y_MAX, math.pi] * 2, dtype=np.float32)
         self.action_space = spaces.Box(low, high, dtype=np.float32)
@@ -124,14 +164,15 @@ class TabletopEnv(gymnasium.Env):
         self.robot: Robot | None = None
         self.tracker: GoalTracker | None = None
         self.frame: Frame | None = None
-        self.obs: Observation | None = None
+        self.observation: Observation | None = None
+        self.privileged: Privileged | None = None
         self.seed: int | None = None
         self.steps = 0
 
     # ----- episode ----------------------------------------------------------------------------
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
-    ) -> tuple[Observation, dict[str, Any]]:
+    ) -> tuple[ObsDict, dict[str, Any]]:
         """Start the episode of ``seed`` (a fresh random seed if None)."""
         super().reset(seed=seed)
         if seed is None:
@@ -144,7 +185,7 @@ class TabletopEnv(gymnasium.Env):
             self.robot = Robot(
                 self.world.client, self.world.twin, self.assets, self.primitive.tool, RobotConfig()
             )
-            self.scene = Scene(self.world, self.assets, self.config.split, rng, self.task.max_steps)
+            self.scene = Scene(self.world, self.assets, self.config.split_name, rng, self.task.max_steps)
             try:
                 self.task.build(self.scene)
             except PlacementError as err:  # crowded layout: rebuild, the generator moves on
@@ -158,10 +199,10 @@ class TabletopEnv(gymnasium.Env):
         self.scene.settle(SETTLE_STEPS)
         self.tracker = GoalTracker(self.task, self.scene)
         self.steps = 0
-        self.obs = self._observe()
-        return self.obs, self._info()
+        self._observe()
+        return self._obs_dict(), self._info()
 
-    def step(self, action: Any) -> tuple[Observation, float, bool, bool, dict[str, Any]]:
+    def step(self, action: Any) -> tuple[ObsDict, float, bool, bool, dict[str, Any]]:
         """Execute one action; see the module docstring."""
         if self.scene is None or self.tracker is None or self.robot is None or self.frame is None:
             raise ConfigError("call reset() before step()")
@@ -182,17 +223,16 @@ class TabletopEnv(gymnasium.Env):
             self.robot.release()
             extra["primitive"]["settle_steps"] = self.world.settle(self.scene.movable(), SETTLE_STEPS)
             reward = self.tracker.update()
-            self.obs = self._observe()
+            self._observe()
         terminated = self.tracker.done()
-        truncated = not terminated and self.steps >= self.scene.max_steps
-        assert self.obs is not None
-        return self.obs, reward, terminated, truncated, {**self._info(), **extra}
+        truncated = self.config.step_limit and not terminated and self.steps >= self.scene.max_steps
+        return self._obs_dict(), reward, terminated, truncated, {**self._info(), **extra}
 
     def oracle_action(self) -> Action | None:
         """The scripted expert's action for the current state (task-specific oracle or the generic one)."""
-        if self.scene is None or self.tracker is None or self.obs is None or self.frame is None:
+        if self.scene is None or self.tracker is None or self.privileged is None or self.frame is None:
             raise ConfigError("call reset() before oracle_action()")
-        action = self.task.oracle(self.scene, self.obs)
+        action = self.task.oracle(self.scene, self.privileged)
         if action is not None:
             return action
         goal = self.tracker.goal
@@ -203,37 +243,54 @@ class TabletopEnv(gymnasium.Env):
         return pick_place_action(self.scene, goal, self.frame.bodies)
 
     # ----- observation ------------------------------------------------------------------------
-    def _observe(self) -> Observation:
+    def _observe(self) -> None:
         assert self.scene is not None and self.tracker is not None
         self.frame = self.renderer.render(self.world.client)
         segm = self.scene.segmentation(self.frame.bodies)
         pick, place = self.tracker.masks(self.frame.bodies, segm)
-        return Observation(
-            rgb=self.frame.rgb,
-            height=self.frame.height,
-            segm=segm,
-            instruction=self.tracker.instruction(),
-            objects=self.scene.objects(),
-            pick_target=pick,
-            place_target=place,
-        )
+        self.observation = Observation(self.frame.rgb, self.frame.height, self.tracker.instruction())
+        self.privileged = Privileged(segm, self.scene.objects(), pick, place)
+
+    def current(self) -> tuple[Observation, Privileged]:
+        """The current state as progport's records (after ``reset``)."""
+        if self.observation is None or self.privileged is None:
+            raise ConfigError("call reset() before current()")
+        return self.observation, self.privileged
+
+    def _obs_dict(self) -> ObsDict:
+        assert self.observation is not None and self.privileged is not None
+        obs = {"rgb": self.observation.rgb.copy(), "height": self.observation.height.copy()}
+        if self.config.privileged:
+            obs["segm"] = self.privileged.segm.copy()
+        return obs  # copies: what a caller keeps never changes under it (Gymnasium's rule)
 
     def _info(self) -> dict[str, Any]:
-        assert self.tracker is not None and self.scene is not None
-        return {
+        assert self.tracker is not None and self.scene is not None and self.observation is not None
+        info: dict[str, Any] = {
             "task": self.task.id,
             "split": self.config.split,
             "seed": self.seed,
+            "instruction": self.observation.instruction,
             "step": self.steps,
             "max_steps": self.scene.max_steps,
             "goal_index": self.tracker.current,
             "total_reward": self.tracker.total,
             "sim_steps": self.world.steps,
         }
+        if self.config.privileged:
+            assert self.privileged is not None
+            info.update(
+                objects=self.privileged.objects,
+                pick_target=self.privileged.pick_target,
+                place_target=self.privileged.place_target,
+            )
+        return info
 
     def render(self) -> np.ndarray | None:
-        """The current top-down RGB heightmap (rows = y, columns = x)."""
-        return None if self.obs is None else self.obs.rgb
+        """With ``render_mode="rgb_array"``: the current top-down RGB heightmap (rows = y, columns = x)."""
+        if self.render_mode != "rgb_array" or self.observation is None:
+            return None
+        return self.observation.rgb
 
     def close(self) -> None:
         """Disconnect the env's PyBullet clients."""

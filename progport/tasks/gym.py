@@ -1,13 +1,39 @@
-"""Gymnasium registration: every task as ``progport/<task-id>-v0`` (split, renderer as make() kwargs).
+"""Gymnasium registration: every task as ``progport/<task-id>-v0`` (split, renderer, privileged as make() kwargs).
 
 ``import progport.tasks.gym`` registers them; ``gymnasium.make("progport/put-blocks-in-bowls-v0",
-split="test")`` then builds a ``TabletopEnv``. Observations are ``Observation`` records rather than
-dicts, so Gymnasium's passive checker is disabled for these ids.
+split="test")`` then builds a ``TabletopEnv`` (without ``split``: the task's first split). As
+Gymnasium wants it, time limits are wrappers: ``EpisodeStepLimit`` truncates at the episode's own
+step limit (``info["max_steps"]``, which some tasks lower per episode) and ``TimeLimit`` at the
+task's (``spec.max_episode_steps``); the unwrapped env never truncates.
 """
 
 from __future__ import annotations
 
+from typing import Any
+
+import gymnasium
+
+from progport.tasks.env import TabletopEnv
+
 VERSION = 0
+
+
+class EpisodeStepLimit(gymnasium.Wrapper[Any, Any, Any, Any]):
+    """Truncates when the episode has used the steps its task allows (``info["max_steps"]``)."""
+
+    def step(self, action: Any) -> tuple[Any, float, bool, bool, dict[str, Any]]:
+        obs, reward, terminated, truncated, info = self.env.step(action)
+        out_of_steps = not terminated and info["step"] >= info["max_steps"]
+        return obs, float(reward), bool(terminated), bool(truncated or out_of_steps), info
+
+
+def make_env(**kwargs: Any) -> gymnasium.Env[Any, Any]:
+    """The entry point of every progport id: a ``TabletopEnv`` in its episode step limit."""
+    return EpisodeStepLimit(TabletopEnv(**kwargs, step_limit=False))
+
+
+# gymnasium.make reads the entry point's render modes from its metadata
+make_env.metadata = TabletopEnv.metadata  # type: ignore[attr-defined]
 
 
 def env_id(task: str) -> str:
@@ -17,9 +43,7 @@ def env_id(task: str) -> str:
 
 def register_envs() -> list[str]:
     """Register every known task with Gymnasium (idempotent); returns the ids."""
-    import gymnasium
-
-    from progport.tasks.registry import TASKS
+    from progport.tasks.registry import TASKS, get_task
 
     ids = []
     for name in TASKS.names():
@@ -27,9 +51,9 @@ def register_envs() -> list[str]:
         if gid not in gymnasium.registry:
             gymnasium.register(
                 gid,
-                entry_point="progport.tasks.env:TabletopEnv",
+                entry_point="progport.tasks.gym:make_env",
                 kwargs={"task": name},
-                disable_env_checker=True,
+                max_episode_steps=get_task(name).max_steps,
             )
         ids.append(gid)
     return ids

@@ -14,9 +14,9 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from progport.tasks import workspace as ws
+from progport.core import workspace as ws
+from progport.core.records import Action, SE2Pose
 from progport.tasks.geometry import Pose, quat_yaw, wrap_angle
-from progport.tasks.records import Action, SE2Pose
 from progport.tasks.reward import pose_state, unsatisfied
 
 if TYPE_CHECKING:

@@ -14,11 +14,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from progport.core.records import Action, Privileged, SE2Pose
 from progport.tasks.assets.blocks import BlockSpec, block_urdf
 from progport.tasks.assets.zones import ZONE_SIZE, zone_urdf
 from progport.tasks.base import Goal, Task
 from progport.tasks.geometry import Pose, Region, make_pose, quat_yaw
-from progport.tasks.records import Action, Observation, SE2Pose
 from progport.tasks.reward import zone_fractions
 from progport.tasks.scene import Scene
 
@@ -97,7 +97,7 @@ class PileTask(Task):
         )
         scene.instruction = instruction
 
-    def oracle(self, scene: Scene, obs: Observation) -> Action | None:
+    def oracle(self, scene: Scene, privileged: Privileged) -> Action | None:
         return sweep_action(scene, scene.goals[0])
 
 
@@ -219,6 +219,6 @@ def free_start(
 
 def clamp_to_workspace(point: tuple[float, float]) -> tuple[float, float]:
     """The nearest point of the workspace rectangle (a stroke cannot start outside it)."""
-    from progport.tasks import workspace as ws
+    from progport.core import workspace as ws
 
     return (float(np.clip(point[0], ws.X_MIN, ws.X_MAX)), float(np.clip(point[1], ws.Y_MIN, ws.Y_MAX)))

@@ -17,10 +17,10 @@ from typing import ClassVar
 
 import numpy as np
 
+from progport.core import workspace as ws
+from progport.core.records import Action
 from progport.registry import Registry
-from progport.tasks import workspace as ws
 from progport.tasks.geometry import Vec3, wrap_angle
-from progport.tasks.records import Action
 from progport.tasks.robot import Robot
 from progport.tasks.world import World
 
@@ -52,7 +52,7 @@ class MotionConfig:
     push_height: float = 0.005  # blade bottom above the table
 
 
-class Primitive(ABC):
+class MotionPrimitive(ABC):
     """Executes one action kind with a robot in a world, given the current height and body-id maps."""
 
     name: ClassVar[str] = ""
@@ -68,7 +68,7 @@ class Primitive(ABC):
         """Run the primitive; never raises for unreachable or failed motions (returns ok=False)."""
 
 
-PRIMITIVES: Registry[type[Primitive]] = Registry("primitive")
+PRIMITIVES: Registry[type[MotionPrimitive]] = Registry("primitive")
 
 
 def height_at(
@@ -162,7 +162,7 @@ class _Motion:
 
 
 @PRIMITIVES.register("pick_place")
-class PickPlace(Primitive):
+class PickPlace(MotionPrimitive):
     """Suction pick at pose0 and place at pose1 (object turned by pose1.yaw - pose0.yaw)."""
 
     name = "pick_place"
@@ -213,7 +213,7 @@ class PickPlace(Primitive):
 
 
 @PRIMITIVES.register("push")
-class Push(Primitive):
+class Push(MotionPrimitive):
     """Spatula push: the blade centre moves in a straight line from pose0 to pose1."""
 
     name = "push"
@@ -253,6 +253,6 @@ class Push(Primitive):
         return PrimitiveResult(solved, m.steps, None if solved else "push path unreachable")
 
 
-def create_primitive(name: str) -> Primitive:
+def create_primitive(name: str) -> MotionPrimitive:
     """The primitive registered as ``name``."""
     return PRIMITIVES.get(name)()

@@ -14,8 +14,8 @@ from typing import Any, ClassVar
 
 import numpy as np
 
+from progport.core import workspace as ws
 from progport.registry import Registry
-from progport.tasks import workspace as ws
 from progport.tasks.world import TABLE_RGBA
 
 
@@ -107,8 +107,13 @@ class FastRenderer(Renderer):
         return Frame(rgb, frame.height, frame.bodies)
 
 
-def create_renderer(name: str) -> Renderer:
-    """The renderer registered as ``name`` ("fast" or "cliport")."""
+def renderer_class(name: str) -> type[Renderer]:
+    """The renderer class registered as ``name`` ("fast" or "cliport"); unknown names list the valid ones."""
     from progport.tasks import camera  # noqa: F401  (registers the CLIPort renderer)
 
-    return RENDERERS.get(name)()
+    return RENDERERS.get(name)
+
+
+def create_renderer(name: str) -> Renderer:
+    """The renderer registered as ``name``."""
+    return renderer_class(name)()

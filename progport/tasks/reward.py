@@ -13,8 +13,8 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from progport.core import workspace as ws
 from progport.errors import ConfigError
-from progport.tasks import workspace as ws
 from progport.tasks.geometry import disc_polygon, quat_yaw, yaw_difference
 from progport.tasks.scene import polygon_mask
 

@@ -20,7 +20,7 @@ import numpy as np
 
 from progport.errors import ConfigError
 from progport.tasks.assets.cache import AssetCache
-from progport.tasks.assets.urdf import Link, Shape, link_xml
+from progport.tasks.assets.urdf import Joint, Limit, Link, Shape, joint_xml, link_xml
 from progport.tasks.geometry import Vec3, quat_multiply, yaw_quat
 
 ToolName = Literal["suction", "spatula"]
@@ -79,7 +79,7 @@ def robot_urdf(cache: AssetCache, tool: str, rail: tuple[float, float] | None = 
     """
     spec = tool_spec(tool)
     source = panda_dir() / "panda.urdf"
-    params = {"tool": tool, "panda": str(source), "size": source.stat().st_size, "rail": rail, "v": 3}
+    params = {"tool": tool, "panda": str(source), "size": source.stat().st_size, "rail": rail, "v": 4}
 
     def build(folder: Path) -> str:
         tree = ET.parse(source)
@@ -107,28 +107,21 @@ def robot_urdf(cache: AssetCache, tool: str, rail: tuple[float, float] | None = 
             mesh.set("filename", os.fspath(panda_dir() / rel))
         root.append(ET.fromstring(link_xml(TOOL_LINK, Link(shapes=spec.shapes, mass=0.1))))
         root.append(ET.fromstring(link_xml(TIP_LINK, Link(shapes=(), mass=0.001))))
-        root.append(
-            ET.fromstring(
-                f'<joint name="tool_joint" type="fixed"><parent link="panda_link8"/><child link="{TOOL_LINK}"/>'
-                '<origin xyz="0 0 0" rpy="0 0 0"/></joint>'
-            )
-        )
-        root.append(
-            ET.fromstring(
-                f'<joint name="tip_joint" type="fixed"><parent link="{TOOL_LINK}"/><child link="{TIP_LINK}"/>'
-                f'<origin xyz="0 0 {spec.length}" rpy="0 0 0"/></joint>'
-            )
-        )
+        root.append(ET.fromstring(joint_xml(Joint("tool_joint", "fixed", "panda_link8", TOOL_LINK))))
+        tip = Joint("tip_joint", "fixed", TOOL_LINK, TIP_LINK, xyz=(0.0, 0.0, spec.length))
+        root.append(ET.fromstring(joint_xml(tip)))
         if rail is not None:
             carriage = Link(shapes=(), mass=5.0)
             root.insert(0, ET.fromstring(link_xml(RAIL_LINK, carriage)))
-            root.append(
-                ET.fromstring(
-                    f'<joint name="rail_joint" type="prismatic"><parent link="{RAIL_LINK}"/>'
-                    '<child link="panda_link0"/><origin xyz="0 0 0" rpy="0 0 0"/><axis xyz="1 0 0"/>'
-                    f'<limit lower="{rail[0]}" upper="{rail[1]}" effort="2000" velocity="1.0"/></joint>'
-                )
+            slide = Joint(
+                "rail_joint",
+                "prismatic",
+                RAIL_LINK,
+                "panda_link0",
+                axis=(1.0, 0.0, 0.0),
+                limit=Limit(lower=rail[0], upper=rail[1], effort=2000.0, velocity=1.0),
             )
+            root.append(ET.fromstring(joint_xml(slide)))
         stem = f"panda_{tool}{'_rail' if rail else ''}"
         root.set("name", stem)
         name = f"{stem}.urdf"

@@ -18,12 +18,12 @@ import numpy as np
 import numpy.typing as npt
 from PIL import Image, ImageDraw
 
+from progport.core import workspace as ws
+from progport.core.records import ObjectInfo
+from progport.core.vocabulary import COLORS
 from progport.errors import ConfigError, ProgportError
-from progport.tasks import workspace as ws
 from progport.tasks.assets.cache import AssetCache
 from progport.tasks.geometry import Pose, Region, Vec3, make_pose, quat_yaw
-from progport.tasks.records import ObjectInfo
-from progport.tasks.vocabulary import COLORS
 
 if TYPE_CHECKING:
     from progport.tasks.base import Goal

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from progport.tasks import workspace as ws
+from progport.core import workspace as ws
 from progport.tasks.client import Client
 
 TABLE_RGBA = (0.16, 0.16, 0.17, 1.0)

@@ -14,7 +14,7 @@ from PIL import Image
 
 from progport.backends.grounding.maskclip.checkpoint import save_clip_checkpoint
 from progport.backends.grounding.maskclip.config import CHECKPOINT_ENV
-from progport.backends.grounding.maskclip.tiny import tiny_architecture, tiny_clip
+from progport.testing.tiny_clip import tiny_architecture, tiny_clip
 
 INSTRUCTION = "pack the blue block in the brown box"
 

@@ -14,8 +14,8 @@ from progport.backends.grounding.maskclip.dense import dense_encoder
 from progport.backends.grounding.maskclip.dense_resnet import DenseResNet
 from progport.backends.grounding.maskclip.dense_vit import DenseViT, map_to_tokens, split_qkv, tokens_to_map
 from progport.backends.grounding.maskclip.posembed import resize_positional_embedding
-from progport.backends.grounding.maskclip.tiny import tiny_architecture, tiny_clip
 from progport.errors import ConfigError
+from progport.testing.tiny_clip import tiny_architecture, tiny_clip
 
 ATOL = 1e-5
 

@@ -21,10 +21,10 @@ from progport.backends.grounding.maskclip.grounder import MaskCLIPGrounder
 from progport.backends.grounding.maskclip.normalise import NORMALISERS
 from progport.backends.grounding.maskclip.preprocess import to_clip_input, to_heightmap
 from progport.backends.grounding.maskclip.prompts import TEMPLATE_SETS, prompt_ensemble
-from progport.backends.grounding.maskclip.tiny import tiny_architecture, tiny_clip
+from progport.core import workspace as ws
+from progport.core.records import Observation
 from progport.errors import ConfigError, DataError
-from progport.tasks import workspace as ws
-from progport.tasks.records import Observation
+from progport.testing.tiny_clip import tiny_architecture, tiny_clip
 
 HEIGHTMAP = (ws.HEIGHT, ws.WIDTH)
 
@@ -217,20 +217,20 @@ def test_backend_from_registry_on_an_observation(tmp_path: Path, monkeypatch: py
     obs = Observation(
         rgb=rgb,
         height=np.zeros(HEIGHTMAP, np.float32),
-        segm=np.zeros(HEIGHTMAP, np.int32),
         instruction="pack the blue hexagon in the brown box",
     )
     backend_class = GROUNDING.get("maskclip")
     assert issubclass(backend_class, MaskCLIPGrounding)
-    backend = backend_class(architecture=tiny_architecture("vit"), clip_checkpoint=path, templates="simple")
+    backend = create_grounding(
+        "maskclip", {"architecture": tiny_architecture("vit"), "clip_checkpoint": path, "templates": "simple"}
+    )
+    assert isinstance(backend, MaskCLIPGrounding)
     mask = backend.ground(obs, "hexagon")
     assert mask.shape == HEIGHTMAP and mask.dtype == np.float32 and 0 <= mask.min() <= mask.max() <= 1
     assert np.allclose(mask, grounder().ground(rgb, "hexagon"), atol=1e-6)  # same weights, same map
     monkeypatch.setenv(CHECKPOINT_ENV, str(path))
     config = MaskCLIPConfig(architecture=tiny_architecture("vit"), templates="simple")
-    assert np.array_equal(create_grounding("maskclip", config=config).ground(obs, "hexagon"), mask)
-    with pytest.raises(ConfigError, match="either a config or options"):
-        create_grounding("maskclip", config=config, templates="simple")
+    assert np.array_equal(create_grounding("maskclip", config).ground(obs, "hexagon"), mask)  # type: ignore[arg-type, call-arg]
 
 
 def test_backend_without_weights_says_how_to_give_them(monkeypatch: pytest.MonkeyPatch) -> None:
@@ -238,6 +238,6 @@ def test_backend_without_weights_says_how_to_give_them(monkeypatch: pytest.Monke
     with pytest.raises(
         ConfigError, match=r"^MaskCLIP needs CLIP weights: pass --clip-checkpoint PATH or set"
     ):
-        create_grounding("maskclip", device="cpu", clip_checkpoint=None)  # what the CLI passes
-    with pytest.raises(ConfigError, match="unknown option 'colour'"):
-        create_grounding("maskclip", colour="blue")
+        create_grounding("maskclip", {"device": "cpu"})  # what the CLI passes without --clip-checkpoint
+    with pytest.raises(ConfigError, match=r"grounding backend 'maskclip'.*unknown option 'colour'"):
+        create_grounding("maskclip", {"colour": "blue"})

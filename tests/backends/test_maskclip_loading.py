@@ -18,8 +18,8 @@ from progport.backends.grounding.maskclip.checkpoint import (
 )
 from progport.backends.grounding.maskclip.config import CHECKPOINT_ENV, MaskCLIPConfig
 from progport.backends.grounding.maskclip.loading import load_clip, missing_weights_message
-from progport.backends.grounding.maskclip.tiny import tiny_architecture, tiny_clip
 from progport.errors import ConfigError, DataError, UnknownNameError
+from progport.testing.tiny_clip import tiny_architecture, tiny_clip
 
 MISSING = "MaskCLIP needs CLIP weights: pass --clip-checkpoint PATH or set PROGPORT_CLIP_CHECKPOINT ("
 
@@ -224,7 +224,7 @@ def test_unknown_model_and_pretrained_tag_and_device() -> None:
     with pytest.raises(ConfigError, match="with an architecture config give a checkpoint"):
         load_clip(MaskCLIPConfig(architecture=tiny_architecture("vit"), pretrained="openai"))
     if not torch.cuda.is_available():
-        with pytest.raises(ConfigError, match="no CUDA device"):
+        with pytest.raises(ConfigError, match="no CUDA GPU"):
             load_clip(MaskCLIPConfig(pretrained="openai", device="cuda"))
 
 

@@ -9,12 +9,15 @@ import pytest
 
 from progport.backends.action import ActionRequest, create_action
 from progport.backends.grounding import create_grounding
-from progport.errors import ProgportError
-from progport.tasks import workspace as ws
-from progport.tasks.records import ObjectInfo, Observation
+from progport.core import workspace as ws
+from progport.core.records import ObjectInfo, Observation, Privileged
+from progport.dsl.executor import ExecutionError, ProgramExecutor
+from progport.dsl.reader import parse_program
+from progport.errors import ConfigError, ProgportError
+from progport.testing.sim import SimState
 
 
-def make_obs() -> Observation:
+def make_obs() -> SimState:
     """Two blocks (red id 1, blue id 2) and a brown box (id 3) on a 320x160 grid."""
     segm = np.zeros((ws.HEIGHT, ws.WIDTH), np.int32)
     segm[40:60, 30:50] = 1
@@ -27,16 +30,17 @@ def make_obs() -> Observation:
     }
     rgb = np.zeros((ws.HEIGHT, ws.WIDTH, 3), np.uint8)
     height = np.zeros((ws.HEIGHT, ws.WIDTH), np.float32)
-    return Observation(
-        rgb, height, segm, "pack the red block in the brown box", objects, segm == 1, segm == 3
+    return SimState(
+        Observation(rgb, height, "pack the red block in the brown box"),
+        Privileged(segm, objects, segm == 1, segm == 3),
     )
 
 
 def test_oracle_grounds_concepts_from_metadata() -> None:
     obs = make_obs()
     oracle = create_grounding("oracle")
-    block = oracle.ground(obs, "block")
-    red = oracle.ground(obs, "red")
+    block = oracle.ground(obs.obs, obs.privileged, "block")  # type: ignore[call-arg]
+    red = oracle.ground(obs.obs, obs.privileged, "red")  # type: ignore[call-arg]
     assert block.dtype == np.float32 and block.shape == (ws.HEIGHT, ws.WIDTH)
     assert block.sum() == 800 and red.sum() == 400
     assert np.array_equal(np.minimum(block, red), (obs.segm == 1).astype(np.float32))
@@ -44,27 +48,45 @@ def test_oracle_grounds_concepts_from_metadata() -> None:
 
 def test_oracle_unknown_concept_is_empty_with_warning(caplog: pytest.LogCaptureFixture) -> None:
     with caplog.at_level(logging.WARNING):
-        mask = create_grounding("oracle").ground(make_obs(), "hexagon")
+        state = make_obs()
+        mask = create_grounding("oracle").ground(state.obs, state.privileged, "hexagon")  # type: ignore[call-arg]
     assert mask.sum() == 0
     assert "hexagon" in caplog.text
 
 
-def test_gt_overrides_goal_masks_only() -> None:
-    obs = make_obs()
-    gt = create_grounding("gt")
-    pick, place = gt.goal_masks(obs)
-    assert np.array_equal(pick > 0, obs.segm == 1) and np.array_equal(place > 0, obs.segm == 3)
-    assert create_grounding("oracle").goal_masks(obs) is None
-    bare = Observation(obs.rgb, obs.height, obs.segm, obs.instruction, obs.objects)
-    with pytest.raises(ProgportError, match="pick_target"):
-        gt.goal_masks(bare)
+PROGRAM = "do(goal(filter(filter(scene(), block), blue), filter(filter(scene(), box), brown), in), pack)"
+
+
+def test_gt_replaces_only_the_goal_masks() -> None:
+    """The gt op table puts the simulator's targets into ``goal``; oracle keeps the program's masks."""
+    state = make_obs()
+    program = parse_program(PROGRAM)  # asks for the blue block; the episode's target is the red one
+    gt_step = ProgramExecutor(create_grounding("gt")).plan(program, state.obs, state.privileged).step(0)
+    oracle_step = (
+        ProgramExecutor(create_grounding("oracle")).plan(program, state.obs, state.privileged).step(0)
+    )
+    assert np.array_equal(gt_step.goal.pick.mask > 0, state.segm == 1)
+    assert np.array_equal(gt_step.goal.place.mask > 0, state.segm == 3)
+    assert np.array_equal(oracle_step.goal.pick.mask > 0, state.segm == 2)
+    bare = Privileged(state.segm, state.objects)
+    with pytest.raises(ExecutionError, match="pick_target"):
+        ProgramExecutor(create_grounding("gt")).plan(program, state.obs, bare)
+    with pytest.raises(ExecutionError, match="reads the simulator"):
+        ProgramExecutor(create_grounding("gt")).plan(program, state.obs, None)
+
+
+@pytest.mark.parametrize("name", ["gt", "oracle", "heuristic"])
+def test_backends_without_options_refuse_any(name: str) -> None:
+    create = create_action if name == "heuristic" else create_grounding
+    with pytest.raises(ConfigError, match=r"unknown option 'device' \(valid: none\)"):
+        create(name, {"device": "cpu"})
 
 
 def test_heuristic_picks_and_places_at_interior_points() -> None:
     obs = make_obs()
     pick = (obs.segm == 1).astype(np.float32)
     place = (obs.segm == 3).astype(np.float32)
-    result = create_action("heuristic").act(ActionRequest(obs, pick, place, "pack", "in"))
+    result = create_action("heuristic").act(ActionRequest(obs.obs, pick, place, "pack", "in"))
     u0, v0 = ws.xy_to_pix(result.action.pose0.x, result.action.pose0.y)
     u1, v1 = ws.xy_to_pix(result.action.pose1.x, result.action.pose1.y)
     assert obs.segm[u0, v0] == 1 and 45 <= u0 <= 55 and 35 <= v0 <= 45
@@ -76,7 +98,7 @@ def test_heuristic_push_goes_from_behind_through_target() -> None:
     obs = make_obs()
     pick = ((obs.segm == 1) | (obs.segm == 2)).astype(np.float32)
     place = (obs.segm == 3).astype(np.float32)
-    action = create_action("heuristic").act(ActionRequest(obs, pick, place, "push", "in")).action
+    action = create_action("heuristic").act(ActionRequest(obs.obs, pick, place, "push", "in")).action
     assert action.primitive == "push"
     start = np.array([action.pose0.x, action.pose0.y])
     end = np.array([action.pose1.x, action.pose1.y])
@@ -90,7 +112,7 @@ def test_heuristic_empty_mask_is_a_clear_error() -> None:
     empty = np.zeros((ws.HEIGHT, ws.WIDTH), np.float32)
     with pytest.raises(ProgportError, match="pick mask is empty"):
         create_action("heuristic").act(
-            ActionRequest(obs, empty, (obs.segm == 3).astype(np.float32), "pack", "in")
+            ActionRequest(obs.obs, empty, (obs.segm == 3).astype(np.float32), "pack", "in")
         )
 
 
@@ -99,5 +121,5 @@ def test_heuristic_push_start_stays_in_the_workspace() -> None:
     pick = np.zeros((ws.HEIGHT, ws.WIDTH), np.float32)
     pick[0:4, 60:70] = 1  # a block at the table's -y edge
     place = (obs.segm == 3).astype(np.float32)
-    action = create_action("heuristic").act(ActionRequest(obs, pick, place, "push", "in")).action
+    action = create_action("heuristic").act(ActionRequest(obs.obs, pick, place, "push", "in")).action
     assert ws.in_workspace(action.pose0.x, action.pose0.y)

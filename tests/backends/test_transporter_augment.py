@@ -10,7 +10,7 @@ from hypothesis import strategies as st
 from progport.backends.action.transporter.augment import augment, move_pixels
 from progport.backends.action.transporter.batch import TransporterBatch
 from progport.backends.action.transporter.config import TrainConfig, TransporterConfig
-from progport.backends.action.transporter.synthetic import SyntheticKitting
+from progport.testing.synthetic_transporter import SyntheticKitting
 
 CONFIG = TransporterConfig(
     height=64, width=32, n_rotations=8, crop_size=8, widths=(8, 16), blocks_per_level=1, embed_dim=4

@@ -10,6 +10,7 @@ import pytest
 import torch
 
 from progport.backends.action.base import ACTION, ActionRequest, create_action
+from progport.backends.action.transporter import preprocess
 from progport.backends.action.transporter.backend import TransporterAction
 from progport.backends.action.transporter.config import TransporterConfig
 from progport.backends.action.transporter.inference import model_pixel_to_xy
@@ -22,9 +23,9 @@ from progport.backends.action.transporter.preprocess import (
     map_input,
 )
 from progport.backends.action.transporter.samples import DemoStep, StepSource, batch_from_steps
+from progport.core import workspace
+from progport.core.records import Action, Observation, SE2Pose
 from progport.errors import ConfigError, DataError
-from progport.tasks import workspace
-from progport.tasks.records import Action, Observation, SE2Pose
 
 QUARTER = TransporterConfig(  # model at a quarter of the heightmap resolution
     height=80, width=40, n_rotations=6, crop_size=8, widths=(8, 16), blocks_per_level=1, embed_dim=4
@@ -36,7 +37,7 @@ def _observation(seed: int) -> Observation:
     rgb = rng.integers(0, 256, size=(320, 160, 3), dtype=np.uint8)
     height = np.zeros((320, 160), dtype=np.float32)
     height[100:120, 40:60] = 0.02
-    return Observation(rgb=rgb, height=height, segm=np.zeros((320, 160), np.int32), instruction="pack it")
+    return Observation(rgb=rgb, height=height, instruction="pack it")
 
 
 def _masks() -> tuple[np.ndarray, np.ndarray]:
@@ -56,7 +57,7 @@ def checkpoint(tmp_path_factory: pytest.TempPathFactory) -> Path:
 
 def test_registered_as_transporter(checkpoint: Path) -> None:
     assert ACTION.get("transporter") is TransporterAction
-    backend = create_action("transporter", checkpoint=str(checkpoint))
+    backend = create_action("transporter", {"checkpoint": str(checkpoint)})
     assert isinstance(backend, TransporterAction) and backend.metadata == {"note": "random weights"}
 
 
@@ -66,7 +67,7 @@ def test_registered_as_transporter(checkpoint: Path) -> None:
 def test_act_returns_a_valid_action_inside_the_grounded_regions(
     checkpoint: Path, verb: str, primitive: str
 ) -> None:
-    backend = TransporterAction(checkpoint)
+    backend = TransporterAction.from_checkpoint(checkpoint)
     pick, place = _masks()
     result = backend.act(ActionRequest(_observation(0), pick, place, verb, "in"))
     action = result.action
@@ -92,7 +93,7 @@ def test_act_returns_a_valid_action_inside_the_grounded_regions(
 
 
 def test_batched_requests_match_single_requests(checkpoint: Path) -> None:
-    backend = TransporterAction(checkpoint)
+    backend = TransporterAction.from_checkpoint(checkpoint)
     pick, place = _masks()
     requests = [ActionRequest(_observation(s), pick, place, "put", "in") for s in (1, 2, 3)]
     batched = backend.act_batch(requests)
@@ -120,9 +121,9 @@ def test_inputs_are_normalised_and_resized() -> None:
     assert image.shape == (1, 6, 80, 40)
     colour = (obs.rgb[:4, :4, 0].astype(np.float64) / 255.0).mean()
     assert image[0, 0, 0, 0].item() == pytest.approx(
-        (colour - workspace.COLOR_MEAN) / workspace.COLOR_STD, rel=1e-5
+        (colour - preprocess.COLOR_MEAN) / preprocess.COLOR_STD, rel=1e-5
     )
-    raised = (0.02 - workspace.HEIGHT_MEAN) / workspace.HEIGHT_STD
+    raised = (0.02 - preprocess.HEIGHT_MEAN) / preprocess.HEIGHT_STD
     assert torch.allclose(image[0, 3:, 26, 11], torch.full((3,), raised))
     pick, _ = _masks()
     resized = map_input(pick[None], QUARTER)
@@ -165,7 +166,7 @@ def test_poses_on_the_far_workspace_edge_belong_to_the_last_pixel() -> None:
 
 def test_missing_or_absent_checkpoints_are_config_errors(tmp_path: Path) -> None:
     with pytest.raises(ConfigError, match="checkpoint not found"):
-        TransporterAction(tmp_path / "nowhere")
+        TransporterAction.from_checkpoint(tmp_path / "nowhere")
     from progport.backends.action.transporter.backend import default_checkpoint
 
     if default_checkpoint() is None:

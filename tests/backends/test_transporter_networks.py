@@ -17,8 +17,8 @@ from progport.backends.action.transporter.model import build_model
 from progport.backends.action.transporter.networks import DecoderStage, FiLM
 from progport.backends.action.transporter.pick import goal_channels
 from progport.backends.action.transporter.place import correlate_conv, correlate_fft, rotated_crops
-from progport.backends.action.transporter.synthetic import SyntheticKitting
 from progport.errors import ConfigError
+from progport.testing.synthetic_transporter import SyntheticKitting
 
 TINY = TransporterConfig(
     height=32, width=16, n_rotations=4, crop_size=8, widths=(8, 16), blocks_per_level=1, embed_dim=4

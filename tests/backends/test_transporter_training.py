@@ -17,9 +17,9 @@ from progport.backends.action.transporter.config import TrainConfig, Transporter
 from progport.backends.action.transporter.inference import infer
 from progport.backends.action.transporter.loss import place_loss, transporter_loss
 from progport.backends.action.transporter.model_io import load_model
-from progport.backends.action.transporter.synthetic import SyntheticKitting
 from progport.backends.action.transporter.trainer import Trainer, train
 from progport.errors import ConfigError, DataError
+from progport.testing.synthetic_transporter import SyntheticKitting
 
 TINY = TransporterConfig(
     height=48, width=32, n_rotations=4, crop_size=8, widths=(8, 16), blocks_per_level=1, embed_dim=4
@@ -151,7 +151,7 @@ def test_existing_runs_are_not_overwritten_and_resume_checks_settings(tmp_path: 
 def test_cuda_without_a_gpu_is_a_config_error(tmp_path: Path) -> None:
     with pytest.raises(ConfigError, match="no CUDA GPU"):
         Trainer(TINY, QUICK, SyntheticKitting(TINY), tmp_path / "gpu", device="cuda", progress=False)
-    with pytest.raises(ConfigError, match="valid: cpu, cuda"):
+    with pytest.raises(ConfigError, match="unknown device 'tpu'"):
         Trainer(TINY, QUICK, SyntheticKitting(TINY), tmp_path / "tpu", device="tpu", progress=False)
 
 

@@ -4,10 +4,10 @@ from __future__ import annotations
 
 from hypothesis import strategies as st
 
-from progport.ccg.categories import Category, Functor, Primitive
+from progport.ccg.categories import AtomicCategory, Category, Functor
 from progport.ccg.semantics import App, Const, Lam, Op, Term, Var
 
-primitives = st.sampled_from(["S", "NP", "N", "PP", "conj", "X1", "Ünï"]).map(Primitive)
+primitives = st.sampled_from(["S", "NP", "N", "PP", "conj", "X1", "Ünï"]).map(AtomicCategory)
 categories: st.SearchStrategy[Category] = st.recursive(
     primitives,
     lambda inner: st.builds(Functor, inner, st.sampled_from(["/", "\\"]), inner),

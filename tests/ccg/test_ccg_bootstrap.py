@@ -9,10 +9,10 @@ import pytest
 from progport.ccg import Parser, ParserConfig, lexicon_from_text
 from progport.ccg.bootstrap import BootstrapModel
 from progport.ccg.semantics import constants
-from progport.ccg.templates import TemplateSentence, covering_sentences
 from progport.ccg.tokens import Token, tokenize
 from progport.ccg.tokens import words as split_words
 from progport.dsl.program import Call, Constant
+from progport.testing.templates import TemplateSentence, covering_sentences
 
 NONCES = ("dax", "wug", "blick", "zorp", "toma")
 

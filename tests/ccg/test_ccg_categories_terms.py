@@ -9,7 +9,7 @@ from ccg_strategies import categories, closed_terms
 from hypothesis import given, settings
 
 from progport.ccg import format_category, format_term, parse_category, parse_term
-from progport.ccg.categories import Category, Functor, Primitive
+from progport.ccg.categories import AtomicCategory, Category, Functor
 from progport.ccg.semantics import (
     App,
     Const,
@@ -26,7 +26,7 @@ from progport.ccg.semtypes import Arrow, SemType, SemTypeError, TypeVar, check_t
 from progport.ccg.syntax import CcgSyntaxError
 from progport.dsl.types import DslType
 
-S, NP, N = Primitive("S"), Primitive("NP"), Primitive("N")
+S, NP, N = AtomicCategory("S"), AtomicCategory("NP"), AtomicCategory("N")
 
 
 @settings(max_examples=200, deadline=None)
@@ -40,8 +40,8 @@ def test_category_round_trip(cat: Category) -> None:
     ("text", "expected"),
     [
         ("S/(S/NP)", Functor(S, "/", Functor(S, "/", NP))),
-        ("(S/PP)/NP", Functor(Functor(S, "/", Primitive("PP")), "/", NP)),
-        ("S/PP/NP", Functor(Functor(S, "/", Primitive("PP")), "/", NP)),  # slashes associate left
+        ("(S/PP)/NP", Functor(Functor(S, "/", AtomicCategory("PP")), "/", NP)),
+        ("S/PP/NP", Functor(Functor(S, "/", AtomicCategory("PP")), "/", NP)),  # slashes associate left
         ("(N\\N)/NP", Functor(Functor(N, "\\", N), "/", NP)),
     ],
 )
@@ -70,6 +70,10 @@ def test_term_round_trip_up_to_alpha(term: Term) -> None:
 @settings(max_examples=300, deadline=None)
 @given(closed_terms)
 def test_normal_forms_are_idempotent_and_normal(term: Term) -> None:
+    try:  # only simply typed terms (all a lexicon has) have a normal form: (lambda f. f(f))(...) has none
+        infer_type(term)
+    except SemTypeError:
+        return
     nf = normalize(term)
     assert is_normal(nf)
     assert normalize(nf) == nf

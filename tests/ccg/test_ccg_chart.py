@@ -141,9 +141,12 @@ def test_cell_beam_keeps_the_best_items(parser: Parser) -> None:
     assert all(len(chart.items(s, e)) <= 3 for s in range(chart.n) for e in range(s + 1, chart.n + 1))
 
 
-def test_deadline_gives_a_structured_failure(parser: Parser) -> None:
-    hurried = Parser(parser.lexicon, ParserConfig(time_limit_s=1e-9))
+def test_exhausted_work_budget_gives_a_structured_failure(parser: Parser) -> None:
+    hurried = Parser(parser.lexicon, ParserConfig(max_chart_items=1))
     result = hurried.parse("pack the flower in the brown box left of the star right of the diamond")
     assert not result.ok and result.failure is not None
-    assert result.failure.message.startswith("parse abandoned after")
+    assert result.failure.message == (
+        "parse abandoned: work budget of 1 chart items exhausted (too many combinations)"
+    )
+    assert result.failure.fragments[0].start == 0
     assert result.failure.fragments[-1].end == len(result.tokens)

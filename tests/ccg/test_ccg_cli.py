@@ -131,14 +131,15 @@ def test_console_script_batch_with_failures_exits_0(tmp_path: Path) -> None:
 def test_lexicon_check_valid_and_invalid(tmp_path: Path) -> None:
     ok = RUNNER.invoke(APP, ["lexicon", "check", str(default_lexicon_path())])
     assert ok.exit_code == 0
-    assert "ok: 116 entries" in ok.stdout
+    assert "ok: 154 entries" in ok.stdout
     bad = tmp_path / "bad.lex"
     bad.write_text(
         "category S : Plan\ncategory N : Object\nred := N/Q : lambda x. x\nblue := adjective\n",
         encoding="utf-8",
     )
     result = RUNNER.invoke(APP, ["lexicon", "check", str(bad)])
-    assert result.exit_code == 1
-    assert f"{bad}:3:10: undeclared category 'Q'" in result.stdout
-    assert f"{bad}:4:9: unknown family 'adjective'" in result.stdout
-    assert "invalid (2 problem(s))" in result.stdout
+    assert result.exit_code == 2
+    lines = result.stdout.splitlines()  # one line per problem, then the summary
+    assert lines[0].startswith(f"{bad}:3:10: undeclared category 'Q'")
+    assert lines[1].startswith(f"{bad}:4:9: unknown family 'adjective'")
+    assert lines[2:] == [f"{bad}: invalid (2 problem(s))"]

@@ -6,12 +6,13 @@ import random
 from pathlib import Path
 
 import pytest
+from paraphrases import all_paraphrases
 
 from progport.ccg import CONJ, EMPTY, Lexicon, LexiconError, Parser, lexicon_from_text, load_lexicon
 from progport.ccg.lexicon import default_lexicon_path
-from progport.ccg.templates import chained_sentences, covering_sentences
+from progport.core import vocabulary
 from progport.errors import DataError
-from progport.tasks import vocabulary
+from progport.testing.templates import chained_sentences, covering_sentences
 
 HEADER = "category S : Plan\ncategory N : Object\ncategory NP : Object\n"
 
@@ -26,7 +27,8 @@ def test_shipped_lexicon_has_no_test_only_word(lexicon: Lexicon) -> None:
 def test_shipped_lexicon_senses(lexicon: Lexicon) -> None:
     a = {str(e.category): e for e in lexicon.senses("a")}
     assert set(a) == {"NP/N", "N/N"} and a["NP/N"].weight > a["N/N"].weight
-    assert [str(e.semantics) for e in lexicon.senses("and")] == ["obj_union"]
+    assert [str(e.semantics) for e in lexicon.senses("and") if e.category == CONJ] == ["obj_union"]
+    assert len(lexicon.senses("and")) == 3  # and the list senses: "the heart, the star and the flower"
     assert lexicon.senses("and then")[0].category == CONJ
     assert lexicon.senses("pile of")[0].category == EMPTY
     into = lexicon.senses("into")[0]
@@ -117,5 +119,9 @@ def test_every_entry_is_used_by_some_generated_sentence(parser: Parser, lexicon:
             result = parser.parse(sentence.text)
             assert result.ok, sentence.text
             used |= {leaf.source for leaf in result.best.derivation.leaves() if leaf.source}
+    for case in all_paraphrases():  # the everyday phrasings (tests/ccg/paraphrases.py)
+        result = parser.parse(case.text)
+        assert result.ok, case.text
+        used |= {leaf.source for leaf in result.best.derivation.leaves() if leaf.source}
     unused = [str(e) + f"  ({e.source})" for e in lexicon if str(e.source) not in used]
     assert not unused, "lexicon entries no generated sentence uses:\n" + "\n".join(unused)

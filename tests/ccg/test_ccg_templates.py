@@ -8,7 +8,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from progport.ccg import Parser
-from progport.ccg.templates import (
+from progport.tasks.instructions import TEMPLATES
+from progport.testing.templates import (
     BUILDERS,
     TemplateSentence,
     chained,
@@ -16,7 +17,6 @@ from progport.ccg.templates import (
     covering_sentences,
     sample_sentences,
 )
-from progport.tasks.instructions import TEMPLATES
 
 TRAIN = list(covering_sentences("train"))
 TEST = list(covering_sentences("test"))

@@ -6,7 +6,7 @@ import numpy as np
 from hypothesis import given
 from hypothesis import strategies as st
 
-from progport.tasks import workspace as ws
+from progport.core import workspace as ws
 
 
 def test_grid_matches_bounds() -> None:

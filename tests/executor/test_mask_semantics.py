@@ -8,9 +8,10 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
 
-from progport.backends.action import create_action
+from progport.backends.action import ActionRequest, create_action
 from progport.backends.grounding import create_grounding
-from progport.backends.grounding.base import GroundingBackend
+from progport.core import workspace as ws
+from progport.core.records import ObjectInfo, Observation, Privileged
 from progport.dsl import parse_program
 from progport.dsl.executor import (
     MASK_OPS,
@@ -21,14 +22,14 @@ from progport.dsl.executor import (
     ProgramExecutor,
     outstanding,
 )
+from progport.dsl.grounding import Grounding
 from progport.dsl.objects import ObjectSet
-from progport.tasks import workspace as ws
-from progport.tasks.records import ObjectInfo, Observation
+from progport.testing.sim import SimState
 
 H, W = ws.HEIGHT, ws.WIDTH
 
 
-def scene_obs() -> Observation:
+def scene_obs() -> SimState:
     """Two brown boxes (left id 1 at small y, right id 2), a star (3) between them, a red block (4)
     inside the left box, a blue block (5) outside."""
     segm = np.zeros((H, W), np.int32)
@@ -44,14 +45,13 @@ def scene_obs() -> Observation:
         4: ObjectInfo(4, "red block", "block", frozenset({"block", "red"})),
         5: ObjectInfo(5, "blue block", "block", frozenset({"block", "blue"})),
     }
-    return Observation(np.zeros((H, W, 3), np.uint8), np.zeros((H, W), np.float32), segm, "", info)
+    obs = Observation(np.zeros((H, W, 3), np.uint8), np.zeros((H, W), np.float32), "")
+    return SimState(obs, Privileged(segm, info))
 
 
 def run(text: str) -> Plan:
-    executor = ProgramExecutor(create_grounding("oracle"), create_action("heuristic"))
-    value = executor.execute(parse_program(text), scene_obs()).value
-    assert isinstance(value, Plan)
-    return value
+    state = scene_obs()
+    return ProgramExecutor(create_grounding("oracle")).plan(parse_program(text), state.obs, state.privileged)
 
 
 def ids_of(mask: np.ndarray) -> set[int]:
@@ -96,14 +96,11 @@ def test_empty_grounding_names_the_node() -> None:
 
 
 def test_act_returns_pick_inside_pick_mask() -> None:
-    executor = ProgramExecutor(create_grounding("oracle"), create_action("heuristic"))
-    obs = scene_obs()
-    plan = executor.execute(
-        parse_program("do(goal(filter(scene(), star), filter(scene(), box), in), pack)"), obs
-    ).value
-    action = executor.act(plan, obs).action
+    state = scene_obs()
+    plan = run("do(goal(filter(scene(), star), filter(scene(), box), in), pack)")
+    action = create_action("heuristic").act(ActionRequest.for_step(state.obs, plan.step(0))).action
     u, v = ws.xy_to_pix(action.pose0.x, action.pose0.y)
-    assert obs.segm[u, v] == 3
+    assert state.segm[u, v] == 3
 
 
 def test_outstanding_keeps_all_when_everything_is_inside() -> None:
@@ -114,7 +111,7 @@ def test_outstanding_keeps_all_when_everything_is_inside() -> None:
     assert outstanding(ObjectSet(pick), ObjectSet(place)).mask.sum() == 100
 
 
-class FixedGrounding(GroundingBackend):
+class FixedGrounding(Grounding):
     """Grounds every concept to a given mask (exercises the executor's composition only)."""
 
     def __init__(self, masks: dict[str, np.ndarray]) -> None:
@@ -131,9 +128,7 @@ masks = hnp.arrays(np.float32, (H, W), elements=st.sampled_from([0.0, 0.25, 0.5,
 @given(masks, masks, masks)
 def test_filter_and_union_follow_min_max_laws(a: np.ndarray, b: np.ndarray, c: np.ndarray) -> None:
     """Composed filters are min, unions max: commutative, associative, idempotent, bounded."""
-    obs = Observation(
-        np.zeros((H, W, 3), np.uint8), np.zeros((H, W), np.float32), np.zeros((H, W), np.int32), ""
-    )
+    obs = Observation(np.zeros((H, W, 3), np.uint8), np.zeros((H, W), np.float32), "")
     ctx = Context(obs, FixedGrounding({"a": a, "b": b, "c": c}))
     union = MASK_OPS.get("obj_union")
     full = ObjectSet(np.ones((H, W), np.float32))
@@ -142,7 +137,7 @@ def test_filter_and_union_follow_min_max_laws(a: np.ndarray, b: np.ndarray, c: n
         try:
             return MASK_OPS.get("filter")(ctx, x, word).mask
         except EmptyGroundingError:
-            return np.minimum(x.mask, ctx.grounding.ground(obs, word))
+            return np.minimum(x.mask, ctx.ground(word))
 
     ab = filt(ObjectSet(filt(full, "a")), "b")
     ba = filt(ObjectSet(filt(full, "b")), "a")
@@ -152,3 +147,38 @@ def test_filter_and_union_follow_min_max_laws(a: np.ndarray, b: np.ndarray, c: n
     right = union(ctx, union(ctx, ObjectSet(a), ObjectSet(b)), ObjectSet(c)).mask
     assert np.array_equal(left, right)
     assert (ab <= a).all() and (a <= union(ctx, ObjectSet(a), ObjectSet(b)).mask).all()
+
+
+def blob(mask: np.ndarray, rows: slice, cols: slice, value: float) -> np.ndarray:
+    mask[rows, cols] = value
+    return mask
+
+
+def test_support_is_relative_to_the_peak_of_a_soft_map() -> None:
+    """A weak map (peak 0.3) keeps its strong region: support = pixels >= half the peak."""
+    weak = np.zeros((H, W), np.float32)
+    blob(weak, slice(20, 40), slice(20, 40), 0.3)  # the object
+    blob(weak, slice(200, 220), slice(100, 120), 0.1)  # background noise below half the peak
+    objects = ObjectSet(weak)
+    assert not objects.empty
+    assert len(objects.instances) == 1 and objects.instances[0].pixels == 400
+    assert ObjectSet(np.full((H, W), 1e-4, np.float32)).empty
+    binary = blob(np.zeros((H, W), np.float32), slice(0, 10), slice(0, 10), 1.0)
+    assert np.array_equal(ObjectSet(binary).support, binary >= 0.5)  # binary masks: the usual 0.5 cut
+
+
+def test_spatial_selection_and_action_on_weak_soft_maps() -> None:
+    """Two weak boxes (0.2 and 0.25): "left" picks the small-y one, and the heuristic still acts."""
+    box = np.zeros((H, W), np.float32)
+    blob(box, slice(20, 100), slice(40, 120), 0.2)
+    blob(box, slice(220, 300), slice(40, 120), 0.25)
+    star = blob(np.zeros((H, W), np.float32), slice(150, 170), slice(70, 90), 0.15)
+    grounding = FixedGrounding({"box": box, "star": star})
+    obs = Observation(np.zeros((H, W, 3), np.uint8), np.zeros((H, W), np.float32), "")
+    program = parse_program("do(goal(filter(scene(), star), filter(filter(scene(), box), left), in), pack)")
+    step = ProgramExecutor(grounding).plan(program, obs).step(0)
+    place = step.goal.place.mask
+    assert place[50, 80] == pytest.approx(0.2) and place[250, 80] == 0.0
+    action = create_action("heuristic").act(ActionRequest.for_step(obs, step)).action
+    assert 150 <= ws.xy_to_pix(action.pose0.x, action.pose0.y)[0] < 170
+    assert 20 <= ws.xy_to_pix(action.pose1.x, action.pose1.y)[0] < 100

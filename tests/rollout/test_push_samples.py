@@ -7,15 +7,14 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from progport.backends.action.heuristic import HeuristicAction
 from progport.backends.action.transporter.config import profile
 from progport.backends.grounding import create_grounding
 from progport.ccg import Parser
 from progport.dsl.executor import ProgramExecutor
-from progport.rollout.episode import InstructionCache
+from progport.pipeline.rollout.parsing import InstructionCache
+from progport.pipeline.training.demos_source import demo_steps
+from progport.pipeline.training.sample_bank import build_bank
 from progport.tasks.demos import DemoConfig, generate
-from progport.training.demos_source import demo_steps
-from progport.training.samples import build_bank
 
 
 def test_push_starts_lie_on_the_dilated_pick_map(tmp_path: Path) -> None:
@@ -23,7 +22,7 @@ def test_push_starts_lie_on_the_dilated_pick_map(tmp_path: Path) -> None:
         DemoConfig("separating-small-piles", "train", 1, tmp_path / "data", cache_dir=str(tmp_path / "c"))
     )
     config = profile("cpu-small").model
-    executor = ProgramExecutor(create_grounding("gt"), HeuristicAction())
+    executor = ProgramExecutor(create_grounding("gt"))
     steps = list(demo_steps(tmp_path / "data" / "separating-small-piles-train", 1))
     bank, skipped = build_bank(steps, config, executor, InstructionCache(Parser()))
     assert skipped == 0 and bank.size == len(steps) >= 1

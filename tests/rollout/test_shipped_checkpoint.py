@@ -10,8 +10,8 @@ from progport.backends.action.transporter.backend import default_checkpoint
 from progport.backends.action.transporter.model_io import load_model
 from progport.backends.grounding import create_grounding
 from progport.ccg import Parser
-from progport.dsl.executor import Plan, ProgramExecutor
-from progport.tasks import workspace
+from progport.core import workspace
+from progport.dsl.executor import ProgramExecutor
 from progport.tasks.env import TabletopEnv
 
 pytestmark = pytest.mark.skipif(default_checkpoint() is None, reason="this install ships no checkpoint")
@@ -25,17 +25,16 @@ def test_shipped_checkpoint_records_how_it_was_trained() -> None:
 
 
 def test_shipped_checkpoint_acts_on_a_simulated_observation(tmp_path: Path) -> None:
-    from progport.backends.action import create_action
+    from progport.backends.action import ActionRequest, create_action
 
     env = TabletopEnv("packing-shapes", split="test", cache_dir=str(tmp_path))
     try:
-        obs, _ = env.reset(seed=10001)
+        env.reset(seed=10001)
+        obs, privileged = env.current()
         program = Parser().parse(obs.instruction).program
         assert program is not None
-        executor = ProgramExecutor(create_grounding("oracle"), create_action("transporter"))
-        plan = executor.execute(program, obs).value
-        assert isinstance(plan, Plan)
-        result = executor.act(plan, obs)
+        plan = ProgramExecutor(create_grounding("oracle")).plan(program, obs, privileged)
+        result = create_action("transporter").act(ActionRequest.for_step(obs, plan.step(0)))
         for pose in (result.action.pose0, result.action.pose1):
             assert workspace.in_workspace(pose.x, pose.y)
         u, v = workspace.xy_to_pix(result.action.pose0.x, result.action.pose0.y)

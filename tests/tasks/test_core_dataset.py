@@ -19,7 +19,7 @@ from progport.errors import DataError
 from progport.tasks.dataset import Dataset, Episode, encode, episode_name, load_episode, save_episode
 from progport.tasks.demos import DemoConfig, generate
 from progport.tasks.env import TabletopEnv
-from progport.tasks.rollout import run_oracle
+from progport.tasks.oracle_run import run_oracle
 
 MakeEnv = Callable[..., TabletopEnv]
 TASK = "put-blocks-in-bowls"

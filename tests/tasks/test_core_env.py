@@ -8,11 +8,12 @@ from collections.abc import Callable
 import numpy as np
 import pytest
 
+from progport.core import workspace as ws
+from progport.core.records import Action, SE2Pose
 from progport.errors import ConfigError
-from progport.tasks import workspace as ws
 from progport.tasks.env import TabletopEnv
 from progport.tasks.geometry import quat_yaw, yaw_difference
-from progport.tasks.records import Action, SE2Pose
+from progport.testing.sim import reset_state, step_state
 
 MakeEnv = Callable[..., TabletopEnv]
 TASK = "put-blocks-in-bowls"
@@ -27,20 +28,20 @@ def _same_obs(a: object, b: object) -> bool:
 
 def test_reset_is_deterministic_across_envs(make_env: MakeEnv, sim_cache: str) -> None:
     env = make_env(TASK, "test")
-    first, _ = env.reset(seed=10003)
+    first, _ = reset_state(env, 10003)
     other = TabletopEnv(TASK, split="test", cache_dir=sim_cache)
     try:
-        again, _ = other.reset(seed=10003)
+        again, _ = reset_state(other, 10003)
     finally:
         other.close()
     assert _same_obs(first, again)
     assert first.instruction == again.instruction and first.objects == again.objects
-    different, _ = env.reset(seed=10005)
+    different, _ = reset_state(env, 10005)
     assert not np.array_equal(first.rgb, different.rgb)
 
 
 def test_observation_contract(make_env: MakeEnv) -> None:
-    obs, info = make_env(TASK, "test").reset(seed=10001)
+    obs, info = reset_state(make_env(TASK, "test"), 10001)
     assert obs.rgb.shape == (ws.HEIGHT, ws.WIDTH, 3) and obs.rgb.dtype == np.uint8
     assert obs.height.shape == (ws.HEIGHT, ws.WIDTH) and obs.height.dtype == np.float32
     assert obs.segm.dtype == np.int32
@@ -72,9 +73,9 @@ def test_observation_contract(make_env: MakeEnv) -> None:
 )
 def test_invalid_actions_end_the_step_without_moving(make_env: MakeEnv, action: object, reason: str) -> None:
     env = make_env(TASK, "test")
-    before, _ = env.reset(seed=10001)
+    before, _ = reset_state(env, 10001)
     sim_before = env.world.steps
-    obs, reward, terminated, _, info = env.step(action)
+    obs, reward, terminated, _, info = step_state(env, action)
     assert reason in info["invalid_action"]
     assert reward == 0.0 and not terminated
     assert env.world.steps == sim_before  # nothing was simulated
@@ -108,7 +109,7 @@ def _free_spot(segm: np.ndarray) -> tuple[float, float]:
 
 def test_pick_place_moves_the_object_to_the_place_pose(make_env: MakeEnv) -> None:
     env = make_env(TASK, "test")
-    obs, _ = env.reset(seed=10001)
+    obs, _ = reset_state(env, 10001)
     scene = env.scene
     assert scene is not None
     block = scene.goals[0].objects[0]
@@ -126,7 +127,7 @@ def test_pick_place_moves_the_object_to_the_place_pose(make_env: MakeEnv) -> Non
 
 def test_pick_on_empty_table_fails_cleanly(make_env: MakeEnv) -> None:
     env = make_env(TASK, "test")
-    obs, _ = env.reset(seed=10001)
+    obs, _ = reset_state(env, 10001)
     u, v = np.argwhere(obs.segm == 0)[len(np.argwhere(obs.segm == 0)) // 2]
     x, y = ws.pix_to_xy(u, v)
     _, reward, _, _, info = env.step(Action(SE2Pose(float(x), float(y)), SE2Pose(0.5, 0.0)))

@@ -7,10 +7,10 @@ import re
 import gymnasium
 import pytest
 
+from progport.core.vocabulary import SPLITS
 from progport.errors import ConfigError, UnknownNameError
 from progport.tasks.base import Task, register_task
 from progport.tasks.registry import TASKS, get_task, task_names
-from progport.tasks.vocabulary import SPLITS
 
 CORE_TASKS = (
     "put-blocks-in-bowls",

@@ -7,7 +7,7 @@ from collections.abc import Iterator
 import numpy as np
 import pytest
 
-from progport.tasks import workspace as ws
+from progport.core import workspace as ws
 from progport.tasks.camera import CliportRenderer
 from progport.tasks.render import FastRenderer, create_renderer
 from progport.tasks.world import World

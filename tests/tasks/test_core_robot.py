@@ -7,10 +7,10 @@ from collections.abc import Iterator
 import numpy as np
 import pytest
 
+from progport.core.workspace import X_MAX, X_MIN, Y_MAX, Y_MIN
 from progport.tasks.assets.cache import AssetCache
 from progport.tasks.render import FastRenderer
 from progport.tasks.robot import Robot, RobotConfig
-from progport.tasks.workspace import X_MAX, X_MIN, Y_MAX, Y_MIN
 from progport.tasks.world import World
 
 

@@ -9,6 +9,7 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
+from progport.core.vocabulary import colors_for
 from progport.tasks.env import TabletopEnv
 from progport.tasks.instructions import HANOI_LOCATIONS, TEMPLATES
 from progport.tasks.library._careful_pick_place import CarefulPickPlace
@@ -20,7 +21,7 @@ from progport.tasks.library.towers_of_hanoi import (
     solve_hanoi,
 )
 from progport.tasks.seeds import split_seed
-from progport.tasks.vocabulary import colors_for
+from progport.testing.sim import reset_state
 
 MakeEnv = Callable[..., TabletopEnv]
 
@@ -45,7 +46,7 @@ def test_solver_gives_the_shortest_legal_sequence(n: int, pegs: list[int]) -> No
 
 
 def test_episode_has_seven_moves_named_by_colour_and_peg(env: TabletopEnv) -> None:
-    obs, info = env.reset(seed=split_seed("test", 3))
+    obs, info = reset_state(env, split_seed("test", 3))
     scene = env.scene
     assert scene is not None
     goals = scene.goals
@@ -66,7 +67,7 @@ def test_episode_has_seven_moves_named_by_colour_and_peg(env: TabletopEnv) -> No
 
 
 def test_peg_sites_are_painted_with_the_instruction_concepts(env: TabletopEnv) -> None:
-    obs, _ = env.reset(seed=split_seed("test", 4))
+    obs, _ = reset_state(env, split_seed("test", 4))
     sites = sorted((o for o in obs.objects.values() if o.virtual), key=lambda o: o.id)
     assert [s.name for s in sites] == list(HANOI_LOCATIONS)
     assert [s.concepts for s in sites] == list(SITE_CONCEPTS)

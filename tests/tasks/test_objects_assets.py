@@ -8,12 +8,12 @@ import numpy as np
 import pybullet as pb
 import pytest
 
+from progport.core.vocabulary import COLORS, TEST_OBJECTS, TRAIN_OBJECTS
+from progport.core.vocabulary import test_only_words as unseen_words
 from progport.errors import UnknownNameError
 from progport.tasks.assets.cache import AssetCache
 from progport.tasks.assets.objects import HOUSEHOLD_OBJECTS, object_spec
 from progport.tasks.assets.objects.writer import merged, object_urdf
-from progport.tasks.vocabulary import COLORS, TEST_OBJECTS, TRAIN_OBJECTS
-from progport.tasks.vocabulary import test_only_words as unseen_words
 
 ALL = (*TRAIN_OBJECTS, *TEST_OBJECTS)
 

@@ -7,10 +7,11 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from progport.core.vocabulary import TEST_OBJECTS, TRAIN_OBJECTS
 from progport.tasks.assets.objects.slots import MARGIN, MIN_SIDE, split_container
 from progport.tasks.assets.objects.user_meshes import ENV_VAR
 from progport.tasks.env import TabletopEnv
-from progport.tasks.vocabulary import TEST_OBJECTS, TRAIN_OBJECTS
+from progport.testing.sim import reset_state
 
 TASKS = ("packing-objects-seq", "packing-objects-group")
 
@@ -44,7 +45,7 @@ def test_episode_content_follows_the_split(
     try:
         first = None
         for seed in (1, 2):
-            obs, info = env.reset(seed=seed)
+            obs, info = reset_state(env, seed)
             first = first or obs
             assert env.scene is not None
             names = [o.name for o in obs.objects.values() if o.category != "box"]
@@ -70,7 +71,7 @@ def test_episode_content_follows_the_split(
                 assert set(o.name.split()) <= o.concepts
             assert obs.pick_target is not None and obs.pick_target.any()
             assert obs.place_target is not None and (obs.place_target == (obs.segm == box.id)).all()
-        again, _ = env.reset(seed=1)  # the episode depends on the seed alone
+        again, _ = reset_state(env, 1)  # the episode depends on the seed alone
         assert first is not None and again.instruction == first.instruction
         assert again.rgb.tobytes() == first.rgb.tobytes() and again.segm.tobytes() == first.segm.tobytes()
     finally:

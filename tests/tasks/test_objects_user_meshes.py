@@ -24,6 +24,7 @@ from progport.tasks.assets.objects.user_meshes import (
 from progport.tasks.env import TabletopEnv
 from progport.tasks.library.packing_objects_group import PackingObjectsGroup
 from progport.tasks.library.packing_objects_seq import PackingObjectsSeq
+from progport.testing.sim import reset_state
 
 # A 16 x 12 x 6 unit box (CLIPort's meshes span about 0.2 units and are loaded at 5 x the slot size,
 # so they fill their slot) with UVs sampling the texture's left (red) half only.
@@ -160,7 +161,7 @@ def test_user_meshes_replace_the_builtin_objects(tmp_path: Path, monkeypatch: py
     assert isinstance(PackingObjectsGroup().source, UserObjects)
     env = TabletopEnv("packing-objects-group", "test", cache_dir=str(tmp_path / "cache"))
     try:
-        obs, _ = env.reset(seed=3)
+        obs, _ = reset_state(env, 3)
         loaded = {o.name for o in obs.objects.values() if o.category != "box"}
         assert loaded <= set(CLIPORT_TEST_OBJECTS[:5]) and len(loaded) >= 2
         target = obs.objects[env.scene.goals[0].objects[0]] if env.scene else None

@@ -12,11 +12,12 @@ from collections.abc import Callable
 import numpy as np
 import pytest
 
-from progport.tasks import vocabulary
+from progport.core import vocabulary
 from progport.tasks.env import TabletopEnv
+from progport.tasks.oracle_run import run_oracle
 from progport.tasks.registry import get_task, task_names
-from progport.tasks.rollout import run_oracle
 from progport.tasks.seeds import split_seed
+from progport.testing.sim import reset_state
 
 MakeEnv = Callable[..., TabletopEnv]
 TASKS = task_names()
@@ -30,8 +31,8 @@ def _first_split(task: str) -> str:
 @pytest.mark.parametrize("task", TASKS)
 def test_reset_is_deterministic(task: str, make_env: MakeEnv) -> None:
     env = make_env(task, _first_split(task))
-    a, _ = env.reset(seed=4)
-    b, _ = env.reset(seed=4)
+    a, _ = reset_state(env, 4)
+    b, _ = reset_state(env, 4)
     for name in ("rgb", "height", "segm", "pick_target", "place_target"):
         assert np.asarray(getattr(a, name)).tobytes() == np.asarray(getattr(b, name)).tobytes(), name
     assert a.instruction == b.instruction and a.objects == b.objects
@@ -40,7 +41,7 @@ def test_reset_is_deterministic(task: str, make_env: MakeEnv) -> None:
 @pytest.mark.parametrize("task", TASKS)
 def test_observation_and_metadata_agree(task: str, make_env: MakeEnv) -> None:
     env = make_env(task, _first_split(task))
-    obs, info = env.reset(seed=6)
+    obs, info = reset_state(env, 6)
     assert obs.instruction and obs.instruction == obs.instruction.strip()
     ids = set(np.unique(obs.segm).tolist()) - {0}
     assert ids <= set(obs.objects), f"segmentation ids without metadata: {ids - set(obs.objects)}"
@@ -61,7 +62,7 @@ def test_seen_splits_use_only_seen_vocabulary(task: str, split: str, make_env: M
     unseen_colors = set(vocabulary.TEST_COLORS) - set(vocabulary.TRAIN_COLORS)
     env = make_env(task, split)
     for attempt in range(3):
-        obs, _ = env.reset(seed=split_seed(split, attempt))
+        obs, _ = reset_state(env, split_seed(split, attempt))
         words = set(re.findall(r"[a-z]+", obs.instruction.lower()))
         assert not words & unseen_colors, f"{split} instruction {obs.instruction!r} names unseen colours"
         for meta in obs.objects.values():
@@ -84,7 +85,7 @@ def test_seen_splits_use_only_seen_vocabulary(task: str, split: str, make_env: M
 def test_oracle_solves_two_test_seeds_within_reward_bounds(task: str, make_env: MakeEnv) -> None:
     env = make_env(task, "test")
     for seed in ORACLE_SEEDS:
-        _, info = env.reset(seed=seed)
+        _, info = reset_state(env, seed)
         total = 0.0
         for _ in range(info["max_steps"]):
             action = env.oracle_action()

@@ -7,6 +7,7 @@ from collections.abc import Callable, Mapping
 import numpy as np
 import pytest
 
+from progport.core.records import Action, ObjectInfo, SE2Pose
 from progport.tasks.env import TabletopEnv
 from progport.tasks.instructions import ROPE_DIRECTIONS, TEMPLATES
 from progport.tasks.library._careful_pick_place import CarefulPickPlace
@@ -18,8 +19,8 @@ from progport.tasks.library.align_rope import (
     endpoints,
     pixel_pose,
 )
-from progport.tasks.records import Action, ObjectInfo, SE2Pose
 from progport.tasks.seeds import split_seed
+from progport.testing.sim import reset_state
 
 MakeEnv = Callable[..., TabletopEnv]
 
@@ -36,7 +37,7 @@ def _parts(objects: Mapping[int, ObjectInfo]) -> dict[str, np.ndarray]:
 def test_instruction_parts_and_targets_agree(env: TabletopEnv) -> None:
     seen = set()
     for attempt in range(6):
-        obs, _ = env.reset(seed=split_seed("test", attempt))
+        obs, _ = reset_state(env, split_seed("test", attempt))
         scene = env.scene
         assert scene is not None
         direction = obs.instruction.removeprefix("align the rope from ")

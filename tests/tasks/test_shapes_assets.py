@@ -11,8 +11,8 @@ import pytest
 from shapely import affinity
 from shapely.geometry import Polygon, box
 
+from progport.core import vocabulary, workspace
 from progport.errors import ConfigError, UnknownNameError
-from progport.tasks import vocabulary, workspace
 from progport.tasks.assets import kit, polygon_mesh, shapes
 from progport.tasks.assets.cache import AssetCache
 from progport.tasks.library._kitting import keyhole

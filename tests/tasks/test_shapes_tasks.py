@@ -10,11 +10,12 @@ from collections.abc import Iterator
 import numpy as np
 import pytest
 
-from progport.tasks import vocabulary
+from progport.core import vocabulary
+from progport.core.records import ObjectInfo, Observation
 from progport.tasks.env import TabletopEnv
 from progport.tasks.instructions import LOCATIONS, RELATIONS, TEMPLATES
-from progport.tasks.records import ObjectInfo, Observation
 from progport.tasks.registry import get_task
+from progport.testing.sim import reset_state
 
 SHAPE_TASKS = {
     "packing-shapes": ("train", "val", "test"),
@@ -124,7 +125,7 @@ def test_tasks_are_registered_with_their_splits() -> None:
 def test_split_vocabulary(task: str, envs: dict, cache_dir: str) -> None:
     for split in SHAPE_TASKS[task]:
         env = _env(envs, cache_dir, task, split)
-        obs, _ = env.reset(seed=10001 if split == "test" else 2)
+        obs, _ = reset_state(env, 10001 if split == "test" else 2)
         shapes_seen = {o.shape for o in obs.objects.values() if o.category == "shape"}
         colours = {o.color for o in obs.objects.values() if o.category == "shape"}
         assert shapes_seen <= set(vocabulary.shapes_for(split))
@@ -137,7 +138,7 @@ def test_split_vocabulary(task: str, envs: dict, cache_dir: str) -> None:
 def test_packing_shapes_scene(envs: dict, cache_dir: str) -> None:
     env = _env(envs, cache_dir, "packing-shapes")
     for seed in SEEDS:
-        obs, _ = env.reset(seed=seed)
+        obs, _ = reset_state(env, seed)
         shapes = [o.shape for o in _by(obs, "shape")]
         assert len(shapes) == 5 and len(set(shapes)) == 5
         slots = _slots("packing-shapes", obs.instruction)
@@ -168,7 +169,7 @@ def test_packing_reward_is_binary(envs: dict, cache_dir: str) -> None:
 def test_color_box_names_the_target_colour(envs: dict, cache_dir: str) -> None:
     env = _env(envs, cache_dir, "packing-color-box")
     for seed in SEEDS:
-        obs, _ = env.reset(seed=seed)
+        obs, _ = reset_state(env, seed)
         slots = _slots("packing-color-box", obs.instruction)
         boxes = _by(obs, "box")
         assert len(boxes) == 2 and boxes[0].color != boxes[1].color
@@ -179,7 +180,7 @@ def test_color_box_names_the_target_colour(envs: dict, cache_dir: str) -> None:
 def test_location_box_side_is_unambiguous(envs: dict, cache_dir: str) -> None:
     env = _env(envs, cache_dir, "packing-location-box")
     for seed in SEEDS:
-        obs, _ = env.reset(seed=seed)
+        obs, _ = reset_state(env, seed)
         loc = _slots("packing-location-box", obs.instruction)["loc"]
         boxes = sorted(_by(obs, "box"), key=_y)
         assert all(b.color == "brown" for b in boxes)
@@ -190,7 +191,7 @@ def test_location_box_side_is_unambiguous(envs: dict, cache_dir: str) -> None:
 def test_prepositions_pick_exactly_the_target_box(envs: dict, cache_dir: str) -> None:
     env = _env(envs, cache_dir, "packing-prepositions")
     for seed in SEEDS:
-        obs, _ = env.reset(seed=seed)
+        obs, _ = reset_state(env, seed)
         slots = _slots("packing-prepositions", obs.instruction)
         ref = _shape(obs, slots["ref"])
         assert ref.shape != slots["shape"]
@@ -202,7 +203,7 @@ def test_prepositions_pick_exactly_the_target_box(envs: dict, cache_dir: str) ->
 def test_nested_prepositions_agree_under_both_readings(envs: dict, cache_dir: str) -> None:
     env = _env(envs, cache_dir, "packing-nested-prepositions")
     for seed in (*SEEDS, 10007, 10009):
-        obs, _ = env.reset(seed=seed)
+        obs, _ = reset_state(env, seed)
         s = _slots("packing-nested-prepositions", obs.instruction)
         boxes, shapes = _by(obs, "box"), _by(obs, "shape")
         ref, ref2 = _shape(obs, s["ref"]), _shape(obs, s["ref2"])
@@ -218,7 +219,7 @@ def test_assembling_kits_holes_and_locations(envs: dict, cache_dir: str) -> None
     env = _env(envs, cache_dir, "assembling-kits")
     repeated = 0
     for seed in range(10001, 10031, 2):
-        obs, _ = env.reset(seed=seed)
+        obs, _ = reset_state(env, seed)
         scene = env.scene
         assert scene is not None
         holes = [o for o in obs.objects.values() if o.category == "hole"]
@@ -251,7 +252,7 @@ def test_assembling_kits_holes_and_locations(envs: dict, cache_dir: str) -> None
 def test_pushing_shapes_scene(envs: dict, cache_dir: str) -> None:
     env = _env(envs, cache_dir, "pushing-shapes")
     for seed in SEEDS:
-        obs, _ = env.reset(seed=seed)
+        obs, _ = reset_state(env, seed)
         s = _slots("pushing-shapes", obs.instruction)
         shapes = _by(obs, "shape")
         assert len({(o.shape, o.color) for o in shapes}) == 5

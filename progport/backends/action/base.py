@@ -8,13 +8,16 @@ constants (never the raw sentence), so one module can serve every task.
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
+from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any, ClassVar
 
 import numpy as np
 
+from progport.backends.options import validated_options
+from progport.core.records import Action, Observation
+from progport.dsl.executor import PlanStep
 from progport.registry import Registry
-from progport.tasks.records import Action, Observation
 
 
 @dataclass(frozen=True)
@@ -26,6 +29,12 @@ class ActionRequest:
     place_mask: np.ndarray  # (H, W) float32 in [0, 1]
     action: str  # e.g. "pack", "push", "put", "move", "align"
     relation: str  # e.g. "in", "to"
+
+    @classmethod
+    def for_step(cls, obs: Observation, step: PlanStep) -> ActionRequest:
+        """The request for one plan step on the current observation."""
+        goal = step.goal
+        return cls(obs, goal.pick.mask, goal.place.mask, step.action, goal.relation)
 
 
 @dataclass(frozen=True)
@@ -50,6 +59,7 @@ class ActionBackend(ABC):
 ACTION: Registry[type[ActionBackend]] = Registry("action backend", "progport.action")
 
 
-def create_action(name: str, **options: Any) -> ActionBackend:
-    """Instantiate the action backend registered as ``name`` with its options."""
-    return ACTION.get(name)(**options)
+def create_action(name: str, options: Mapping[str, Any] | None = None) -> ActionBackend:
+    """Instantiate the action backend registered as ``name`` with its validated options (``Options``)."""
+    cls = ACTION.get(name)
+    return cls(validated_options(cls, f"action backend {name!r}", options))  # type: ignore[call-arg]

@@ -2,7 +2,7 @@
 
 Pick at the most interior pixel of the pick mask, place at the most interior pixel of the place mask,
 yaw 0. For pushes, start behind the chosen object on the line through the target's interior point
-and push through to that point. Instances are connected components of the thresholded mask.
+and push through to that point. Instances are connected components of a mask's support (``progport.dsl.objects.support``).
 """
 
 from __future__ import annotations
@@ -11,18 +11,19 @@ import numpy as np
 from scipy import ndimage
 
 from progport.backends.action.base import ACTION, ActionBackend, ActionRequest, ActionResult
+from progport.backends.options import NoOptions
+from progport.core import workspace
+from progport.core.records import Action, SE2Pose
+from progport.dsl.objects import RELATIVE, support
 from progport.errors import ProgportError
-from progport.tasks import workspace
-from progport.tasks.records import Action, SE2Pose
 
 PUSH_ACTIONS = frozenset({"push"})
-MASK_THRESHOLD = 0.5
 PUSH_BACKOFF_M = 0.04  # how far behind the object the spatula starts
 
 
 def interior_score(mask: np.ndarray) -> np.ndarray:
     """Distance of each mask pixel to the mask's border (0 outside): higher is more interior."""
-    binary = mask >= MASK_THRESHOLD
+    binary = support(mask)
     if not binary.any():
         return np.zeros(mask.shape, dtype=np.float32)
     return ndimage.distance_transform_edt(binary).astype(np.float32)
@@ -32,7 +33,9 @@ def most_interior(mask: np.ndarray, what: str) -> tuple[int, int]:
     """(row, col) of the most interior pixel of ``mask``; raises if the mask is empty."""
     score = interior_score(mask)
     if score.max() <= 0:
-        raise ProgportError(f"heuristic action: the {what} mask is empty (nothing above {MASK_THRESHOLD})")
+        raise ProgportError(
+            f"heuristic action: the {what} mask is empty (no pixel reaches {RELATIVE} of a peak)"
+        )
     u, v = np.unravel_index(int(np.argmax(score)), score.shape)
     return int(u), int(v)
 
@@ -58,9 +61,10 @@ class HeuristicAction(ActionBackend):
     """No learning: interior points of the grounding masks."""
 
     name = "heuristic"
+    Options = NoOptions
 
-    def __init__(self, **_options: object) -> None:
-        pass
+    def __init__(self, options: NoOptions | None = None) -> None:
+        self.options = options or NoOptions()
 
     def act(self, request: ActionRequest) -> ActionResult:
         place_scores = interior_score(request.place_mask)
@@ -76,7 +80,7 @@ class HeuristicAction(ActionBackend):
         self, request: ActionRequest, place_scores: np.ndarray, target: tuple[int, int]
     ) -> ActionResult:
         """Push the instance farthest from the target, from behind it, through the target point."""
-        binary = request.pick_mask >= MASK_THRESHOLD
+        binary = support(request.pick_mask)
         labels, count = ndimage.label(binary)
         if count == 0:
             raise ProgportError("heuristic action: the pick mask is empty (nothing to push)")
@@ -84,7 +88,7 @@ class HeuristicAction(ActionBackend):
         centres = ndimage.center_of_mass(binary, labels, range(1, count + 1))
         centres_xy = np.array([workspace.pix_to_xy(u, v) for u, v in centres], dtype=np.float64)
         # Only instances outside the target region still need pushing.
-        inside = request.place_mask[tuple(np.round(np.array(centres)).astype(int).T)] >= MASK_THRESHOLD
+        inside = support(request.place_mask)[tuple(np.round(np.array(centres)).astype(int).T)]
         candidates = np.flatnonzero(~inside) if (~inside).any() else np.arange(count)
         dists = np.linalg.norm(centres_xy[candidates] - target_xy, axis=1)
         chosen = centres_xy[candidates[int(np.argmax(dists))]]

@@ -1,5 +1,5 @@
 """Grounding backends: ``gt``, ``oracle`` and ``maskclip``, registered in ``GROUNDING``."""
 
-from progport.backends.grounding.base import GROUNDING, GroundingBackend, create_grounding
+from progport.backends.grounding.base import GROUNDING, Grounding, PrivilegedGrounding, create_grounding
 
-__all__ = ["GROUNDING", "GroundingBackend", "create_grounding"]
+__all__ = ["GROUNDING", "Grounding", "PrivilegedGrounding", "create_grounding"]

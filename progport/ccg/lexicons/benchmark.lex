@@ -9,6 +9,7 @@
 #   * concept names are the (singular) words; a multi-word name is one filter per word, the head
 #     noun innermost: "toy school bus" -> filter(filter(filter(scene(), bus), school), toy);
 #   * "the", "a" (article), "all", "pile of", "objects", "with", "from", "of" carry no concept;
+#     generic head nouns ("the blue objects", "every thing") are scene();
 #   * "and" between modifiers or noun phrases is obj_union; "and then" between clauses is action_concat;
 #   * the action constant is the verb; "in"/"into" -> relation in, "to" -> relation to;
 #   * "left of X" / "right of X" -> relate(<box>, X, left|right), nested relative phrases branch right;
@@ -43,12 +44,29 @@ to := (PP\PPF)/N : lambda b. lambda a. lambda o. goal(o, obj_union(a, b), to)
 in := prep
 into := prep(in)
 all, with, object := empty        # "all the ...", "spatula with red head", "dog statue objects"
+object, thing, item := N : scene() @ 0.5  # generic head nouns: "the blue objects", "every thing"
+all, every, each := NP/N : lambda x. x    # quantifiers without "the": "all red blocks"
+please, first, "can you", "could you", "would you" := empty   # politeness, "first ..., then ..."
+then, "and after that", "after that" := conj : action_concat  # ", then" (punctuation is dropped)
 "pile of" := empty
 and := conj : obj_union
+# lists (commas are dropped): "the heart, the star and the flower", "A, B, C and D"
+and := ((NP\NP)\NP)/NP : lambda z. lambda y. lambda x. obj_union(x, obj_union(y, z))
+and := (((NP\NP)\NP)\NP)/NP : lambda z. lambda y. lambda x. lambda w. obj_union(w, obj_union(x, obj_union(y, z)))
 "and then" := conj : action_concat
+
+# --- location phrases after the noun: "the box on the right", "the box that is green",
+# --- "the box which is / to the left of the star" --------------------------------------------
+"on the", "that is", "which is" := (NR\N)/(N/N) : lambda a. lambda x. a(x)
+"to the", "on the", "that is", "which is" := ((NR\N)/PPOF)/((NR\N)/PPOF) : lambda r. r
 
 # --- verbs ------------------------------------------------------------------------------------
 pack, push, put, move, align := verb
+place, set, drop, insert := verb(put)      # pick-and-place synonyms
+slide, shove, sweep := verb(push)
+# "pick (up) X and place it in Y": one pick-and-place
+pick, "pick up" := verb(put)
+"and place it", "and put it", "and set it", "and drop it", "and then place it", "and then put it" := PP/PP : lambda g. g
 
 # --- colours (train split) and other properties -----------------------------------------------
 blue, red, green, yellow, brown, gray, cyan := adj

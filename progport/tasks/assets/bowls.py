@@ -9,7 +9,7 @@ import math
 from pathlib import Path
 
 from progport.tasks.assets.cache import AssetCache
-from progport.tasks.assets.urdf import Contact, Link, Shape, write_link_urdf
+from progport.tasks.assets.urdf import Contact, Link, Shape, write_link_urdf, write_obj
 
 BOWL_INNER_RADIUS = 0.05
 BOWL_WALL = 0.006
@@ -27,6 +27,7 @@ def bowl_urdf(cache: AssetCache) -> Path:
         "h": BOWL_HEIGHT,
         "floor": BOWL_FLOOR,
         "staves": STAVES,
+        "v": 2,
     }
 
     def build(folder: Path) -> str:
@@ -37,7 +38,9 @@ def bowl_urdf(cache: AssetCache) -> Path:
         ring.apply_translation((0.0, 0.0, BOWL_HEIGHT / 2))
         floor = trimesh.creation.cylinder(radius=BOWL_INNER_RADIUS + 1e-4, height=BOWL_FLOOR, sections=48)
         floor.apply_translation((0.0, 0.0, BOWL_FLOOR / 2))
-        trimesh.util.concatenate([ring, floor]).export(folder / "bowl.obj")
+        bowl = trimesh.util.concatenate([ring, floor])
+        assert isinstance(bowl, trimesh.Trimesh)
+        write_obj(folder / "bowl.obj", [bowl], digits=8, normal_digits=None, named=False)
         shapes: list[Shape] = [
             Shape("mesh", (1.0, 1.0, 1.0), mesh="bowl.obj", extent=BOWL_SIZE, collision=False),
             Shape("cylinder", (BOWL_INNER_RADIUS, BOWL_FLOOR), xyz=(0.0, 0.0, BOWL_FLOOR / 2), visual=False),

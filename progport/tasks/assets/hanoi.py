@@ -19,8 +19,8 @@ import trimesh
 from shapely.geometry import Polygon
 
 from progport.tasks.assets.cache import AssetCache
-from progport.tasks.assets.polygon_mesh import extrude, write_obj
-from progport.tasks.assets.urdf import Contact, Link, Shape, write_link_urdf
+from progport.tasks.assets.polygon_mesh import extrude
+from progport.tasks.assets.urdf import Contact, Link, Shape, write_link_urdf, write_obj
 from progport.tasks.geometry import Pose, apply
 
 LIGHTER_BROWN = (0.80, 0.66, 0.50, 1.0)
@@ -102,12 +102,13 @@ def ring_urdf(cache: AssetCache, spec: RingSpec) -> Path:
         "n": spec.segments,
         "mu": spec.friction,
         "collision": "sectors",
+        "v": 2,
     }
 
     def build(folder: Path) -> str:
         mesh = trimesh.creation.annulus(spec.inner, spec.outer, spec.height, sections=64)
         mesh.apply_translation((0.0, 0.0, spec.height / 2))
-        mesh.export(folder / "ring.obj")
+        write_obj(folder / "ring.obj", [mesh], digits=8, normal_digits=None, named=False)
         extent = (2 * spec.outer, 2 * spec.outer, spec.height)
         visual = Shape("mesh", (1.0, 1.0, 1.0), mesh="ring.obj", extent=extent, collision=False)
         write_obj(folder / "ring_collision.obj", [extrude(p, spec.height) for p in ring_sectors(spec)])

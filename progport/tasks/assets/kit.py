@@ -22,7 +22,7 @@ from shapely.geometry import MultiPolygon, Polygon, box
 from progport.errors import ConfigError
 from progport.tasks.assets import polygon_mesh, shapes
 from progport.tasks.assets.cache import AssetCache
-from progport.tasks.assets.urdf import RGBA, Contact, Link, Shape, write_link_urdf
+from progport.tasks.assets.urdf import RGBA, Contact, Link, Shape, write_link_urdf, write_obj
 
 KIT_SIZE: Final = (0.28, 0.2)  # plate extents in its own frame (x, y), m
 BASE_HEIGHT: Final = 0.004  # dark base slab, the floor of every recess
@@ -105,9 +105,7 @@ def _tile(shape: str) -> list[Polygon]:
 
 def _layer_meshes(folder: Path, name: str, polys: Sequence[Polygon]) -> str:
     """Write ``name``.obj, the visual mesh of top-layer pieces ``polys``."""
-    polygon_mesh.write_obj(
-        folder / f"{name}.obj", [polygon_mesh.extrude(p, TOP_HEIGHT, BASE_HEIGHT) for p in polys]
-    )
+    write_obj(folder / f"{name}.obj", [polygon_mesh.extrude(p, TOP_HEIGHT, BASE_HEIGHT) for p in polys])
     return f"{name}.obj"
 
 
@@ -221,7 +219,7 @@ def kit_urdf(cache: AssetCache, holes: Sequence[KitHole]) -> Path:
 
     def build(folder: Path) -> str:
         parts = [polygon_mesh.extrude(p, TOP_HEIGHT, BASE_HEIGHT) for p in pieces]
-        polygon_mesh.write_obj(folder / "top_collision.obj", parts)
+        write_obj(folder / "top_collision.obj", parts)
         extent = (KIT_SIZE[0], KIT_SIZE[1], TOP_HEIGHT)
         shapes_ = [
             Shape(

@@ -19,11 +19,11 @@ from shapely import affinity
 from shapely.geometry import LineString, Point, Polygon
 from shapely.ops import unary_union
 
+from progport.core import vocabulary
 from progport.errors import UnknownNameError
-from progport.tasks import vocabulary
 from progport.tasks.assets import polygon_mesh
 from progport.tasks.assets.cache import AssetCache
-from progport.tasks.assets.urdf import Contact, Link, Shape, write_link_urdf
+from progport.tasks.assets.urdf import Contact, Link, Shape, write_link_urdf, write_obj
 
 SHAPE_RADIUS: Final = 0.04  # circumradius about the centroid (m)
 SHAPE_HEIGHT: Final = 0.02  # extrusion thickness (m)
@@ -220,8 +220,8 @@ def _write_shape(folder: Path, name: str, height: float) -> str:
     key = spec(name).key
     visual = polygon_mesh.extrude(poly, height, -height / 2)
     parts = [polygon_mesh.extrude(p, height, -height / 2) for p in polygon_mesh.convex_parts(poly)]
-    polygon_mesh.write_obj(folder / f"{key}.obj", [visual])
-    polygon_mesh.write_obj(folder / f"{key}_collision.obj", parts)
+    write_obj(folder / f"{key}.obj", [visual])
+    write_obj(folder / f"{key}_collision.obj", parts)
     x0, y0, x1, y1 = poly.bounds
     extent = (x1 - x0, y1 - y0, height)
     link = Link(

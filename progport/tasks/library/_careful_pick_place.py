@@ -18,9 +18,9 @@ from typing import Literal
 
 import numpy as np
 
+from progport.core.records import Action
 from progport.tasks.geometry import Vec3
-from progport.tasks.primitives import Primitive, PrimitiveResult, height_at
-from progport.tasks.records import Action
+from progport.tasks.primitives import MotionPrimitive, PrimitiveResult, height_at
 from progport.tasks.robot import Robot
 from progport.tasks.world import World
 
@@ -115,7 +115,7 @@ def held_contact(robot: Robot) -> bool:
     )
 
 
-class CarefulPickPlace(Primitive):
+class CarefulPickPlace(MotionPrimitive):
     """Suction pick at pose0, place at pose1, moving as ``CarefulMotion`` says (yaw turns the object)."""
 
     name = "pick_place"

@@ -13,7 +13,7 @@ from collections.abc import Sequence
 import numpy as np
 from shapely.geometry import Polygon
 
-from progport.tasks import workspace as ws
+from progport.core import workspace as ws
 from progport.tasks.assets import polygon_mesh, shapes
 from progport.tasks.assets.containers import WALL, container_size, container_urdf
 from progport.tasks.base import Goal, Task
@@ -121,7 +121,7 @@ def distinct_shapes(scene: Scene, n: int) -> list[str]:
 
 def shapes_of(scene: Scene) -> list[str]:
     """Shape names of the scene's split."""
-    from progport.tasks.vocabulary import shapes_for
+    from progport.core.vocabulary import shapes_for
 
     return list(shapes_for(scene.split))
 

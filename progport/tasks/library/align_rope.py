@@ -6,7 +6,8 @@ import math
 
 import numpy as np
 
-from progport.tasks import workspace as ws
+from progport.core import workspace as ws
+from progport.core.records import Action, Privileged, SE2Pose
 from progport.tasks.assets.rope import (
     ROPE_RGBA,
     SQUARE_POINTS,
@@ -24,8 +25,7 @@ from progport.tasks.base import Goal, Task, register_task
 from progport.tasks.geometry import disc_polygon, make_pose
 from progport.tasks.instructions import ROPE_DIRECTIONS, TEMPLATES
 from progport.tasks.library._careful_pick_place import CarefulMotion, CarefulPickPlace
-from progport.tasks.primitives import Primitive
-from progport.tasks.records import Action, Observation, SE2Pose
+from progport.tasks.primitives import MotionPrimitive
 from progport.tasks.scene import Scene
 
 ROPE = RopeSpec()
@@ -143,11 +143,11 @@ class AlignRope(Task):
         errors = bead_errors(scene)
         return float(max((errors[0] <= POS_EPS).mean(), (errors[1] <= POS_EPS).mean()))
 
-    def make_primitive(self) -> Primitive:
+    def make_primitive(self) -> MotionPrimitive:
         """Beads are moved with the slow, low ``BEAD_MOTION``."""
         return CarefulPickPlace(BEAD_MOTION)
 
-    def oracle(self, scene: Scene, obs: Observation) -> Action | None:
+    def oracle(self, scene: Scene, privileged: Privileged) -> Action | None:
         """Lay the ends on their targets first, then the bead farthest from its target.
 
         The rope direction (which end goes where) is chosen once per episode, by the smaller total

@@ -6,6 +6,7 @@ import itertools
 import math
 from collections import defaultdict
 
+from progport.core.vocabulary import colors_for
 from progport.tasks.assets import kit as kit_assets
 from progport.tasks.assets import shapes
 from progport.tasks.base import Goal, Task, register_task
@@ -13,7 +14,6 @@ from progport.tasks.geometry import make_pose, quat_yaw
 from progport.tasks.instructions import LOCATIONS, TEMPLATES
 from progport.tasks.library import _kitting as kt
 from progport.tasks.scene import PlacementError, Scene
-from progport.tasks.vocabulary import colors_for
 
 N_SHAPES = len(kit_assets.SLOTS)
 MAX_REPEATS = len(LOCATIONS)  # a shape may fill at most 3 holes: left / middle / right name them

@@ -7,6 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from progport.core.vocabulary import colors_for
 from progport.tasks.assets.blocks import box_urdf
 from progport.tasks.assets.containers import WALL, container_size
 from progport.tasks.base import Goal, Task, register_task
@@ -14,7 +15,6 @@ from progport.tasks.geometry import Region, make_pose, multiply
 from progport.tasks.instructions import TEMPLATES
 from progport.tasks.library._brown_box import add_brown_box
 from progport.tasks.scene import Scene
-from progport.tasks.vocabulary import colors_for
 
 MIN_BOX = 0.05  # smallest box side (m)
 MARGIN = 0.01  # gap between neighbouring boxes in the packed layout

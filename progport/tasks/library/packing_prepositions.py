@@ -2,11 +2,11 @@
 
 from __future__ import annotations
 
+from progport.core.vocabulary import colors_for
 from progport.tasks.base import register_task
 from progport.tasks.instructions import RELATIONS, TEMPLATES
 from progport.tasks.library import _kitting as kt
 from progport.tasks.scene import Scene
-from progport.tasks.vocabulary import colors_for
 
 N_SHAPES = 5
 

@@ -6,15 +6,15 @@ import math
 
 import numpy as np
 
-from progport.tasks import workspace as ws
+from progport.core import workspace as ws
+from progport.core.records import Action, Privileged, SE2Pose
+from progport.core.vocabulary import colors_for
 from progport.tasks.assets.zones import ZONE_SIZE, zone_urdf
 from progport.tasks.base import Goal, Task, register_task
 from progport.tasks.geometry import Pose, Region, make_pose, quat_yaw
 from progport.tasks.instructions import TEMPLATES
 from progport.tasks.library import _kitting as kt
-from progport.tasks.records import Action, Observation, SE2Pose
 from progport.tasks.scene import PlacementError, Scene
-from progport.tasks.vocabulary import colors_for
 
 N_SHAPES = 5
 SIDES = ("left", "right")
@@ -123,7 +123,7 @@ class PushingShapes(Task):
     def progress(self, scene: Scene, goal_index: int) -> float | None:
         return kt.fraction_inside(scene, scene.goals[goal_index].objects[0], scene.extras["region"])
 
-    def oracle(self, scene: Scene, obs: Observation) -> Action | None:
+    def oracle(self, scene: Scene, privileged: Privileged) -> Action | None:
         """Push the shape's centroid towards the zone centre, blade square to the push direction.
 
         The blade stops ``SLIDE`` short of putting the centroid on the centre, since the shape slides

@@ -2,12 +2,12 @@
 
 from __future__ import annotations
 
+from progport.core.vocabulary import colors_for
 from progport.tasks.assets.blocks import BLOCK, block_urdf
 from progport.tasks.assets.bowls import BOWL_INNER_RADIUS, BOWL_SIZE, bowl_urdf
 from progport.tasks.base import Goal, Task, register_task
 from progport.tasks.instructions import TEMPLATES
 from progport.tasks.scene import Scene
-from progport.tasks.vocabulary import colors_for
 
 MAX_BOWLS = 3
 DISTRACTORS = 6

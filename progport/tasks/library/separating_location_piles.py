@@ -2,14 +2,14 @@
 
 from __future__ import annotations
 
+from progport.core.vocabulary import colors_for
+from progport.core.workspace import X_MAX, X_MIN, Y_MAX, Y_MIN
 from progport.tasks.assets.blocks import SMALL_BLOCK
 from progport.tasks.base import register_task
 from progport.tasks.geometry import Pose, Region, make_pose
 from progport.tasks.instructions import TEMPLATES
 from progport.tasks.piles import PILE_CENTRE, PILE_HALF, ZONE_FOOTPRINT, ZONE_MARGIN, PileLayout, PileTask
 from progport.tasks.scene import Scene
-from progport.tasks.vocabulary import colors_for
-from progport.tasks.workspace import X_MAX, X_MIN, Y_MAX, Y_MIN
 
 SIDES = ("left", "right")  # left = -y, right = +y (workspace.DIRECTIONS)
 

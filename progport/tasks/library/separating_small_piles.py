@@ -2,13 +2,13 @@
 
 from __future__ import annotations
 
+from progport.core.vocabulary import colors_for
 from progport.tasks.assets.blocks import SMALL_BLOCK
 from progport.tasks.base import register_task
 from progport.tasks.geometry import Pose
 from progport.tasks.instructions import TEMPLATES
 from progport.tasks.piles import ZONE_FOOTPRINT, ZONE_MARGIN, PileLayout, PileTask
 from progport.tasks.scene import Scene
-from progport.tasks.vocabulary import colors_for
 
 
 @register_task

@@ -5,17 +5,17 @@ from __future__ import annotations
 import numpy as np
 from scipy.ndimage import distance_transform_edt
 
-from progport.tasks import workspace as ws
+from progport.core import workspace as ws
+from progport.core.records import Action, Privileged
+from progport.core.vocabulary import colors_for
 from progport.tasks.assets.hanoi import RINGS, StandSpec, peg_points, ring_urdf, stand_urdf, tower_bottoms
 from progport.tasks.base import Goal, Task, register_task
 from progport.tasks.geometry import disc_polygon, make_pose
 from progport.tasks.instructions import HANOI_LOCATIONS, TEMPLATES
 from progport.tasks.library._careful_pick_place import CarefulMotion, CarefulPickPlace
 from progport.tasks.oracle import place_action
-from progport.tasks.primitives import Primitive
-from progport.tasks.records import Action, Observation
+from progport.tasks.primitives import MotionPrimitive
 from progport.tasks.scene import Scene
-from progport.tasks.vocabulary import colors_for
 
 STAND = StandSpec()
 START_PEG, GOAL_PEG = 0, 2  # lighter brown side -> darker brown side, as in CLIPort
@@ -121,7 +121,7 @@ class TowersOfHanoi(Task):
         scene.extras["peg_top"] = float(pegs[0][2]) + STAND.peg_height
         scene.instruction = scene.goals[0].instruction or ""
 
-    def make_primitive(self) -> Primitive:
+    def make_primitive(self) -> MotionPrimitive:
         """Rings are sucked off and lowered onto stacks gently, so the rings below stay put."""
         return CarefulPickPlace(RING_MOTION)
 
@@ -133,19 +133,19 @@ class TowersOfHanoi(Task):
         on_axis = float(np.hypot(x - tx, y - ty)) <= goal.pos_eps
         return float(on_axis and z < scene.extras["peg_top"])
 
-    def oracle(self, scene: Scene, obs: Observation) -> Action | None:
+    def oracle(self, scene: Scene, privileged: Privileged) -> Action | None:
         """Move the current goal's ring (its pick mask) onto the named peg (its place mask).
 
         The ring is sucked near its outer rim, away from the peg it sits on, so the cup keeps clear
         of the peg's top.
         """
-        if obs.pick_target is None or obs.place_target is None:
+        if privileged.pick_target is None or privileged.place_target is None:
             return None
-        if not obs.pick_target.any() or not obs.place_target.any():
+        if not privileged.pick_target.any() or not privileged.place_target.any():
             return None
-        ring = _majority(obs.segm[obs.pick_target])
-        site = _majority(obs.segm[obs.place_target])
-        mask = obs.segm == ring
+        ring = _majority(privileged.segm[privileged.pick_target])
+        site = _majority(privileged.segm[privileged.place_target])
+        mask = privileged.segm == ring
         (cx, cy, _), _ = scene.pose(ring)
         pegs = np.asarray(scene.extras["pegs"])
         peg = pegs[int(np.argmin(np.hypot(pegs[:, 0] - cx, pegs[:, 1] - cy)))]

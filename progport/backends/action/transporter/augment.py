@@ -42,14 +42,25 @@ def move_pixels(pixels: Tensor, theta: Tensor, shift: Tensor, height: int, width
     return torch.stack([moved[..., 1], moved[..., 0]], -1).floor().long()
 
 
-def sample_perturbation(
-    batch: TransporterBatch, generator: torch.Generator, config: TrainConfig
+def draw_candidates(
+    generator: torch.Generator, size: int, width: int, config: TrainConfig
+) -> tuple[Tensor, Tensor]:
+    """The candidate rotations (TRIES, B) and shifts (TRIES, B, 2) of a batch of ``size`` samples.
+
+    Sample j's candidates are column j, so a process that trains on samples lo:hi of a global batch
+    (DDP) draws the candidates of the whole batch and keeps its columns: the same numbers as one process.
+    """
+    theta = torch.randn(TRIES, size, generator=generator) * math.radians(config.rotation_sigma_deg)
+    shift = torch.randn(TRIES, size, 2, generator=generator) * (config.translation_sigma * width)
+    return theta, shift
+
+
+def choose_perturbation(
+    batch: TransporterBatch, theta: Tensor, shift: Tensor, config: TrainConfig
 ) -> Perturbation:
-    """Draw one perturbation per sample that keeps both target pixels ``augment_margin`` inside the image."""
+    """Each sample's first candidate that keeps both its target pixels ``augment_margin`` inside the image."""
     b = batch.size
     _, _, h, w = batch.image.shape
-    theta = torch.randn(TRIES, b, generator=generator) * math.radians(config.rotation_sigma_deg)
-    shift = torch.randn(TRIES, b, 2, generator=generator) * (config.translation_sigma * w)
     pixels = torch.stack([batch.pick_pixel.cpu(), batch.place_pixel.cpu()], dim=1)  # (B, 2, 2)
     moved = move_pixels(pixels[None], theta[:, :, None], shift[:, :, None], h, w)  # (TRIES, B, 2, 2)
     m = config.augment_margin
@@ -60,6 +71,14 @@ def sample_perturbation(
     keep = (first >= 0).float()
     rows = torch.arange(b)
     return Perturbation(theta=theta[pick, rows] * keep, shift=shift[pick, rows] * keep[:, None])
+
+
+def sample_perturbation(
+    batch: TransporterBatch, generator: torch.Generator, config: TrainConfig
+) -> Perturbation:
+    """Draw one perturbation per sample that keeps both target pixels ``augment_margin`` inside the image."""
+    theta, shift = draw_candidates(generator, batch.size, int(batch.image.shape[-1]), config)
+    return choose_perturbation(batch, theta, shift, config)
 
 
 def warp(images: Tensor, perturbation: Perturbation, padding: str) -> Tensor:
@@ -77,9 +96,8 @@ def warp(images: Tensor, perturbation: Perturbation, padding: str) -> Tensor:
     return F.grid_sample(images, grid, mode="bilinear", padding_mode=padding, align_corners=False)
 
 
-def augment(batch: TransporterBatch, generator: torch.Generator, config: TrainConfig) -> TransporterBatch:
-    """A randomly SE(2)-perturbed copy of ``batch`` (``generator`` is a CPU torch.Generator)."""
-    perturbation = sample_perturbation(batch, generator, config)
+def apply_perturbation(batch: TransporterBatch, perturbation: Perturbation) -> TransporterBatch:
+    """``batch`` with ``perturbation`` applied to its images, maps and target pixels (on the batch's device)."""
     _, _, h, w = batch.image.shape
     device = batch.pick_pixel.device
     theta, shift = perturbation.theta.to(device), perturbation.shift.to(device)
@@ -91,3 +109,8 @@ def augment(batch: TransporterBatch, generator: torch.Generator, config: TrainCo
         pick_pixel=move_pixels(batch.pick_pixel, theta, shift, h, w),
         place_pixel=move_pixels(batch.place_pixel, theta, shift, h, w),
     )
+
+
+def augment(batch: TransporterBatch, generator: torch.Generator, config: TrainConfig) -> TransporterBatch:
+    """A randomly SE(2)-perturbed copy of ``batch`` (``generator`` is a CPU torch.Generator)."""
+    return apply_perturbation(batch, sample_perturbation(batch, generator, config))

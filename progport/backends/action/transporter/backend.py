@@ -13,16 +13,17 @@ from pathlib import Path
 import numpy as np
 import torch
 import torch.nn.functional as F
+from pydantic import BaseModel, ConfigDict, Field
 
 from progport.backends.action.base import ACTION, ActionBackend, ActionRequest, ActionResult
 from progport.backends.action.transporter.inference import Inference, infer, to_action
 from progport.backends.action.transporter.model import TransporterNet
 from progport.backends.action.transporter.model_io import load_model
 from progport.backends.action.transporter.preprocess import grounding_maps, heightmap_input
-from progport.backends.action.transporter.trainer import resolve_device
+from progport.backends.device import resolve_device
+from progport.core import workspace
+from progport.core.records import PrimitiveName
 from progport.errors import ConfigError
-from progport.tasks import workspace
-from progport.tasks.records import Primitive
 
 DEFAULT_CHECKPOINT = "checkpoints/default.safetensors"  # shipped inside this package, when present
 
@@ -33,13 +34,29 @@ def default_checkpoint() -> Path | None:
     return path if path.is_file() else None
 
 
+class TransporterOptions(BaseModel):
+    """Options of the transporter action backend."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+    checkpoint: Path | None = Field(
+        default=None, description="Run folder or checkpoint file; None = the shipped model."
+    )
+    device: str = Field(
+        default="cpu", pattern=r"^(auto|cpu|cuda(:\d+)?)$", description="auto, cpu, cuda or cuda:N."
+    )
+
+
 @ACTION.register("transporter")
 class TransporterAction(ActionBackend):
     """Pick and place (or push start and end) from a trained model; ``checkpoint`` is a file or run folder."""
 
     name = "transporter"
+    Options = TransporterOptions
 
-    def __init__(self, checkpoint: str | Path | None = None, device: str = "cpu") -> None:
+    def __init__(self, options: TransporterOptions | None = None) -> None:
+        options = options or TransporterOptions()
+        checkpoint, device = options.checkpoint, options.device
         path = Path(checkpoint) if checkpoint is not None else default_checkpoint()
         if path is None:
             raise ConfigError(
@@ -51,6 +68,11 @@ class TransporterAction(ActionBackend):
         self.model, self.metadata = load_model(path, self.device)
         self.config = self.model.config
         self.checkpoint = path
+
+    @classmethod
+    def from_checkpoint(cls, checkpoint: str | Path, device: str = "cpu") -> TransporterAction:
+        """The backend of a run folder or checkpoint file."""
+        return cls(TransporterOptions(checkpoint=Path(checkpoint), device=device))
 
     def act(self, request: ActionRequest) -> ActionResult:
         """Choose the action for one request; score maps are probabilities at heightmap resolution."""
@@ -76,7 +98,7 @@ class TransporterAction(ActionBackend):
         return [self._result(result, i, r) for i, r in enumerate(requests)]
 
     def _result(self, result: Inference, index: int, request: ActionRequest) -> ActionResult:
-        primitive: Primitive = "push" if request.action in self.config.push_actions else "pick_place"
+        primitive: PrimitiveName = "push" if request.action in self.config.push_actions else "pick_place"
         action = to_action(result, index, self.config, primitive)
         full = (workspace.HEIGHT, workspace.WIDTH)
         pick = torch.softmax(result.pick_logits[index].flatten(), 0).reshape(

@@ -8,7 +8,7 @@ a run exactly.
 from __future__ import annotations
 
 from dataclasses import dataclass, fields, replace
-from typing import Protocol
+from typing import Protocol, runtime_checkable
 
 import numpy as np
 import torch
@@ -37,9 +37,12 @@ class TransporterBatch:
         """Number of samples."""
         return int(self.image.shape[0])
 
-    def to(self, device: torch.device | str) -> TransporterBatch:
-        """The same batch on ``device``."""
-        return replace(self, **{f.name: getattr(self, f.name).to(device) for f in fields(self)})
+    def to(self, device: torch.device | str, non_blocking: bool = False) -> TransporterBatch:
+        """The same batch on ``device`` (``non_blocking``: an asynchronous copy from pinned memory)."""
+        return replace(
+            self,
+            **{f.name: getattr(self, f.name).to(device, non_blocking=non_blocking) for f in fields(self)},
+        )
 
     def take(self, start: int, stop: int) -> TransporterBatch:
         """Samples ``start:stop`` as a batch of their own."""
@@ -85,3 +88,19 @@ class SampleSource(Protocol):
     """Draws a batch of ``batch_size`` samples using only ``rng``."""
 
     def __call__(self, rng: np.random.Generator, batch_size: int) -> TransporterBatch: ...
+
+
+@runtime_checkable
+class IndexedSource(Protocol):
+    """A sample source in two halves: ``indices`` draws (from ``rng`` only), ``gather`` builds the batch.
+
+    ``source(rng, n)`` must equal ``source.gather(source.indices(rng, n))``. The trainer draws the
+    indices of the global batch itself and gathers only its own part (DDP), or has DataLoader
+    workers gather while it trains (``loader.BatchLoader``).
+    """
+
+    def __call__(self, rng: np.random.Generator, batch_size: int) -> TransporterBatch: ...
+
+    def indices(self, rng: np.random.Generator, batch_size: int) -> np.ndarray: ...
+
+    def gather(self, index: np.ndarray) -> TransporterBatch: ...

@@ -12,9 +12,9 @@ from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, ValidationError, field_validator, model_validator
 
+from progport.core import workspace
 from progport.errors import ConfigError
 from progport.registry import Registry
-from progport.tasks import workspace
 
 UNKNOWN = "<unk>"  # slot 0 of both constant vocabularies: a constant the model never saw
 

@@ -1,7 +1,7 @@
 """Batched two-stage inference (argmax pick, then argmax place given it) and pixels/bins -> world poses.
 
 Model pixels are mapped to the full-resolution heightmap centre they cover, then to world (x, y) with
-``progport.tasks.workspace.pix_to_xy``; rotation bin r becomes yaw 2*pi*r/R wrapped to (-pi, pi].
+``progport.core.workspace.pix_to_xy``; rotation bin r becomes yaw 2*pi*r/R wrapped to (-pi, pi].
 """
 
 from __future__ import annotations
@@ -15,8 +15,8 @@ from torch import Tensor
 from progport.backends.action.transporter.config import TransporterConfig
 from progport.backends.action.transporter.model import TransporterNet
 from progport.backends.action.transporter.preprocess import model_to_full_pixel
-from progport.tasks import workspace
-from progport.tasks.records import Action, Primitive, SE2Pose
+from progport.core import workspace
+from progport.core.records import Action, PrimitiveName, SE2Pose
 
 
 @dataclass(frozen=True)
@@ -80,7 +80,7 @@ def model_pixel_to_xy(pixel: tuple[int, int], config: TransporterConfig) -> tupl
     return float(x), float(y)
 
 
-def to_action(result: Inference, index: int, config: TransporterConfig, primitive: Primitive) -> Action:
+def to_action(result: Inference, index: int, config: TransporterConfig, primitive: PrimitiveName) -> Action:
     """Sample ``index`` of ``result`` as an Action: pose0 at yaw 0, pose1 at the relative rotation's yaw."""
     pick = result.pick_pixel[index].tolist()
     place = result.place_pixel[index].tolist()

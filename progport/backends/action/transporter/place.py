@@ -35,15 +35,23 @@ def correlate_conv(key: Tensor, kernels: Tensor) -> Tensor:
 
 @CORRELATIONS.register("fft")
 def correlate_fft(key: Tensor, kernels: Tensor) -> Tensor:
-    """The same correlation as ``correlate_conv`` through zero-padded real FFTs (faster on CPUs)."""
+    """The same correlation as ``correlate_conv`` through zero-padded real FFTs (faster on CPUs).
+
+    Half-precision inputs (bf16/fp16 autocast) are transformed in float32: half-precision FFTs are
+    unsupported for these sizes, and inexact. float32 and float64 inputs keep their precision.
+    """
     b, d, h, w = key.shape
     size = kernels.shape[-1]
     shape = (h + size, w + size)  # padding large enough that the circular correlation never wraps
-    key_f = torch.fft.rfft2(key, s=shape)
-    ker_f = torch.fft.rfft2(kernels.reshape(b, -1, d, size, size), s=shape)
+    key_f = torch.fft.rfft2(_at_least_float32(key), s=shape)
+    ker_f = torch.fft.rfft2(_at_least_float32(kernels).reshape(b, -1, d, size, size), s=shape)
     out = torch.fft.irfft2((key_f[:, None] * ker_f.conj()).sum(dim=2), s=shape)
     half = size // 2
     return torch.roll(out, shifts=(half, half), dims=(-2, -1))[..., :h, :w]
+
+
+def _at_least_float32(x: Tensor) -> Tensor:
+    return x.float() if x.dtype in (torch.float16, torch.bfloat16) else x
 
 
 def rotation_angles(n_rotations: int, device: torch.device | None = None) -> Tensor:

@@ -1,7 +1,7 @@
 """Heightmaps and grounding masks -> model tensors at model resolution, and pixel scaling both ways.
 
 The input is CLIPort's: RGB on [0, 1] and the height repeated three times, each normalised with the
-constants in ``progport.tasks.workspace``. The model may run below the 320x160 heightmap resolution;
+constants below. The model may run below the 320x160 heightmap resolution;
 images are area-averaged and maps resized bilinearly (antialiased) to it. ``grounding_maps`` is the
 one place where grounding masks become the model's pick/place maps, for training and inference alike.
 """
@@ -9,6 +9,7 @@ one place where grounding masks become the model's pick/place maps, for training
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import Final
 
 import numpy as np
 import numpy.typing as npt
@@ -18,8 +19,14 @@ from torch import Tensor
 
 from progport.backends.action.transporter.config import TransporterConfig
 from progport.backends.action.transporter.networks import resize_map
+from progport.core import workspace
 from progport.errors import DataError
-from progport.tasks import workspace
+
+# CLIPort's input normalisation (colour on [0, 1], height in metres).
+COLOR_MEAN: Final = 0.18877631
+COLOR_STD: Final = 0.07276466
+HEIGHT_MEAN: Final = 0.00509261
+HEIGHT_STD: Final = 0.00903967
 
 
 def _check(name: str, array: np.ndarray, shape: tuple[int, ...]) -> None:
@@ -35,9 +42,9 @@ def heightmap_input(
     _check("rgb", rgb, (*full, 3))
     _check("height", height, full)
     colour = torch.from_numpy(np.ascontiguousarray(rgb)).float().div_(255.0).permute(0, 3, 1, 2)
-    colour = (colour - workspace.COLOR_MEAN) / workspace.COLOR_STD
+    colour = (colour - COLOR_MEAN) / COLOR_STD
     depth = torch.from_numpy(np.ascontiguousarray(height, dtype=np.float32))[:, None]
-    depth = (depth - workspace.HEIGHT_MEAN) / workspace.HEIGHT_STD
+    depth = (depth - HEIGHT_MEAN) / HEIGHT_STD
     image = torch.cat([colour, depth.expand(-1, 3, -1, -1)], dim=1)
     if (config.height, config.width) != full:
         image = F.interpolate(image, size=(config.height, config.width), mode="area")

@@ -21,9 +21,9 @@ from progport.backends.action.transporter.preprocess import (
     grounding_maps,
     heightmap_input,
 )
+from progport.core import workspace
+from progport.core.records import Action, Observation, SE2Pose
 from progport.errors import DataError
-from progport.tasks import workspace
-from progport.tasks.records import Action, Observation, SE2Pose
 
 
 @dataclass(frozen=True)

@@ -99,11 +99,20 @@ class SavedState:
         return dict(self.header["run"])
 
 
+SECTIONS = {"run": dict, "optimizer": dict, "sampler_rng": dict, "counters": dict}
+
+
 def read_state(path: Path) -> SavedState:
     """Read and verify a training-state file (DataError when corrupt or foreign)."""
     tensors, header = read_tensors(path, "training-state")
-    if not {"run", "optimizer", "sampler_rng", "counters"} <= header.keys():
-        raise DataError(f"{path}: training state lacks some of its sections")
+    missing = sorted(name for name, kind in SECTIONS.items() if not isinstance(header.get(name), kind))
+    if missing:
+        raise DataError(
+            f"{path}: training state lacks its {', '.join(missing)} section(s) (or they are malformed)"
+        )
+    run = header["run"]
+    if not (isinstance(run.get("model"), dict) and isinstance(run.get("train"), dict)):
+        raise DataError(f"{path}: training state lacks its model or train config")
     return SavedState(path, tensors, header)
 
 
@@ -123,8 +132,15 @@ def restore_state(
         _restore_optimizer(optimizer, tensors, header["optimizer"], device)
         sampler.bit_generator.state = header["sampler_rng"]
         augmenter.set_state(tensors["rng.augment"])
-    except (RuntimeError, KeyError, ValueError, TypeError) as err:
+    except (RuntimeError, KeyError, ValueError, TypeError, AttributeError) as err:
         raise DataError(f"{saved.path}: training state does not fit this model or optimizer: {err}") from None
-    raw = header["counters"]
-    window = raw["window"]
-    return Counters(int(raw["iteration"]), float(raw["elapsed_s"]), (window[0], window[1], int(window[2])))
+    try:
+        raw = header["counters"]
+        window = raw["window"]
+        return Counters(
+            int(raw["iteration"]),
+            float(raw["elapsed_s"]),
+            (float(window[0]), float(window[1]), int(window[2])),
+        )
+    except (KeyError, ValueError, TypeError, IndexError) as err:
+        raise DataError(f"{saved.path}: malformed counters in the training state ({err!r})") from None

@@ -2,8 +2,23 @@
 
 A run folder holds ``run.json`` (configs), ``checkpoint.safetensors`` (full state, every K
 iterations), ``model.safetensors`` (weights for inference), ``metrics.csv`` and ``loss.png``.
-Ctrl-C stops after the current iteration and writes a checkpoint first; a second Ctrl-C aborts,
-except while a checkpoint is being written (writes are atomic and always finish).
+Ctrl-C and SIGTERM (``timeout``, Slurm, ``docker stop``) stop after the current iteration and write a
+checkpoint first (``progport.signals.GracefulStop``); a second signal aborts, except while a
+checkpoint is being written (writes are atomic and always finish). ``metrics.csv`` rows are appended
+as whole lines and fsynced; on resume a torn last line (a crash mid-append) is dropped and the file
+rewritten atomically.
+
+**Several processes (DDP).** When ``torch.distributed`` is initialised (``progport train --nproc N``
+or ``torchrun``), the model is wrapped in ``DistributedDataParallel`` and every rank draws the same
+global batch indices and augmentation candidates from the same seeded generators, then trains on its
+own slice of ``batch_size / world`` samples; DDP averages the gradients, so the optimisation follows
+the single-process run of the same global batch up to floating-point reduction order. Losses are
+averaged over the ranks before they are logged, and a stop request on any rank stops all of them at
+the same iteration. Only rank 0 writes files (checkpoints atomically, then a barrier).
+
+**GPUs.** ``precision="bf16"`` runs the forward pass under ``torch.autocast`` in bfloat16 (weights,
+optimiser state and the loss stay float32); ``loader_workers`` > 0 gathers batches in DataLoader
+worker processes (``loader.BatchLoader``), pinned when training on CUDA.
 """
 
 from __future__ import annotations
@@ -11,22 +26,26 @@ from __future__ import annotations
 import csv
 import io
 import json
-import signal
-import threading
+import math
+import os
 import time
 from collections.abc import Iterator
-from contextlib import contextmanager
+from contextlib import AbstractContextManager, contextmanager, nullcontext
 from dataclasses import dataclass
 from pathlib import Path
-from types import FrameType
 from typing import Any
 
 import numpy as np
 import torch
 
-from progport.backends.action.transporter.augment import augment
-from progport.backends.action.transporter.batch import SampleSource
+from progport.backends.action.transporter.augment import (
+    apply_perturbation,
+    choose_perturbation,
+    draw_candidates,
+)
+from progport.backends.action.transporter.batch import IndexedSource, SampleSource, TransporterBatch
 from progport.backends.action.transporter.config import TrainConfig, TransporterConfig
+from progport.backends.action.transporter.loader import BatchLoader
 from progport.backends.action.transporter.loss import transporter_loss
 from progport.backends.action.transporter.model import TransporterNet, build_model
 from progport.backends.action.transporter.model_io import MODEL_FILE, save_model
@@ -37,14 +56,26 @@ from progport.backends.action.transporter.train_state import (
     restore_state,
     save_state,
 )
-from progport.errors import ConfigError
+from progport.backends.device import resolve_device
+from progport.errors import ConfigError, DataError
 from progport.io.atomic import atomic_write_bytes, atomic_write_text
+from progport.signals import GracefulStop
 
 RUN_FILE = "run.json"
 METRICS_FILE = "metrics.csv"
 CURVE_FILE = "loss.png"
 METRIC_FIELDS = ("iteration", "loss", "pick_loss", "place_loss", "lr", "elapsed_s")
 RESUMABLE_CHANGES = {"iterations", "checkpoint_every"}  # train fields a resumed run may change
+PRECISIONS = ("fp32", "bf16")
+
+
+def world() -> tuple[int, int]:
+    """(rank, world size) of this process: (0, 1) unless ``torch.distributed`` is initialised."""
+    import torch.distributed as dist
+
+    if dist.is_available() and dist.is_initialized():
+        return dist.get_rank(), dist.get_world_size()
+    return 0, 1
 
 
 @dataclass(frozen=True)
@@ -56,53 +87,6 @@ class TrainResult:
     elapsed_s: float
     last_loss: float | None
     model_path: Path
-
-
-class StopRequest:
-    """Turns SIGINT into a flag checked between iterations (main thread only; elsewhere a no-op)."""
-
-    def __init__(self) -> None:
-        self.requested = False
-        self.writing = False
-
-    def _handle(self, signum: int, frame: FrameType | None) -> None:
-        if self.requested and not self.writing:
-            raise KeyboardInterrupt
-        self.requested = True
-
-    @contextmanager
-    def installed(self) -> Iterator[StopRequest]:
-        """Install the handler for the duration of the block."""
-        if threading.current_thread() is not threading.main_thread():
-            yield self
-            return
-        previous = signal.signal(signal.SIGINT, self._handle)
-        try:
-            yield self
-        finally:
-            signal.signal(signal.SIGINT, previous)
-
-    @contextmanager
-    def protect(self) -> Iterator[None]:
-        """Within the block every Ctrl-C is deferred (used around checkpoint writes)."""
-        self.writing = True
-        try:
-            yield
-        finally:
-            self.writing = False
-
-
-def resolve_device(device: str) -> torch.device:
-    """``cpu`` or ``cuda[:n]``; CUDA without a GPU is a ConfigError."""
-    try:
-        dev = torch.device(device)
-    except RuntimeError:
-        raise ConfigError(f"unknown device {device!r} (valid: cpu, cuda)") from None
-    if dev.type not in ("cpu", "cuda"):
-        raise ConfigError(f"unsupported device {device!r} (valid: cpu, cuda)")
-    if dev.type == "cuda" and not torch.cuda.is_available():
-        raise ConfigError("--device cuda was asked for but torch sees no CUDA GPU on this machine")
-    return dev
 
 
 class Trainer:
@@ -119,14 +103,30 @@ class Trainer:
         resume: bool = False,
         progress: bool = True,
         metadata: dict[str, Any] | None = None,
+        precision: str = "fp32",
+        loader_workers: int = 0,
     ) -> None:
         self.model_config = model_config
         self.config = train_config
         self.source = source
         self.out_dir = Path(out_dir)
         self.device = resolve_device(device)
-        self.progress = progress
+        self.rank, self.world = world()
+        self.writer = self.rank == 0  # the one process that writes the run folder
+        self.progress = progress and self.writer
         self.metadata = dict(metadata or {})
+        if precision not in PRECISIONS:
+            raise ConfigError(f"unknown precision {precision!r} (valid: {', '.join(PRECISIONS)})")
+        if train_config.batch_size % self.world:
+            raise ConfigError(
+                f"the batch of {train_config.batch_size} does not split evenly over {self.world} processes; "
+                "choose a --batch that is a multiple of --nproc"
+            )
+        if loader_workers < 0:
+            raise ConfigError(f"loader workers must be at least 0, got {loader_workers}")
+        self.precision = precision
+        self.loader_workers = loader_workers if isinstance(source, IndexedSource) else 0
+        self.loader: BatchLoader | None = None
         model_seed, sampler_seed, augment_seed = np.random.SeedSequence(train_config.seed).generate_state(3)
         self.model: TransporterNet = build_model(model_config, int(model_seed)).to(self.device)
         self.optimizer = torch.optim.AdamW(
@@ -136,7 +136,7 @@ class Trainer:
         self.augmenter = torch.Generator().manual_seed(int(augment_seed))
         self.counters = Counters()
         self.history: list[dict[str, float]] = []
-        self.stop = StopRequest()
+        self.stop = GracefulStop()
         state_path = self.out_dir / STATE_FILE
         if resume:
             if not state_path.is_file():
@@ -146,6 +146,12 @@ class Trainer:
             raise ConfigError(
                 f"{self.out_dir} already holds a training run; pass --resume to continue it or choose another --out"
             )
+        self.net: torch.nn.Module = self.model
+        if self.world > 1:  # after every check: the wrapper's construction is a collective of all ranks
+            from torch.nn.parallel import DistributedDataParallel
+
+            ids = [self.device.index] if self.device.type == "cuda" else None
+            self.net = DistributedDataParallel(self.model, device_ids=ids)
 
     # -- run record -------------------------------------------------------------------------------
     def _run_record(self) -> dict[str, Any]:
@@ -181,16 +187,15 @@ class Trainer:
         self.counters = restore_state(saved, self.model, self.optimizer, self.sampler, self.augmenter)
         self.metadata = {**run.get("metadata", {}), **self.metadata}
         self.history = self._read_metrics(up_to=self.counters.iteration)
-        self._write_metrics_file(self.history)
+        if self.writer:
+            self._write_metrics_file(self.history)
 
     # -- metrics ----------------------------------------------------------------------------------
     def _read_metrics(self, up_to: int) -> list[dict[str, float]]:
         path = self.out_dir / METRICS_FILE
         if not path.is_file():
             return []
-        with path.open(newline="") as handle:
-            rows = [{k: float(v) for k, v in row.items()} for row in csv.DictReader(handle)]
-        return [row for row in rows if row["iteration"] <= up_to]
+        return [row for row in read_metrics(path) if row["iteration"] <= up_to]
 
     def _write_metrics_file(self, rows: list[dict[str, float]]) -> None:
         text = io.StringIO()
@@ -200,23 +205,44 @@ class Trainer:
         atomic_write_text(self.out_dir / METRICS_FILE, text.getvalue())
 
     def _append_metrics(self, row: dict[str, float]) -> None:
-        path = self.out_dir / METRICS_FILE
-        with path.open("a", newline="") as handle:
-            csv.DictWriter(handle, fieldnames=METRIC_FIELDS, lineterminator="\n").writerow(_format_row(row))
+        """Append one row as a single write of a whole line, then fsync (a crash tears at most that line)."""
+        if not self.writer:
+            return
+        text = io.StringIO()
+        csv.DictWriter(text, fieldnames=METRIC_FIELDS, lineterminator="\n").writerow(_format_row(row))
+        fd = os.open(self.out_dir / METRICS_FILE, os.O_WRONLY | os.O_APPEND | os.O_CREAT, 0o666)
+        try:
+            data = text.getvalue().encode()
+            while data:
+                data = data[os.write(fd, data) :]
+            os.fsync(fd)
+        finally:
+            os.close(fd)
 
     def _write_curve(self) -> None:
         if self.history:
             atomic_write_bytes(self.out_dir / CURVE_FILE, loss_curve_png(self.history))
 
     # -- checkpoints ------------------------------------------------------------------------------
+    def _sampler_to_save(self) -> np.random.Generator:
+        """The sampler as of the last batch trained on (the loader's prefetching runs it ahead)."""
+        if self.loader is None:
+            return self.sampler
+        saved = np.random.default_rng()
+        saved.bit_generator.state = self.loader.consumed_state
+        return saved
+
     def checkpoint(self) -> None:
-        """Write the training state, the inference weights and the loss curve (all atomic)."""
+        """Write the training state, the inference weights and the loss curve (all atomic; rank 0 only)."""
+        if not self.writer:
+            self._barrier()
+            return
         with self.stop.protect():
             save_state(
                 self.out_dir / STATE_FILE,
                 self.model,
                 self.optimizer,
-                self.sampler,
+                self._sampler_to_save(),
                 self.augmenter,
                 self.counters,
                 self._run_record(),
@@ -230,41 +256,107 @@ class Trainer:
             }
             save_model(self.out_dir / MODEL_FILE, self.model, meta)
             self._write_curve()
+        self._barrier()
+
+    def _barrier(self) -> None:
+        if self.world > 1:
+            import torch.distributed as dist
+
+            dist.barrier()
 
     # -- the loop ---------------------------------------------------------------------------------
+    @property
+    def part(self) -> slice:
+        """This rank's samples of each global batch."""
+        size = self.config.batch_size // self.world
+        return slice(self.rank * size, (self.rank + 1) * size)
+
+    def _local_batch(self) -> TransporterBatch:
+        """This rank's part of the next global batch, on the CPU (all ranks draw the same indices)."""
+        total, part = self.config.batch_size, self.part
+        if self.loader is not None:
+            return self.loader.next()
+        if isinstance(self.source, IndexedSource):
+            return self.source.gather(self.source.indices(self.sampler, total)[part])
+        batch = self.source(self.sampler, total)
+        return batch if self.world == 1 else batch.take(part.start, part.stop)
+
+    def _autocast(self) -> AbstractContextManager[Any]:
+        if self.precision == "bf16":
+            return torch.autocast(device_type=self.device.type, dtype=torch.bfloat16)
+        return nullcontext()
+
     def step(self) -> tuple[float, float]:
-        """One optimisation step on a fresh batch; returns (pick loss, place loss)."""
-        batch = self.source(self.sampler, self.config.batch_size).validate(self.model_config).to(self.device)
-        if self.config.augment:
-            batch = augment(batch, self.augmenter, self.config)
-        self.model.train()
-        pick, place = self.model(batch)
-        terms = transporter_loss(pick, place, batch.pick_pixel, batch.place_pixel, batch.place_rotation_bin)
+        """One optimisation step on a fresh batch; returns (pick loss, place loss) of this rank's part."""
+        batch = self._local_batch().validate(self.model_config)
+        perturbation = None
+        if self.config.augment:  # candidates for the whole global batch, this rank's columns kept
+            theta, shift = draw_candidates(
+                self.augmenter, self.config.batch_size, int(batch.image.shape[-1]), self.config
+            )
+            part = self.part
+            perturbation = choose_perturbation(batch, theta[:, part], shift[:, part], self.config)
+        batch = batch.to(self.device, non_blocking=self.loader is not None and self.device.type == "cuda")
+        if perturbation is not None:
+            batch = apply_perturbation(batch, perturbation)
+        self.net.train()
+        with self._autocast():
+            pick, place = self.net(batch)
+        terms = transporter_loss(
+            pick.float(), place.float(), batch.pick_pixel, batch.place_pixel, batch.place_rotation_bin
+        )
         self.optimizer.zero_grad(set_to_none=True)
         terms.total.backward()
         self.optimizer.step()
         return float(terms.pick.detach()), float(terms.place.detach())
 
+    def _synchronise(self, pick: float, place: float) -> tuple[float, float, bool]:
+        """Losses averaged over the ranks, and whether any rank was asked to stop."""
+        if self.world == 1:
+            return pick, place, self.stop.requested
+        import torch.distributed as dist
+
+        where = self.device if self.device.type == "cuda" else torch.device("cpu")
+        values = torch.tensor([pick, place, float(self.stop.requested)], dtype=torch.float64, device=where)
+        dist.all_reduce(values)
+        total_pick, total_place, stops = (float(v) for v in values.cpu())
+        return total_pick / self.world, total_place / self.world, stops > 0
+
     def run(self) -> TrainResult:
-        """Train up to ``config.iterations``; on Ctrl-C checkpoint and re-raise KeyboardInterrupt."""
-        self.out_dir.mkdir(parents=True, exist_ok=True)
-        atomic_write_text(self.out_dir / RUN_FILE, json.dumps(self._run_record(), indent=2) + "\n")
-        if self.counters.iteration == 0:
-            self._write_metrics_file([])  # a fresh run (or one that never reached a checkpoint)
+        """Train up to ``config.iterations``; on Ctrl-C or SIGTERM checkpoint and raise KeyboardInterrupt."""
+        if self.writer:
+            self.out_dir.mkdir(parents=True, exist_ok=True)
+            atomic_write_text(self.out_dir / RUN_FILE, json.dumps(self._run_record(), indent=2) + "\n")
+            if self.counters.iteration == 0:
+                self._write_metrics_file([])  # a fresh run (or one that never reached a checkpoint)
         total = self.config.iterations
-        with self.stop.installed(), _progress_bar(self.progress) as bar:
-            task = bar.add_task("training", total=total, completed=self.counters.iteration, loss="-")
-            while self.counters.iteration < total:
-                started = time.perf_counter()
-                pick, place = self.step()
-                self._advance(pick, place, time.perf_counter() - started)
-                last = self.history[-1]["loss"] if self.history else pick + place
-                bar.update(task, completed=self.counters.iteration, loss=f"{last:.3f}")
-                done = self.counters.iteration
-                if done % self.config.checkpoint_every == 0 or done == total or self.stop.requested:
-                    self.checkpoint()
-                if self.stop.requested:
-                    raise KeyboardInterrupt
+        if self.loader_workers > 0 and isinstance(self.source, IndexedSource):
+            self.loader = BatchLoader(
+                self.source,
+                self.sampler,
+                self.config.batch_size,
+                self.part,
+                workers=self.loader_workers,
+                pin=self.device.type == "cuda",
+            )
+        try:
+            with self.stop.installed(), _progress_bar(self.progress) as bar:
+                task = bar.add_task("training", total=total, completed=self.counters.iteration, loss="-")
+                while self.counters.iteration < total:
+                    started = time.perf_counter()
+                    pick, place, stopping = self._synchronise(*self.step())
+                    self._advance(pick, place, time.perf_counter() - started)
+                    last = self.history[-1]["loss"] if self.history else pick + place
+                    bar.update(task, completed=self.counters.iteration, loss=f"{last:.3f}")
+                    done = self.counters.iteration
+                    if done % self.config.checkpoint_every == 0 or done == total or stopping:
+                        self.checkpoint()
+                    if stopping:
+                        raise self.stop.interrupt()  # KeyboardInterrupt, or its subclass Terminated
+        finally:
+            if self.loader is not None:
+                self.loader.close()
+                self.loader = None
         return TrainResult(
             out_dir=self.out_dir,
             iterations=self.counters.iteration,
@@ -291,6 +383,39 @@ class Trainer:
             self._append_metrics(row)
             pick_sum, place_sum, count = 0.0, 0.0, 0
         self.counters = Counters(iteration, elapsed, (pick_sum, place_sum, count))
+
+
+def read_metrics(path: Path) -> list[dict[str, float]]:
+    """The rows of a ``metrics.csv``; a last line without its newline (torn by a crash) is left out.
+
+    Any other damage (a wrong header, a row that is not six numbers) is a DataError naming the file
+    and line: those rows were written whole, so something else changed the file.
+    """
+    try:
+        text = path.read_bytes().decode("utf-8")
+    except (OSError, UnicodeDecodeError) as err:
+        raise DataError(f"{path}: unreadable metrics file ({err})") from None
+    lines = text.split("\n")
+    lines.pop()  # "" after the final newline, or the torn remainder of an interrupted append
+    if not lines:
+        return []
+    if tuple(lines[0].split(",")) != METRIC_FIELDS:
+        raise DataError(f"{path}:1: not a metrics header (expected {','.join(METRIC_FIELDS)})")
+    rows = []
+    for number, line in enumerate(lines[1:], start=2):
+        values = line.split(",")
+        try:
+            if len(values) != len(METRIC_FIELDS):
+                raise ValueError(f"{len(values)} fields")
+            row = dict(zip(METRIC_FIELDS, map(float, values), strict=True))
+            if not math.isfinite(row["iteration"]) or row["iteration"] != int(row["iteration"]):
+                raise ValueError("the iteration is not a whole number")
+        except ValueError as err:
+            raise DataError(
+                f"{path}:{number}: malformed metrics row {line!r} ({err}); fix or delete that line"
+            ) from None
+        rows.append(row)
+    return rows
 
 
 def _format_row(row: dict[str, float]) -> dict[str, str]:
@@ -355,6 +480,8 @@ def train(
     resume: bool = False,
     progress: bool = True,
     metadata: dict[str, Any] | None = None,
+    precision: str = "fp32",
+    loader_workers: int = 0,
 ) -> TrainResult:
     """Train a Transporter model from ``source`` into ``out_dir`` (``resume`` continues a run there)."""
     trainer = Trainer(
@@ -366,5 +493,7 @@ def train(
         resume=resume,
         progress=progress,
         metadata=metadata,
+        precision=precision,
+        loader_workers=loader_workers,
     )
     return trainer.run()

@@ -23,6 +23,7 @@ from pydantic import (
 
 from progport.backends.grounding.maskclip.normalise import NORMALISERS
 from progport.backends.grounding.maskclip.prompts import TEMPLATE_SETS
+from progport.backends.options import validation_message
 from progport.errors import ConfigError
 
 CHECKPOINT_ENV: Final = "PROGPORT_CLIP_CHECKPOINT"
@@ -59,6 +60,9 @@ class MaskCLIPConfig(BaseModel):
     temperature: float | None = Field(
         None, gt=0, description="Softmax temperature; None = 1 / CLIP's logit scale."
     )
+    scene_map: str = Field(
+        "uniform", description="scene(): 'uniform' (the paper) or 'height' (objectness from the heightmap)."
+    )
     image_cache_size: int = Field(16, ge=0, description="Observations whose dense features are kept.")
     text_cache_size: int = Field(1024, ge=0, description="Concepts whose text embeddings are kept.")
 
@@ -66,12 +70,22 @@ class MaskCLIPConfig(BaseModel):
         try:
             super().__init__(**data)
         except ValidationError as error:
-            raise ConfigError(_describe(error)) from None
+            raise ConfigError(
+                validation_message(error, MaskCLIPConfig, "invalid MaskCLIP configuration")
+            ) from None
 
     @field_validator("templates")
     @classmethod
     def _known_templates(cls, value: str) -> str:
         TEMPLATE_SETS.get(value)
+        return value
+
+    @field_validator("scene_map")
+    @classmethod
+    def _known_scene_map(cls, value: str) -> str:
+        from progport.backends.grounding.objectness import SCENE_MAPS
+
+        SCENE_MAPS.get(value)
         return value
 
     @field_validator("normalisation")
@@ -110,17 +124,3 @@ class MaskCLIPConfig(BaseModel):
         if NORMALISERS.get(self.normalisation).uses_background and not self.backgrounds:
             raise ValueError(f"normalisation {self.normalisation!r} needs at least one background concept")
         return self
-
-
-def _describe(error: ValidationError) -> str:
-    """One line per problem, naming the option: what a user can act on."""
-    valid = ", ".join(sorted(MaskCLIPConfig.model_fields))
-    problems = []
-    for item in error.errors():
-        where = ".".join(str(part) for part in item["loc"]) or "options"
-        if item["type"] == "extra_forbidden":
-            problems.append(f"unknown option {where!r} (valid: {valid})")
-        else:
-            message = str(item["msg"]).removeprefix("Value error, ")
-            problems.append(f"{where}: {message}")
-    return "invalid MaskCLIP configuration: " + "; ".join(problems)

@@ -24,6 +24,7 @@ from open_clip.model import resize_pos_embed
 from safetensors import SafetensorError
 from torch import nn
 
+from progport.backends.device import resolve_device
 from progport.backends.grounding.maskclip.checkpoint import read_architecture
 from progport.backends.grounding.maskclip.config import CHECKPOINT_ENV, RN50, VIT_B16, MaskCLIPConfig
 from progport.backends.grounding.maskclip.openai_archive import (
@@ -78,15 +79,6 @@ def resolve_weights(config: MaskCLIPConfig, environ: Mapping[str, str] | None = 
     if env.get(CHECKPOINT_ENV, "").strip():
         return WeightsSource("checkpoint", env[CHECKPOINT_ENV].strip(), f"${CHECKPOINT_ENV}")
     raise ConfigError(missing_weights_message(config.clip_model))
-
-
-def resolve_device(name: str) -> torch.device:
-    """``auto`` = cuda when available; asking for cuda without one is a ConfigError."""
-    if name == "auto":
-        return torch.device("cuda" if torch.cuda.is_available() else "cpu")
-    if name.startswith("cuda") and not torch.cuda.is_available():
-        raise ConfigError(f"device {name!r} was asked for but torch finds no CUDA device; use device='cpu'")
-    return torch.device(name)
 
 
 def build_architecture(config: MaskCLIPConfig) -> open_clip.CLIP:

@@ -2,7 +2,7 @@
 
 CLIP sees the heightmap transposed: image rows follow world x (heightmap columns) and image columns
 follow world y (heightmap rows), i.e. the 320x160 heightmap becomes a 160x320 picture as seen from the
-front camera (see ``progport.tasks.workspace``). Scores are transposed back the same way.
+front camera (see ``progport.core.workspace``). Scores are transposed back the same way.
 """
 
 from __future__ import annotations

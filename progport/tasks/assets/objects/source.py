@@ -14,6 +14,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Protocol
 
+from progport.core.vocabulary import objects_for
 from progport.tasks.assets.cache import AssetCache
 from progport.tasks.assets.objects.slots import Slot
 from progport.tasks.assets.objects.spec import name_color, name_concepts, object_spec
@@ -24,7 +25,6 @@ from progport.tasks.assets.objects.user_meshes import (
     scale_for,
 )
 from progport.tasks.assets.objects.writer import object_urdf
-from progport.tasks.vocabulary import objects_for
 
 FILL = 0.9  # fraction of a slot's sides a built-in object may cover
 MIN_SCALE = 0.4

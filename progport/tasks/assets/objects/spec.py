@@ -10,9 +10,9 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Final
 
+from progport.core.vocabulary import COLORS
 from progport.registry import Registry
 from progport.tasks.assets.objects.parts import Part
-from progport.tasks.vocabulary import COLORS
 
 Builder = Callable[[], tuple[Part, ...]]
 

@@ -20,10 +20,12 @@ from PIL import Image
 
 from progport.errors import DataError
 from progport.tasks.assets.cache import AssetCache
+from progport.tasks.assets.urdf import Contact, Link, Shape, link_urdf, write_mtl
 
 ENV_VAR: Final = "PROGPORT_OBJECT_MESHES"
 CLIPORT_SCALE: Final = 5.0  # CLIPort's object template scale per metre of slot size
 MASS: Final = 0.1  # CLIPort's object template mass (kg)
+FORMAT: Final = 2  # bump when the files written for a user mesh change
 
 # CLIPort's seen (37) / unseen (19) split of the Google Scanned Objects it ships.
 CLIPORT_TRAIN_OBJECTS: Final = (
@@ -94,7 +96,7 @@ class MeshFolder:
         """
         mesh, texture = self.files(name)
         stamp = {str(p): [p.stat().st_size, p.stat().st_mtime_ns] for p in (mesh, texture)}
-        params = {"name": name, "files": stamp}
+        params = {"name": name, "files": stamp, "v": FORMAT}
         return (cache or AssetCache()).get(
             "user-mesh", params, lambda folder: _write_user_object(mesh, texture, folder)
         )
@@ -144,7 +146,7 @@ def _write_user_object(mesh: Path, texture: Path, folder: Path) -> str:
     except Exception as exc:
         raise DataError(f"{texture}: not a readable PNG ({exc})") from None
     (folder / "texture.png").write_bytes(texture.read_bytes())
-    (folder / "texture.mtl").write_text("newmtl texture\nKa 1 1 1\nKd 1 1 1\nKs 0 0 0\nmap_Kd texture.png\n")
+    write_mtl(folder / "texture.mtl", "texture", "texture.png")
     low, high = [np.inf] * 3, [-np.inf] * 3
     vertices = 0
     with mesh.open("r", encoding="utf-8", errors="replace") as src, (folder / "mesh.obj").open("w") as dst:
@@ -170,33 +172,13 @@ def _write_user_object(mesh: Path, texture: Path, folder: Path) -> str:
 
 
 def _template(mesh: str, extent: list[float]) -> str:
-    """CLIPort's object template: one link, the mesh as visual and collision, mass 0.1 kg.
+    """CLIPort's object template: one link, the mesh as visual (white) and collision, mass 0.1 kg.
 
-    CLIPort writes a unit inertia; a solid box of the mesh's extents is used instead so the file is
-    also sound when loaded with ``URDF_USE_INERTIA_FROM_FILE``.
+    CLIPort writes a unit inertia; the default solid box of the mesh's extents is written instead so
+    the file is also sound when loaded with ``URDF_USE_INERTIA_FROM_FILE``. As in the template, no
+    spinning friction or restitution is set (PyBullet's defaults apply).
     """
     ex, ey, ez = extent
-    ixx, iyy, izz = (MASS / 12 * (a * a + b * b) for a, b in ((ey, ez), (ex, ez), (ex, ey)))
-    return f"""<?xml version="1.0"?>
-<robot name="user_object">
-  <link name="base_link">
-    <contact>
-      <lateral_friction value="0.5"/>
-      <rolling_friction value="0.0001"/>
-      <inertia_scaling value="1.0"/>
-    </contact>
-    <inertial>
-      <origin rpy="0 0 0" xyz="0 0 0"/>
-      <mass value="{MASS}"/>
-      <inertia ixx="{ixx:.4e}" ixy="0" ixz="0" iyy="{iyy:.4e}" iyz="0" izz="{izz:.4e}"/>
-    </inertial>
-    <visual>
-      <geometry><mesh filename="{mesh}"/></geometry>
-      <material name="white"><color rgba="1 1 1 1"/></material>
-    </visual>
-    <collision>
-      <geometry><mesh filename="{mesh}"/></geometry>
-    </collision>
-  </link>
-</robot>
-"""
+    shape = Shape("mesh", (1.0, 1.0, 1.0), mesh=mesh, extent=(ex, ey, ez))
+    contact = Contact(lateral_friction=0.5, rolling_friction=0.0001, spinning_friction=None, restitution=None)
+    return link_urdf("user_object", Link(shapes=(shape,), mass=MASS, contact=contact), link_name="base_link")

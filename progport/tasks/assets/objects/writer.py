@@ -20,8 +20,18 @@ from progport.errors import ConfigError
 from progport.tasks.assets.cache import AssetCache
 from progport.tasks.assets.objects.parts import RGB, Part
 from progport.tasks.assets.objects.spec import object_spec
+from progport.tasks.assets.urdf import (
+    Contact,
+    Link,
+    ObjTexture,
+    Shape,
+    link_urdf,
+    mesh_inertia,
+    write_mtl,
+    write_obj,
+)
 
-OBJECT_VERSION = 2  # bump when the meshes or the URDF layout change (sizes are part of the key too)
+OBJECT_VERSION = 3  # bump when the meshes or the URDF layout change (sizes are part of the key too)
 CELL = 4  # palette cell size in texture pixels
 FLAT_BASE = 0.003  # hull vertices this close to the lowest point are pressed onto it (m)
 LATERAL_FRICTION = 0.5
@@ -85,25 +95,15 @@ def write_parts(parts: Sequence[Part], folder: Path, mass: float) -> str:
     for i, color in enumerate(palette):
         texture[:, i * CELL : (i + 1) * CELL] = color
     Image.fromarray(texture).save(folder / "visual.png")
-    (folder / "visual.mtl").write_text("newmtl palette\nKa 1 1 1\nKd 1 1 1\nKs 0 0 0\nmap_Kd visual.png\n")
-    (folder / "visual.obj").write_text(_visual_obj(mesh, face_cell, len(palette)))
+    write_mtl(folder / "visual.mtl", "palette", "visual.png")
+    # One UV per palette cell and one flat normal per face (crisp part boundaries).
+    cells = tuple(((i + 0.5) / len(palette), 0.5) for i in range(len(palette)))
+    uv_map = ObjTexture("visual.mtl", "palette", cells, face_cell)
+    write_obj(folder / "visual.obj", [mesh], digits=5, normal_digits=4, named=False, texture=uv_map)
     hull = collision_hull(mesh.vertices)
-    hull.export(folder / "collision.obj", file_type="obj", include_normals=False, include_texture=False)
-    (folder / "object.urdf").write_text(_urdf(hull, mass))
+    write_obj(folder / "collision.obj", [hull], digits=8, normal_digits=None, named=False)
+    (folder / "object.urdf").write_text(_urdf(mesh, hull, mass))
     return "object.urdf"
-
-
-def _visual_obj(mesh: trimesh.Trimesh, face_cell: np.ndarray, cells: int) -> str:
-    """OBJ text with one UV per palette cell and one flat normal per face (crisp part boundaries)."""
-    lines = ["mtllib visual.mtl"]
-    lines += [f"v {x:.5f} {y:.5f} {z:.5f}" for x, y, z in mesh.vertices]
-    lines += [f"vt {(i + 0.5) / cells:.6f} 0.5" for i in range(cells)]
-    lines += [f"vn {x:.4f} {y:.4f} {z:.4f}" for x, y, z in mesh.face_normals]
-    lines.append("usemtl palette")
-    for k, ((a, b, c), cell) in enumerate(zip(mesh.faces + 1, face_cell + 1, strict=True)):
-        n = k + 1
-        lines.append(f"f {a}/{cell}/{n} {b}/{cell}/{n} {c}/{cell}/{n}")
-    return "\n".join(lines) + "\n"
 
 
 def collision_hull(points: np.ndarray) -> trimesh.Trimesh:
@@ -114,31 +114,14 @@ def collision_hull(points: np.ndarray) -> trimesh.Trimesh:
     return trimesh.convex.convex_hull(pts)
 
 
-def _urdf(hull: trimesh.Trimesh, mass: float) -> str:
-    """URDF of one rigid link with the inertia of a uniform solid filling the collision hull."""
-    hull = hull.copy()
-    hull.density = mass / hull.volume
-    d = hull.center_mass  # inertia about the link origin (parallel axes): the URDF puts the COM there
-    i = hull.moment_inertia + mass * (float(d @ d) * np.eye(3) - np.outer(d, d))
-    return f"""<?xml version="1.0"?>
-<robot name="household_object">
-  <link name="base_link">
-    <contact>
-      <lateral_friction value="{LATERAL_FRICTION}"/>
-      <rolling_friction value="{ROLLING_FRICTION}"/>
-      <spinning_friction value="{SPINNING_FRICTION}"/>
-    </contact>
-    <inertial>
-      <origin xyz="0 0 0" rpy="0 0 0"/>
-      <mass value="{mass}"/>
-      <inertia ixx="{i[0, 0]:.3e}" ixy="{i[0, 1]:.3e}" ixz="{i[0, 2]:.3e}" iyy="{i[1, 1]:.3e}" iyz="{i[1, 2]:.3e}" izz="{i[2, 2]:.3e}"/>
-    </inertial>
-    <visual>
-      <geometry><mesh filename="visual.obj"/></geometry>
-    </visual>
-    <collision>
-      <geometry><mesh filename="collision.obj"/></geometry>
-    </collision>
-  </link>
-</robot>
-"""
+def _urdf(mesh: trimesh.Trimesh, hull: trimesh.Trimesh, mass: float) -> str:
+    """URDF of one rigid link: the textured visual (its MTL's colours), the hull colliding and weighing.
+
+    The inertia is that of a uniform solid filling the hull, about the link origin (the COM is put there).
+    """
+    unit = (1.0, 1.0, 1.0)
+    visual = Shape("mesh", unit, rgba=None, mesh="visual.obj", extent=tuple(mesh.extents), collision=False)
+    collider = Shape("mesh", unit, mesh="collision.obj", extent=tuple(hull.extents), visual=False)
+    contact = Contact(LATERAL_FRICTION, ROLLING_FRICTION, SPINNING_FRICTION, restitution=None)
+    link = Link(shapes=(visual, collider), mass=mass, contact=contact, inertia=mesh_inertia(hull, mass))
+    return link_urdf("household_object", link, link_name="base_link")

@@ -9,11 +9,13 @@ from __future__ import annotations
 
 from collections.abc import Callable, Iterator
 from pathlib import Path
+from typing import Any
 
 from progport.errors import DataError
+from progport.executors import Executor
+from progport.pipeline.training.sample_bank import RecordedStep
 from progport.tasks.dataset import Dataset
 from progport.tasks.demos import DemoConfig, DemoSummary, generate
-from progport.training.samples import RecordedStep
 
 
 def ensure_demos(
@@ -22,6 +24,7 @@ def ensure_demos(
     data_dir: Path,
     workers: int = 1,
     on_progress: Callable[[int, int], None] | None = None,
+    executor: Executor[Any, Any] | None = None,
 ) -> tuple[Path, DemoSummary | None]:
     """The folder holding at least ``n`` train episodes of ``task`` (generated or completed as needed).
 
@@ -31,7 +34,7 @@ def ensure_demos(
     config = DemoConfig(task=task, split="train", n=n, out=data_dir, workers=workers)
     if config.folder.is_dir() and len(Dataset(config.folder)) >= n:
         return config.folder, None
-    return config.folder, generate(config, on_progress)
+    return config.folder, generate(config, on_progress, executor)
 
 
 def demo_steps(folder: Path, n: int) -> Iterator[RecordedStep]:
@@ -46,4 +49,4 @@ def demo_steps(folder: Path, n: int) -> Iterator[RecordedStep]:
             obs = episode.observation(t)
             repeat = repeat + 1 if obs.instruction == previous else 0
             previous = obs.instruction
-            yield RecordedStep(obs, episode.action(t), repeat)
+            yield RecordedStep(obs, episode.privileged(t), episode.action(t), repeat)

@@ -14,10 +14,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from progport.core import vocabulary as vocab
 from progport.dsl.program import Call, action, filters, relation
 from progport.registry import Registry
 from progport.tasks import instructions as ins
-from progport.tasks import vocabulary as vocab
 
 
 @dataclass(frozen=True)

@@ -15,10 +15,10 @@ import numpy as np
 import numpy.typing as npt
 import torch
 
+from progport.backends.action.transporter import preprocess
 from progport.backends.action.transporter.batch import TransporterBatch
 from progport.backends.action.transporter.config import TransporterConfig
-from progport.tasks import workspace
-from progport.tasks.vocabulary import COLORS
+from progport.core.vocabulary import COLORS
 
 TABLE_RGB = (0.18, 0.18, 0.2)
 PIECE_HEIGHT = 0.02  # metres
@@ -98,8 +98,8 @@ class SyntheticKitting:
             rgb[:, square] = (np.asarray(COLORS[name]) / 255.0)[:, None]
             height[square] = PIECE_HEIGHT
 
-        colour = (rgb - workspace.COLOR_MEAN) / workspace.COLOR_STD
-        depth = (height - workspace.HEIGHT_MEAN) / workspace.HEIGHT_STD
+        colour = (rgb - preprocess.COLOR_MEAN) / preprocess.COLOR_STD
+        depth = (height - preprocess.HEIGHT_MEAN) / preprocess.HEIGHT_STD
         image = np.concatenate([colour, np.repeat(depth[None], 3, axis=0)]).astype(np.float32)
         if self.use_maps:
             pick_map = piece.astype(np.float32)[None]

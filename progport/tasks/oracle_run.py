@@ -27,21 +27,23 @@ class RolloutResult:
 
 def run_oracle(env: TabletopEnv, seed: int, record: bool = False) -> RolloutResult:
     """Reset ``env`` to ``seed`` and let the oracle act until the episode ends (or it has no action)."""
-    obs, _ = env.reset(seed=seed)
-    recorder = EpisodeRecorder(env.task.id, env.config.split, seed, env.config.renderer) if record else None
+    env.reset(seed=seed)
+    recorder = (
+        EpisodeRecorder(env.task.id, env.config.split_name, seed, env.config.renderer) if record else None
+    )
     if recorder is not None:
-        recorder.observe(obs)
+        recorder.observe(env.current())
     total, steps = 0.0, 0
     while True:
         action = env.oracle_action()
         if action is None:
             break
-        obs, reward, terminated, truncated, _info = env.step(action)
+        _obs, reward, terminated, truncated, _info = env.step(action)
         total += reward
         steps += 1
         if recorder is not None:
             recorder.act(action, reward)
-            recorder.observe(obs)
+            recorder.observe(env.current())
         if terminated or truncated:
             break
     return RolloutResult(seed, total, steps, recorder.episode() if recorder is not None else None)

@@ -23,12 +23,6 @@ HEIGHT: Final = 320  # rows (y)
 WIDTH: Final = 160  # columns (x)
 BOUNDS: Final = np.array([[X_MIN, X_MAX], [Y_MIN, Y_MAX], [Z_MIN, Z_MAX]], dtype=np.float64)
 
-# CLIPort's input normalisation (colour on [0, 1], height in metres).
-COLOR_MEAN: Final = 0.18877631
-COLOR_STD: Final = 0.07276466
-HEIGHT_MEAN: Final = 0.00509261
-HEIGHT_STD: Final = 0.00903967
-
 
 def pix_to_xy(u: npt.ArrayLike, v: npt.ArrayLike) -> tuple[np.ndarray, np.ndarray]:
     """World (x, y) of the centres of pixels (row u, column v)."""

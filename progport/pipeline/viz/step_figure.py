@@ -14,12 +14,12 @@ from pathlib import Path
 import numpy as np
 
 from progport.backends.action.base import ActionResult
+from progport.core import workspace
+from progport.core.records import Observation
 from progport.dsl.interpreter import Trace
 from progport.dsl.objects import ObjectSet
 from progport.dsl.printer import format_program
 from progport.io.atomic import atomic_write_bytes
-from progport.tasks import workspace
-from progport.tasks.records import Observation
 
 MAX_MASK_PANELS = 11
 

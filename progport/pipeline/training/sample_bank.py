@@ -17,19 +17,21 @@ import torch
 from progport.backends.action.transporter.batch import TransporterBatch
 from progport.backends.action.transporter.config import TransporterConfig
 from progport.backends.action.transporter.samples import DemoStep, batch_from_steps
-from progport.dsl.executor import ExecutionError, Plan, ProgramExecutor
+from progport.core.records import Action, Observation, Privileged
+from progport.dsl.executor import ExecutionError, ProgramExecutor
 from progport.errors import DataError
-from progport.rollout.episode import InstructionCache
-from progport.tasks.records import Action, Observation
+from progport.pipeline.rollout.parsing import InstructionCache
 
 CHUNK = 64  # observations converted to tensors at a time
 
 
 @dataclass(frozen=True)
 class RecordedStep:
-    """One recorded expert step before grounding: its observation, its action, the instruction's repeat index."""
+    """One recorded expert step before grounding: what the camera saw, what the simulator knew, the expert's
+    action and the instruction's repeat index."""
 
     obs: Observation
+    privileged: Privileged
     action: Action
     repeat: int = 0
 
@@ -47,17 +49,25 @@ class SampleBank:
 
     def __call__(self, rng: np.random.Generator, batch_size: int) -> TransporterBatch:
         """``batch_size`` samples drawn uniformly with replacement using only ``rng``."""
-        index = torch.from_numpy(rng.integers(0, self.size, size=batch_size))
+        return self.gather(self.indices(rng, batch_size))
+
+    def indices(self, rng: np.random.Generator, batch_size: int) -> np.ndarray:
+        """Which samples ``__call__`` takes (an ``IndexedSource``: the trainer may gather elsewhere)."""
+        return rng.integers(0, self.size, size=batch_size)
+
+    def gather(self, index: np.ndarray) -> TransporterBatch:
+        """The samples at ``index``, at full precision."""
+        rows = torch.from_numpy(np.asarray(index, dtype=np.int64))
         d = self.data
         return TransporterBatch(
-            image=d.image[index].float(),
-            pick_map=d.pick_map[index].float(),
-            place_map=d.place_map[index].float(),
-            action_id=d.action_id[index],
-            relation_id=d.relation_id[index],
-            pick_pixel=d.pick_pixel[index],
-            place_pixel=d.place_pixel[index],
-            place_rotation_bin=d.place_rotation_bin[index],
+            image=d.image[rows].float(),
+            pick_map=d.pick_map[rows].float(),
+            place_map=d.place_map[rows].float(),
+            action_id=d.action_id[rows],
+            relation_id=d.relation_id[rows],
+            pick_pixel=d.pick_pixel[rows],
+            place_pixel=d.place_pixel[rows],
+            place_rotation_bin=d.place_rotation_bin[rows],
         )
 
 
@@ -95,12 +105,10 @@ def build_bank(
             skipped += 1
             continue
         try:
-            plan = executor.execute(parsed.program, step.obs).value
+            chosen = executor.plan(parsed.program, step.obs, step.privileged).step(step.repeat)
         except ExecutionError:  # a module grounds nothing: the executor could not act here either
             skipped += 1
             continue
-        assert isinstance(plan, Plan)
-        chosen = plan.steps[min(step.repeat, len(plan.steps) - 1)]
         goal = chosen.goal
         pending.append(
             DemoStep(step.obs, goal.pick.mask, goal.place.mask, step.action, chosen.action, goal.relation)

@@ -1,0 +1,170 @@
+"""The CLI's shared options and the one place they become a ``RunConfig`` (and path checks before work).
+
+Each flag reaches only the backend that declares the matching option: ``--device`` goes to every
+backend whose ``Options`` has a ``device`` field, ``--checkpoint`` to the action backend's
+``checkpoint``, ``--clip-checkpoint`` to the grounding backend's ``checkpoint``. A flag given for a
+backend that has no such option is an error, not silently dropped.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+import typer
+
+from progport.errors import ConfigError
+
+DEVICE_HELP = "Torch device for neural backends: auto, cpu, cuda, cuda:N."
+RENDERER_HELP = "Observation renderer: fast or cliport (see docs/benchmark.md)."
+
+
+def grounding_option(default: str) -> Any:
+    return typer.Option(default, "--grounding", help="Grounding backend: gt, oracle, maskclip (or a plugin).")
+
+
+def action_option(default: str) -> Any:
+    return typer.Option(default, "--action", help="Action backend: heuristic, transporter (or a plugin).")
+
+
+def device_option() -> Any:
+    return typer.Option("cpu", "--device", help=DEVICE_HELP)
+
+
+def checkpoint_option() -> Any:
+    return typer.Option(None, "--checkpoint", help="Transporter run folder or checkpoint file.")
+
+
+def clip_checkpoint_option() -> Any:
+    return typer.Option(
+        None, "--clip-checkpoint", help="CLIP weights for maskclip (or set PROGPORT_CLIP_CHECKPOINT)."
+    )
+
+
+def lexicon_option() -> Any:
+    return typer.Option(None, "--lexicon", help="Lexicon file (default: the shipped one).")
+
+
+EXECUTOR_HELP = "Where work units run: local (this process, or --workers processes) or ray (docs/scaling.md)."
+RAY_ADDRESS_HELP = "Ray cluster to join with --executor ray (default: $RAY_ADDRESS; none: a local Ray instance of --workers CPUs)."
+
+
+def executor_option() -> Any:
+    return typer.Option("local", "--executor", help=EXECUTOR_HELP)
+
+
+def ray_address_option() -> Any:
+    return typer.Option(None, "--ray-address", help=RAY_ADDRESS_HELP)
+
+
+def workers_option(what: str) -> Any:
+    return typer.Option(
+        None, "--workers", help=f"Parallel workers for {what} (default 1; with a Ray cluster, all its CPUs)."
+    )
+
+
+def executor_config(executor: str, workers: int | None, ray_address: str | None) -> Any:
+    """The checked ``ExecutorConfig`` of ``--executor``/``--workers``/``--ray-address`` (nothing started yet)."""
+    from progport.executors import ExecutorConfig
+
+    config = ExecutorConfig(kind=executor, workers=workers, address=ray_address)
+    config.check()
+    return config
+
+
+def backend_options(
+    kind: str, name: str, shared: Mapping[str, Any], flags: Mapping[str, tuple[str, Any]]
+) -> dict[str, Any]:
+    """Options for backend ``name``: ``shared`` values its Options declares, plus each given flag.
+
+    ``flags`` maps a CLI flag to (option name, value); None values were not given.
+    """
+    from progport.backends.action.base import ACTION
+    from progport.backends.grounding.base import GROUNDING
+    from progport.backends.options import NoOptions
+
+    registry = GROUNDING if kind == "grounding" else ACTION
+    fields = getattr(registry.get(name), "Options", NoOptions).model_fields
+    options = {key: value for key, value in shared.items() if key in fields}
+    for flag, (field, value) in flags.items():
+        if value is None:
+            continue
+        if field not in fields:
+            have = ", ".join(sorted(fields)) or "none"
+            raise ConfigError(f"{flag} does not apply to {kind} backend {name!r} (its options: {have})")
+        options[field] = value
+    return options
+
+
+def run_config(
+    *,
+    grounding: str,
+    action: str,
+    device: str,
+    checkpoint: Path | None,
+    clip_checkpoint: Path | None,
+    lexicon: Path | None,
+    env: Mapping[str, Any] | None = None,
+    episodes: Mapping[str, Any] | None = None,
+) -> Any:
+    """The validated ``RunConfig`` of a command's options (names, options, paths checked; nothing built)."""
+    from progport.pipeline.config import RunConfig
+
+    shared = {"device": device}
+    config = RunConfig.build(
+        env=dict(env) if env is not None else None,
+        parser={"lexicon": lexicon},
+        grounding={
+            "name": grounding,
+            "options": backend_options(
+                "grounding", grounding, shared, {"--clip-checkpoint": ("checkpoint", clip_checkpoint)}
+            ),
+        },
+        action={
+            "name": action,
+            "options": backend_options(
+                "action", action, shared, {"--checkpoint": ("checkpoint", checkpoint)}
+            ),
+        },
+        episodes=dict(episodes or {}),
+    )
+    config.validate_names()
+    if lexicon is not None:
+        check_input_file(lexicon, "--lexicon")
+    return config
+
+
+def check_output_folder(path: Path | None, flag: str) -> None:
+    """``path`` may be created as a folder (or is one): no file in its place or above it."""
+    if path is None:
+        return
+    for candidate in (path, *path.parents):
+        if candidate.exists():
+            if not candidate.is_dir():
+                where = "" if candidate == path else f" ({candidate} is a file)"
+                raise ConfigError(f"{flag} {path}: not a folder{where}")
+            if not os.access(candidate, os.W_OK | os.X_OK):
+                raise ConfigError(f"{flag} {path}: {candidate} is not writable")
+            return
+
+
+def check_output_file(path: Path, flag: str) -> None:
+    """``path`` may be written as a file: not a folder, and its parent can be a folder."""
+    if path.is_dir():
+        raise ConfigError(f"{flag} {path}: is a folder, not a file name")
+    check_output_folder(path.parent, flag)
+
+
+def check_input_file(path: Path, flag: str) -> None:
+    """``path`` is an existing readable file."""
+    if not path.is_file():
+        raise ConfigError(f"{flag} {path}: no such file")
+
+
+def check_cache_dir() -> None:
+    """``$PROGPORT_CACHE`` (or the default cache) can hold a folder."""
+    from progport.tasks.assets.cache import ENV_VAR, default_cache_dir
+
+    check_output_folder(default_cache_dir(), f"${ENV_VAR}")

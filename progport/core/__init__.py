@@ -1,0 +1,1 @@
+"""The contracts at the bottom of every layer: records, workspace geometry, vocabulary and splits."""

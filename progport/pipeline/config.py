@@ -1,0 +1,103 @@
+"""One typed configuration per run: env, parser, grounding and action sections, validated once.
+
+A ``RunConfig`` says everything a ``progport run``/``eval``/``act`` needs; backends are chosen by
+name and each section's options are validated by that backend's own ``Options`` model (unknown
+options are errors), so ``validate`` fails before any episode runs. ``save`` writes it as JSON next
+to the outputs it produced.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+from pydantic import BaseModel, ConfigDict, Field, ValidationError
+from typing_extensions import Self
+
+from progport.backends.options import validation_message
+from progport.errors import ConfigError
+from progport.io.atomic import atomic_write_bytes
+
+CONFIG_FILE = "run-config.json"
+
+
+class Section(BaseModel):
+    """Base of every section: frozen, unknown keys refused."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid", protected_namespaces=())
+
+    @classmethod
+    def build(cls, **values: Any) -> Self:
+        """Construct from plain values; a bad value is a ConfigError naming its field."""
+        try:
+            return cls.model_validate(values)
+        except ValidationError as error:
+            raise ConfigError(validation_message(error, cls, f"{cls.__name__} configuration")) from None
+
+
+class EnvSection(Section):
+    """The benchmark task, its split and how observations are rendered."""
+
+    task: str
+    split: str | None = Field(default=None, description="None: the task's first split.")
+    renderer: str = "fast"
+    cache_dir: Path | None = None
+
+
+class ParserSection(Section):
+    """The lexicon the CCG parser reads (None: the shipped one)."""
+
+    lexicon: Path | None = None
+
+
+class BackendSection(Section):
+    """A backend by registered name and its options (validated by the backend's ``Options``)."""
+
+    name: str
+    options: dict[str, Any] = Field(default_factory=dict)
+
+
+class EpisodesSection(Section):
+    """Which episodes: how many, and the first seed (None: the split's first seed)."""
+
+    count: int = Field(default=10, ge=1)
+    first_seed: int | None = Field(default=None, ge=0)
+
+
+class RunConfig(Section):
+    """The whole configuration of a run of the ProgramPort policy."""
+
+    env: EnvSection | None = None
+    parser: ParserSection = ParserSection()
+    grounding: BackendSection
+    action: BackendSection
+    episodes: EpisodesSection = EpisodesSection()
+
+    def validate_names(self) -> None:
+        """Check the task, split, renderer and backend names and options without building anything heavy."""
+        from progport.backends.action.base import ACTION
+        from progport.backends.grounding.base import GROUNDING
+        from progport.backends.options import validated_options
+
+        if self.env is not None:
+            from progport.tasks.env import EnvConfig
+            from progport.tasks.render import renderer_class
+
+            renderer_class(self.env.renderer)
+            EnvConfig(task=self.env.task, split=self.env.split, renderer=self.env.renderer)
+        for kind, registry, section in (
+            ("grounding", GROUNDING, self.grounding),
+            ("action", ACTION, self.action),
+        ):
+            validated_options(registry.get(section.name), f"{kind} backend {section.name!r}", section.options)
+
+    def to_json(self) -> str:
+        """The configuration as indented JSON (paths as strings)."""
+        return json.dumps(self.model_dump(mode="json"), indent=2, sort_keys=True) + "\n"
+
+    def save(self, folder: Path, name: str = CONFIG_FILE) -> Path:
+        """Write the configuration atomically into ``folder`` (created if needed); returns the path."""
+        path = folder / name
+        atomic_write_bytes(path, self.to_json().encode())
+        return path

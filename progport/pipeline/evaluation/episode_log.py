@@ -1,0 +1,132 @@
+"""Finished evaluation episodes on disk, one JSON line each, so a killed ``progport eval`` resumes.
+
+``EVAL/episodes-<grounding>-<split>.jsonl`` starts with a header line holding a fingerprint of what
+is evaluated (the run configuration less its episode count, and the SHA-256 of the checkpoint file),
+then one line per finished episode, appended as a whole line and fsynced as each episode finishes
+(on whichever worker it ran). A rerun with the same fingerprint takes the episodes recorded there
+instead of playing them again; a different fingerprint (another checkpoint, grounding, lexicon)
+starts the file over. A torn last line (a crash mid-append) is dropped; any other damage is a
+DataError naming the file and line.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+from pathlib import Path
+from typing import Any
+
+from progport.errors import DataError
+from progport.io.atomic import atomic_write_text, sha256_bytes, sha256_file
+from progport.pipeline.config import RunConfig
+from progport.pipeline.rollout.episode import EpisodeResult
+
+FORMAT = "progport-eval-episodes"
+VERSION = 1
+
+
+def log_name(grounding: str, split: str) -> str:
+    """File name of the episode log of one (grounding, split) evaluation."""
+    return f"episodes-{grounding}-{split}.jsonl"
+
+
+def fingerprint(config: RunConfig, checkpoint: Path | None) -> str:
+    """SHA-256 over the configuration (less the episode count and env) and the checkpoint's bytes."""
+    what: dict[str, Any] = {
+        k: v for k, v in config.model_dump(mode="json").items() if k not in ("episodes", "env")
+    }
+    if checkpoint is not None:
+        what["checkpoint_sha256"] = sha256_file(checkpoint) if checkpoint.is_file() else None
+    return sha256_bytes(json.dumps(what, sort_keys=True).encode())
+
+
+def _record(result: EpisodeResult) -> dict[str, Any]:
+    return {
+        "task": result.task,
+        "split": result.split,
+        "seed": result.seed,
+        "reward": result.reward,
+        "steps": result.steps,
+        "parse_failures": result.parse_failures,
+        "execution_failures": result.execution_failures,
+        "errors": list(result.errors),
+    }
+
+
+def _result(row: Any) -> EpisodeResult:
+    if not isinstance(row, dict):
+        raise ValueError("not a JSON object")
+    reward = float(row["reward"])
+    if not math.isfinite(reward):
+        raise ValueError(f"reward {reward} is not a number")
+    return EpisodeResult(
+        task=str(row["task"]),
+        split=str(row["split"]),
+        seed=int(row["seed"]),
+        reward=reward,
+        steps=int(row["steps"]),
+        parse_failures=int(row["parse_failures"]),
+        execution_failures=int(row["execution_failures"]),
+        errors=tuple(str(e) for e in row["errors"]),
+    )
+
+
+class EpisodeLog:
+    """The finished episodes of one evaluation (see the module docstring)."""
+
+    def __init__(self, path: Path, mark: str) -> None:
+        self.path = path
+        self.fingerprint = mark
+        self.results: dict[tuple[str, int], EpisodeResult] = {}
+        self.header = {"format": FORMAT, "version": VERSION, "fingerprint": mark}
+        if not self._load(self.header):
+            atomic_write_text(path, json.dumps(self.header) + "\n")
+
+    def _load(self, header: dict[str, Any]) -> bool:
+        """Read the recorded episodes; False when there is no file or it belongs to something else."""
+        try:
+            text = self.path.read_bytes().decode("utf-8")
+        except FileNotFoundError:
+            return False
+        except (OSError, UnicodeDecodeError) as err:
+            raise DataError(f"{self.path}: unreadable episode log ({err}); delete it to start over") from None
+        lines = text.split("\n")
+        lines.pop()  # "" after the final newline, or the torn remainder of an interrupted append
+        try:
+            first = json.loads(lines[0]) if lines else None
+        except ValueError:
+            first = None
+        if first != header:
+            return False  # another model, grounding or lexicon (or a foreign file): start over
+        for number, line in enumerate(lines[1:], start=2):
+            try:
+                result = _result(json.loads(line))
+            except (ValueError, KeyError, TypeError) as err:
+                raise DataError(
+                    f"{self.path}:{number}: malformed episode record ({err}); delete the file to start over"
+                ) from None
+            self.results[(result.task, result.seed)] = result
+        if not text.endswith("\n"):  # drop the torn line for good, so the next append starts a line
+            self._rewrite()
+        return True
+
+    def _rewrite(self) -> None:
+        lines = [json.dumps(self.header), *(json.dumps(_record(r)) for r in self.results.values())]
+        atomic_write_text(self.path, "\n".join(lines) + "\n")
+
+    def get(self, task: str, seed: int) -> EpisodeResult | None:
+        """The recorded result of ``task``'s episode ``seed`` (None: not played yet)."""
+        return self.results.get((task, seed))
+
+    def add(self, result: EpisodeResult) -> None:
+        """Record ``result``: one whole line appended and fsynced (a crash tears at most that line)."""
+        self.results[(result.task, result.seed)] = result
+        data = (json.dumps(_record(result)) + "\n").encode()
+        fd = os.open(self.path, os.O_WRONLY | os.O_APPEND | os.O_CREAT, 0o666)
+        try:
+            while data:
+                data = data[os.write(fd, data) :]
+            os.fsync(fd)
+        finally:
+            os.close(fd)

@@ -1,0 +1,101 @@
+"""Run episodes with a ``ProgramPolicy``: parse each instruction, execute, act, step the env.
+
+The same instruction may stay current for several steps (put the blocks in the bowls): the program is
+re-executed on every new observation, so ``goal`` sees what is already done; for
+``action_concat`` plans the k-th step of an unchanged instruction runs the k-th plan step.
+``run_episodes`` is the one episode loop of ``progport run`` and ``progport eval``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from progport.core.records import observation_from_gym, privileged_from_gym
+from progport.errors import ProgportError
+from progport.io.atomic import inside
+from progport.pipeline.rollout.policy import ParseFailure, ProgramPolicy
+from progport.tasks.env import TabletopEnv
+
+
+@dataclass(frozen=True)
+class EpisodeResult:
+    """Outcome of one episode: total reward in [0, 1] and what went wrong, if anything."""
+
+    task: str
+    split: str
+    seed: int
+    reward: float
+    steps: int
+    parse_failures: int = 0
+    execution_failures: int = 0
+    errors: tuple[str, ...] = field(default_factory=tuple)
+
+
+def run_episode(
+    env: TabletopEnv, policy: ProgramPolicy, seed: int, viz_dir: Path | None = None
+) -> EpisodeResult:
+    """Play the episode of ``seed`` (``env`` must be privileged: privileged groundings read it)."""
+    obs_dict, info = env.reset(seed=seed)
+    total, steps, parse_failures, exec_failures = 0.0, 0, 0, 0
+    errors: list[str] = []
+    previous, repeat = "", 0
+    for step in range(int(info["max_steps"])):
+        obs = observation_from_gym(obs_dict, info)
+        repeat = repeat + 1 if obs.instruction == previous else 0
+        previous = obs.instruction
+        try:
+            decision = policy.decide(obs, privileged_from_gym(obs_dict, info), repeat)
+        except ParseFailure as err:
+            parse_failures += 1
+            errors.append(f"step {step}: {err}")
+            break
+        except ProgportError as err:
+            exec_failures += 1
+            errors.append(f"step {step}: {err}")
+            break
+        if viz_dir is not None:
+            from progport.pipeline.viz.step_figure import write_step_figure
+
+            path = inside(viz_dir, f"{env.task.id}-seed{seed}-step{step:02d}.png")
+            write_step_figure(path, obs, decision.program_text, decision.execution.trace, decision.result)
+        obs_dict, reward, terminated, truncated, info = env.step(decision.result.action)
+        total += reward
+        steps += 1
+        if "invalid_action" in info:
+            errors.append(f"step {step}: invalid action: {info['invalid_action']}")
+        if terminated or truncated:
+            break
+    return EpisodeResult(
+        env.task.id,
+        env.config.split_name,
+        seed,
+        float(min(max(total, 0.0), 1.0)),
+        steps,
+        parse_failures,
+        exec_failures,
+        tuple(errors),
+    )
+
+
+def run_episodes(
+    env: TabletopEnv,
+    policy: ProgramPolicy,
+    seeds: Sequence[int],
+    viz_dir: Path | None = None,
+    on_result: Callable[[EpisodeResult], None] | None = None,
+) -> list[EpisodeResult]:
+    """Every episode of ``seeds`` in order; ``on_result`` sees each result as it finishes (progress bars)."""
+    results = []
+    for seed in seeds:
+        result = run_episode(env, policy, seed, viz_dir)
+        results.append(result)
+        if on_result is not None:
+            on_result(result)
+    return results
+
+
+def score(results: Sequence[EpisodeResult]) -> float:
+    """Mean episode reward in percent (the paper's score)."""
+    return 100.0 * sum(r.reward for r in results) / len(results) if results else 0.0

@@ -1,0 +1,229 @@
+"""Imitation training of the action modules from nothing: demos, grounded samples, the trainer.
+
+``train_run`` is what ``progport train`` does: generate missing demonstrations, ground every step
+with the chosen backend (program execution only, no action module), train Q_pick/Q_place, and
+record the run's configuration next to its checkpoints. ``train`` adds the processes: one, ``nproc``
+DDP ranks spawned here, or this process as one rank of a ``torchrun`` launch (``ddp.py``).
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from collections.abc import Callable
+from dataclasses import asdict, is_dataclass
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+from pydantic import Field
+
+from progport.errors import ConfigError
+from progport.pipeline.config import BackendSection, ParserSection, Section
+
+if TYPE_CHECKING:
+    from progport.executors import Executor, ExecutorConfig
+
+Log = Callable[[str], None]
+
+
+class TrainRunConfig(Section):
+    """The whole configuration of one training run (saved as ``RUN/train-config.json``)."""
+
+    tasks: tuple[str, ...]
+    out: Path
+    demos: int = Field(default=100, ge=1)
+    data: Path | None = None
+    workers: int = Field(default=1, ge=1)
+    grounding: BackendSection
+    parser: ParserSection = ParserSection()
+    profile: str = "cpu-small"
+    iterations: int | None = Field(default=None, ge=1)
+    batch_size: int | None = Field(default=None, ge=1)
+    seed: int = Field(default=0, ge=0)
+    device: str = "cpu"
+    resume: bool = False
+    nproc: int = Field(default=1, ge=1)  # DDP processes on this machine (the global batch stays batch_size)
+    precision: str = Field(default="auto", pattern=r"^(auto|fp32|bf16)$")  # auto: bf16 on CUDA if supported
+    loader_workers: int | None = Field(default=None, ge=0)  # DataLoader workers (None: 2 on CUDA, 0 on CPU)
+
+    @property
+    def data_dir(self) -> Path:
+        return self.data if self.data is not None else self.out / "demos"
+
+    def batch(self) -> int:
+        """The global batch size: ``batch_size``, else the profile's."""
+        from progport.backends.action.transporter.config import profile as get_profile
+
+        return self.batch_size or get_profile(self.profile).train.batch_size
+
+
+def split_tasks(text: str) -> list[str]:
+    """``"a,b"`` -> ``["a", "b"]``, validated against the task registry."""
+    from progport.tasks.registry import get_task
+
+    tasks = [t.strip() for t in text.split(",") if t.strip()]
+    if not tasks:
+        raise ConfigError("--tasks is empty: give one or more task ids separated by commas")
+    for task in tasks:
+        get_task(task)
+    return tasks
+
+
+def set_threads(threads: int | None) -> None:
+    """Limit torch's CPU threads (oversubscribed threads are many times slower on a shared machine)."""
+    if threads is not None:
+        import torch
+
+        torch.set_num_threads(threads)
+
+
+def check_run_folder(config: TrainRunConfig) -> None:
+    """Refuse, before any work, a new run into a folder that holds one (or a resume of nothing)."""
+    from progport.backends.action.transporter.train_state import STATE_FILE
+
+    state = config.out / STATE_FILE
+    if config.resume and not state.is_file():
+        raise ConfigError(f"nothing to resume: {state} does not exist")
+    if not config.resume and state.exists():
+        raise ConfigError(
+            f"{config.out} already holds a training run; pass --resume to continue it or choose another --out"
+        )
+
+
+def precision_for(precision: str, device: str) -> str:
+    """``auto`` -> ``bf16`` on a CUDA device that supports it, else ``fp32``; other values unchanged."""
+    if precision != "auto":
+        return precision
+    import torch
+
+    from progport.backends.device import resolve_device
+
+    on_cuda = resolve_device(device).type == "cuda"
+    return "bf16" if on_cuda and torch.cuda.is_bf16_supported() else "fp32"
+
+
+def ensure_all_demos(
+    config: TrainRunConfig, log: Log, executor: Executor[Any, Any] | None = None
+) -> list[Path]:
+    """The demonstration folder of every task, generated (on ``executor``) where missing."""
+    from progport.pipeline.training.demos_source import ensure_demos
+
+    folders = []
+    for task in config.tasks:
+        log(f"demos: {task} x{config.demos} in {config.data_dir}")
+        folder, _ = ensure_demos(task, config.demos, config.data_dir, config.workers, executor=executor)
+        folders.append(folder)
+    return folders
+
+
+def train(
+    config: TrainRunConfig, log: Log, executor: ExecutorConfig | None = None, threads: int | None = None
+) -> dict[str, Any] | None:
+    """``progport train``: on one process, ``config.nproc`` spawned ranks, or as a torchrun rank.
+
+    Returns the summary to print (None on torchrun ranks other than 0, which print nothing).
+    """
+    from progport.executors import ExecutorConfig, open_executor
+    from progport.pipeline.training.ddp import (
+        check_processes,
+        launch,
+        process_group,
+        torchrun_world,
+        under_torchrun,
+    )
+
+    check_processes(config.nproc, config.device, config.batch())
+    where = executor or ExecutorConfig(workers=config.workers)
+    if config.nproc > 1:
+        return launch(config, log, where, threads)
+    set_threads(threads)
+    if not under_torchrun():
+        with open_executor(where) as pool:
+            return train_run(config, log, pool)
+    rank, world, local_rank = torchrun_world()
+    if threads is None:
+        set_threads(max(1, (os.cpu_count() or 1) // int(os.environ.get("LOCAL_WORLD_SIZE", world))))
+    with process_group(config.device, rank, world, local_rank):
+        if rank != 0:
+            train_run(config, lambda _line: None)
+            return None
+        with open_executor(where) as pool:
+            return train_run(config, log, pool)
+
+
+def train_run(config: TrainRunConfig, log: Log, pool: Executor[Any, Any] | None = None) -> dict[str, Any]:
+    """Run the training of ``config`` in this process (one rank when ``torch.distributed`` is initialised).
+
+    Rank 0 generates missing demonstrations (on the executor ``pool``) while the other ranks wait; every rank
+    grounds the same samples; the trainer splits each batch over the ranks and rank 0 writes.
+    """
+    from progport.backends.action.transporter.config import profile as get_profile
+    from progport.backends.action.transporter.trainer import train as run_training
+    from progport.backends.action.transporter.trainer import world
+    from progport.backends.grounding.base import create_grounding
+    from progport.ccg import Parser, load_lexicon
+    from progport.dsl.executor import ProgramExecutor
+    from progport.io.atomic import atomic_write_text
+    from progport.pipeline.rollout.parsing import InstructionCache
+    from progport.pipeline.training.ddp import rank_device, wait_for_rank_zero
+    from progport.pipeline.training.demos_source import demo_steps
+    from progport.pipeline.training.sample_bank import build_bank
+
+    check_run_folder(config)
+    rank, size = world()
+    chosen = get_profile(config.profile)
+    changes: dict[str, int] = {"seed": config.seed}
+    if config.iterations is not None:
+        changes["iterations"] = config.iterations
+    if config.batch_size is not None:
+        changes["batch_size"] = config.batch_size
+    train_config = chosen.train.replace(**changes)
+    executor = ProgramExecutor(create_grounding(config.grounding.name, config.grounding.options))
+    parses = InstructionCache(Parser(load_lexicon(config.parser.lexicon)))
+    started = time.perf_counter()
+    if rank == 0:
+        folders = ensure_all_demos(config, log, pool)
+    wait_for_rank_zero()
+    if rank != 0:
+        folders = ensure_all_demos(config, log)  # complete by now: nothing is generated
+    steps = (step for folder in folders for step in demo_steps(folder, config.demos))
+    bank, skipped = build_bank(steps, chosen.model, executor, parses)
+    log(
+        f"samples: {bank.size} grounded steps from {len(config.tasks)} task(s) ({skipped} skipped: "
+        f"instruction not parsed or not grounded) in {time.perf_counter() - started:.0f} s"
+    )
+    metadata = {
+        "tasks": list(config.tasks),
+        "demos": config.demos,
+        "grounding": config.grounding.name,
+        "profile": config.profile,
+        "samples": bank.size,
+        "skipped_steps": skipped,
+        "run_config": config.model_dump(mode="json"),  # inside every checkpoint of the run
+    }
+    if rank == 0:
+        config.out.mkdir(parents=True, exist_ok=True)
+        atomic_write_text(config.out / "train-config.json", config.model_dump_json(indent=2) + "\n")
+    local_rank = int(os.environ.get("LOCAL_RANK", "0")) if size > 1 else 0
+    device = rank_device(config.device, local_rank) if size > 1 else config.device
+    on_cuda = rank_device(device, 0) != "cpu"
+    loader_workers = config.loader_workers if config.loader_workers is not None else (2 if on_cuda else 0)
+    result = run_training(
+        chosen.model,
+        train_config,
+        bank,
+        config.out,
+        device=device,
+        resume=config.resume,
+        metadata=metadata,
+        precision=precision_for(config.precision, device),
+        loader_workers=loader_workers,
+    )
+    summary = {key: value for key, value in metadata.items() if key != "run_config"}
+    return {"run": str(config.out), **summary, **_result_json(result)}
+
+
+def _result_json(result: object) -> dict[str, object]:
+    if is_dataclass(result) and not isinstance(result, type):
+        return {k: (str(v) if isinstance(v, Path) else v) for k, v in asdict(result).items()}
+    return {}

@@ -1,0 +1,319 @@
+"""Everyday phrasings of benchmark instructions and the programs they must parse to.
+
+Two sources, grouped by phrasing family:
+
+* ``REGRESSIONS``: hand-written sentences from the "phrasings people type" issue, each with its
+  program built with the DSL helpers (never with the lexicon);
+* ``paraphrase_set``: rewrites of generated template sentences (``progport.testing.templates``, train
+  and test split, so unseen vocabulary is mixed in) that must keep the template's program.
+"""
+
+from __future__ import annotations
+
+import random
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass
+
+from progport.dsl.program import Call, action, filters, relation
+from progport.testing.templates import covering_sentences
+
+
+@dataclass(frozen=True)
+class Paraphrase:
+    """One phrasing, its family and the program it must parse to."""
+
+    family: str
+    text: str
+    program: Call
+    tasks: tuple[str, ...] = ()  # the template tasks it rewrites (none for a regression)
+
+
+def _do(verb: str, pick: Call, place: Call, rel: str = "in") -> Call:
+    return Call("do", (Call("goal", (pick, place, relation(rel))), action(verb)))
+
+
+def _union(*objs: Call) -> Call:
+    return objs[0] if len(objs) == 1 else Call("obj_union", (objs[0], _union(*objs[1:])))
+
+
+def _then(a: Call, b: Call) -> Call:
+    return Call("action_concat", (a, b))
+
+
+SCENE = Call("scene", ())
+BROWN_BOX = filters("box", "brown")
+RED_IN_GREEN = _do("put", filters("block", "red"), filters("bowl", "green"))
+BLUE_IN_YELLOW = _do("put", filters("block", "blue"), filters("bowl", "yellow"))
+STAR = filters("star")
+
+
+def _left_of_star(box: Call, rel: str = "left") -> Call:
+    return Call("relate", (box, STAR, relation(rel)))
+
+
+REGRESSIONS: tuple[Paraphrase, ...] = (
+    # generic head nouns
+    Paraphrase(
+        "generic nouns",
+        "pack all the blue objects in the brown box",
+        _do("pack", filters("blue", base=SCENE), BROWN_BOX),
+    ),
+    Paraphrase(
+        "generic nouns",
+        "pack all the blue and yellow objects in the brown box",
+        _do("pack", _union(filters("blue", base=SCENE), filters("yellow", base=SCENE)), BROWN_BOX),
+    ),
+    Paraphrase(
+        "generic nouns",
+        "pack every red thing in the brown box",
+        _do("pack", filters("red", base=SCENE), BROWN_BOX),
+    ),
+    Paraphrase(
+        "generic nouns",
+        "put each green item in the gray bowl",
+        _do("put", filters("green", base=SCENE), filters("bowl", "gray")),
+    ),
+    # verb synonyms and "pick (up) X and place it in Y"
+    Paraphrase("verb synonyms", "pick up the red block and place it in the green bowl", RED_IN_GREEN),
+    Paraphrase("verb synonyms", "pick the star and place it in the brown box", _do("put", STAR, BROWN_BOX)),
+    Paraphrase("verb synonyms", "pick up the red block and then put it in the green bowl", RED_IN_GREEN),
+    Paraphrase("verb synonyms", "pick the red block and set it in the green bowl", RED_IN_GREEN),
+    Paraphrase("verb synonyms", "pick up the red block and drop it into the green bowl", RED_IN_GREEN),
+    Paraphrase("verb synonyms", "pick the red block and then place it in the green bowl", RED_IN_GREEN),
+    Paraphrase("verb synonyms", "place the red block in the green bowl", RED_IN_GREEN),
+    Paraphrase("verb synonyms", "set the red block in the green bowl", RED_IN_GREEN),
+    Paraphrase("verb synonyms", "drop the red block into the green bowl", RED_IN_GREEN),
+    Paraphrase("verb synonyms", "insert the red block into the green bowl", RED_IN_GREEN),
+    Paraphrase(
+        "verb synonyms",
+        "slide the blue block into the red square",
+        _do("push", filters("block", "blue"), filters("square", "red")),
+    ),
+    Paraphrase(
+        "verb synonyms",
+        "shove the blue block into the red square",
+        _do("push", filters("block", "blue"), filters("square", "red")),
+    ),
+    Paraphrase(
+        "verb synonyms",
+        "sweep the blue blocks into the red square",
+        _do("push", filters("block", "blue"), filters("square", "red")),
+    ),
+    # politeness and question frames, case, punctuation and spacing
+    Paraphrase("politeness", "please put the red block in the green bowl", RED_IN_GREEN),
+    Paraphrase("politeness", "can you put the red block in the green bowl?", RED_IN_GREEN),
+    Paraphrase("politeness", "could you pack the star in the brown box", _do("pack", STAR, BROWN_BOX)),
+    Paraphrase("politeness", "Would you put the red block in the green bowl, please?", RED_IN_GREEN),
+    Paraphrase("politeness", "  PUT the Red Block   in the green bowl!! ", RED_IN_GREEN),
+    # determiners and quantifiers
+    Paraphrase("determiners", "put all red blocks in a green bowl", RED_IN_GREEN),
+    Paraphrase("determiners", "put every red block in the green bowl", RED_IN_GREEN),
+    Paraphrase("determiners", "put each red block in a green bowl", RED_IN_GREEN),
+    # location phrases and relative clauses
+    Paraphrase(
+        "location phrases",
+        "pack the star in the box on the right",
+        _do("pack", STAR, filters("box", "right")),
+    ),
+    Paraphrase(
+        "location phrases",
+        "pack the star in the brown box on the left",
+        _do("pack", STAR, filters("box", "brown", "left")),
+    ),
+    Paraphrase(
+        "location phrases",
+        "pack the star in the brown box that is left of the star",
+        _do("pack", STAR, _left_of_star(BROWN_BOX)),
+    ),
+    Paraphrase(
+        "location phrases",
+        "pack the star in the brown box which is right of the star",
+        _do("pack", STAR, _left_of_star(BROWN_BOX, "right")),
+    ),
+    Paraphrase(
+        "location phrases",
+        "pack the star in the box to the left of the star",
+        _do("pack", STAR, _left_of_star(filters("box"))),
+    ),
+    Paraphrase(
+        "location phrases",
+        "pack the blue hexagon in the box to the left of the star",
+        _do("pack", filters("hexagon", "blue"), _left_of_star(filters("box"))),
+    ),
+    Paraphrase(
+        "location phrases",
+        "pack the star in the brown box that is to the right of the star",
+        _do("pack", STAR, _left_of_star(BROWN_BOX, "right")),
+    ),
+    Paraphrase(
+        "location phrases",
+        "pack the star in the brown box on the left of the star",
+        _do("pack", STAR, _left_of_star(BROWN_BOX)),
+    ),
+    Paraphrase("location phrases", "put the red block in the bowl that is green", RED_IN_GREEN),
+    Paraphrase("location phrases", "put the red block in the bowl which is green", RED_IN_GREEN),
+    # lists of three or more noun phrases
+    Paraphrase(
+        "lists",
+        "pack the heart, the star and the flower into the brown box",
+        _do("pack", _union(filters("heart"), STAR, filters("flower")), BROWN_BOX),
+    ),
+    Paraphrase(
+        "lists",
+        "pack the heart, the star, the flower and the circle into the brown box",
+        _do("pack", _union(filters("heart"), STAR, filters("flower"), filters("circle")), BROWN_BOX),
+    ),
+    # sequences
+    Paraphrase(
+        "sequences",
+        "put the red block in the green bowl, then put the blue block in the yellow bowl",
+        _then(RED_IN_GREEN, BLUE_IN_YELLOW),
+    ),
+    Paraphrase(
+        "sequences",
+        "put the red block in the green bowl then put the blue block in the yellow bowl",
+        _then(RED_IN_GREEN, BLUE_IN_YELLOW),
+    ),
+    Paraphrase(
+        "sequences",
+        "first put the red block in the green bowl, then put the blue block in the yellow bowl",
+        _then(RED_IN_GREEN, BLUE_IN_YELLOW),
+    ),
+    Paraphrase(
+        "sequences",
+        "put the red block in the green bowl and after that put the blue block in the yellow bowl",
+        _then(RED_IN_GREEN, BLUE_IN_YELLOW),
+    ),
+    Paraphrase(
+        "sequences",
+        "Put the red block in the green bowl. After that, put the blue block in the yellow bowl.",
+        _then(RED_IN_GREEN, BLUE_IN_YELLOW),
+    ),
+)
+"""The issue's failing examples (and close variants), each with its program."""
+
+
+# --- rewrites of template sentences that keep the program ------------------------------------------
+
+Rewrite = Callable[[str, random.Random], "str | None"]
+"""A rewrite of a template sentence that keeps its program (synonyms map to the same constant)."""
+
+
+def _politeness(text: str, rng: random.Random) -> str:
+    frame = rng.choice(
+        ["please {}", "{} please", "can you {}?", "could you {}?", "would you {}, please?", "please, {}."]
+    )
+    return frame.format(text)
+
+
+def _case_punctuation(text: str, rng: random.Random) -> str:
+    style = rng.randrange(4)
+    if style == 0:
+        text = text.upper()
+    elif style == 1:
+        text = text.capitalize() + "."
+    elif style == 2:
+        text = " ".join(w.title() if rng.random() < 0.5 else w for w in text.split()) + "!"
+    else:
+        text = "  " + "   ".join(text.split()) + " ;"
+    return text
+
+
+_DETERMINERS = (
+    ("pack all the ", "pack all "),
+    ("put the ", "put all "),
+    ("in a ", "in the "),
+    ("put the ", "put every "),
+)
+
+
+def _determiners(text: str, rng: random.Random) -> str | None:
+    options = [(a, b) for a, b in _DETERMINERS if a in text]
+    if not options:
+        return None
+    a, b = rng.choice(options)
+    return text.replace(a, b, 1)
+
+
+_SYNONYMS = {"put": ("place", "set", "drop", "insert"), "push": ("slide", "shove", "sweep")}
+
+
+def _synonyms(text: str, rng: random.Random) -> str | None:
+    verb, rest = text.split(" ", 1)
+    if verb not in _SYNONYMS:
+        return None
+    if verb == "put" and rng.random() < 0.4:
+        pick, _, goal = rest.partition(" in ")
+        return f"{rng.choice(['pick up', 'pick'])} {pick} and {rng.choice(['place', 'put'])} it in {goal}"
+    return f"{rng.choice(_SYNONYMS[verb])} {rest}"
+
+
+def _location(text: str, rng: random.Random) -> str | None:
+    for rel in ("left of", "right of"):
+        if f" box {rel} " in text:
+            frame = rng.choice(["that is {}", "which is {}", "to the {}", "that is to the {}"])
+            return text.replace(f" box {rel} ", f" box {frame.format(rel)} ", 1)
+    for loc in ("left", "right"):
+        for noun in ("brown box", "square"):
+            if f" the {loc} {noun}" in text:
+                return text.replace(f" the {loc} {noun}", f" the {noun} on the {loc}", 1)
+    words = text.split()
+    if (
+        len(words) >= 3
+        and words[-1] in ("box", "bowl", "square")
+        and words[-3] == "the"
+        and words[-2] != "brown"
+    ):
+        frame = rng.choice(["that is", "which is"])
+        return " ".join([*words[:-2], words[-1], frame, words[-2]])
+    return None
+
+
+FAMILIES: dict[str, Rewrite] = {
+    "politeness": _politeness,
+    "case and punctuation": _case_punctuation,
+    "determiners": _determiners,
+    "verb synonyms": _synonyms,
+    "location phrases": _location,
+}
+
+
+def paraphrase_set(seed: int = 0, per_family: int = 70) -> list[Paraphrase]:
+    """Rewrites of template sentences (train and test split), ``per_family`` per family."""
+    rng = random.Random(seed)
+    sentences = [*covering_sentences("train"), *covering_sentences("test")]
+    out: list[Paraphrase] = []
+    seen: set[str] = set()
+    for family, rewrite in FAMILIES.items():
+        order = sentences[:]
+        rng.shuffle(order)
+        made = 0
+        for sentence in order:
+            text = rewrite(sentence.text, rng)
+            if text is None:
+                continue
+            if text in seen:
+                continue
+            seen.add(text)
+            out.append(Paraphrase(family, text, sentence.program, (sentence.task,)))
+            made += 1
+            if made == per_family:
+                break
+    seq_rng = random.Random(seed + 1)
+    for _ in range(per_family):
+        a, b = seq_rng.sample(sentences, 2)
+        frame = seq_rng.choice(
+            ["{} then {}", "{}, then {}", "first {}, then {}", "{} and after that {}", "{}. then {}"]
+        )
+        out.append(
+            Paraphrase(
+                "sequences", frame.format(a.text, b.text), _then(a.program, b.program), (a.task, b.task)
+            )
+        )
+    return out
+
+
+def all_paraphrases() -> Iterator[Paraphrase]:
+    """The regressions, then the generated paraphrase set."""
+    yield from REGRESSIONS
+    yield from paraphrase_set()

@@ -1,0 +1,142 @@
+"""The perception contract: vision-only groundings never see the simulator, in simulation as on a robot.
+
+Segmentation, object metadata and targets are poisoned (random ids, shuffled metadata, wrong
+targets); every non-privileged grounding must give bit-identical masks and actions, and ``progport
+act`` on the same heightmap files must choose the same action as the simulated episode's policy.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from dataclasses import replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+from PIL import Image
+
+from progport.backends.action import create_action
+from progport.backends.grounding import GROUNDING, create_grounding
+from progport.ccg import Parser
+from progport.core.records import Observation, Privileged
+from progport.dsl.executor import ProgramExecutor
+from progport.dsl.objects import ObjectSet
+from progport.pipeline.rollout.parsing import InstructionCache
+from progport.pipeline.rollout.policy import Decision, ProgramPolicy
+from progport.tasks.env import TabletopEnv
+from progport.testing.tiny_clip import tiny_architecture, tiny_clip
+
+TASK, SEED = "packing-shapes", 10001
+
+
+@pytest.fixture(scope="module")
+def clip_file(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    from progport.backends.grounding.maskclip.checkpoint import save_clip_checkpoint
+
+    path = tmp_path_factory.mktemp("clip") / "tiny.safetensors"
+    save_clip_checkpoint(tiny_clip("vit", seed=0), path, tiny_architecture("vit"))
+    return path
+
+
+def vision_only_variants(clip_file: Path) -> list[tuple[str, dict[str, Any]]]:
+    """(backend, options) to build every registered non-privileged grounding (a new one must be added here)."""
+    tiny = {"checkpoint": clip_file, "device": "cpu"}
+    return [("maskclip", tiny), ("maskclip", {**tiny, "scene_map": "height"})]
+
+
+@pytest.fixture(scope="module")
+def state(tmp_path_factory: pytest.TempPathFactory) -> tuple[Observation, Privileged]:
+    env = TabletopEnv(TASK, split="test", cache_dir=str(tmp_path_factory.mktemp("cache")), privileged=True)
+    try:
+        env.reset(seed=SEED)
+        return env.current()
+    finally:
+        env.close()
+
+
+def poisoned(real: Privileged, seed: int) -> Privileged:
+    """Random segmentation ids, the scene's metadata moved to other ids, targets somewhere else."""
+    rng = np.random.default_rng(seed)
+    ids = sorted(real.objects)
+    segm = rng.choice(np.asarray([0, *ids], np.int32), size=real.segm.shape)
+    shuffled = rng.permutation(ids)
+    objects = {
+        int(new): replace(real.objects[old], id=int(new)) for old, new in zip(ids, shuffled, strict=True)
+    }
+    wrong = np.zeros(real.segm.shape, bool)
+    wrong[:40, :40] = True
+    return Privileged(segm, objects, wrong, ~wrong)
+
+
+def decide(policy: ProgramPolicy, obs: Observation, privileged: Privileged | None) -> Decision:
+    return policy.decide(obs, privileged)
+
+
+def masks_of(decision: Decision) -> list[bytes]:
+    return [
+        np.asarray(entry.value.mask).tobytes()
+        for entry in decision.execution.trace
+        if isinstance(entry.value, ObjectSet)
+    ]
+
+
+def test_every_vision_only_grounding_ignores_poisoned_simulator_data(
+    state: tuple[Observation, Privileged], clip_file: Path
+) -> None:
+    obs, real = state
+    variants = vision_only_variants(clip_file)
+    names = [name for name in GROUNDING.names() if not GROUNDING.get(name).privileged]
+    assert "maskclip" in names
+    missing = sorted(set(names) - {backend for backend, _ in variants})
+    assert not missing, f"add test options for the vision-only groundings {missing}"
+    for backend, opts in variants:
+        for action in ("heuristic", "transporter"):
+            policy = ProgramPolicy(
+                InstructionCache(Parser()),
+                ProgramExecutor(create_grounding(backend, opts)),
+                create_action(action),
+            )
+            reference = decide(policy, obs, None)
+            for privileged in (real, poisoned(real, 1), poisoned(real, 2)):
+                other = decide(policy, obs, privileged)
+                assert masks_of(other) == masks_of(reference), (backend, opts, action)
+                assert other.result.action == reference.result.action, (backend, opts, action)
+                assert np.array_equal(other.result.pick_scores, reference.result.pick_scores)
+
+
+def test_privileged_groundings_do_read_the_simulator(state: tuple[Observation, Privileged]) -> None:
+    """The control: oracle masks change with poisoned metadata (so the poisoning is real)."""
+    obs, real = state
+    policy = ProgramPolicy(
+        InstructionCache(Parser()), ProgramExecutor(create_grounding("oracle")), create_action("heuristic")
+    )
+    assert masks_of(decide(policy, obs, real)) != masks_of(decide(policy, obs, poisoned(real, 1)))
+
+
+@pytest.mark.slow
+def test_act_on_files_equals_the_simulated_policy(
+    state: tuple[Observation, Privileged], clip_file: Path, tmp_path: Path
+) -> None:
+    obs, real = state
+    Image.fromarray(obs.rgb).save(tmp_path / "rgb.png")
+    np.save(tmp_path / "depth.npy", obs.height)
+    options = {"checkpoint": clip_file, "device": "cpu"}
+    policy = ProgramPolicy(
+        InstructionCache(Parser()),
+        ProgramExecutor(create_grounding("maskclip", options)),
+        create_action("heuristic"),
+    )
+    expected = decide(policy, obs, real).result.action
+    done = subprocess.run(
+        [sys.executable, "-m", "progport.cli", "act", obs.instruction, "--rgb", str(tmp_path / "rgb.png"),
+         "--depth", str(tmp_path / "depth.npy"), "--grounding", "maskclip", "--clip-checkpoint", str(clip_file)],
+        capture_output=True, text=True, timeout=300, env={**os.environ, "OMP_NUM_THREADS": "1"},
+    )  # fmt: skip
+    assert done.returncode == 0, done.stderr
+    record = json.loads(done.stdout.strip().splitlines()[-1])
+    for key, pose in (("pose0", expected.pose0), ("pose1", expected.pose1)):
+        assert (record[key]["x"], record[key]["y"], record[key]["yaw"]) == (pose.x, pose.y, pose.yaw)

@@ -9,6 +9,7 @@ rotation are all learnable from pixels (and checkable by the tests), with no sim
 from __future__ import annotations
 
 import math
+import os
 from dataclasses import dataclass
 
 import numpy as np
@@ -130,3 +131,21 @@ def _separated_points(
                 break
         points.append((u, v))
     return points
+
+
+class SignallingSource:
+    """Synthetic kitting batches that send this process ``signum`` while drawing batch number ``at``.
+
+    SIGINT is what Ctrl-C sends, SIGTERM what ``timeout``, Slurm and ``docker stop`` send.
+    """
+
+    def __init__(self, config: TransporterConfig, at: int, signum: int) -> None:
+        self.inner = SyntheticKitting(config, distractors=1)
+        self.at, self.signum = at, signum
+        self.calls = 0
+
+    def __call__(self, rng: np.random.Generator, batch_size: int) -> TransporterBatch:
+        self.calls += 1
+        if self.calls == self.at:
+            os.kill(os.getpid(), self.signum)
+        return self.inner(rng, batch_size)

@@ -3,23 +3,20 @@
 from __future__ import annotations
 
 import csv
-import os
 import shutil
 import signal
 from pathlib import Path
 
-import numpy as np
 import pytest
 import torch
 from safetensors.torch import load_file
 
-from progport.backends.action.transporter.batch import TransporterBatch
 from progport.backends.action.transporter.config import TrainConfig, TransporterConfig
 from progport.backends.action.transporter.model_io import load_model
 from progport.backends.action.transporter.trainer import read_metrics, train
 from progport.errors import DataError
 from progport.signals import Terminated
-from progport.testing.synthetic_transporter import SyntheticKitting
+from progport.testing.synthetic_transporter import SignallingSource, SyntheticKitting
 
 TINY = TransporterConfig(
     height=48, width=32, n_rotations=4, crop_size=8, widths=(8, 16), blocks_per_level=1, embed_dim=4
@@ -98,28 +95,19 @@ def test_other_damage_is_one_clear_line(runs: tuple[Path, Path], tmp_path: Path)
         _resume(run)
 
 
-class TerminatingSource:
-    """Sends this process SIGTERM (as ``timeout`` or Slurm does) while drawing batch number ``at``."""
-
-    def __init__(self, at: int) -> None:
-        self.inner = SyntheticKitting(TINY, distractors=1)
-        self.at = at
-        self.calls = 0
-
-    def __call__(self, rng: np.random.Generator, batch_size: int) -> TransporterBatch:
-        self.calls += 1
-        if self.calls == self.at:
-            os.kill(os.getpid(), signal.SIGTERM)
-        return self.inner(rng, batch_size)
-
-
 def test_sigterm_checkpoints_the_finished_iteration_and_resume_continues_exactly(
     runs: tuple[Path, Path], tmp_path: Path
 ) -> None:
     straight, _ = runs
     before = signal.getsignal(signal.SIGTERM)
     with pytest.raises(Terminated):
-        train(TINY, QUICK, TerminatingSource(at=2), tmp_path / "split", progress=False)
+        train(
+            TINY,
+            QUICK,
+            SignallingSource(TINY, at=2, signum=signal.SIGTERM),
+            tmp_path / "split",
+            progress=False,
+        )
     assert signal.getsignal(signal.SIGTERM) == before
     _, meta = load_model(tmp_path / "split")
     assert meta["iteration"] == 2

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import csv
 import math
-import os
 import signal
 from pathlib import Path
 
@@ -19,7 +18,7 @@ from progport.backends.action.transporter.loss import place_loss, transporter_lo
 from progport.backends.action.transporter.model_io import load_model
 from progport.backends.action.transporter.trainer import Trainer, train
 from progport.errors import ConfigError, DataError
-from progport.testing.synthetic_transporter import SyntheticKitting
+from progport.testing.synthetic_transporter import SignallingSource, SyntheticKitting
 
 TINY = TransporterConfig(
     height=48, width=32, n_rotations=4, crop_size=8, widths=(8, 16), blocks_per_level=1, embed_dim=4
@@ -164,23 +163,8 @@ def test_bad_batches_raise_data_errors(tmp_path: Path) -> None:
         train(TINY, QUICK, broken, tmp_path / "run", progress=False)
 
 
-class InterruptingSource:
-    """Sends this process SIGINT (as Ctrl-C does) while drawing the batch of iteration ``at``."""
-
-    def __init__(self, at: int) -> None:
-        self.inner = SyntheticKitting(TINY, distractors=1)
-        self.at = at
-        self.calls = 0
-
-    def __call__(self, rng: np.random.Generator, batch_size: int) -> TransporterBatch:
-        self.calls += 1
-        if self.calls == self.at:
-            os.kill(os.getpid(), signal.SIGINT)
-        return self.inner(rng, batch_size)
-
-
 def test_ctrl_c_checkpoints_the_finished_iteration_and_resume_continues_exactly(tmp_path: Path) -> None:
-    source = InterruptingSource(at=2)
+    source = SignallingSource(TINY, at=2, signum=signal.SIGINT)
     with pytest.raises(KeyboardInterrupt):
         train(TINY, QUICK, source, tmp_path / "split", progress=False)
     _, meta = load_model(tmp_path / "split")

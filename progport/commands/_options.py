@@ -2,8 +2,9 @@
 
 Each flag reaches only the backend that declares the matching option: ``--device`` goes to every
 backend whose ``Options`` has a ``device`` field, ``--checkpoint`` to the action backend's
-``checkpoint``, ``--clip-checkpoint`` to the grounding backend's ``checkpoint``. A flag given for a
-backend that has no such option is an error, not silently dropped.
+``checkpoint``, ``--clip-checkpoint`` (maskclip) and ``--grounding-checkpoint`` (learned) to the
+grounding backend's ``checkpoint``. A flag given for a backend that has no such option, or for
+another backend than its own, is an error, not silently dropped.
 """
 
 from __future__ import annotations
@@ -22,7 +23,9 @@ RENDERER_HELP = "Observation renderer: fast or cliport (see docs/benchmark.md)."
 
 
 def grounding_option(default: str) -> Any:
-    return typer.Option(default, "--grounding", help="Grounding backend: gt, oracle, maskclip (or a plugin).")
+    return typer.Option(
+        default, "--grounding", help="Grounding backend: gt, oracle, maskclip, learned (or a plugin)."
+    )
 
 
 def action_option(default: str) -> Any:
@@ -41,6 +44,36 @@ def clip_checkpoint_option() -> Any:
     return typer.Option(
         None, "--clip-checkpoint", help="CLIP weights for maskclip (or set PROGPORT_CLIP_CHECKPOINT)."
     )
+
+
+def grounding_checkpoint_option() -> Any:
+    return typer.Option(
+        None,
+        "--grounding-checkpoint",
+        help="Learned grounding run folder or checkpoint file (default: the shipped model).",
+    )
+
+
+# The grounding backends that take each checkpoint flag (the flag reaches their ``checkpoint`` option).
+GROUNDING_CHECKPOINT_FLAGS = {"--clip-checkpoint": "maskclip", "--grounding-checkpoint": "learned"}
+
+
+def grounding_flags(
+    grounding: str, clip_checkpoint: Path | None, grounding_checkpoint: Path | None
+) -> dict[str, Any]:
+    """The checkpoint flags of the grounding backend, checked: each applies to its own backend only."""
+    from progport.backends.grounding.base import GROUNDING
+    from progport.backends.options import NoOptions
+
+    given = {"--clip-checkpoint": clip_checkpoint, "--grounding-checkpoint": grounding_checkpoint}
+    takes_one = "checkpoint" in getattr(GROUNDING.get(grounding), "Options", NoOptions).model_fields
+    for flag, value in given.items():
+        owner = GROUNDING_CHECKPOINT_FLAGS[flag]
+        if (
+            value is not None and takes_one and grounding != owner
+        ):  # no checkpoint at all: backend_options says so
+            raise ConfigError(f"{flag} applies to --grounding {owner}, not --grounding {grounding}")
+    return {flag: ("checkpoint", value) for flag, value in given.items()}
 
 
 def lexicon_option() -> Any:
@@ -106,6 +139,7 @@ def run_config(
     checkpoint: Path | None,
     clip_checkpoint: Path | None,
     lexicon: Path | None,
+    grounding_checkpoint: Path | None = None,
     env: Mapping[str, Any] | None = None,
     episodes: Mapping[str, Any] | None = None,
 ) -> Any:
@@ -119,7 +153,10 @@ def run_config(
         grounding={
             "name": grounding,
             "options": backend_options(
-                "grounding", grounding, shared, {"--clip-checkpoint": ("checkpoint", clip_checkpoint)}
+                "grounding",
+                grounding,
+                shared,
+                grounding_flags(grounding, clip_checkpoint, grounding_checkpoint),
             ),
         },
         action={

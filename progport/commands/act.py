@@ -33,6 +33,7 @@ def register(app: typer.Typer) -> None:
         action: str = opt.action_option("heuristic"),
         checkpoint: Path | None = opt.checkpoint_option(),
         clip_checkpoint: Path | None = opt.clip_checkpoint_option(),
+        grounding_checkpoint: Path | None = opt.grounding_checkpoint_option(),
         device: str = opt.device_option(),
         viz: Path | None = typer.Option(None, "--viz", help="Write the step picture to this PNG."),
         lexicon: Path | None = opt.lexicon_option(),
@@ -49,6 +50,7 @@ def register(app: typer.Typer) -> None:
             device=device,
             checkpoint=checkpoint,
             clip_checkpoint=clip_checkpoint,
+            grounding_checkpoint=grounding_checkpoint,
             lexicon=lexicon,
         )
         obs, privileged = load_heightmap_observation(rgb, depth, segm, instruction)

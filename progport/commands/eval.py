@@ -25,6 +25,7 @@ def register(app: typer.Typer) -> None:
             None, "--threads", min=1, help="CPU threads for torch (1 is fastest on a busy machine)."
         ),
         clip_checkpoint: Path | None = opt.clip_checkpoint_option(),
+        grounding_checkpoint: Path | None = opt.grounding_checkpoint_option(),
         out: Path | None = typer.Option(None, "--out", help="Where the tables go (default: RUN/eval)."),
         as_json: bool = typer.Option(False, "--json", help="Print one JSON summary line last on stdout."),
         lexicon: Path | None = opt.lexicon_option(),
@@ -65,6 +66,7 @@ def register(app: typer.Typer) -> None:
             device=device,
             checkpoint=run,
             clip_checkpoint=clip_checkpoint,
+            grounding_checkpoint=grounding_checkpoint,
             lexicon=lexicon,
             episodes={"count": episodes},
         )

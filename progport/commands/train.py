@@ -32,6 +32,7 @@ def register(app: typer.Typer) -> None:
         workers: int = typer.Option(1, "--workers", min=1, help="Processes for generating missing demos."),
         resume: bool = typer.Option(False, "--resume", help="Continue the run in --out."),
         clip_checkpoint: Path | None = opt.clip_checkpoint_option(),
+        grounding_checkpoint: Path | None = opt.grounding_checkpoint_option(),
         seed: int = typer.Option(
             0, "--seed", min=0, help="Training seed (model init, sampling, augmentation)."
         ),
@@ -83,7 +84,7 @@ def register(app: typer.Typer) -> None:
                     "grounding",
                     grounding,
                     {"device": device},
-                    {"--clip-checkpoint": ("checkpoint", clip_checkpoint)},
+                    opt.grounding_flags(grounding, clip_checkpoint, grounding_checkpoint),
                 ),
             },
             parser={"lexicon": lexicon},

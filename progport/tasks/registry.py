@@ -56,3 +56,16 @@ def get_task(name: str) -> type[Task]:
 def task_names() -> list[str]:
     """Ids of every registered task, sorted."""
     return TASKS.names()
+
+
+# The paper's task suites (Sec. 4): basic tasks are trained on; compositional and preposition tasks
+# are only evaluated (their instructions combine what the basic tasks teach).
+BASIC_TASKS: tuple[str, ...] = (
+    "align-rope", "assembling-kits", "packing-boxes-pairs", "packing-objects-group", "packing-objects-seq",
+    "packing-shapes", "put-blocks-in-bowls", "separating-large-piles", "separating-small-piles",
+    "towers-of-hanoi",
+)  # fmt: skip
+COMPOSITIONAL_TASKS: tuple[str, ...] = (
+    "packing-color-box", "packing-location-box", "pushing-shapes", "separating-location-piles",
+)  # fmt: skip
+PREPOSITION_TASKS: tuple[str, ...] = ("packing-prepositions", "packing-nested-prepositions")

@@ -24,10 +24,10 @@ from progport.backends.action.transporter.model_io import (
     load_model,
     read_tensors,
     save_model,
-    tensor_digest,
     upgrade_file,
     write_tensors,
 )
+from progport.backends.sealed import tensor_digest
 from progport.errors import DataError
 
 SHIPPED = Path(__file__).parents[2] / "progport/backends/action/transporter/checkpoints/default.safetensors"

@@ -45,7 +45,12 @@ def clip_file(tmp_path_factory: pytest.TempPathFactory) -> Path:
 def vision_only_variants(clip_file: Path) -> list[tuple[str, dict[str, Any]]]:
     """(backend, options) to build every registered non-privileged grounding (a new one must be added here)."""
     tiny = {"checkpoint": clip_file, "device": "cpu"}
-    return [("maskclip", tiny), ("maskclip", {**tiny, "scene_map": "height"})]
+    return [
+        ("maskclip", tiny),
+        ("maskclip", {**tiny, "scene_map": "height"}),
+        ("learned", {}),  # the shipped checkpoint; the test split's unseen words go through MiniLM
+        ("learned", {"scene_map": "height"}),
+    ]
 
 
 @pytest.fixture(scope="module")
@@ -90,7 +95,7 @@ def test_every_vision_only_grounding_ignores_poisoned_simulator_data(
     obs, real = state
     variants = vision_only_variants(clip_file)
     names = [name for name in GROUNDING.names() if not GROUNDING.get(name).privileged]
-    assert "maskclip" in names
+    assert {"maskclip", "learned"} <= set(names)
     missing = sorted(set(names) - {backend for backend, _ in variants})
     assert not missing, f"add test options for the vision-only groundings {missing}"
     for backend, opts in variants:
@@ -118,22 +123,24 @@ def test_privileged_groundings_do_read_the_simulator(state: tuple[Observation, P
 
 
 @pytest.mark.slow
+@pytest.mark.parametrize("backend", ["maskclip", "learned"])
 def test_act_on_files_equals_the_simulated_policy(
-    state: tuple[Observation, Privileged], clip_file: Path, tmp_path: Path
+    state: tuple[Observation, Privileged], clip_file: Path, tmp_path: Path, backend: str
 ) -> None:
     obs, real = state
     Image.fromarray(obs.rgb).save(tmp_path / "rgb.png")
     np.save(tmp_path / "depth.npy", obs.height)
-    options = {"checkpoint": clip_file, "device": "cpu"}
+    options: dict[str, Any] = {"checkpoint": clip_file, "device": "cpu"} if backend == "maskclip" else {}
+    flags = ["--clip-checkpoint", str(clip_file)] if backend == "maskclip" else []
     policy = ProgramPolicy(
         InstructionCache(Parser()),
-        ProgramExecutor(create_grounding("maskclip", options)),
+        ProgramExecutor(create_grounding(backend, options)),
         create_action("heuristic"),
     )
     expected = decide(policy, obs, real).result.action
     done = subprocess.run(
         [sys.executable, "-m", "progport.cli", "act", obs.instruction, "--rgb", str(tmp_path / "rgb.png"),
-         "--depth", str(tmp_path / "depth.npy"), "--grounding", "maskclip", "--clip-checkpoint", str(clip_file)],
+         "--depth", str(tmp_path / "depth.npy"), "--grounding", backend, *flags],
         capture_output=True, text=True, timeout=300, env={**os.environ, "OMP_NUM_THREADS": "1"},
     )  # fmt: skip
     assert done.returncode == 0, done.stderr

@@ -25,13 +25,14 @@ def ensure_demos(
     workers: int = 1,
     on_progress: Callable[[int, int], None] | None = None,
     executor: Executor[Any, Any] | None = None,
+    split: str = "train",
 ) -> tuple[Path, DemoSummary | None]:
-    """The folder holding at least ``n`` train episodes of ``task`` (generated or completed as needed).
+    """The folder holding at least ``n`` ``split`` episodes of ``task`` (generated or completed as needed).
 
     A folder that already holds ``n`` or more episodes is used as it is (None summary): a larger
     dataset is never trimmed to the number asked for here.
     """
-    config = DemoConfig(task=task, split="train", n=n, out=data_dir, workers=workers)
+    config = DemoConfig(task=task, split=split, n=n, out=data_dir, workers=workers)
     if config.folder.is_dir() and len(Dataset(config.folder)) >= n:
         return config.folder, None
     return config.folder, generate(config, on_progress, executor)

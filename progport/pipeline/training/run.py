@@ -26,14 +26,23 @@ if TYPE_CHECKING:
 Log = Callable[[str], None]
 
 
-class TrainRunConfig(Section):
-    """The whole configuration of one training run (saved as ``RUN/train-config.json``)."""
+class DemoRunConfig(Section):
+    """What every run trained from demonstrations has: tasks, output folder, demos per task and where."""
 
     tasks: tuple[str, ...]
     out: Path
     demos: int = Field(default=100, ge=1)
     data: Path | None = None
-    workers: int = Field(default=1, ge=1)
+    workers: int = Field(default=1, ge=1)  # processes generating missing demonstrations
+
+    @property
+    def data_dir(self) -> Path:
+        return self.data if self.data is not None else self.out / "demos"
+
+
+class TrainRunConfig(DemoRunConfig):
+    """The whole configuration of one training run (saved as ``RUN/train-config.json``)."""
+
     grounding: BackendSection
     parser: ParserSection = ParserSection()
     profile: str = "cpu-small"
@@ -45,10 +54,6 @@ class TrainRunConfig(Section):
     nproc: int = Field(default=1, ge=1)  # DDP processes on this machine (the global batch stays batch_size)
     precision: str = Field(default="auto", pattern=r"^(auto|fp32|bf16)$")  # auto: bf16 on CUDA if supported
     loader_workers: int | None = Field(default=None, ge=0)  # DataLoader workers (None: 2 on CUDA, 0 on CPU)
-
-    @property
-    def data_dir(self) -> Path:
-        return self.data if self.data is not None else self.out / "demos"
 
     def batch(self) -> int:
         """The global batch size: ``batch_size``, else the profile's."""
@@ -81,12 +86,16 @@ def check_run_folder(config: TrainRunConfig) -> None:
     """Refuse, before any work, a new run into a folder that holds one (or a resume of nothing)."""
     from progport.backends.action.transporter.train_state import STATE_FILE
 
-    state = config.out / STATE_FILE
-    if config.resume and not state.is_file():
+    check_state_file(config.out / STATE_FILE, config.resume, "a training run")
+
+
+def check_state_file(state: Path, resume: bool, what: str) -> None:
+    """A resume needs ``state``; a new run refuses a folder that has one (``what`` names the run)."""
+    if resume and not state.is_file():
         raise ConfigError(f"nothing to resume: {state} does not exist")
-    if not config.resume and state.exists():
+    if not resume and state.exists():
         raise ConfigError(
-            f"{config.out} already holds a training run; pass --resume to continue it or choose another --out"
+            f"{state.parent} already holds {what}; pass --resume to continue it or choose another --out"
         )
 
 
@@ -103,7 +112,7 @@ def precision_for(precision: str, device: str) -> str:
 
 
 def ensure_all_demos(
-    config: TrainRunConfig, log: Log, executor: Executor[Any, Any] | None = None
+    config: DemoRunConfig, log: Log, executor: Executor[Any, Any] | None = None
 ) -> list[Path]:
     """The demonstration folder of every task, generated (on ``executor``) where missing."""
     from progport.pipeline.training.demos_source import ensure_demos

@@ -17,6 +17,7 @@ from torch import Tensor
 
 from progport.backends.action.transporter.model import TransporterNet
 from progport.backends.action.transporter.model_io import read_tensors, write_tensors
+from progport.backends.sealed import optimizer_parts, restore_optimizer
 from progport.errors import DataError
 
 STATE_FILE = "checkpoint.safetensors"
@@ -31,33 +32,6 @@ class Counters:
     window: tuple[float, float, int] = (0.0, 0.0, 0)  # sums of pick and place loss, and their count
 
 
-def _optimizer_parts(optimizer: torch.optim.Optimizer) -> tuple[dict[str, Tensor], dict[str, Any]]:
-    state = optimizer.state_dict()
-    tensors: dict[str, Tensor] = {}
-    scalars: dict[str, dict[str, Any]] = {}
-    for pid, entries in state["state"].items():
-        for key, value in entries.items():
-            if isinstance(value, Tensor):
-                tensors[f"optim.{pid}.{key}"] = value
-            else:
-                scalars.setdefault(str(pid), {})[key] = value
-    return tensors, {"param_groups": state["param_groups"], "scalars": scalars}
-
-
-def _restore_optimizer(
-    optimizer: torch.optim.Optimizer, tensors: dict[str, Tensor], header: dict[str, Any], device: torch.device
-) -> None:
-    state: dict[int, dict[str, Any]] = {}
-    for name, value in tensors.items():
-        if name.startswith("optim."):
-            _, pid, key = name.split(".", 2)
-            # Adam keeps its step counter on the CPU unless capturable/fused; keep each tensor where it was.
-            state.setdefault(int(pid), {})[key] = value if value.dim() == 0 else value.to(device)
-    for pid, entries in header["scalars"].items():
-        state.setdefault(int(pid), {}).update(entries)
-    optimizer.load_state_dict({"state": state, "param_groups": header["param_groups"]})
-
-
 def save_state(
     path: Path,
     model: TransporterNet,
@@ -69,7 +43,7 @@ def save_state(
 ) -> None:
     """Atomically write the full training state to ``path``."""
     tensors = {f"model.{k}": v for k, v in model.state_dict().items()}
-    optim_tensors, optim_header = _optimizer_parts(optimizer)
+    optim_tensors, optim_header = optimizer_parts(optimizer)
     tensors.update(optim_tensors)
     tensors["rng.augment"] = augmenter.get_state()
     header = {
@@ -129,7 +103,7 @@ def restore_state(
     weights = {k[len("model.") :]: v for k, v in tensors.items() if k.startswith("model.")}
     try:
         model.load_state_dict(weights, strict=True)
-        _restore_optimizer(optimizer, tensors, header["optimizer"], device)
+        restore_optimizer(optimizer, tensors, header["optimizer"], device)
         sampler.bit_generator.state = header["sampler_rng"]
         augmenter.set_state(tensors["rng.augment"])
     except (RuntimeError, KeyError, ValueError, TypeError, AttributeError) as err:

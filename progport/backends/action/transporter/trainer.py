@@ -29,8 +29,7 @@ import json
 import math
 import os
 import time
-from collections.abc import Iterator
-from contextlib import AbstractContextManager, contextmanager, nullcontext
+from contextlib import AbstractContextManager, nullcontext
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -57,6 +56,7 @@ from progport.backends.action.transporter.train_state import (
     save_state,
 )
 from progport.backends.device import resolve_device
+from progport.backends.progress import progress_bar
 from progport.errors import ConfigError, DataError
 from progport.io.atomic import atomic_write_bytes, atomic_write_text
 from progport.signals import GracefulStop
@@ -340,7 +340,7 @@ class Trainer:
                 pin=self.device.type == "cuda",
             )
         try:
-            with self.stop.installed(), _progress_bar(self.progress) as bar:
+            with self.stop.installed(), progress_bar(self.progress) as bar:
                 task = bar.add_task("training", total=total, completed=self.counters.iteration, loss="-")
                 while self.counters.iteration < total:
                     started = time.perf_counter()
@@ -423,29 +423,6 @@ def _format_row(row: dict[str, float]) -> dict[str, str]:
         "iteration": str(int(row["iteration"])),
         **{k: repr(float(row[k])) for k in METRIC_FIELDS if k != "iteration"},
     }
-
-
-@contextmanager
-def _progress_bar(enabled: bool) -> Iterator[Any]:
-    from rich.progress import (
-        BarColumn,
-        MofNCompleteColumn,
-        Progress,
-        TextColumn,
-        TimeElapsedColumn,
-        TimeRemainingColumn,
-    )
-
-    columns = (
-        TextColumn("{task.description}"),
-        BarColumn(),
-        MofNCompleteColumn(),
-        TextColumn("loss {task.fields[loss]}"),
-        TimeElapsedColumn(),
-        TimeRemainingColumn(),
-    )
-    with Progress(*columns, disable=not enabled) as bar:
-        yield bar
 
 
 def loss_curve_png(history: list[dict[str, float]]) -> bytes:

@@ -21,10 +21,10 @@ from torch import nn
 from progport.backends.grounding.maskclip.config import MaskCLIPConfig
 from progport.backends.grounding.maskclip.dense import dense_encoder
 from progport.backends.grounding.maskclip.loading import load_clip
-from progport.backends.grounding.maskclip.lru import LRUCache
 from progport.backends.grounding.maskclip.normalise import NORMALISERS
 from progport.backends.grounding.maskclip.preprocess import check_rgb, to_clip_input, to_heightmap
 from progport.backends.grounding.maskclip.prompts import TEMPLATE_SETS, concept_phrase, prompt_ensemble
+from progport.backends.lru import LRUCache
 from progport.errors import ConfigError, DataError
 
 MAX_LOGIT_SCALE = 100.0  # CLIP clamps its learned logit scale here

@@ -9,6 +9,7 @@ from __future__ import annotations
 from collections.abc import Callable, Sequence
 from typing import TYPE_CHECKING, Final
 
+from progport.backends.text.concepts import concept_phrase
 from progport.registry import Registry
 
 if TYPE_CHECKING:
@@ -112,12 +113,9 @@ TEMPLATE_SETS.add("maskclip85", OPENAI_IMAGENET_80 + MASKCLIP_SCENE_5)
 TEMPLATE_SETS.add("openai80", OPENAI_IMAGENET_80)
 TEMPLATE_SETS.add("simple", ("a photo of a {}.",))
 
+__all__ = ["TEMPLATE_SETS", "concept_phrase", "prompt_ensemble"]
+
 Tokenizer = Callable[[list[str]], "torch.Tensor"]
-
-
-def concept_phrase(concept: str) -> str:
-    """The words a template receives for a concept name (``"letter_r"`` -> ``"letter r"``)."""
-    return " ".join(concept.replace("_", " ").split())
 
 
 def prompt_ensemble(

@@ -1,0 +1,46 @@
+"""Typed configuration of the learned grounding: the network and its training run."""
+
+from __future__ import annotations
+
+from pydantic import BaseModel, ConfigDict, Field
+
+# Prompt templates averaged into one embedding per concept (as MaskCLIP ensembles CLIP's prompts).
+TEMPLATES: tuple[str, ...] = ("{}", "a {}.", "a photo of a {}.", "there is a {} in the scene.")
+
+
+class NetConfig(BaseModel):
+    """Widths of the RGB-D U-Net and its text-conditioned head (saved inside every checkpoint)."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+    widths: tuple[int, ...] = (24, 48, 64, 96)  # encoder levels at 1/2, 1/4, 1/8, 1/16 resolution
+    feature_dim: int = Field(default=32, ge=4)  # per-pixel features at 1/2 resolution
+    text_dim: int = Field(default=384, ge=1)  # the sentence encoder's output
+    text_hidden: int = Field(default=128, ge=1)
+    templates: tuple[str, ...] = TEMPLATES
+    height_scale: float = 10.0  # metres -> network input (0.1 m -> 1.0)
+    input_scale: int = Field(default=1, ge=1)  # heightmap pixels per input pixel
+    stem_stride: int = Field(default=2, ge=1)  # a strided 3x3 stem before the U-Net (1: none)
+    stem_width: int = Field(default=16, ge=1)
+
+    @property
+    def output_scale(self) -> int:
+        """Heightmap pixels per output pixel (the U-Net ends at half its input's resolution)."""
+        return self.input_scale * self.stem_stride * 2
+
+
+class TrainConfig(BaseModel):
+    """Optimisation of one grounding training run (deterministic given ``seed``)."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+    iterations: int = Field(default=3000, ge=1)
+    batch_size: int = Field(default=8, ge=1)  # observations per step
+    concepts_per_image: int = Field(default=8, ge=1)  # present concepts first, then absent ones
+    negatives: int = Field(default=2, ge=0)  # of those, how many absent train concepts at least
+    learning_rate: float = Field(default=2e-3, gt=0)
+    weight_decay: float = Field(default=1e-4, ge=0)
+    dice_weight: float = Field(default=1.0, ge=0)
+    positive_weight: float = Field(default=5.0, gt=0)  # BCE weight of object pixels (they are few)
+    save_every: int = Field(default=250, ge=1)
+    seed: int = Field(default=0, ge=0)

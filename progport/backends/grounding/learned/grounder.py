@@ -1,0 +1,87 @@
+"""LearnedGrounder: observation + concept word -> soft mask, with per-image feature and per-word caches."""
+
+from __future__ import annotations
+
+import hashlib
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+import torch.nn.functional as F
+
+from progport.backends.device import resolve_device
+from progport.backends.grounding.learned import checkpoint
+from progport.backends.grounding.learned.backend import LearnedOptions
+from progport.backends.grounding.learned.model import GroundingNet
+from progport.backends.grounding.learned.samples import network_input
+from progport.backends.lru import LRUCache
+from progport.backends.text.concepts import ConceptEmbedder
+from progport.backends.text.minilm import MiniLMEncoder, model_folder
+from progport.core.records import Observation
+
+
+def observation_key(obs: Observation) -> str:
+    """Cache key: sha256 of the colour and height bytes (the only inputs the network reads)."""
+    digest = hashlib.sha256()
+    for array in (obs.rgb, obs.height):
+        digest.update(f"{array.shape}{array.dtype}".encode())
+        digest.update(np.ascontiguousarray(array).tobytes())
+    return digest.hexdigest()
+
+
+@dataclass
+class LearnedGrounder:
+    """A trained ``GroundingNet`` and the embedder of its concept words."""
+
+    net: GroundingNet
+    embedder: ConceptEmbedder
+    device: torch.device
+    image_cache_size: int = 8
+    metadata: dict[str, Any] = field(default_factory=dict)
+    path: Path | None = None
+
+    def __post_init__(self) -> None:
+        self._features: LRUCache[str, torch.Tensor] = LRUCache(self.image_cache_size)
+
+    @classmethod
+    def from_options(cls, options: LearnedOptions) -> LearnedGrounder:
+        """Load the checkpoint the options name (the shipped one by default) on their device."""
+        device = resolve_device(options.device)
+        folder = model_folder()  # the encoder is installed: a new word mid-episode cannot fail on it
+        loaded = checkpoint.load(options.checkpoint, device)
+        embedder = ConceptEmbedder(
+            loaded.net.config.templates,
+            lambda: MiniLMEncoder.load(str(device), folder).encode,
+            loaded.embeddings,
+        )
+        return cls(loaded.net, embedder, device, options.image_cache_size, loaded.metadata, loaded.path)
+
+    def features(self, obs: Observation) -> torch.Tensor:
+        """(1, D, h, w) image features of ``obs`` (cached by its pixels)."""
+        key = observation_key(obs)
+        cached = self._features.get(key)
+        if cached is None:
+            rgb, height = network_input(obs, self.net.config.input_scale)
+            with torch.inference_mode():
+                image = self.net.inputs(
+                    torch.from_numpy(rgb)[None].to(self.device),
+                    torch.from_numpy(height.astype(np.float32))[None].to(self.device),
+                )
+                cached = self.net.image_features(image)
+            self._features.put(key, cached)
+        return cached
+
+    def ground_many(self, obs: Observation, concepts: Sequence[str]) -> np.ndarray:
+        """(K, H, W) float32 masks in [0, 1] of ``concepts`` on one observation."""
+        text = torch.from_numpy(self.embedder(concepts)).to(self.device)[None]
+        with torch.inference_mode():
+            logits = self.net.score(self.features(obs), text)
+            full = F.interpolate(logits, size=obs.height.shape, mode="bilinear", align_corners=False)
+            return torch.sigmoid(full)[0].float().cpu().numpy()
+
+    def ground(self, obs: Observation, concept: str) -> np.ndarray:
+        """(H, W) float32 mask in [0, 1] of ``concept``."""
+        return self.ground_many(obs, [concept])[0]

@@ -1,0 +1,1 @@
+"""Training and evaluation of the learned grounding from demonstrations (``progport grounding``)."""

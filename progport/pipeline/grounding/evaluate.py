@@ -1,0 +1,157 @@
+"""``progport grounding eval``: per-concept IoU of a learned grounding on demonstrations of a split.
+
+Every concept word present in an observation is grounded from pixels and thresholded at 0.5; IoU is
+accumulated over all observations (intersection over union of the pixel sums). Words the checkpoint
+was not trained on are *unseen*: for each, its nearest seen words by text embedding, and the scene
+concept its prediction overlaps most (what the model actually grounds), are reported.
+"""
+
+from __future__ import annotations
+
+from collections import Counter
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+Log = Callable[[str], None]
+GRID_ROWS = 8
+GRID_CONCEPTS = 5
+
+
+@dataclass
+class ConceptScore:
+    """Running IoU sums of one concept word."""
+
+    intersection: int = 0
+    union: int = 0
+    observations: int = 0
+    grounded_as: Counter[str] = field(default_factory=Counter)
+
+    @property
+    def iou(self) -> float:
+        return self.intersection / self.union if self.union else 0.0
+
+
+def _mean(values: list[float]) -> float | None:
+    return round(float(np.mean(values)), 4) if values else None
+
+
+def grounding_eval(
+    checkpoint: Path | None,
+    split: str,
+    tasks: list[str] | None,
+    episodes: int,
+    data_dir: Path,
+    out_dir: Path,
+    device: str,
+    log: Log,
+) -> dict[str, Any]:
+    """Score the checkpoint (None: the shipped one) on ``episodes`` demos per task; write the mask grid."""
+    from progport.backends.grounding.learned.backend import LearnedOptions
+    from progport.backends.grounding.learned.grounder import LearnedGrounder
+    from progport.backends.grounding.learned.samples import concept_masks
+    from progport.backends.text.concepts import concept_phrase
+    from progport.io.atomic import atomic_write_bytes
+    from progport.pipeline.grounding.train import demo_observations
+    from progport.pipeline.training.demos_source import ensure_demos
+    from progport.tasks.registry import get_task
+
+    grounder = LearnedGrounder.from_options(LearnedOptions(checkpoint=checkpoint, device=device))
+    metadata = grounder.metadata
+    seen = set(metadata.get("vocabulary", []))
+    chosen = (
+        tasks if tasks is not None else [t for t in metadata.get("tasks", []) if split in get_task(t).splits]
+    )
+    folders = []
+    for task in chosen:
+        log(f"demos: {task} {split} x{episodes} in {data_dir}")
+        folders.append(ensure_demos(task, episodes, data_dir, split=split)[0])
+    scores: dict[str, ConceptScore] = {}
+    grid: list[tuple[np.ndarray, list[tuple[str, np.ndarray, float]]]] = []
+    count = 0
+    for obs, privileged in demo_observations(folders, episodes):
+        truths = concept_masks(privileged)
+        words = sorted(truths)
+        predictions = grounder.ground_many(obs, words) >= 0.5 if words else np.zeros((0, 1, 1), dtype=bool)
+        shown = []
+        for word, predicted in zip(words, predictions, strict=True):
+            truth = truths[word]
+            score = scores.setdefault(word, ConceptScore())
+            inter, union = int((predicted & truth).sum()), int((predicted | truth).sum())
+            score.intersection += inter
+            score.union += union
+            score.observations += 1
+            if word not in seen:
+                overlap = {other: (predicted & mask).sum() / max(1, (predicted | mask).sum())
+                           for other, mask in truths.items() if not np.array_equal(mask, truth)}  # fmt: skip
+                best = max(overlap, key=lambda w: overlap[w]) if overlap else None
+                score.grounded_as[best if best is not None and overlap[best] > 0 else "(nothing)"] += 1
+            shown.append((word, predicted, inter / union if union else 0.0))
+        if len(grid) < GRID_ROWS and count % 3 == 0:
+            grid.append((obs.rgb, shown[:GRID_CONCEPTS]))
+        count += 1
+    seen_words = sorted(w for w in scores if w in seen)
+    unseen_words = sorted(w for w in scores if w not in seen)
+    seen_table = grounder.embedder([concept_phrase(w) for w in sorted(seen)]) if seen else np.zeros((0, 1))
+    seen_list = sorted(seen)
+    rows = []
+    for word in sorted(scores):
+        score = scores[word]
+        row: dict[str, Any] = {"concept": word, "seen": word in seen, "iou": round(score.iou, 4),
+                               "observations": score.observations}  # fmt: skip
+        if word not in seen and seen_list:
+            similarity = seen_table @ grounder.embedder([word])[0]
+            order = np.argsort(-similarity)[:3]
+            row["nearest_seen"] = [[seen_list[i], round(float(similarity[i]), 3)] for i in order]
+            row["grounded_as"] = score.grounded_as.most_common(3)
+        rows.append(row)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    picture = out_dir / f"masks-{split}.png"
+    atomic_write_bytes(picture, mask_grid_png(grid, seen))
+    return {
+        "checkpoint": str(grounder.path),
+        "split": split,
+        "tasks": chosen,
+        "episodes": episodes,
+        "observations": count,
+        "seen_miou": _mean([scores[w].iou for w in seen_words]),
+        "unseen_miou": _mean([scores[w].iou for w in unseen_words]),
+        "seen_concepts": len(seen_words),
+        "unseen_concepts": len(unseen_words),
+        "concepts": rows,
+        "picture": str(picture),
+    }
+
+
+def mask_grid_png(
+    rows: list[tuple[np.ndarray, list[tuple[str, np.ndarray, float]]]], seen: set[str]
+) -> bytes:
+    """One row per observation: the colour heightmap, then each concept's predicted mask over it."""
+    import io
+
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    columns = 1 + GRID_CONCEPTS
+    figure = Figure(figsize=(1.6 * columns, 3.0 * max(1, len(rows))), dpi=80)
+    FigureCanvasAgg(figure)
+    for r, (rgb, concepts) in enumerate(rows):
+        axes = figure.add_subplot(len(rows), columns, r * columns + 1)
+        axes.imshow(rgb)
+        axes.set_axis_off()
+        axes.set_title("observation", fontsize=8)
+        for c, (word, mask, iou) in enumerate(concepts):
+            axes = figure.add_subplot(len(rows), columns, r * columns + 2 + c)
+            overlay = rgb.astype(np.float32) * 0.35
+            overlay[mask] = [255.0, 40.0, 40.0]
+            axes.imshow(overlay.astype(np.uint8))
+            axes.set_axis_off()
+            tag = "seen" if word in seen else "UNSEEN"
+            axes.set_title(f"{word} ({tag})\nIoU {iou:.2f}", fontsize=7)
+    figure.tight_layout()
+    buffer = io.BytesIO()
+    figure.savefig(buffer, format="png")
+    return buffer.getvalue()

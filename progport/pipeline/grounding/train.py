@@ -1,0 +1,88 @@
+"""``progport grounding train``: demonstrations -> concept masks -> a trained learned-grounding checkpoint.
+
+Missing train-split demonstrations are generated with the same resumable code as ``progport demos``;
+every observation of the first ``demos`` episodes per task becomes one training sample.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Iterator
+from pathlib import Path
+from typing import Any
+
+from pydantic import Field
+
+from progport.pipeline.training.run import DemoRunConfig, check_state_file
+
+Log = Callable[[str], None]
+
+
+class GroundingTrainRunConfig(DemoRunConfig):
+    """The whole configuration of one grounding training run (saved as ``RUN/grounding-config.json``)."""
+
+    demos: int = Field(default=20, ge=1)
+    iterations: int = Field(default=3000, ge=1)
+    batch_size: int = Field(default=8, ge=1)
+    seed: int = Field(default=0, ge=0)
+    device: str = "cpu"
+    resume: bool = False
+
+
+def check_grounding_run_folder(config: GroundingTrainRunConfig) -> None:
+    """Refuse, before any work, a new run into a folder that holds one (or a resume of nothing)."""
+    from progport.backends.grounding.learned.trainer import STATE_FILE
+
+    check_state_file(config.out / STATE_FILE, config.resume, "a grounding run")
+
+
+def demo_observations(folders: list[Path], n: int) -> Iterator[Any]:
+    """(Observation, Privileged) of every step of the first ``n`` episodes of each folder."""
+    from progport.pipeline.training.demos_source import demo_steps
+
+    for folder in folders:
+        for step in demo_steps(folder, n):
+            yield step.obs, step.privileged
+
+
+def grounding_train_run(config: GroundingTrainRunConfig, log: Log, progress: bool = True) -> dict[str, Any]:
+    """Generate missing demos, build the concept-mask samples, train, and return the run summary."""
+    from progport.backends.grounding.learned.config import NetConfig, TrainConfig
+    from progport.backends.grounding.learned.samples import SampleSet, make_sample
+    from progport.backends.grounding.learned.trainer import GroundingTrainer
+    from progport.backends.text.concepts import prompt_embeddings
+    from progport.backends.text.minilm import MiniLMEncoder
+    from progport.io.atomic import atomic_write_text
+    from progport.pipeline.training.run import ensure_all_demos
+
+    check_grounding_run_folder(config)
+    net = NetConfig()
+    started = time.perf_counter()
+    folders = ensure_all_demos(config, log)
+    samples = SampleSet.build(make_sample(obs, privileged, net.input_scale, net.output_scale)
+                              for obs, privileged in demo_observations(folders, config.demos))  # fmt: skip
+    log(f"samples: {len(samples)} observations, {len(samples.vocabulary)} concepts, in "
+        f"{time.perf_counter() - started:.0f} s")  # fmt: skip
+    encoder = MiniLMEncoder.load(config.device)
+    train = TrainConfig(iterations=config.iterations, batch_size=config.batch_size, seed=config.seed)
+    metadata = {"tasks": list(config.tasks), "demos": config.demos, "observations": len(samples),
+                "run_config": config.model_dump(mode="json")}  # fmt: skip
+    config.out.mkdir(parents=True, exist_ok=True)
+    atomic_write_text(config.out / "grounding-config.json", config.model_dump_json(indent=2) + "\n")
+    trainer = GroundingTrainer(
+        samples,
+        lambda words: prompt_embeddings(encoder.encode, words, net.templates),
+        net,
+        train,
+        config.out,
+        device=config.device,
+        metadata={key: value for key, value in metadata.items() if key != "run_config"},
+        progress=progress,
+    )
+    if config.resume:
+        trainer.resume()
+    result = trainer.run()
+    return {"run": str(config.out), "tasks": list(config.tasks), "demos": config.demos,
+            "observations": len(samples), "concepts": len(samples.vocabulary), "iterations": result.iterations,
+            "train_seconds": round(result.elapsed_s, 1), "last_loss": result.last_loss,
+            "model": str(result.model_path)}  # fmt: skip

@@ -1,0 +1,235 @@
+"""The learned grounding: network shapes, targets from the simulator, deterministic resumable training,
+sealed checkpoints, the frozen MiniLM encoder and the registered vision-only backend."""
+
+from __future__ import annotations
+
+import signal
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+
+from progport.backends.grounding import GROUNDING, create_grounding
+from progport.backends.grounding.learned import checkpoint
+from progport.backends.grounding.learned.config import NetConfig, TrainConfig
+from progport.backends.grounding.learned.model import GroundingNet
+from progport.backends.grounding.learned.samples import SampleSet, concept_masks, make_sample, pool
+from progport.backends.grounding.learned.trainer import STATE_FILE, GroundingTrainer, draw_batch
+from progport.backends.text.concepts import ConceptEmbedder, prompt_embeddings
+from progport.backends.text.minilm import DIMENSION, MiniLMEncoder, verify_weights
+from progport.core.records import Observation, Privileged
+from progport.errors import ConfigError, DataError
+from progport.tasks.env import TabletopEnv
+
+TINY = NetConfig(widths=(8, 8), feature_dim=8, text_hidden=16, templates=("{}",))
+
+
+@pytest.fixture(scope="module")
+def states(tmp_path_factory: pytest.TempPathFactory) -> list[tuple[Observation, Privileged]]:
+    """Four real train-split scenes of two tasks (colours, shapes, blocks, bowls, a box)."""
+    cache = str(tmp_path_factory.mktemp("cache"))
+    found = []
+    for task in ("packing-shapes", "put-blocks-in-bowls"):
+        env = TabletopEnv(task, split="train", cache_dir=cache, privileged=True)
+        try:
+            for seed in (0, 1):
+                env.reset(seed=seed)
+                found.append(env.current())
+        finally:
+            env.close()
+    return found
+
+
+@pytest.fixture(scope="module")
+def encoder() -> MiniLMEncoder:
+    return MiniLMEncoder.load("cpu")
+
+
+@pytest.fixture(scope="module")
+def samples(states: list[tuple[Observation, Privileged]]) -> SampleSet:
+    return SampleSet.build(
+        make_sample(obs, privileged, TINY.input_scale, TINY.output_scale) for obs, privileged in states
+    )
+
+
+def trainer(samples: SampleSet, encoder: MiniLMEncoder, out: Path, iterations: int) -> GroundingTrainer:
+    config = TrainConfig(iterations=iterations, batch_size=2, concepts_per_image=4, learning_rate=1e-2,
+                         save_every=3)  # fmt: skip
+    embed = lambda words: prompt_embeddings(encoder.encode, words, TINY.templates)  # noqa: E731
+    return GroundingTrainer(samples, embed, TINY, config, out, progress=False)
+
+
+def test_network_scores_every_concept_of_every_image() -> None:
+    net = GroundingNet(TINY)
+    rgb = torch.zeros(3, 320, 160, 3, dtype=torch.uint8)
+    image = net.inputs(rgb, torch.zeros(3, 320, 160))
+    assert image.shape == (3, 4, 320, 160) and TINY.output_scale == 4
+    assert net(image, torch.randn(3, 5, DIMENSION)).shape == (3, 5, 80, 40)
+    unstemmed = GroundingNet(TINY.model_copy(update={"stem_stride": 1, "input_scale": 2}))
+    assert unstemmed(
+        unstemmed.inputs(rgb[:, ::2, ::2], torch.zeros(3, 160, 80)), torch.randn(3, 2, DIMENSION)
+    ).shape == (3, 2, 80, 40)
+
+
+def test_targets_are_the_oracles_concept_masks(states: list[tuple[Observation, Privileged]]) -> None:
+    obs, privileged = states[2]  # put-blocks-in-bowls
+    masks = concept_masks(privileged)
+    assert {"block", "bowl"} <= set(masks)
+    for word, mask in masks.items():
+        ids = [oid for oid, info in privileged.objects.items() if word in info.concepts]
+        assert np.array_equal(mask, np.isin(privileged.segm, ids))
+    sample = make_sample(obs, privileged, 2, 4)
+    assert sample.rgb.shape == (160, 80, 3) and sample.height.shape == (160, 80)
+    block = sample.targets["block"]
+    assert block.shape == (80, 40) and block.dtype == np.uint8
+    assert np.allclose(block / 255.0, pool(masks["block"], 4), atol=1 / 255)
+
+
+def test_pool_is_a_block_mean() -> None:
+    array = np.arange(16, dtype=np.float32).reshape(4, 4)
+    assert np.array_equal(pool(array, 2), [[2.5, 4.5], [10.5, 12.5]])
+
+
+def test_batches_depend_on_seed_and_iteration_only(samples: SampleSet) -> None:
+    table = np.eye(len(samples.vocabulary), DIMENSION, dtype=np.float32)
+    config = TrainConfig(batch_size=3, concepts_per_image=4)
+    first, again = draw_batch(samples, table, config, 7), draw_batch(samples, table, config, 7)
+    assert all(torch.equal(getattr(first, f), getattr(again, f)) for f in ("rgb", "height", "text", "target"))
+    assert not torch.equal(first.target, draw_batch(samples, table, config, 8).target)
+    assert first.text.shape == (3, 4, DIMENSION) and first.target.shape == (3, 4, 80, 40)
+    assert float(first.target.max()) <= 1.0 and (first.target.sum(dim=(-2, -1)) > 0).any()
+
+
+def test_training_lowers_the_loss(samples: SampleSet, encoder: MiniLMEncoder, tmp_path: Path) -> None:
+    run = trainer(samples, encoder, tmp_path, 40)
+    run.run()
+    assert np.mean(run.losses[-5:]) < 0.7 * np.mean(run.losses[:5])
+    assert (tmp_path / "loss.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_resumed_training_equals_uninterrupted(
+    samples: SampleSet, encoder: MiniLMEncoder, tmp_path: Path
+) -> None:
+    whole = trainer(samples, encoder, tmp_path / "whole", 6)
+    whole.run()
+    part = trainer(samples, encoder, tmp_path / "part", 6)
+    part.run(until=3)  # stops as an interrupted run would (the learning-rate schedule spans all 6)
+    rest = trainer(samples, encoder, tmp_path / "part", 6)
+    rest.resume()
+    assert rest.iteration == 3
+    rest.run()
+    assert rest.losses == whole.losses
+    for name, value in whole.net.state_dict().items():
+        assert torch.equal(value, rest.net.state_dict()[name]), name
+
+
+def test_resume_with_other_settings_is_refused(
+    samples: SampleSet, encoder: MiniLMEncoder, tmp_path: Path
+) -> None:
+    trainer(samples, encoder, tmp_path, 3).run()
+    other = GroundingTrainer(samples, lambda w: np.zeros((len(w), DIMENSION), np.float32), TINY,
+                             TrainConfig(iterations=6, batch_size=4), tmp_path, progress=False)  # fmt: skip
+    with pytest.raises(ConfigError, match="different train"):
+        other.resume()
+
+
+def test_checkpoint_round_trip_and_damage(samples: SampleSet, encoder: MiniLMEncoder, tmp_path: Path) -> None:
+    run = trainer(samples, encoder, tmp_path, 3)
+    result = run.run()
+    loaded = checkpoint.load(result.model_path)
+    assert set(loaded.embeddings) == {w.replace("_", " ") for w in samples.vocabulary}
+    for name, value in run.net.state_dict().items():
+        assert torch.equal(value, loaded.net.state_dict()[name])
+    data = bytearray(result.model_path.read_bytes())
+    data[-3] ^= 0xFF
+    damaged = tmp_path / "damaged.safetensors"
+    damaged.write_bytes(bytes(data))
+    with pytest.raises(DataError, match="corrupt"):
+        checkpoint.load(damaged)
+    with pytest.raises(DataError, match="not a progport grounding"):
+        checkpoint.load(tmp_path / STATE_FILE)
+    with pytest.raises(ConfigError, match="not found"):
+        checkpoint.load(tmp_path / "missing.safetensors")
+
+
+def test_minilm_embeddings_are_unit_deterministic_and_meaningful(encoder: MiniLMEncoder) -> None:
+    vectors = encoder.encode(["red", "red", "blue", "hammer"])
+    assert vectors.shape == (4, DIMENSION) and vectors.dtype == np.float32
+    assert np.allclose(np.linalg.norm(vectors, axis=1), 1.0, atol=1e-5)
+    assert np.array_equal(vectors[0], vectors[1])
+    assert vectors[0] @ vectors[2] > vectors[0] @ vectors[3]  # colours are nearer each other than a tool
+
+
+def test_minilm_weights_are_checked_before_loading(tmp_path: Path) -> None:
+    (tmp_path / "model.safetensors").write_bytes(b"\0" * 100)
+    with pytest.raises(DataError, match="100 bytes"):
+        verify_weights(tmp_path)
+    with pytest.raises(DataError, match="missing"):
+        verify_weights(tmp_path / "nothing")
+
+
+def test_known_concepts_never_load_the_encoder() -> None:
+    loads: list[int] = []
+
+    def load() -> object:
+        loads.append(1)
+        return lambda texts: np.ones((len(texts), 3), np.float32)
+
+    embedder = ConceptEmbedder(("{}",), load, {"red": np.asarray([1.0, 0.0, 0.0])})  # type: ignore[arg-type]
+    assert embedder(["red"]).shape == (1, 3) and not loads
+    embedder(["alarm_clock", "alarm clock"])
+    assert len(loads) == 1 and "alarm clock" in embedder.known()
+    with pytest.raises(ConfigError, match="empty"):
+        embedder(["_"])
+
+
+def test_backend_is_registered_vision_only_and_grounds_pixels(
+    samples: SampleSet, encoder: MiniLMEncoder, states: list[tuple[Observation, Privileged]], tmp_path: Path
+) -> None:
+    model = trainer(samples, encoder, tmp_path, 2).run().model_path
+    assert not GROUNDING.get("learned").privileged
+    grounding = create_grounding("learned", {"checkpoint": tmp_path})
+    obs = states[0][0]
+    mask = grounding.ground(obs, "square")  # type: ignore[call-arg]
+    assert mask.shape == obs.height.shape and mask.dtype == np.float32
+    assert mask.min() >= 0.0 and mask.max() <= 1.0
+    assert np.array_equal(mask, create_grounding("learned", {"checkpoint": model}).ground(obs, "square"))  # type: ignore[call-arg]
+    with pytest.raises(ConfigError, match="scene_map"):
+        create_grounding("learned", {"scene_map": "nowhere"})
+
+
+@pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM])
+def test_a_signal_saves_the_state_then_stops(
+    samples: SampleSet, encoder: MiniLMEncoder, tmp_path: Path, signum: int
+) -> None:
+    run = trainer(samples, encoder, tmp_path, 6)
+    original = run.step
+
+    def step_then_signal() -> float:
+        loss = original()
+        if run.iteration == 0:
+            signal.raise_signal(signum)  # arrives mid-run, as Ctrl-C or `kill` would
+        return loss
+
+    run.step = step_then_signal  # type: ignore[method-assign]
+    before = signal.getsignal(signum)
+    with pytest.raises(KeyboardInterrupt):
+        run.run()
+    again = trainer(samples, encoder, tmp_path, 6)
+    again.resume()
+    assert again.iteration == 1 and len(again.losses) == 1
+    assert signal.getsignal(signum) == before  # the run's handler is gone again
+
+
+def test_shipped_checkpoint_learned_only_train_split_concepts_of_the_basic_tasks() -> None:
+    from progport.core.vocabulary import test_only_words
+    from progport.tasks.registry import BASIC_TASKS
+
+    shipped = checkpoint.load()
+    assert shipped.path == checkpoint.SHIPPED and shipped.path.stat().st_size < 5_000_000
+    assert sorted(shipped.metadata["tasks"]) == sorted(BASIC_TASKS)
+    vocabulary = set(shipped.metadata["vocabulary"])
+    # "ring" is the towers-of-hanoi disk in the train split too (the lexicon bootstraps it for that reason)
+    assert vocabulary & test_only_words() == {"ring"}
+    assert {"block", "bowl", "box", "blue", "yellow", "letter", "alarm_clock"} <= vocabulary

@@ -91,10 +91,10 @@ GARBAGE = [
 
 @pytest.mark.parametrize("text", GARBAGE, ids=range(len(GARBAGE)))
 def test_garbage_never_raises_and_is_fast(parser: Parser, text: str) -> None:
-    # CPU time of this process: the bound is on the parser's work, not on how busy the machine is.
-    start = time.process_time()
+    # CPU time of this thread: the bound is on the parser's work, not on how busy the machine (or process) is.
+    start = time.thread_time()
     result = parser.parse(text)
-    elapsed = time.process_time() - start
+    elapsed = time.thread_time() - start
     assert elapsed < 1.0, elapsed
     if not result.ok:
         _assert_well_formed_failure(result)

@@ -85,9 +85,9 @@ def one_error_line(proc: subprocess.CompletedProcess[bytes]) -> str:
 
 def cpu_seconds(work: Callable[[], T]) -> tuple[T, float]:
     """``work()`` and the CPU time it took (the bound is on the parser's work, not the machine's load)."""
-    start = time.process_time()
+    start = time.thread_time()
     value = work()
-    return value, time.process_time() - start
+    return value, time.thread_time() - start
 
 
 def same_outcome(a: ParseResult, b: ParseResult) -> None:

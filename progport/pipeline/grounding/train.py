@@ -65,8 +65,7 @@ def grounding_train_run(config: GroundingTrainRunConfig, log: Log, progress: boo
         f"{time.perf_counter() - started:.0f} s")  # fmt: skip
     encoder = MiniLMEncoder.load(config.device)
     train = TrainConfig(iterations=config.iterations, batch_size=config.batch_size, seed=config.seed)
-    metadata = {"tasks": list(config.tasks), "demos": config.demos, "observations": len(samples),
-                "run_config": config.model_dump(mode="json")}  # fmt: skip
+    metadata = {"tasks": list(config.tasks), "demos": config.demos, "observations": len(samples)}
     config.out.mkdir(parents=True, exist_ok=True)
     atomic_write_text(config.out / "grounding-config.json", config.model_dump_json(indent=2) + "\n")
     trainer = GroundingTrainer(
@@ -76,7 +75,7 @@ def grounding_train_run(config: GroundingTrainRunConfig, log: Log, progress: boo
         train,
         config.out,
         device=config.device,
-        metadata={key: value for key, value in metadata.items() if key != "run_config"},
+        metadata=metadata,
         progress=progress,
     )
     if config.resume:

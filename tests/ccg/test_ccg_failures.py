@@ -3,13 +3,13 @@
 from __future__ import annotations
 
 import itertools
-import time
 
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from progport.ccg import Parser, ParserConfig, ParseResult
+from progport.testing.timing import cpu_seconds
 
 
 def _assert_well_formed_failure(result: ParseResult) -> None:
@@ -91,10 +91,7 @@ GARBAGE = [
 
 @pytest.mark.parametrize("text", GARBAGE, ids=range(len(GARBAGE)))
 def test_garbage_never_raises_and_is_fast(parser: Parser, text: str) -> None:
-    # CPU time of this thread: the bound is on the parser's work, not on how busy the machine (or process) is.
-    start = time.thread_time()
-    result = parser.parse(text)
-    elapsed = time.thread_time() - start
+    result, elapsed = cpu_seconds(lambda: parser.parse(text))  # the parser's work, not the machine's load
     assert elapsed < 1.0, elapsed
     if not result.ok:
         _assert_well_formed_failure(result)
@@ -118,9 +115,8 @@ def test_garbage_never_raises_and_is_fast(parser: Parser, text: str) -> None:
 )
 def test_fuzzed_input_never_raises(text: str) -> None:
     parser = _parser()
-    start = time.perf_counter()
-    result = parser.parse(text, nbest=2)
-    assert time.perf_counter() - start < 1.0
+    result, seconds = cpu_seconds(lambda: parser.parse(text, nbest=2))
+    assert seconds < 1.0
     if result.ok:
         assert result.program is not None
     else:

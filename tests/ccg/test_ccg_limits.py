@@ -17,7 +17,6 @@ import json
 import re
 import subprocess
 import sys
-import time
 from collections.abc import Callable
 from pathlib import Path
 from typing import TypeVar
@@ -35,6 +34,7 @@ from progport.ccg.syntax import MAX_NESTING, CcgSyntaxError, parse_text, read_ca
 from progport.cli import build_app
 from progport.commands.parse import decode_lines
 from progport.errors import ConfigError, DataError
+from progport.testing.timing import cpu_seconds
 
 RUNNER = CliRunner()
 APP = build_app()
@@ -81,13 +81,6 @@ def one_error_line(proc: subprocess.CompletedProcess[bytes]) -> str:
     lines = text.strip().splitlines()
     assert len(lines) == 1, text
     return lines[0]
-
-
-def cpu_seconds(work: Callable[[], T]) -> tuple[T, float]:
-    """``work()`` and the CPU time it took (the bound is on the parser's work, not the machine's load)."""
-    start = time.thread_time()
-    value = work()
-    return value, time.thread_time() - start
 
 
 def same_outcome(a: ParseResult, b: ParseResult) -> None:

@@ -23,13 +23,28 @@ RENDERER_HELP = "Observation renderer: fast or cliport (see docs/benchmark.md)."
 
 
 def grounding_option(default: str) -> Any:
+    """``--grounding``; None when not given (``chosen_grounding`` applies ``default``)."""
     return typer.Option(
-        default, "--grounding", help="Grounding backend: gt, oracle, maskclip, learned (or a plugin)."
+        None,
+        "--grounding",
+        help=f"Grounding backend: gt, oracle, maskclip, learned (or a plugin); default {default} "
+        "(none with --action cliport, which reads the whole instruction).",
     )
 
 
+def chosen_grounding(grounding: str | None, action: str, default: str) -> str | None:
+    """The grounding to use: as given, else ``default``; None for an action that reads the instruction."""
+    from progport.backends.action.base import ACTION
+
+    if grounding is None and not ACTION.get(action).reads_instruction:
+        return default
+    return grounding
+
+
 def action_option(default: str) -> Any:
-    return typer.Option(default, "--action", help="Action backend: heuristic, transporter (or a plugin).")
+    return typer.Option(
+        default, "--action", help="Action backend: heuristic, transporter, cliport (or a plugin)."
+    )
 
 
 def device_option() -> Any:
@@ -131,9 +146,39 @@ def backend_options(
     return options
 
 
+def grounding_section(
+    grounding: str | None,
+    action: str,
+    device: str,
+    clip_checkpoint: Path | None,
+    grounding_checkpoint: Path | None,
+) -> dict[str, Any] | None:
+    """The grounding section of a run's configuration; None for an action that reads the instruction."""
+    from progport.pipeline.config import check_grounding_section
+
+    if grounding is None:
+        check_grounding_section(action, None)
+        for flag, value in (
+            ("--clip-checkpoint", clip_checkpoint),
+            ("--grounding-checkpoint", grounding_checkpoint),
+        ):
+            if value is not None:
+                raise ConfigError(f"{flag} does not apply to --action {action}: it uses no grounding")
+        return None
+    return {
+        "name": grounding,
+        "options": backend_options(
+            "grounding",
+            grounding,
+            {"device": device},
+            grounding_flags(grounding, clip_checkpoint, grounding_checkpoint),
+        ),
+    }
+
+
 def run_config(
     *,
-    grounding: str,
+    grounding: str | None,
     action: str,
     device: str,
     checkpoint: Path | None,
@@ -143,22 +188,17 @@ def run_config(
     env: Mapping[str, Any] | None = None,
     episodes: Mapping[str, Any] | None = None,
 ) -> Any:
-    """The validated ``RunConfig`` of a command's options (names, options, paths checked; nothing built)."""
+    """The validated ``RunConfig`` of a command's options (names, options, paths checked; nothing built).
+
+    ``grounding`` None: the action backend reads the instruction itself (checked by ``validate_names``).
+    """
     from progport.pipeline.config import RunConfig
 
     shared = {"device": device}
     config = RunConfig.build(
         env=dict(env) if env is not None else None,
         parser={"lexicon": lexicon},
-        grounding={
-            "name": grounding,
-            "options": backend_options(
-                "grounding",
-                grounding,
-                shared,
-                grounding_flags(grounding, clip_checkpoint, grounding_checkpoint),
-            ),
-        },
+        grounding=grounding_section(grounding, action, device, clip_checkpoint, grounding_checkpoint),
         action={
             "name": action,
             "options": backend_options(

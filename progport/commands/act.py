@@ -29,7 +29,7 @@ def register(app: typer.Typer) -> None:
         segm: Path | None = typer.Option(
             None, "--segm", help="Optional object-id map (.npy, int): privileged groundings' scene()."
         ),
-        grounding: str = opt.grounding_option("maskclip"),
+        grounding: str | None = opt.grounding_option("maskclip"),
         action: str = opt.action_option("heuristic"),
         checkpoint: Path | None = opt.checkpoint_option(),
         clip_checkpoint: Path | None = opt.clip_checkpoint_option(),
@@ -40,10 +40,11 @@ def register(app: typer.Typer) -> None:
     ) -> None:
         """Parse the instruction, ground it on the given heightmap and print the chosen action as JSON."""
         from progport.pipeline.rollout.build import build_policy
-        from progport.pipeline.rollout.policy import ParseFailure
+        from progport.pipeline.rollout.policy import ParseFailure, ProgramPolicy
 
         if viz is not None:
             opt.check_output_file(viz, "--viz")
+        grounding = opt.chosen_grounding(grounding, action, "maskclip")
         config = opt.run_config(
             grounding=grounding,
             action=action,
@@ -55,11 +56,12 @@ def register(app: typer.Typer) -> None:
         )
         obs, privileged = load_heightmap_observation(rgb, depth, segm, instruction)
         policy = build_policy(config)
-        parsed = policy.parses.parse(instruction)
-        if parsed.program is None:
-            error = parsed.failure.to_json() if parsed.failure else {"message": "no reading"}
-            typer.echo(json.dumps({"instruction": instruction, "ok": False, "error": error}))
-            raise typer.Exit(1)
+        if isinstance(policy, ProgramPolicy):
+            parsed = policy.parses.parse(instruction)
+            if parsed.program is None:
+                error = parsed.failure.to_json() if parsed.failure else {"message": "no reading"}
+                typer.echo(json.dumps({"instruction": instruction, "ok": False, "error": error}))
+                raise typer.Exit(1)
         try:
             decision = policy.decide(obs, privileged)
         except ParseFailure as err:  # pragma: no cover - parsed above
@@ -67,14 +69,15 @@ def register(app: typer.Typer) -> None:
         if viz is not None:
             from progport.pipeline.viz.step_figure import write_step_figure
 
-            write_step_figure(viz, obs, decision.program_text, decision.execution.trace, decision.result)
-        typer.echo(json.dumps(action_json(instruction, decision.program_text, parsed, decision.result)))
+            write_step_figure(viz, obs, decision.program_text, decision.trace, decision.result)
+        typer.echo(json.dumps(action_json(instruction, decision)))
 
 
-def action_json(instruction: str, program_text: str, parsed: Any, result: Any) -> dict[str, Any]:
-    """The JSON record of one chosen action."""
+def action_json(instruction: str, decision: Any) -> dict[str, Any]:
+    """The JSON record of one chosen action (a sentence-reading backend has no program: empty text)."""
     from progport.core import workspace
 
+    result = decision.result
     poses = {}
     for key, pose in (("pose0", result.action.pose0), ("pose1", result.action.pose1)):
         u, v = workspace.xy_to_pix(pose.x, pose.y)
@@ -82,8 +85,8 @@ def action_json(instruction: str, program_text: str, parsed: Any, result: Any) -
     return {
         "instruction": instruction,
         "ok": True,
-        "program_text": program_text,
-        "novel_words": [w.word for w in parsed.novel_words],
+        "program_text": decision.program_text,
+        "novel_words": [w.word for w in decision.parsed.novel_words] if decision.parsed else [],
         "primitive": result.action.primitive,
         **poses,
     }

@@ -19,7 +19,7 @@ def register(app: typer.Typer) -> None:
         tasks: str | None = typer.Option(None, "--tasks", help="Tasks (default: the run's training tasks)."),
         split: str = typer.Option("test", "--split", help="Split to evaluate on."),
         episodes: int = typer.Option(100, "--episodes", min=1, help="Episodes per task."),
-        grounding: str = opt.grounding_option("gt"),
+        grounding: str | None = opt.grounding_option("gt"),
         device: str = opt.device_option(),
         threads: int | None = typer.Option(
             None, "--threads", min=1, help="CPU threads for torch (1 is fastest on a busy machine)."
@@ -42,6 +42,7 @@ def register(app: typer.Typer) -> None:
         from rich.progress import Progress
 
         from progport.backends.action.base import create_action
+        from progport.backends.action.transporter.backend import checkpoint_action
         from progport.backends.action.transporter.model_io import resolve_checkpoint
         from progport.errors import ConfigError
         from progport.executors import open_executor
@@ -60,9 +61,11 @@ def register(app: typer.Typer) -> None:
         requested = split_tasks(tasks) if tasks else None
         where = opt.executor_config(executor, workers, ray_address)
         set_threads(threads)
+        action_name = checkpoint_action(run)
+        grounding = opt.chosen_grounding(grounding, action_name, "gt")
         config = opt.run_config(
             grounding=grounding,
-            action="transporter",
+            action=action_name,
             device=device,
             checkpoint=run,
             clip_checkpoint=clip_checkpoint,
@@ -77,7 +80,8 @@ def register(app: typer.Typer) -> None:
             raise ConfigError(f"{run} records no training tasks: pass --tasks")
         policy = build_policy(config, action)
         folder.mkdir(parents=True, exist_ok=True)
-        log = EpisodeLog(folder / log_name(grounding, split), fingerprint(config, resolve_checkpoint(run)))
+        column = grounding or "none"  # the results key of a run that reads the instruction itself
+        log = EpisodeLog(folder / log_name(column, split), fingerprint(config, resolve_checkpoint(run)))
         console = Console(stderr=True)
         with open_executor(where) as pool, Progress(console=console, transient=as_json) as bar:
             jobs = {task: bar.add_task(task, total=episodes) for task in task_list}
@@ -92,21 +96,21 @@ def register(app: typer.Typer) -> None:
                 console.print(f"{task}: {value:.1f}", highlight=False)
         mode = "multi" if len(trained) > 1 else "single"
         row = ResultRow(
-            method=f"progport transporter ({mode})",
-            grounding=grounding,
+            method=f"{action.label} ({mode})",
+            grounding=column,
             split=split,
             demos=int(getattr(action, "metadata", {}).get("demos", 0)),
             episodes=episodes,
             scores=scores,
         )
         rows = record(folder, row)
-        config.save(folder, f"run-config-{grounding}-{split}.json")
+        config.save(folder, f"run-config-{column}-{split}.json")
         if as_json:
             typer.echo(
                 json.dumps(
                     {
                         "run": str(run),
-                        "grounding": grounding,
+                        "grounding": column,
                         "split": split,
                         "episodes": episodes,
                         "scores": scores,

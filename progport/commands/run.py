@@ -17,7 +17,7 @@ def register(app: typer.Typer) -> None:
     @app.command("run")
     def run(
         task: str = typer.Argument(..., help="Task id (see `progport tasks`)."),
-        grounding: str = opt.grounding_option("oracle"),
+        grounding: str | None = opt.grounding_option("oracle"),
         action: str = opt.action_option("heuristic"),
         split: str = typer.Option("test", "--split", help="Dataset split whose seeds and vocabulary to use."),
         episodes: int = typer.Option(10, "--episodes", min=1, help="Number of episodes."),
@@ -51,6 +51,7 @@ def register(app: typer.Typer) -> None:
         opt.check_output_folder(viz, "--viz")
         opt.check_cache_dir()
         where = opt.executor_config(executor, workers, ray_address)
+        grounding = opt.chosen_grounding(grounding, action, "oracle")
         config = opt.run_config(
             grounding=grounding,
             action=action,

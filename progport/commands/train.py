@@ -18,7 +18,12 @@ def register(app: typer.Typer) -> None:
         tasks: str = typer.Option(..., "--tasks", help="Task id or comma-separated ids (multi-task)."),
         out: Path = typer.Option(..., "--out", help="Run folder (checkpoints, metrics.csv, loss curve)."),
         demos: int = typer.Option(100, "--demos", min=1, help="Train demonstrations per task."),
-        grounding: str = opt.grounding_option("gt"),
+        grounding: str | None = opt.grounding_option("gt"),
+        action: str = typer.Option(
+            "transporter",
+            "--action",
+            help="What to train: transporter (progport's action modules) or cliport (the monolithic baseline).",
+        ),
         iters: int | None = typer.Option(None, "--iters", min=1, help="Iterations (default: the profile's)."),
         batch: int | None = typer.Option(None, "--batch", min=1, help="Batch size (default: the profile's)."),
         profile: str = typer.Option(
@@ -56,7 +61,11 @@ def register(app: typer.Typer) -> None:
         executor: str = opt.executor_option(),
         ray_address: str | None = opt.ray_address_option(),
     ) -> None:
-        """Train Q_pick/Q_place with the cross-entropy of Eq. 5 on grounded demonstrations."""
+        """Train Q_pick/Q_place with the cross-entropy of Eq. 5 on grounded demonstrations.
+
+        With --action cliport, train the monolithic baseline instead: the same networks conditioned on
+        the whole instruction's sentence embedding, from the same demonstrations, without grounding.
+        """
         from progport.backends.action.transporter.config import profile as get_profile
         from progport.pipeline.training.run import (
             TrainRunConfig,
@@ -78,15 +87,14 @@ def register(app: typer.Typer) -> None:
             demos=demos,
             data=data,
             workers=workers,
-            grounding={
-                "name": grounding,
-                "options": opt.backend_options(
-                    "grounding",
-                    grounding,
-                    {"device": device},
-                    opt.grounding_flags(grounding, clip_checkpoint, grounding_checkpoint),
-                ),
-            },
+            action=action,
+            grounding=opt.grounding_section(
+                opt.chosen_grounding(grounding, action, "gt"),
+                action,
+                device,
+                clip_checkpoint,
+                grounding_checkpoint,
+            ),
             parser={"lexicon": lexicon},
             profile=profile,
             iterations=iters,

@@ -66,11 +66,14 @@ class EpisodesSection(Section):
 
 
 class RunConfig(Section):
-    """The whole configuration of a run of the ProgramPort policy."""
+    """The whole configuration of a run of a policy: ProgramPort, or a baseline that reads sentences.
+
+    ``grounding`` is None exactly when the action backend reads the instruction itself (``cliport``).
+    """
 
     env: EnvSection | None = None
     parser: ParserSection = ParserSection()
-    grounding: BackendSection
+    grounding: BackendSection | None
     action: BackendSection
     episodes: EpisodesSection = EpisodesSection()
 
@@ -86,11 +89,15 @@ class RunConfig(Section):
 
             renderer_class(self.env.renderer)
             EnvConfig(task=self.env.task, split=self.env.split, renderer=self.env.renderer)
+        check_grounding_section(self.action.name, self.grounding)
         for kind, registry, section in (
             ("grounding", GROUNDING, self.grounding),
             ("action", ACTION, self.action),
         ):
-            validated_options(registry.get(section.name), f"{kind} backend {section.name!r}", section.options)
+            if section is not None:
+                validated_options(
+                    registry.get(section.name), f"{kind} backend {section.name!r}", section.options
+                )
 
     def to_json(self) -> str:
         """The configuration as indented JSON (paths as strings)."""
@@ -101,3 +108,17 @@ class RunConfig(Section):
         path = folder / name
         atomic_write_bytes(path, self.to_json().encode())
         return path
+
+
+def check_grounding_section(action: str, grounding: BackendSection | None) -> None:
+    """A sentence-reading action backend takes no grounding; every other needs one."""
+    from progport.backends.action.base import ACTION
+
+    reads = ACTION.get(action).reads_instruction
+    if reads and grounding is not None:
+        raise ConfigError(
+            f"--grounding does not apply to --action {action}: it reads the whole instruction "
+            "(no parser, no program, no grounding)"
+        )
+    if not reads and grounding is None:
+        raise ConfigError(f"--action {action} needs a grounding backend (--grounding)")

@@ -7,7 +7,6 @@ garbage collection at interpreter exit never prints errors.
 
 from __future__ import annotations
 
-import contextlib
 import functools
 import inspect
 from typing import Any
@@ -40,10 +39,14 @@ class Client:
     def close(self) -> None:
         """Disconnect (idempotent)."""
         if self._id >= 0:
-            with contextlib.suppress(Exception):
+            try:  # noqa: SIM105 - contextlib may be gone when a finaliser runs at interpreter shutdown
                 self._pybullet.disconnect(physicsClientId=self._id)
+            except Exception:
+                pass
             self._id = -1
 
     def __del__(self) -> None:
-        with contextlib.suppress(Exception):
+        try:  # noqa: SIM105 - as in close(); a finaliser must not raise
             self.close()
+        except Exception:
+            pass

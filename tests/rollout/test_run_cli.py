@@ -9,9 +9,8 @@ from subprocess import CompletedProcess
 
 import numpy as np
 import pytest
+from heightmaps import heightmap_files
 from PIL import Image
-
-from progport.tasks.env import TabletopEnv
 
 Runner = Callable[..., CompletedProcess[str]]  # the `progport` fixture of conftest.py
 
@@ -41,16 +40,8 @@ def test_run_unknown_task_is_one_line(progport: Runner, tmp_path: Path) -> None:
 
 
 def test_act_on_files_from_a_simulated_observation(progport: Runner, tmp_path: Path) -> None:
-    env = TabletopEnv("put-blocks-in-bowls", split="test", cache_dir=str(tmp_path / "cache"))
-    try:
-        env.reset(seed=10001)
-        obs, privileged = env.current()
-    finally:
-        env.close()
-    Image.fromarray(obs.rgb).save(tmp_path / "rgb.png")
-    np.save(tmp_path / "depth.npy", obs.height)
+    obs, privileged, files = heightmap_files("put-blocks-in-bowls", 10001, tmp_path)
     np.save(tmp_path / "segm.npy", privileged.segm)
-    files = ["--rgb", str(tmp_path / "rgb.png"), "--depth", str(tmp_path / "depth.npy")]
     # Without scene metadata the oracle cannot ground anything: a clear error naming the module.
     done = progport("act", obs.instruction, *files, "--segm", str(tmp_path / "segm.npy"), "--grounding", "oracle",
                     cache=tmp_path)  # fmt: skip

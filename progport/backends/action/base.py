@@ -36,6 +36,12 @@ class ActionRequest:
         goal = step.goal
         return cls(obs, goal.pick.mask, goal.place.mask, step.action, goal.relation)
 
+    @classmethod
+    def sentence_only(cls, obs: Observation) -> ActionRequest:
+        """The request of a policy without a program: uniform maps, no constants (the instruction is in ``obs``)."""
+        uniform = np.ones(obs.height.shape, dtype=np.float32)
+        return cls(obs, uniform, uniform, "", "")
+
 
 @dataclass(frozen=True)
 class ActionResult:
@@ -50,6 +56,10 @@ class ActionBackend(ABC):
     """Turns an ``ActionRequest`` into an ``ActionResult``."""
 
     name: ClassVar[str] = ""
+    # True: a monolithic policy that reads ``obs.instruction`` itself; the pipeline then neither parses
+    # nor grounds (``progport.pipeline.rollout.policy.SentencePolicy``) and no grounding is configured.
+    reads_instruction: ClassVar[bool] = False
+    label: ClassVar[str] = ""  # how results tables name the method this backend stands for
 
     @abstractmethod
     def act(self, request: ActionRequest) -> ActionResult:

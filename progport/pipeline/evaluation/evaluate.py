@@ -16,7 +16,7 @@ from progport.executors import Executor
 from progport.pipeline.config import EnvSection, RunConfig
 from progport.pipeline.evaluation.episode_log import EpisodeLog
 from progport.pipeline.rollout.episode import EpisodeResult, score
-from progport.pipeline.rollout.policy import ProgramPolicy
+from progport.pipeline.rollout.policy import Policy
 from progport.pipeline.rollout.units import EpisodeJob, adopt, play_episodes, release
 from progport.tasks.seeds import split_seed
 
@@ -24,7 +24,7 @@ EpisodeHook = Callable[[str, EpisodeResult], None]
 
 
 def evaluate_tasks(
-    policy: ProgramPolicy,
+    policy: Policy,
     config: RunConfig,
     tasks: Sequence[str],
     split: str,

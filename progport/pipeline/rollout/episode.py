@@ -1,4 +1,4 @@
-"""Run episodes with a ``ProgramPolicy``: parse each instruction, execute, act, step the env.
+"""Run episodes with a ``Policy`` (ProgramPort: parse each instruction, execute, act), stepping the env.
 
 The same instruction may stay current for several steps (put the blocks in the bowls): the program is
 re-executed on every new observation, so ``goal`` sees what is already done; for
@@ -15,7 +15,7 @@ from pathlib import Path
 from progport.core.records import observation_from_gym, privileged_from_gym
 from progport.errors import ProgportError
 from progport.io.atomic import inside
-from progport.pipeline.rollout.policy import ParseFailure, ProgramPolicy
+from progport.pipeline.rollout.policy import ParseFailure, Policy
 from progport.tasks.env import TabletopEnv
 
 
@@ -33,9 +33,7 @@ class EpisodeResult:
     errors: tuple[str, ...] = field(default_factory=tuple)
 
 
-def run_episode(
-    env: TabletopEnv, policy: ProgramPolicy, seed: int, viz_dir: Path | None = None
-) -> EpisodeResult:
+def run_episode(env: TabletopEnv, policy: Policy, seed: int, viz_dir: Path | None = None) -> EpisodeResult:
     """Play the episode of ``seed`` (``env`` must be privileged: privileged groundings read it)."""
     obs_dict, info = env.reset(seed=seed)
     total, steps, parse_failures, exec_failures = 0.0, 0, 0, 0
@@ -59,7 +57,7 @@ def run_episode(
             from progport.pipeline.viz.step_figure import write_step_figure
 
             path = inside(viz_dir, f"{env.task.id}-seed{seed}-step{step:02d}.png")
-            write_step_figure(path, obs, decision.program_text, decision.execution.trace, decision.result)
+            write_step_figure(path, obs, decision.program_text, decision.trace, decision.result)
         obs_dict, reward, terminated, truncated, info = env.step(decision.result.action)
         total += reward
         steps += 1
@@ -81,7 +79,7 @@ def run_episode(
 
 def run_episodes(
     env: TabletopEnv,
-    policy: ProgramPolicy,
+    policy: Policy,
     seeds: Sequence[int],
     viz_dir: Path | None = None,
     on_result: Callable[[EpisodeResult], None] | None = None,

@@ -1,18 +1,21 @@
-"""ProgramPort as a policy: parse the instruction, execute the program, hand one plan step to the action module.
+"""Policies: ProgramPort (parse, execute the program, act on one plan step) and the monolithic baseline.
 
-The same ``ProgramPolicy.decide`` serves simulated episodes (``progport run``/``eval``) and a single
-real heightmap (``progport act``), so both give the same action on the same observation.
+``ProgramPolicy`` is the paper's method; ``SentencePolicy`` hands the raw observation and the whole
+instruction to an action backend that reads sentences itself (``cliport``: no parser, no program).
+The same ``decide`` serves simulated episodes (``progport run``/``eval``) and a single real heightmap
+(``progport act``), so both give the same action on the same observation.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Protocol
 
 from progport.backends.action.base import ActionBackend, ActionRequest, ActionResult
 from progport.ccg.results import ParseResult
 from progport.core.records import Observation, Privileged
 from progport.dsl.executor import ExecutionError, Plan, ProgramExecutor
-from progport.dsl.interpreter import Execution
+from progport.dsl.interpreter import Execution, Trace
 from progport.pipeline.rollout.parsing import InstructionCache
 
 
@@ -22,15 +25,29 @@ class ParseFailure(ExecutionError):
 
 @dataclass(frozen=True)
 class Decision:
-    """One step's parse, execution (plan and every module's mask) and chosen action."""
+    """One step's parse, execution (plan and every module's mask) and chosen action.
 
-    parsed: ParseResult
-    execution: Execution
+    A sentence-reading policy has neither a parse nor an execution (both None).
+    """
+
+    parsed: ParseResult | None
+    execution: Execution | None
     result: ActionResult
 
     @property
     def program_text(self) -> str:
-        return self.parsed.program_text or ""
+        return (self.parsed.program_text or "") if self.parsed is not None else ""
+
+    @property
+    def trace(self) -> Trace | None:
+        """Every module's mask (for pictures); None without a program."""
+        return self.execution.trace if self.execution is not None else None
+
+
+class Policy(Protocol):
+    """Observation (+ privileged record for privileged groundings) -> a decision."""
+
+    def decide(self, obs: Observation, privileged: Privileged | None = None, repeat: int = 0) -> Decision: ...
 
 
 @dataclass(frozen=True)
@@ -52,3 +69,18 @@ class ProgramPolicy:
             raise ExecutionError(f"{parsed.program_text} does not denote a plan")
         result = self.action.act(ActionRequest.for_step(obs, execution.value.step(repeat)))
         return Decision(parsed, execution, result)
+
+
+@dataclass(frozen=True)
+class SentencePolicy:
+    """A monolithic policy: the action backend reads the observation and its whole instruction.
+
+    Nothing is parsed or grounded and the privileged record is never read; ``repeat`` is not needed
+    either (the model sees what is already done in the observation).
+    """
+
+    action: ActionBackend
+
+    def decide(self, obs: Observation, privileged: Privileged | None = None, repeat: int = 0) -> Decision:
+        """The backend's action for ``obs``."""
+        return Decision(None, None, self.action.act(ActionRequest.sentence_only(obs)))

@@ -26,7 +26,7 @@ from progport.executors import Executor
 from progport.io.atomic import atomic_write_bytes, inside
 from progport.pipeline.config import RunConfig
 from progport.pipeline.rollout.episode import EpisodeResult, run_episode
-from progport.pipeline.rollout.policy import ProgramPolicy
+from progport.pipeline.rollout.policy import Policy
 from progport.tasks.env import TabletopEnv
 
 ENVS_KEPT = 2  # envs a worker keeps open (eval visits the tasks one after the other)
@@ -54,7 +54,7 @@ class _Built:
     """This process's policies (by configuration without env) and open envs (by env section)."""
 
     def __init__(self) -> None:
-        self.policies: dict[str, ProgramPolicy] = {}
+        self.policies: dict[str, Policy] = {}
         self.envs: OrderedDict[str, TabletopEnv] = OrderedDict()
 
     @staticmethod
@@ -63,7 +63,7 @@ class _Built:
         what = {k: v for k, v in config.model_dump(mode="json").items() if k not in ("env", "episodes")}
         return json.dumps(what, sort_keys=True)
 
-    def policy(self, config: RunConfig) -> ProgramPolicy:
+    def policy(self, config: RunConfig) -> Policy:
         from progport.pipeline.rollout.build import build_policy
 
         key = self.policy_key(config)
@@ -90,7 +90,7 @@ class _Built:
 _BUILT = _Built()
 
 
-def adopt(config: RunConfig, policy: ProgramPolicy) -> None:
+def adopt(config: RunConfig, policy: Policy) -> None:
     """Use ``policy`` (already built here, e.g. by the command) for this process's jobs of ``config``."""
     _BUILT.policies[_Built.policy_key(config)] = policy
 

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import os
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterable
 from dataclasses import asdict, is_dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -18,10 +18,12 @@ from typing import TYPE_CHECKING, Any
 from pydantic import Field
 
 from progport.errors import ConfigError
-from progport.pipeline.config import BackendSection, ParserSection, Section
+from progport.pipeline.config import BackendSection, ParserSection, Section, check_grounding_section
 
 if TYPE_CHECKING:
+    from progport.backends.action.transporter.config import TransporterConfig
     from progport.executors import Executor, ExecutorConfig
+    from progport.pipeline.training.sample_bank import RecordedStep, SampleBank
 
 Log = Callable[[str], None]
 
@@ -43,7 +45,8 @@ class DemoRunConfig(Section):
 class TrainRunConfig(DemoRunConfig):
     """The whole configuration of one training run (saved as ``RUN/train-config.json``)."""
 
-    grounding: BackendSection
+    grounding: BackendSection | None  # None exactly for an action that reads the instruction (cliport)
+    action: str = Field(default="transporter", pattern=r"^(transporter|cliport)$")
     parser: ParserSection = ParserSection()
     profile: str = "cpu-small"
     iterations: int | None = Field(default=None, ge=1)
@@ -169,14 +172,9 @@ def train_run(config: TrainRunConfig, log: Log, pool: Executor[Any, Any] | None 
     from progport.backends.action.transporter.config import profile as get_profile
     from progport.backends.action.transporter.trainer import train as run_training
     from progport.backends.action.transporter.trainer import world
-    from progport.backends.grounding.base import create_grounding
-    from progport.ccg import Parser, load_lexicon
-    from progport.dsl.executor import ProgramExecutor
     from progport.io.atomic import atomic_write_text
-    from progport.pipeline.rollout.parsing import InstructionCache
     from progport.pipeline.training.ddp import rank_device, wait_for_rank_zero
     from progport.pipeline.training.demos_source import demo_steps
-    from progport.pipeline.training.sample_bank import build_bank
 
     check_run_folder(config)
     rank, size = world()
@@ -187,8 +185,7 @@ def train_run(config: TrainRunConfig, log: Log, pool: Executor[Any, Any] | None 
     if config.batch_size is not None:
         changes["batch_size"] = config.batch_size
     train_config = chosen.train.replace(**changes)
-    executor = ProgramExecutor(create_grounding(config.grounding.name, config.grounding.options))
-    parses = InstructionCache(Parser(load_lexicon(config.parser.lexicon)))
+    check_grounding_section(config.action, config.grounding)
     started = time.perf_counter()
     if rank == 0:
         folders = ensure_all_demos(config, log, pool)
@@ -196,7 +193,7 @@ def train_run(config: TrainRunConfig, log: Log, pool: Executor[Any, Any] | None 
     if rank != 0:
         folders = ensure_all_demos(config, log)  # complete by now: nothing is generated
     steps = (step for folder in folders for step in demo_steps(folder, config.demos))
-    bank, skipped = build_bank(steps, chosen.model, executor, parses)
+    model_config, bank, skipped, extra = samples_for(config, chosen.model, steps)
     log(
         f"samples: {bank.size} grounded steps from {len(config.tasks)} task(s) ({skipped} skipped: "
         f"instruction not parsed or not grounded) in {time.perf_counter() - started:.0f} s"
@@ -204,10 +201,12 @@ def train_run(config: TrainRunConfig, log: Log, pool: Executor[Any, Any] | None 
     metadata = {
         "tasks": list(config.tasks),
         "demos": config.demos,
-        "grounding": config.grounding.name,
+        "action": config.action,
+        "grounding": config.grounding.name if config.grounding is not None else None,
         "profile": config.profile,
         "samples": bank.size,
         "skipped_steps": skipped,
+        **extra,
         "run_config": config.model_dump(mode="json"),  # inside every checkpoint of the run
     }
     if rank == 0:
@@ -218,7 +217,7 @@ def train_run(config: TrainRunConfig, log: Log, pool: Executor[Any, Any] | None 
     on_cuda = rank_device(device, 0) != "cpu"
     loader_workers = config.loader_workers if config.loader_workers is not None else (2 if on_cuda else 0)
     result = run_training(
-        chosen.model,
+        model_config,
         train_config,
         bank,
         config.out,
@@ -228,8 +227,51 @@ def train_run(config: TrainRunConfig, log: Log, pool: Executor[Any, Any] | None 
         precision=precision_for(config.precision, device),
         loader_workers=loader_workers,
     )
-    summary = {key: value for key, value in metadata.items() if key != "run_config"}
+    summary = {key: value for key, value in metadata.items() if key not in ("run_config", *extra)}
     return {"run": str(config.out), **summary, **_result_json(result)}
+
+
+def samples_for(
+    config: TrainRunConfig, base: TransporterConfig, steps: Iterable[RecordedStep]
+) -> tuple[TransporterConfig, SampleBank, int, dict[str, Any]]:
+    """The model config, samples, skipped steps and extra checkpoint metadata of the run's action.
+
+    ``transporter``: every step parsed and grounded with the configured backend. ``cliport``: the
+    baseline's sentence-conditioned variant of the profile's model, every step with its instruction's
+    embedding, and the primitive centroids its inference chooses push or pick-and-place with.
+    """
+    from progport.pipeline.training.sample_bank import build_bank, build_sentence_bank
+
+    if config.action == "cliport":
+        import numpy as np
+
+        from progport.backends.action.cliport import (
+            ENCODER_KEY,
+            PROTOTYPES_KEY,
+            cliport_model_config,
+            encoder_identity,
+            primitive_prototypes,
+        )
+        from progport.backends.text.minilm import MiniLMEncoder
+
+        model_config = cliport_model_config(base)
+        recorded = list(steps)
+        unique = sorted({s.obs.instruction for s in recorded})
+        embeddings = dict(zip(unique, MiniLMEncoder.load().encode(unique), strict=True))
+        bank = build_sentence_bank(recorded, model_config, embeddings)
+        texts = np.stack([embeddings[s.obs.instruction] for s in recorded])
+        prototypes = primitive_prototypes(texts, [s.action.primitive for s in recorded])
+        return model_config, bank, 0, {ENCODER_KEY: encoder_identity(), PROTOTYPES_KEY: prototypes}
+    from progport.backends.grounding.base import create_grounding
+    from progport.ccg import Parser, load_lexicon
+    from progport.dsl.executor import ProgramExecutor
+    from progport.pipeline.rollout.parsing import InstructionCache
+
+    assert config.grounding is not None  # checked by check_grounding_section
+    executor = ProgramExecutor(create_grounding(config.grounding.name, config.grounding.options))
+    parses = InstructionCache(Parser(load_lexicon(config.parser.lexicon)))
+    bank, skipped = build_bank(steps, base, executor, parses)
+    return base, bank, skipped, {}
 
 
 def _result_json(result: object) -> dict[str, object]:

@@ -8,7 +8,7 @@ kept at model resolution in one ``SampleBank`` that draws batches from the train
 
 from __future__ import annotations
 
-from collections.abc import Iterable
+from collections.abc import Iterable, Iterator, Mapping
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -17,6 +17,7 @@ import torch
 from progport.backends.action.transporter.batch import TransporterBatch
 from progport.backends.action.transporter.config import TransporterConfig
 from progport.backends.action.transporter.samples import DemoStep, batch_from_steps
+from progport.core import workspace
 from progport.core.records import Action, Observation, Privileged
 from progport.dsl.executor import ExecutionError, ProgramExecutor
 from progport.errors import DataError
@@ -58,16 +59,11 @@ class SampleBank:
     def gather(self, index: np.ndarray) -> TransporterBatch:
         """The samples at ``index``, at full precision."""
         rows = torch.from_numpy(np.asarray(index, dtype=np.int64))
-        d = self.data
         return TransporterBatch(
-            image=d.image[rows].float(),
-            pick_map=d.pick_map[rows].float(),
-            place_map=d.place_map[rows].float(),
-            action_id=d.action_id[rows],
-            relation_id=d.relation_id[rows],
-            pick_pixel=d.pick_pixel[rows],
-            place_pixel=d.place_pixel[rows],
-            place_rotation_bin=d.place_rotation_bin[rows],
+            **{
+                name: value[rows].float() if value.is_floating_point() else value[rows]
+                for name, value in self.data.tensors().items()
+            }
         )
 
 
@@ -82,9 +78,46 @@ def build_bank(
     A step is skipped (and counted) when its instruction does not parse or a module grounds nothing,
     exactly the cases in which the executor could not act at test time either.
     """
+    skipped = 0
+
+    def grounded() -> Iterator[DemoStep]:
+        nonlocal skipped
+        for step in steps:
+            parsed = parses.parse(step.obs.instruction)
+            if parsed.program is None:
+                skipped += 1
+                continue
+            try:
+                chosen = executor.plan(parsed.program, step.obs, step.privileged).step(step.repeat)
+            except ExecutionError:  # a module grounds nothing: the executor could not act here either
+                skipped += 1
+                continue
+            goal = chosen.goal
+            yield DemoStep(
+                step.obs, goal.pick.mask, goal.place.mask, step.action, chosen.action, goal.relation
+            )
+
+    return SampleBank(config, stack_steps(grounded(), config)), skipped
+
+
+def build_sentence_bank(
+    steps: Iterable[RecordedStep], config: TransporterConfig, embeddings: Mapping[str, np.ndarray]
+) -> SampleBank:
+    """Samples for a sentence-conditioned model: uniform maps (no grounding), each instruction's embedding.
+
+    Nothing is parsed or grounded, so no step is skipped: the monolithic baseline learns from every one.
+    """
+    ones = np.ones((workspace.HEIGHT, workspace.WIDTH), dtype=np.float32)
+    samples = (
+        DemoStep(s.obs, ones, ones, s.action, "", "", text=embeddings[s.obs.instruction]) for s in steps
+    )
+    return SampleBank(config, stack_steps(samples, config))
+
+
+def stack_steps(samples: Iterable[DemoStep], config: TransporterConfig) -> TransporterBatch:
+    """All ``samples`` as one batch, converted CHUNK at a time, images and maps kept as float16."""
     parts: list[TransporterBatch] = []
     pending: list[DemoStep] = []
-    skipped = 0
 
     def flush() -> None:
         if pending:
@@ -99,38 +132,12 @@ def build_bank(
             )
             pending.clear()
 
-    for step in steps:
-        parsed = parses.parse(step.obs.instruction)
-        if parsed.program is None:
-            skipped += 1
-            continue
-        try:
-            chosen = executor.plan(parsed.program, step.obs, step.privileged).step(step.repeat)
-        except ExecutionError:  # a module grounds nothing: the executor could not act here either
-            skipped += 1
-            continue
-        goal = chosen.goal
-        pending.append(
-            DemoStep(step.obs, goal.pick.mask, goal.place.mask, step.action, chosen.action, goal.relation)
-        )
+    for sample in samples:
+        pending.append(sample)
         if len(pending) >= CHUNK:
             flush()
     flush()
     if not parts:
         raise DataError("no usable demonstration step: every instruction failed to parse or to ground")
-    merged = TransporterBatch(
-        **{
-            name: torch.cat([getattr(p, name) for p in parts])
-            for name in (
-                "image",
-                "pick_map",
-                "place_map",
-                "action_id",
-                "relation_id",
-                "pick_pixel",
-                "place_pixel",
-                "place_rotation_bin",
-            )
-        }
-    )
-    return SampleBank(config, merged), skipped
+    names = parts[0].tensors()
+    return TransporterBatch(**{name: torch.cat([getattr(p, name) for p in parts]) for name in names})

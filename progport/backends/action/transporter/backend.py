@@ -52,7 +52,9 @@ class TransporterAction(ActionBackend):
     """Pick and place (or push start and end) from a trained model; ``checkpoint`` is a file or run folder."""
 
     name = "transporter"
+    label = "progport transporter"
     Options = TransporterOptions
+    conditioning = "constants"  # the model conditioning this backend loads (config.conditioning)
 
     def __init__(self, options: TransporterOptions | None = None) -> None:
         options = options or TransporterOptions()
@@ -68,11 +70,17 @@ class TransporterAction(ActionBackend):
         self.model, self.metadata = load_model(path, self.device)
         self.config = self.model.config
         self.checkpoint = path
+        if self.config.conditioning != self.conditioning:
+            owner = action_for(self.config.conditioning)
+            raise ConfigError(
+                f"{path} holds a {self.config.conditioning}-conditioned model: use --action {owner}, "
+                f"not --action {self.name}"
+            )
 
     @classmethod
     def from_checkpoint(cls, checkpoint: str | Path, device: str = "cpu") -> TransporterAction:
         """The backend of a run folder or checkpoint file."""
-        return cls(TransporterOptions(checkpoint=Path(checkpoint), device=device))
+        return cls(cls.Options(checkpoint=Path(checkpoint), device=device))
 
     def act(self, request: ActionRequest) -> ActionResult:
         """Choose the action for one request; score maps are probabilities at heightmap resolution."""
@@ -94,12 +102,20 @@ class TransporterAction(ActionBackend):
         pick_map, place_map = pick_map.to(dev), place_map.to(dev)
         action_id = torch.tensor([cfg.action_id(r.action) for r in requests], device=dev)
         relation_id = torch.tensor([cfg.relation_id(r.relation) for r in requests], device=dev)
-        result = infer(self.model, image, pick_map, place_map, action_id, relation_id)
+        text = self.sentence_embeddings(requests)
+        result = infer(self.model, image, pick_map, place_map, action_id, relation_id, text)
         return [self._result(result, i, r) for i, r in enumerate(requests)]
 
+    def sentence_embeddings(self, requests: list[ActionRequest]) -> torch.Tensor | None:
+        """The (B, D) sentence embeddings a sentence-conditioned model reads; None for this one."""
+        return None
+
+    def primitive(self, request: ActionRequest) -> PrimitiveName:
+        """How the chosen poses are executed: push for the push action constants, else pick-and-place."""
+        return "push" if request.action in self.config.push_actions else "pick_place"
+
     def _result(self, result: Inference, index: int, request: ActionRequest) -> ActionResult:
-        primitive: PrimitiveName = "push" if request.action in self.config.push_actions else "pick_place"
-        action = to_action(result, index, self.config, primitive)
+        action = to_action(result, index, self.config, self.primitive(request))
         full = (workspace.HEIGHT, workspace.WIDTH)
         pick = torch.softmax(result.pick_logits[index].flatten(), 0).reshape(
             1, 1, *result.pick_logits.shape[1:]
@@ -114,3 +130,17 @@ class TransporterAction(ActionBackend):
             pick_scores=pick_full.cpu().numpy().astype(np.float32),
             place_scores=place_full.cpu().numpy().astype(np.float32),
         )
+
+
+def action_for(conditioning: str) -> str:
+    """The registered action backend that loads models of ``conditioning`` (a checkpoint's config)."""
+    for name in ACTION.names():
+        if getattr(ACTION.get(name), "conditioning", None) == conditioning:
+            return name
+    raise ConfigError(f"no action backend loads {conditioning}-conditioned models")
+
+
+def checkpoint_action(path: str | Path) -> str:
+    """The action backend that runs the checkpoint (or run folder) ``path``."""
+    model, _ = load_model(path)
+    return action_for(model.config.conditioning)

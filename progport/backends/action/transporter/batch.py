@@ -31,6 +31,7 @@ class TransporterBatch:
     pick_pixel: Tensor  # (B, 2) int64
     place_pixel: Tensor  # (B, 2) int64
     place_rotation_bin: Tensor  # (B,) int64
+    text: Tensor | None = None  # (B, D) float32 sentence embeddings (sentence-conditioned models only)
 
     @property
     def size(self) -> int:
@@ -41,12 +42,16 @@ class TransporterBatch:
         """The same batch on ``device`` (``non_blocking``: an asynchronous copy from pinned memory)."""
         return replace(
             self,
-            **{f.name: getattr(self, f.name).to(device, non_blocking=non_blocking) for f in fields(self)},
+            **{name: value.to(device, non_blocking=non_blocking) for name, value in self.tensors().items()},
         )
+
+    def tensors(self) -> dict[str, Tensor]:
+        """Every field that holds a tensor, by name (``text`` only when present)."""
+        return {f.name: getattr(self, f.name) for f in fields(self) if getattr(self, f.name) is not None}
 
     def take(self, start: int, stop: int) -> TransporterBatch:
         """Samples ``start:stop`` as a batch of their own."""
-        return replace(self, **{f.name: getattr(self, f.name)[start:stop] for f in fields(self)})
+        return replace(self, **{name: value[start:stop] for name, value in self.tensors().items()})
 
     def validate(self, config: TransporterConfig) -> TransporterBatch:
         """Check shapes, dtypes and ranges against ``config``; a mismatch raises DataError naming the field."""
@@ -61,8 +66,14 @@ class TransporterBatch:
             "place_pixel": ((b, 2), False),
             "place_rotation_bin": ((b,), False),
         }
+        if config.text_dim:
+            expected["text"] = ((b, config.text_dim), True)
+        elif self.text is not None:
+            raise DataError("batch field 'text' is given, but this model is not conditioned on sentences")
         for name, (shape, floating) in expected.items():
             value = getattr(self, name)
+            if value is None:
+                raise DataError(f"batch field {name!r} is missing (a sentence-conditioned model needs it)")
             if tuple(value.shape) != shape:
                 raise DataError(f"batch field {name!r} has shape {tuple(value.shape)}, expected {shape}")
             if value.is_floating_point() != floating:

@@ -70,8 +70,13 @@ class TransporterConfig(_Frozen):
     push_actions: tuple[str, ...] = ("push",)  # action constants executed as a push, not pick-and-place
     push_reach: float = 0.08  # metres: a push starts behind its object, so its pick map is dilated this far
     pick_sees_goal: bool = True  # Q_pick also gets the place map and goal-relative coordinates as inputs
+    # FiLM input: the program's action/relation constants, or a sentence embedding (the cliport baseline)
+    conditioning: Literal["constants", "sentence"] = "constants"
+    sentence_dim: int = 384  # size of the frozen sentence embedding a "sentence" model is conditioned on
 
-    @field_validator("height", "width", "n_rotations", "crop_size", "blocks_per_level", "feature_dim")
+    @field_validator(
+        "height", "width", "n_rotations", "crop_size", "blocks_per_level", "feature_dim", "sentence_dim"
+    )
     @classmethod
     def _positive(cls, value: int) -> int:
         if value < 1:
@@ -125,6 +130,11 @@ class TransporterConfig(_Frozen):
         """A config read back from a checkpoint or run folder (fields it predates take their legacy value)."""
         config: TransporterConfig = cls.from_dict({**LEGACY_FIELDS, **data}, source=source)
         return config
+
+    @property
+    def text_dim(self) -> int:
+        """Width of a batch's ``text`` field: the sentence embedding's, or 0 for a constants model."""
+        return self.sentence_dim if self.conditioning == "sentence" else 0
 
     @property
     def stride(self) -> int:

@@ -53,11 +53,12 @@ def infer(
     place_map: Tensor,
     action_id: Tensor,
     relation_id: Tensor,
+    text: Tensor | None = None,
 ) -> Inference:
     """Pick = argmax of Q_pick; place = argmax over rotations x pixels of Q_place at that pick pixel."""
-    pick_logits = model.pick(image, pick_map, place_map, action_id, relation_id)
+    pick_logits = model.pick(image, pick_map, place_map, action_id, relation_id, text)
     pick_pixel = argmax_pixel(pick_logits)
-    place_logits = model.place(image, pick_map, place_map, action_id, relation_id, pick_pixel)
+    place_logits = model.place(image, pick_map, place_map, action_id, relation_id, pick_pixel, text)
     place_pixel, rotation = argmax_place(place_logits)
     return Inference(pick_logits, place_logits, pick_pixel, place_pixel, rotation)
 

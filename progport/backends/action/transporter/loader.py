@@ -14,7 +14,6 @@ from __future__ import annotations
 import signal
 from collections import deque
 from collections.abc import Iterator
-from dataclasses import fields
 from typing import Any
 
 import numpy as np
@@ -22,8 +21,6 @@ import torch
 from torch.utils.data import DataLoader, Dataset
 
 from progport.backends.action.transporter.batch import IndexedSource, TransporterBatch
-
-NAMES = tuple(f.name for f in fields(TransporterBatch))
 
 
 class _Gather(Dataset[dict[str, torch.Tensor]]):
@@ -37,7 +34,7 @@ class _Gather(Dataset[dict[str, torch.Tensor]]):
 
     def __getitems__(self, indices: list[int]) -> dict[str, torch.Tensor]:
         batch = self.source.gather(np.asarray(indices, dtype=np.int64))
-        return {name: getattr(batch, name) for name in NAMES}
+        return batch.tensors()
 
 
 class _Indices:

@@ -22,9 +22,17 @@ class TransporterNet(nn.Module):
 
     def forward(self, batch: TransporterBatch) -> tuple[Tensor, Tensor]:
         """Fused pick logits (B, H, W) and place logits (B, R, H, W) for ``batch``."""
-        pick = self.pick(batch.image, batch.pick_map, batch.place_map, batch.action_id, batch.relation_id)
+        pick = self.pick(
+            batch.image, batch.pick_map, batch.place_map, batch.action_id, batch.relation_id, batch.text
+        )
         place = self.place(
-            batch.image, batch.pick_map, batch.place_map, batch.action_id, batch.relation_id, batch.pick_pixel
+            batch.image,
+            batch.pick_map,
+            batch.place_map,
+            batch.action_id,
+            batch.relation_id,
+            batch.pick_pixel,
+            batch.text,
         )
         return pick, place
 

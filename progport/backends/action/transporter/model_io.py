@@ -151,11 +151,14 @@ def summarize(model: TransporterNet) -> ModelSummary:
         place_pixel=torch.tensor([[h // 2, w // 2]], device=device),
         place_rotation_bin=zeros,
     )
+    text = torch.zeros(1, cfg.text_dim, device=device) if cfg.text_dim else None
     flops = []
     with torch.no_grad():
         for run in (
-            lambda: model.pick(batch.image, batch.pick_map, batch.place_map, zeros, zeros),
-            lambda: model.place(batch.image, batch.pick_map, batch.place_map, zeros, zeros, batch.pick_pixel),
+            lambda: model.pick(batch.image, batch.pick_map, batch.place_map, zeros, zeros, text),
+            lambda: model.place(
+                batch.image, batch.pick_map, batch.place_map, zeros, zeros, batch.pick_pixel, text
+            ),
         ):
             counter = FlopCounterMode(display=False)
             with counter:

@@ -3,7 +3,8 @@
 The grounding map is resized bilinearly to every decoder layer's resolution and multiplied into its
 features (Sec. 3.2, App. A.5); the output fusion of Eq. 4 multiplies the action map, taken as an
 unnormalised probability map exp(logits), by the map, i.e. adds log(max(map, floor)) to the logits.
-Action and relation constants are learned embeddings (slot 0 = unknown) that drive FiLM layers.
+Action and relation constants are learned embeddings (slot 0 = unknown) that drive FiLM layers; a
+sentence-conditioned model (the monolithic ``cliport`` baseline) feeds a frozen sentence embedding instead.
 """
 
 from __future__ import annotations
@@ -46,9 +47,34 @@ class ConstantEmbedding(nn.Module):
         self.relation = nn.Embedding(len(config.relations) + 1, config.embed_dim)
         self.dim = 2 * config.embed_dim
 
-    def forward(self, action_id: Tensor, relation_id: Tensor) -> Tensor:
-        """(B,) ids -> (B, 2 * embed_dim) conditioning vectors."""
+    def forward(self, action_id: Tensor, relation_id: Tensor, text: Tensor | None = None) -> Tensor:
+        """(B,) ids -> (B, 2 * embed_dim) conditioning vectors (``text`` is not read)."""
         return torch.cat([self.action(action_id), self.relation(relation_id)], dim=1)
+
+
+class SentenceConditioning(nn.Module):
+    """A frozen sentence embedding as the FiLM input (CLIPort's language stream; each FiLM projects it)."""
+
+    def __init__(self, config: TransporterConfig) -> None:
+        super().__init__()
+        self.dim = config.sentence_dim
+
+    def forward(self, action_id: Tensor, relation_id: Tensor, text: Tensor | None = None) -> Tensor:
+        """(B, D) sentence embeddings, unchanged; the constants are not read."""
+        if text is None:
+            raise ValueError("a sentence-conditioned model needs the sentence embeddings (text)")
+        return text
+
+
+CONDITIONINGS: dict[str, type[ConstantEmbedding] | type[SentenceConditioning]] = {
+    "constants": ConstantEmbedding,
+    "sentence": SentenceConditioning,
+}
+
+
+def make_conditioning(config: TransporterConfig) -> ConstantEmbedding | SentenceConditioning:
+    """The FiLM input module ``config.conditioning`` names."""
+    return CONDITIONINGS[config.conditioning](config)
 
 
 class FiLM(nn.Module):

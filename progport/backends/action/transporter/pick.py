@@ -12,7 +12,7 @@ import torch
 from torch import Tensor, nn
 
 from progport.backends.action.transporter.config import TransporterConfig
-from progport.backends.action.transporter.networks import ConstantEmbedding, FusedFCN, fuse_output
+from progport.backends.action.transporter.networks import FusedFCN, fuse_output, make_conditioning
 
 IN_CHANNELS = 6  # RGB + height repeated three times, normalised with CLIPort's constants
 GOAL_CHANNELS = 4  # place map, row and column offset to its centroid, distance to it
@@ -42,15 +42,21 @@ class PickModule(nn.Module):
     def __init__(self, config: TransporterConfig) -> None:
         super().__init__()
         self.config = config
-        self.constants = ConstantEmbedding(config)
+        self.constants = make_conditioning(config)
         extra = GOAL_CHANNELS if config.pick_sees_goal else 0
         self.fcn = FusedFCN(config, IN_CHANNELS + extra, 1, self.constants.dim)
 
     def forward(
-        self, image: Tensor, pick_map: Tensor, place_map: Tensor, action_id: Tensor, relation_id: Tensor
+        self,
+        image: Tensor,
+        pick_map: Tensor,
+        place_map: Tensor,
+        action_id: Tensor,
+        relation_id: Tensor,
+        text: Tensor | None = None,
     ) -> Tensor:
         """Fused pick logits (B, H, W); ``place_map`` is only read when ``pick_sees_goal``."""
-        cond = self.constants(action_id, relation_id)
+        cond = self.constants(action_id, relation_id, text)
         if self.config.pick_sees_goal:
             image = torch.cat([image, goal_channels(place_map)], dim=1)
         logits = self.fcn(image, pick_map, cond)[:, 0]

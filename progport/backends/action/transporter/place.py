@@ -16,7 +16,7 @@ import torch.nn.functional as F
 from torch import Tensor, nn
 
 from progport.backends.action.transporter.config import TransporterConfig
-from progport.backends.action.transporter.networks import ConstantEmbedding, FusedFCN, fuse_output
+from progport.backends.action.transporter.networks import FusedFCN, fuse_output, make_conditioning
 from progport.backends.action.transporter.pick import IN_CHANNELS
 from progport.registry import Registry
 
@@ -94,7 +94,7 @@ class PlaceModule(nn.Module):
     def __init__(self, config: TransporterConfig) -> None:
         super().__init__()
         self.config = config
-        self.constants = ConstantEmbedding(config)
+        self.constants = make_conditioning(config)
         self.key = FusedFCN(config, IN_CHANNELS, config.feature_dim, self.constants.dim)
         self.query = FusedFCN(config, IN_CHANNELS, config.feature_dim, self.constants.dim)
         self.correlate = CORRELATIONS.get(config.correlation)
@@ -108,10 +108,11 @@ class PlaceModule(nn.Module):
         action_id: Tensor,
         relation_id: Tensor,
         pick_pixel: Tensor,
+        text: Tensor | None = None,
     ) -> Tensor:
         """Fused place logits (B, R, H, W) for the given pick pixels."""
         cfg = self.config
-        cond = self.constants(action_id, relation_id)
+        cond = self.constants(action_id, relation_id, text)
         key = self.key(image, place_map, cond)
         crops = rotated_crops(torch.cat([image, pick_map], dim=1), pick_pixel, cfg.n_rotations, cfg.crop_size)
         crop_map = crops[:, IN_CHANNELS:] if cfg.fuse_query else torch.ones_like(crops[:, IN_CHANNELS:])

@@ -36,6 +36,7 @@ class DemoStep:
     action: Action
     action_word: str
     relation_word: str
+    text: np.ndarray | None = None  # (D,) sentence embedding of the instruction (sentence-conditioned models)
 
 
 def pose_pixel(pose: SE2Pose, config: TransporterConfig, what: str) -> tuple[int, int]:
@@ -77,8 +78,18 @@ def batch_from_steps(steps: Sequence[DemoStep], config: TransporterConfig) -> Tr
         pick_pixel=torch.tensor(pick, dtype=torch.long),
         place_pixel=torch.tensor(place, dtype=torch.long),
         place_rotation_bin=torch.tensor(bins, dtype=torch.long),
+        text=_texts(steps) if config.text_dim else None,
     )
     return batch.validate(config)
+
+
+def _texts(steps: Sequence[DemoStep]) -> torch.Tensor:
+    missing = sum(s.text is None for s in steps)
+    if missing:
+        raise DataError(
+            f"{missing} expert step(s) lack the sentence embedding a sentence-conditioned model needs"
+        )
+    return torch.from_numpy(np.stack([np.asarray(s.text, dtype=np.float32) for s in steps]))
 
 
 @dataclass(frozen=True)

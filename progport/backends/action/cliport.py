@@ -1,0 +1,130 @@
+"""The monolithic baseline ``cliport``: a sentence-conditioned Transporter that reads the raw instruction.
+
+CLIPort (Shridhar et al., CoRL 2021) conditions its pick and place networks on the whole sentence;
+here the same trunk as progport's ``transporter`` (same profile widths, rotations and crops) gets
+the frozen all-MiniLM-L6-v2 embedding of the instruction as its FiLM input at the bottleneck and at
+every decoder stage, with uniform maps (no parser, no program, no grounding). Which primitive to run
+(pick-and-place or push) is the nearest training-sentence centroid, stored in the checkpoint.
+Deviations from CLIPort are listed in docs/cliport.md.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any, Final, cast, get_args
+
+import numpy as np
+import torch
+from pydantic import Field
+
+from progport.backends.action.base import ACTION, ActionRequest
+from progport.backends.action.transporter.backend import TransporterAction, TransporterOptions
+from progport.backends.action.transporter.config import TransporterConfig
+from progport.backends.lru import LRUCache
+from progport.core.records import PrimitiveName
+from progport.errors import ConfigError, DataError
+
+ENCODER_KEY: Final = "text_encoder"  # checkpoint metadata: the sentence encoder's identity
+PROTOTYPES_KEY: Final = "primitive_prototypes"  # checkpoint metadata: primitive -> mean sentence embedding
+LABEL: Final = "cliport-minilm"  # how results tables name this baseline (its language stream is MiniLM)
+
+
+def cliport_model_config(base: TransporterConfig) -> TransporterConfig:
+    """``base`` (a profile's transporter config) turned into the baseline: sentence FiLM, no grounding inputs."""
+    from progport.backends.text.minilm import DIMENSION
+
+    config: TransporterConfig = base.replace(
+        conditioning="sentence",
+        sentence_dim=DIMENSION,
+        mask_as_input=False,  # no grounding map to feed
+        pick_sees_goal=False,  # no place map to locate the goal from
+        fuse_query=False,
+        push_reach=0.0,
+    )
+    return config
+
+
+def encoder_identity() -> dict[str, str]:
+    """What a checkpoint records about the sentence encoder it was trained with."""
+    from progport.backends.text import minilm
+
+    return {"package": minilm.PACKAGE, "weights_sha256": minilm.WEIGHTS_SHA256}
+
+
+def primitive_prototypes(texts: np.ndarray, primitives: Sequence[str]) -> dict[str, list[float]]:
+    """Mean unit sentence embedding of the training instructions of each primitive (rounded for JSON)."""
+    table: dict[str, list[float]] = {}
+    for name in sorted(set(primitives)):
+        rows = texts[[i for i, p in enumerate(primitives) if p == name]]
+        mean = rows.mean(axis=0)
+        table[name] = [round(float(v), 6) for v in mean / max(float(np.linalg.norm(mean)), 1e-12)]
+    return table
+
+
+def _checked_prototypes(metadata: Mapping[str, Any], where: Path) -> dict[str, np.ndarray]:
+    raw = metadata.get(PROTOTYPES_KEY)
+    valid = set(get_args(PrimitiveName))
+    if not isinstance(raw, dict) or not raw or not set(raw) <= valid:
+        raise DataError(f"{where}: not a cliport checkpoint (no {PROTOTYPES_KEY} for {sorted(valid)})")
+    return {name: np.asarray(vector, dtype=np.float32) for name, vector in raw.items()}
+
+
+class CliportOptions(TransporterOptions):
+    """Options of the cliport baseline: a trained run is required (``checkpoint``; nothing is shipped)."""
+
+    sentence_cache_size: int = Field(default=256, ge=0, description="Instructions whose embedding is kept.")
+
+
+@ACTION.register("cliport")
+class CliportAction(TransporterAction):
+    """Pick and place (or push) from the observation and the whole instruction, CLIPort-style."""
+
+    name = "cliport"
+    label = LABEL
+    Options = CliportOptions
+    conditioning = "sentence"
+    reads_instruction = True
+
+    def __init__(self, options: CliportOptions | None = None) -> None:
+        from progport.backends.text.minilm import MiniLMEncoder
+
+        options = options or CliportOptions()
+        if options.checkpoint is None:
+            raise ConfigError(
+                "the cliport baseline needs a trained run (--checkpoint RUN); "
+                "train one with `progport train --action cliport`"
+            )
+        super().__init__(options)
+        recorded = self.metadata.get(ENCODER_KEY)
+        if recorded != encoder_identity():
+            raise DataError(
+                f"{self.checkpoint}: trained with sentence encoder {recorded!r}, "
+                f"but this install has {encoder_identity()!r}"
+            )
+        self.prototypes = _checked_prototypes(self.metadata, self.checkpoint)
+        self.encoder = MiniLMEncoder.load(str(self.device))
+        self._sentences: LRUCache[str, np.ndarray] = LRUCache(options.sentence_cache_size)
+
+    def embed(self, instructions: Sequence[str]) -> np.ndarray:
+        """(N, 384) embeddings of ``instructions`` (each computed once while it stays in the cache)."""
+        known: dict[str, np.ndarray] = {}
+        for sentence in set(instructions):
+            vector = self._sentences.get(sentence)
+            if vector is not None:
+                known[sentence] = vector
+        missing = sorted(set(instructions) - set(known))
+        known.update(zip(missing, self.encoder.encode(missing), strict=True))
+        for sentence in missing:
+            self._sentences.put(sentence, known[sentence])
+        return np.stack([known[s] for s in instructions])
+
+    def sentence_embeddings(self, requests: list[ActionRequest]) -> torch.Tensor:
+        """The instructions' embeddings as the model's (B, 384) FiLM input."""
+        return torch.from_numpy(self.embed([r.obs.instruction for r in requests])).to(self.device)
+
+    def primitive(self, request: ActionRequest) -> PrimitiveName:
+        """The primitive whose training-sentence centroid is nearest the instruction's embedding."""
+        vector = self.embed([request.obs.instruction])[0]
+        best = max(self.prototypes, key=lambda name: float(self.prototypes[name] @ vector))
+        return cast(PrimitiveName, best)  # a key checked against PrimitiveName on load

@@ -1,0 +1,164 @@
+"""``progport experiment TABLE``: the paper's Tables 1-3 and 6 as one command each, resumable."""
+
+from __future__ import annotations
+
+import json
+import shlex
+import sys
+from collections.abc import Callable
+from pathlib import Path
+
+import typer
+
+from progport.commands import _options as opt
+
+
+def _names(text: str, flag: str) -> tuple[str, ...]:
+    from progport.errors import ConfigError
+
+    names = tuple(part.strip() for part in text.split(",") if part.strip())
+    if not names:
+        raise ConfigError(f"{flag} is empty")
+    return names
+
+
+def _counts(text: str) -> tuple[int, ...]:
+    from progport.errors import ConfigError
+
+    try:
+        return tuple(int(part) for part in _names(text, "--demos"))
+    except ValueError:
+        raise ConfigError(f"--demos {text!r}: give counts separated by commas, e.g. 100,1000") from None
+
+
+def register(app: typer.Typer) -> None:
+    """Add ``progport experiment`` to the app."""
+
+    @app.command("experiment")
+    def experiment(
+        table: str = typer.Argument(
+            ..., help="zero-shot (Table 1), compositional (2), gt-ablation (3) or prepositions (6)."
+        ),
+        out: Path = typer.Option(
+            ..., "--out", help="Experiment folder (demos, models, evaluations, results)."
+        ),
+        tasks: str | None = typer.Option(
+            None, "--tasks", help="Evaluated tasks (default: all of the table's)."
+        ),
+        methods: str | None = typer.Option(
+            None, "--methods", help="progport and/or cliport (default: those the table compares)."
+        ),
+        settings: str = typer.Option("single,multi", "--settings", help="single and/or multi."),
+        demos: str = typer.Option("100", "--demos", help="Demonstrations per training task, e.g. 100,1000."),
+        grounding: str | None = typer.Option(
+            None,
+            "--grounding",
+            help="progport's grounding(s), comma-separated (default oracle; maskclip with --clip-checkpoint).",
+        ),
+        profile: str = typer.Option(
+            "cpu-small", "--profile", help="Model/training profile: cpu-small or paper."
+        ),
+        iters: int | None = typer.Option(
+            None, "--iters", min=1, help="Training iterations (default: the profile's)."
+        ),
+        batch: int | None = typer.Option(None, "--batch", min=1, help="Batch size (default: the profile's)."),
+        episodes: int = typer.Option(100, "--episodes", min=1, help="Test episodes per task and row."),
+        seed: int = typer.Option(0, "--seed", min=0, help="Training seed of every model."),
+        device: str = opt.device_option(),
+        threads: int | None = typer.Option(None, "--threads", min=1, help="CPU threads for torch."),
+        workers: int = typer.Option(1, "--workers", min=1, help="Processes generating missing demos."),
+        data: Path | None = typer.Option(
+            None, "--data", help="Demonstrations folder (default: DIR/demos); several tables can share one."
+        ),
+        models: Path | None = typer.Option(
+            None,
+            "--models",
+            help="Trained models folder (default: DIR/models); several tables can share one.",
+        ),
+        clip_checkpoint: Path | None = opt.clip_checkpoint_option(),
+        grounding_checkpoint: Path | None = opt.grounding_checkpoint_option(),
+        lexicon: Path | None = opt.lexicon_option(),
+        as_json: bool = typer.Option(False, "--json", help="Print one JSON summary line last on stdout."),
+    ) -> None:
+        """Generate demos, train every configuration, evaluate on the test split and tabulate beside the paper.
+
+        Rerunning the same command reuses every trained model and finished episode; a changed option
+        redoes only what it changes (models are keyed by their training configuration).
+        """
+        from rich.console import Console
+        from rich.progress import Progress
+
+        from progport.backends.action.transporter.config import profile as get_profile
+        from progport.errors import ConfigError
+        from progport.pipeline.experiments.config import ExperimentConfig
+        from progport.pipeline.experiments.runner import check_folder, run_experiment
+        from progport.pipeline.experiments.tables import TABLES
+        from progport.pipeline.training.run import set_threads
+
+        spec = TABLES.get(table)
+        opt.check_output_folder(out, "--out")
+        opt.check_output_folder(data, "--data")
+        opt.check_output_folder(models, "--models")
+        opt.check_cache_dir()
+        if lexicon is not None:
+            opt.check_input_file(lexicon, "--lexicon")
+        get_profile(profile)
+        chosen = (
+            _names(grounding, "--grounding") if grounding else ("maskclip" if clip_checkpoint else "oracle",)
+        )
+        if grounding_checkpoint is not None and "learned" not in chosen:
+            raise ConfigError(
+                "--grounding-checkpoint applies to --grounding learned, which this experiment does not use"
+            )
+        sections = [
+            opt.grounding_section(
+                name,
+                "transporter",
+                device,
+                clip_checkpoint if name == "maskclip" else None,
+                grounding_checkpoint if name == "learned" else None,
+            )
+            for name in chosen
+        ]
+        if spec.ablation and len(chosen) != 1:
+            raise ConfigError(f"table {table} compares one main grounding with gt: give one --grounding")
+        config = ExperimentConfig.build(
+            table=table,
+            out=out,
+            tasks=_names(tasks, "--tasks") if tasks else spec.eval_tasks,
+            methods=_names(methods, "--methods") if methods else spec.methods,
+            settings=_names(settings, "--settings"),
+            demos=_counts(demos),
+            groundings=sections,
+            gt=opt.grounding_section("gt", "transporter", device, None, None) if spec.ablation else None,
+            clip_weights=clip_checkpoint is not None,
+            parser={"lexicon": lexicon},
+            profile=profile,
+            iterations=iters,
+            batch_size=batch,
+            episodes=episodes,
+            seed=seed,
+            device=device,
+            workers=workers,
+            data=data,
+            models=models,
+        )
+        config.check()
+        check_folder(config)
+        set_threads(threads)
+        console = Console(stderr=True)
+        command = shlex.join(["progport", *sys.argv[1:]]) if sys.argv[1:2] == ["experiment"] else ""
+        with Progress(console=console, transient=as_json) as progress:
+
+            def bar(label: str, total: int) -> Callable[[], None]:
+                job = progress.add_task(label, total=total)
+                return lambda: progress.advance(job)
+
+            result = run_experiment(
+                config, spec, lambda line: console.print(line, highlight=False), bar, command
+            )
+        if as_json:
+            typer.echo(json.dumps(result.summary()))
+        else:
+            typer.echo((out / "results.md").read_text())
+            typer.echo(f"written: {out}/results.md, results.json and results.png")

@@ -1,0 +1,133 @@
+"""An experiment as trainings and evaluation cells: what to train once, and which rows it fills.
+
+A ``Training`` is named by a readable prefix and a hash of everything that changes the trained model,
+so a rerun finds its models again and a changed option (iterations, profile, seed, tasks) gets a new
+folder instead of reusing a model that no longer matches.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from pathlib import Path
+
+from progport.io.atomic import sha256_bytes
+from progport.pipeline.config import BackendSection
+from progport.pipeline.experiments.config import ExperimentConfig
+from progport.pipeline.experiments.tables import TableSpec
+from progport.pipeline.training.run import TrainRunConfig
+
+ACTIONS = {"progport": "transporter", "cliport": "cliport"}  # method -> the action backend it trains
+NO_GROUNDING = "none"  # the grounding column of a method that reads the whole instruction
+
+
+@dataclass(frozen=True)
+class Training:
+    """One model to train: a method (with its training grounding), a setting, demos and training tasks."""
+
+    method: str
+    grounding: BackendSection | None
+    setting: str
+    demos: int
+    tasks: tuple[str, ...]
+
+    def run_config(self, config: ExperimentConfig, folder: Path, resume: bool = False) -> TrainRunConfig:
+        """The ``progport train`` configuration of this model inside the experiment folder."""
+        return TrainRunConfig.build(
+            tasks=self.tasks,
+            out=folder,
+            demos=self.demos,
+            data=config.data_dir,
+            workers=config.workers,
+            action=ACTIONS[self.method],
+            grounding=self.grounding,
+            parser=config.parser,
+            profile=config.profile,
+            iterations=config.iterations,
+            batch_size=config.batch_size,
+            seed=config.seed,
+            device=config.device,
+            resume=resume,
+        )
+
+    def folder(self, config: ExperimentConfig) -> Path:
+        """``DIR/models/<method>-<grounding>-<setting>-<demos>d-<hash>`` (or under ``--models``)."""
+        identity = self.run_config(config, Path("."), False).model_dump(
+            mode="json", exclude={"out", "data", "workers", "device", "resume", "nproc", "loader_workers"}
+        )
+        digest = sha256_bytes(json.dumps(identity, sort_keys=True).encode())[:10]
+        grounding = self.grounding.name if self.grounding is not None else NO_GROUNDING
+        return config.models_dir / f"{self.method}-{grounding}-{self.setting}-{self.demos}d-{digest}"
+
+
+@dataclass(frozen=True)
+class Cell:
+    """One result row: a trained model evaluated on one task with one grounding (None: reads sentences)."""
+
+    training: Training
+    grounding: BackendSection | None
+    task: str
+
+    @property
+    def grounding_name(self) -> str:
+        return self.grounding.name if self.grounding is not None else NO_GROUNDING
+
+    @property
+    def key(self) -> tuple[str, str, int, str, str]:
+        """(method, setting, demos, grounding, task): what identifies a row of the results."""
+        t = self.training
+        return (t.method, t.setting, t.demos, self.grounding_name, self.task)
+
+
+@dataclass(frozen=True)
+class Unavailable:
+    """A row the table has but this machine cannot fill, and why (e.g. 'needs CLIP weights')."""
+
+    method: str
+    setting: str
+    demos: int
+    grounding: str
+    reason: str
+
+
+def plan(config: ExperimentConfig, spec: TableSpec) -> list[Cell]:
+    """Every evaluation cell of the experiment, in table order (methods, settings, demos, groundings, tasks)."""
+    cells: list[Cell] = []
+    for method in config.methods:
+        trained_with: tuple[BackendSection | None, ...] = (
+            config.groundings if method == "progport" else (None,)
+        )
+        for setting in config.settings:
+            for demos in config.demos:
+                for grounding in trained_with:
+                    evaluated = (
+                        [grounding, config.gt] if spec.ablation and method == "progport" else [grounding]
+                    )
+                    for with_grounding in evaluated:
+                        for task in config.tasks:
+                            tasks = spec.training_tasks(setting, task, config.tasks)
+                            training = Training(method, grounding, setting, demos, tasks)
+                            cells.append(Cell(training, with_grounding, task))
+    return cells
+
+
+def unavailable(config: ExperimentConfig, spec: TableSpec) -> list[Unavailable]:
+    """The paper's rows this run cannot produce: MaskCLIP and CLIPort-with-CLIP rows without CLIP weights."""
+    rows: list[Unavailable] = []
+    for setting in config.settings:
+        for demos in config.demos:
+            if "progport" in config.methods and "maskclip" not in {g.name for g in config.groundings}:
+                reason = (
+                    "needs CLIP weights (--clip-checkpoint)"
+                    if not config.clip_weights
+                    else "add --grounding maskclip"
+                )
+                rows.append(Unavailable("progport", setting, demos, "maskclip", reason))
+            if "cliport" in config.methods:
+                reason = (
+                    "needs CLIP weights (--clip-checkpoint)"
+                    if not config.clip_weights
+                    else "needs the baseline's CLIP towers (not built yet; cliport-minilm is the row beside it)"
+                )
+                rows.append(Unavailable("cliport", setting, demos, "clip", reason))
+    return rows

@@ -1,0 +1,186 @@
+"""An experiment's results: ``results.json`` (every row), ``results.md`` (the paper's layout) and ``results.png``.
+
+``results.md`` has one row per (method, setting, grounding) and one column per (task, demos), each
+cell "ours (paper)"; the rows this machine cannot fill are listed with the reason, never guessed.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Sequence
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+from progport.io.atomic import atomic_open, atomic_write_text
+from progport.pipeline.experiments.config import ExperimentConfig
+from progport.pipeline.experiments.paper import paper_numbers
+from progport.pipeline.experiments.plan import Unavailable
+from progport.pipeline.experiments.tables import TableSpec
+
+FORMAT = "progport-experiment-results"
+LABELS = {"progport": "progport", "cliport": "cliport-minilm"}  # how each method's rows are named
+
+
+@dataclass(frozen=True)
+class ResultRow:
+    """One measured cell, with what it cost and the paper's number for the same cell (None: none)."""
+
+    method: str
+    setting: str
+    demos: int
+    grounding: str
+    task: str
+    score: float
+    episodes: int
+    trained_with: str
+    trained_on: tuple[str, ...]
+    profile: str
+    iterations: int
+    train_seconds: float
+    eval_seconds: float
+    model: str  # the model folder (relative to the experiment folder when inside it)
+    paper: float | None
+    paper_supervision: str | None  # the paper's grounding for that number: maskclip, gt or clip
+
+
+def write_results(
+    config: ExperimentConfig,
+    spec: TableSpec,
+    rows: Sequence[ResultRow],
+    missing: Sequence[Unavailable],
+    command: str,
+) -> None:
+    """Rewrite the three results files atomically from ``rows``."""
+    out = config.out
+    payload = {
+        "format": FORMAT,
+        "version": 1,
+        "table": spec.name,
+        "paper_table": spec.paper_table,
+        "title": spec.title,
+        "command": command,
+        "config": config.model_dump(mode="json"),
+        "rows": [asdict(r) | {"trained_on": list(r.trained_on)} for r in rows],
+        "unavailable": [asdict(u) for u in missing],
+    }
+    atomic_write_text(out / "results.json", json.dumps(payload, indent=1) + "\n")
+    atomic_write_text(out / "results.md", markdown(config, spec, rows, missing, command))
+    if rows:
+        write_chart(out / "results.png", spec, rows)
+
+
+def _series(row: ResultRow) -> tuple[str, str, str]:
+    return (row.method, row.setting, row.grounding)
+
+
+def _series_label(series: tuple[str, str, str]) -> str:
+    method, setting, grounding = series
+    where = "" if grounding == "none" else f", {grounding}"
+    return f"{LABELS.get(method, method)} ({setting}{where})"
+
+
+def markdown(
+    config: ExperimentConfig,
+    spec: TableSpec,
+    rows: Sequence[ResultRow],
+    missing: Sequence[Unavailable],
+    command: str,
+) -> str:
+    """The paper-layout table, the unavailable rows and the cost of every measured row."""
+    numbers = paper_numbers()
+    columns = [(task, demos) for task in config.tasks for demos in config.demos]
+    header = ["Method", *(f"{task} ({demos})" for task, demos in columns), "Mean"]
+    lines = [
+        f"# {spec.paper_table}: {spec.title}",
+        "",
+        f"Command: `{command}`" if command else "",
+        "",
+        f"Each cell: ours, mean reward x100 over {config.episodes} {config.split} episodes "
+        f"(profile {config.profile}), then the paper's number in parentheses ({spec.paper_table}; "
+        f"progport rows beside the paper's ProgramPort with MaskCLIP{', or GT for gt rows' if spec.ablation else ''}, "
+        "cliport-minilm beside the paper's CLIPort with CLIP). Column headers: task (demos).",
+        "",
+        "| " + " | ".join(header) + " |",
+        "|" + "---|" * len(header),
+    ]
+    by_key = {(_series(r), r.task, r.demos): r for r in rows}
+    for series in dict.fromkeys(_series(r) for r in rows):
+        cells, ours = [], []
+        for task, demos in columns:
+            row = by_key.get((series, task, demos))
+            if row is None:
+                cells.append("-")
+                continue
+            ours.append(row.score)
+            paper = f" ({row.paper:.1f})" if row.paper is not None else ""
+            cells.append(f"{row.score:.1f}{paper}")
+        mean = f"{sum(ours) / len(ours):.1f}" if ours else "-"
+        lines.append("| " + " | ".join([_series_label(series), *cells, mean]) + " |")
+    for gap in missing:
+        supervision = "clip" if gap.method == "cliport" else "maskclip"
+        cells = []
+        for task, demos in columns:
+            theirs = numbers.lookup(spec.name, gap.method, gap.setting, supervision, demos, task)
+            cells.append(gap.reason + (f" ({theirs:.1f})" if theirs is not None else ""))
+        label = f"{gap.method} ({gap.setting}, {gap.grounding})"
+        lines.append("| " + " | ".join([label, *cells, "-"]) + " |")
+    lines += ["", "## Cost of each row", ""]
+    lines += [
+        "| Method | Setting | Grounding | # demos | Task | Trained on | Trained with | Iterations | Train s | Eval s | Episodes |",
+        "|" + "---|" * 11,
+    ]
+    for r in rows:
+        lines.append(
+            f"| {LABELS.get(r.method, r.method)} | {r.setting} | {r.grounding} | {r.demos} | {r.task} | "
+            f"{','.join(r.trained_on)} | {r.trained_with} | {r.iterations} | {r.train_seconds:.0f} | "
+            f"{r.eval_seconds:.0f} | {r.episodes} |"
+        )
+    notes = [note for key, note in numbers.notes.items() if key in ("supervision", spec.name)]
+    lines += ["", *(f"Note: {note}." for note in notes), ""]
+    return "\n".join(lines)
+
+
+def write_chart(path: Path, spec: TableSpec, rows: Sequence[ResultRow]) -> None:
+    """Grouped bars per task: each series' score (solid) beside the paper's number (hatched)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    tasks = list(dict.fromkeys(r.task for r in rows))
+    series = list(dict.fromkeys((*_series(r), r.demos) for r in rows))
+    by_key = {((*_series(r), r.demos), r.task): r for r in rows}
+    width = 0.8 / (2 * len(series))
+    x = np.arange(len(tasks))
+    figure, axes = plt.subplots(figsize=(max(6.0, 1.6 * len(tasks) + 2), 5.2))
+    colours = plt.get_cmap("tab10")
+    for index, key in enumerate(series):
+        method, setting, grounding, demos = key
+        ours = [by_key[(key, t)].score if (key, t) in by_key else np.nan for t in tasks]
+        paper = [_paper_or_nan(by_key.get((key, t))) for t in tasks]
+        offset = (2 * index - len(series)) * width + width / 2
+        label = f"{_series_label((method, setting, grounding))}, {demos} demos"
+        axes.bar(x + offset, ours, width, color=colours(index % 10), label=label)
+        axes.bar(
+            x + offset + width,
+            paper,
+            width,
+            color=colours(index % 10),
+            alpha=0.35,
+            hatch="//",
+            label=f"paper: {label}",
+        )
+    axes.set_xticks(x, tasks, rotation=20, ha="right", fontsize=8)
+    axes.set_ylabel("mean reward x100")
+    axes.set_ylim(0, 105)
+    axes.set_title(f"{spec.paper_table}: ours (solid) beside the paper (hatched)", fontsize=10)
+    axes.legend(fontsize=6, ncol=2, loc="upper center", bbox_to_anchor=(0.5, -0.28), frameon=False)
+    figure.tight_layout()
+    with atomic_open(path) as handle:
+        figure.savefig(handle, format="png", dpi=110, bbox_inches="tight")
+    plt.close(figure)
+
+
+def _paper_or_nan(row: ResultRow | None) -> float:
+    return row.paper if row is not None and row.paper is not None else float("nan")

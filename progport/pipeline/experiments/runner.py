@@ -1,0 +1,236 @@
+"""Run an experiment: generate demos, train every configuration once, evaluate every cell, write results.
+
+Every stage resumes: a model whose folder holds a finished checkpoint is reused (an interrupted one
+continues from its state), every evaluation appends to an episode log that a rerun continues, and
+``results.*`` are rewritten atomically after each model's evaluation.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from progport.errors import ConfigError
+from progport.io.atomic import atomic_write_text
+from progport.pipeline.config import BackendSection, RunConfig
+from progport.pipeline.experiments.config import ExperimentConfig
+from progport.pipeline.experiments.paper import paper_numbers
+from progport.pipeline.experiments.plan import ACTIONS, Cell, Training, Unavailable, plan, unavailable
+from progport.pipeline.experiments.report import ResultRow, write_results
+from progport.pipeline.experiments.tables import TableSpec
+
+Log = Callable[[str], None]
+EpisodeBar = Callable[[str, int], Callable[[], None]]  # (label, total) -> advance-by-one
+CONFIG_FILE = "experiment.json"
+
+
+@dataclass(frozen=True)
+class ExperimentResult:
+    """What an invocation produced: every row, the rows it could not fill, models trained and reused."""
+
+    spec: TableSpec
+    out: Path
+    rows: tuple[ResultRow, ...]
+    unavailable: tuple[Unavailable, ...]
+    trained: int
+    reused: int
+
+    def summary(self) -> dict[str, Any]:
+        """The ``--json`` line."""
+        return {
+            "table": self.spec.name,
+            "out": str(self.out),
+            "rows": [
+                {
+                    "method": r.method,
+                    "setting": r.setting,
+                    "demos": r.demos,
+                    "grounding": r.grounding,
+                    "task": r.task,
+                    "score": r.score,
+                    "episodes": r.episodes,
+                }
+                for r in self.rows
+            ],
+            "trained": self.trained,
+            "reused": self.reused,
+        }
+
+
+def check_folder(config: ExperimentConfig) -> None:
+    """Refuse, before any work, a folder that holds another table's experiment."""
+    path = config.out / CONFIG_FILE
+    if not path.is_file():
+        return
+    try:
+        table = json.loads(path.read_text())["table"]
+    except (OSError, ValueError, KeyError, TypeError):
+        raise ConfigError(f"{path}: not a progport experiment record; choose another --out") from None
+    if table != config.table:
+        raise ConfigError(
+            f"{config.out} holds the {table} experiment; choose another --out for {config.table}"
+        )
+
+
+def run_experiment(
+    config: ExperimentConfig, spec: TableSpec, log: Log, bar: EpisodeBar, command: str = ""
+) -> ExperimentResult:
+    """Train and evaluate everything ``config`` names, writing ``DIR/results.{json,md,png}`` as rows finish."""
+    check_folder(config)
+    config.out.mkdir(parents=True, exist_ok=True)
+    atomic_write_text(config.out / CONFIG_FILE, json.dumps(config.model_dump(mode="json"), indent=2) + "\n")
+    cells = plan(config, spec)
+    missing = tuple(unavailable(config, spec))
+    trainings = {cell.training.folder(config): cell.training for cell in cells}  # Training holds dicts
+    log(f"{spec.paper_table} ({spec.name}): {len(trainings)} model(s), {len(cells)} row(s)")
+    trained = reused = 0
+    for number, training in enumerate(trainings.values(), start=1):
+        log(
+            f"model {number}/{len(trainings)}: {training.method} {training.setting} "
+            f"{training.demos} demos on {','.join(training.tasks)}"
+        )
+        fresh = ensure_model(training, config, log)
+        trained, reused = trained + fresh, reused + (not fresh)
+    rows: list[ResultRow] = []
+    groups: dict[tuple[Path, str], list[Cell]] = {}
+    for cell in cells:
+        groups.setdefault((cell.training.folder(config), cell.grounding_name), []).append(cell)
+    for (folder, _), group in groups.items():
+        rows.extend(evaluate_group(group, folder, config, spec, bar))
+        write_results(config, spec, rows, missing, command)
+    return ExperimentResult(spec, config.out, tuple(rows), missing, trained, reused)
+
+
+def ensure_model(training: Training, config: ExperimentConfig, log: Log) -> bool:
+    """Train (or continue) ``training``'s model in its folder unless it is finished; True when trained now."""
+    from progport.backends.action.transporter.config import profile
+    from progport.backends.action.transporter.model_io import MODEL_FILE, load_model
+    from progport.backends.action.transporter.train_state import STATE_FILE
+    from progport.pipeline.training.run import train
+
+    folder = training.folder(config)
+    target = config.iterations or profile(config.profile).train.iterations
+    if (folder / MODEL_FILE).is_file():
+        _, metadata = load_model(folder)
+        if int(metadata.get("iteration", 0)) >= target:
+            log(f"  reused {folder.name} ({target} iterations)")
+            return False
+    resume = (folder / STATE_FILE).is_file()
+    log(f"  {'continuing' if resume else 'training'} {folder.name}")
+    train(training.run_config(config, folder, resume), lambda line: log(f"  {line}"))
+    return True
+
+
+def evaluate_group(
+    cells: list[Cell], folder: Path, config: ExperimentConfig, spec: TableSpec, bar: EpisodeBar
+) -> list[ResultRow]:
+    """Evaluate one model with one grounding on each cell's task; a rerun plays only missing episodes."""
+    from progport.backends.action.transporter.model_io import load_model, resolve_checkpoint
+    from progport.pipeline.evaluation.episode_log import EpisodeLog, fingerprint, log_name
+    from progport.pipeline.evaluation.evaluate import evaluate_tasks
+    from progport.pipeline.rollout.build import build_policy
+    from progport.tasks.seeds import split_seed
+
+    first = cells[0]
+    run_config = eval_config(first.training, first.grounding, folder, config)
+    policy = build_policy(run_config)
+    where = config.out / "evals" / folder.name
+    where.mkdir(parents=True, exist_ok=True)
+    episodes_log = EpisodeLog(
+        where / log_name(first.grounding_name, config.split),
+        fingerprint(run_config, resolve_checkpoint(folder)),
+    )
+    seconds = _Seconds(where / f"seconds-{first.grounding_name}-{config.split}.json")
+    _, metadata = load_model(folder)
+    seeds = [split_seed(config.split, i) for i in range(config.episodes)]
+    rows = []
+    for cell in cells:
+        played = sum(episodes_log.get(cell.task, seed) is None for seed in seeds)
+        advance = bar(
+            f"{cell.training.method} {cell.training.setting} {cell.grounding_name} {cell.task}",
+            config.episodes,
+        )
+        started = time.perf_counter()
+        score = evaluate_tasks(
+            policy, run_config, [cell.task], config.split, config.episodes, _hook(advance), log=episodes_log
+        )[cell.task]
+        spent = seconds.add(cell.task, time.perf_counter() - started if played else 0.0)
+        rows.append(_row(cell, score, metadata, spent, folder, config, spec))
+    return rows
+
+
+def eval_config(
+    training: Training, grounding: BackendSection | None, folder: Path, config: ExperimentConfig
+) -> RunConfig:
+    """The run configuration that evaluates ``training``'s model in ``folder`` with ``grounding``."""
+    action = ACTIONS[training.method]
+    run_config = RunConfig.build(
+        parser=config.parser,
+        grounding=grounding,
+        action={"name": action, "options": {"checkpoint": str(folder), "device": config.device}},
+        episodes={"count": config.episodes},
+    )
+    run_config.validate_names()
+    return run_config
+
+
+def _row(
+    cell: Cell,
+    score: float,
+    metadata: dict[str, Any],
+    eval_seconds: float,
+    folder: Path,
+    config: ExperimentConfig,
+    spec: TableSpec,
+) -> ResultRow:
+    t = cell.training
+    if t.method == "cliport":
+        supervision = "clip"
+    else:
+        supervision = "gt" if spec.ablation and cell.grounding_name == "gt" else "maskclip"
+    paper = paper_numbers().lookup(spec.name, t.method, t.setting, supervision, t.demos, cell.task)
+    return ResultRow(
+        method=t.method,
+        setting=t.setting,
+        demos=t.demos,
+        grounding=cell.grounding_name,
+        task=cell.task,
+        score=score,
+        episodes=config.episodes,
+        trained_with=t.grounding.name if t.grounding is not None else "none",
+        trained_on=t.tasks,
+        profile=config.profile,
+        iterations=int(metadata.get("iteration", 0)),
+        train_seconds=float(metadata.get("train_seconds", 0.0)),
+        eval_seconds=round(eval_seconds, 1),
+        model=str(folder.relative_to(config.out) if folder.is_relative_to(config.out) else folder),
+        paper=paper,
+        paper_supervision=supervision if paper is not None else None,
+    )
+
+
+def _hook(advance: Callable[[], None]) -> Callable[[str, object], None]:
+    return lambda _task, _result: advance()
+
+
+class _Seconds:
+    """Evaluation seconds per task, accumulated over invocations in a small JSON file."""
+
+    def __init__(self, path: Path) -> None:
+        self.path = path
+        try:
+            loaded = json.loads(path.read_text())
+            self.values = {str(k): float(v) for k, v in loaded.items()}
+        except (OSError, ValueError, AttributeError, TypeError):
+            self.values = {}
+
+    def add(self, task: str, seconds: float) -> float:
+        """Add ``seconds`` to ``task``'s total (written atomically); returns the total."""
+        self.values[task] = self.values.get(task, 0.0) + seconds
+        if seconds:
+            atomic_write_text(self.path, json.dumps(self.values, indent=1, sort_keys=True) + "\n")
+        return self.values[task]

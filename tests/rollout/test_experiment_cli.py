@@ -1,0 +1,137 @@
+"""``progport experiment``: a tiny configuration of every table through the real CLI, resumption, errors."""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Callable
+from pathlib import Path
+from subprocess import CompletedProcess
+
+import pytest
+
+Runner = Callable[..., CompletedProcess[str]]  # the `progport` fixture of conftest.py
+TINY = ["--demos", "2", "--iters", "2", "--batch", "2", "--episodes", "2", "--settings", "single", "--json"]
+ROW_KEYS = {"method", "setting", "demos", "grounding", "task", "score", "episodes"}
+
+
+def _summary(done: CompletedProcess[str], episodes: int = 2) -> dict:  # type: ignore[type-arg]
+    assert done.returncode == 0, done.stderr
+    summary: dict = json.loads(done.stdout.strip().splitlines()[-1])  # type: ignore[type-arg]
+    assert set(summary) == {"table", "out", "rows", "trained", "reused"}
+    assert all(set(row) == ROW_KEYS for row in summary["rows"])
+    assert all(0.0 <= row["score"] <= 100.0 and row["episodes"] == episodes for row in summary["rows"])
+    return summary
+
+
+def _files(out: Path) -> dict:  # type: ignore[type-arg]
+    assert (out / "results.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert (out / "results.md").read_text().startswith("# Table ")
+    results: dict = json.loads((out / "results.json").read_text())  # type: ignore[type-arg]
+    return results
+
+
+@pytest.mark.slow
+def test_zero_shot_tiny_then_resumed(progport: Runner, tmp_path: Path) -> None:
+    out, cache = tmp_path / "zs", tmp_path / "cache"
+    args = ["experiment", "zero-shot", "--out", str(out), "--tasks", "packing-shapes", *TINY]
+    first = _summary(progport(*args, cache=cache))
+    assert first["trained"] == 2 and first["reused"] == 0
+    assert {(r["method"], r["grounding"]) for r in first["rows"]} == {
+        ("progport", "oracle"),
+        ("cliport", "none"),
+    }
+    results = _files(out)
+    assert {u["grounding"]: u["reason"] for u in results["unavailable"]} == {
+        "maskclip": "needs CLIP weights (--clip-checkpoint)",
+        "clip": "needs CLIP weights (--clip-checkpoint)",
+    }
+    row = results["rows"][0]
+    assert row["profile"] == "cpu-small" and row["iterations"] == 2 and row["train_seconds"] > 0
+
+    again = _summary(progport(*args, cache=cache))
+    assert again["trained"] == 0 and again["reused"] == 2 and again["rows"] == first["rows"]
+    # More episodes: the models are reused and only the new episodes are played.
+    log = out / "evals" / Path(row["model"]).name / "episodes-oracle-test.jsonl"
+    played = log.read_text().splitlines()
+    assert len(played) == 1 + 2
+    longer = [*args[:-4], "3", *args[-3:]]  # TINY ends with --episodes 2 --settings single --json
+    assert longer[-5:-3] == ["--episodes", "3"]
+    more = _summary(progport(*longer, cache=cache), episodes=3)
+    assert more["trained"] == 0 and more["reused"] == 2
+    assert log.read_text().splitlines()[:3] == played and len(log.read_text().splitlines()) == 1 + 3
+
+    other = progport("experiment", "compositional", "--out", str(out), *TINY, cache=cache)
+    assert other.returncode == 2 and "holds the zero-shot experiment" in other.stderr
+
+
+@pytest.mark.slow
+def test_compositional_tiny_trains_on_the_building_blocks(progport: Runner, tmp_path: Path) -> None:
+    out = tmp_path / "comp"
+    done = progport(
+        "experiment", "compositional", "--out", str(out), "--tasks", "packing-location-box", *TINY,
+        cache=tmp_path / "cache",
+    )  # fmt: skip
+    summary = _summary(done)
+    assert summary["trained"] == 2 and {r["task"] for r in summary["rows"]} == {"packing-location-box"}
+    trained_on = {tuple(r["trained_on"]) for r in _files(out)["rows"]}
+    assert trained_on == {("assembling-kits", "packing-shapes")}
+
+
+@pytest.mark.slow
+def test_gt_ablation_tiny_evaluates_one_model_twice(progport: Runner, tmp_path: Path) -> None:
+    out = tmp_path / "gt"
+    done = progport(
+        "experiment",
+        "gt-ablation",
+        "--out",
+        str(out),
+        "--tasks",
+        "packing-shapes",
+        *TINY,
+        cache=tmp_path / "c",
+    )
+    summary = _summary(done)
+    assert summary["trained"] == 1
+    assert [(r["grounding"], r["method"]) for r in summary["rows"]] == [
+        ("oracle", "progport"),
+        ("gt", "progport"),
+    ]
+    rows = _files(out)["rows"]
+    assert {r["model"] for r in rows} == {rows[0]["model"]} and rows[1][
+        "paper"
+    ] is None  # 2 demos: no paper cell
+    assert {r["trained_with"] for r in rows} == {"oracle"}
+
+
+@pytest.mark.slow
+def test_prepositions_tiny(progport: Runner, tmp_path: Path) -> None:
+    out = tmp_path / "prep"
+    done = progport(
+        "experiment", "prepositions", "--out", str(out), "--tasks", "packing-prepositions", "--methods", "progport",
+        *TINY, cache=tmp_path / "c",
+    )  # fmt: skip
+    summary = _summary(done)
+    assert summary["trained"] == 1 and len(summary["rows"]) == 1
+    assert _files(out)["rows"][0]["paper"] == 45.0  # Table 6 states no demo count: shown beside every one
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["experiment", "table-9", "--out", "O"], "unknown experiment table 'table-9'"),
+        (["experiment", "zero-shot", "--out", "O", "--tasks", "pushing-shapes"], "not in table zero-shot"),
+        (["experiment", "gt-ablation", "--out", "O", "--methods", "cliport"], "compares only progport"),
+        (["experiment", "gt-ablation", "--out", "O", "--grounding", "gt"], "must not be gt"),
+        (["experiment", "gt-ablation", "--out", "O", "--grounding", "oracle,gt"], "one main grounding"),
+        (["experiment", "zero-shot", "--out", "O", "--settings", "single,dual"], "settings"),
+        (["experiment", "zero-shot", "--out", "O", "--demos", "100,many"], "--demos"),
+        (["experiment", "zero-shot", "--out", "O", "--grounding", "oracel"], "did you mean 'oracle'"),
+    ],
+)
+def test_bad_options_are_one_line_before_any_work(
+    progport: Runner, tmp_path: Path, args: list[str], message: str
+) -> None:
+    done = progport(*[str(tmp_path / a) if a == "O" else a for a in args], cache=tmp_path / "cache")
+    assert done.returncode == 2, done.stderr
+    assert message in done.stderr and len(done.stderr.strip().splitlines()) == 1
+    assert not (tmp_path / "O").exists()

@@ -21,9 +21,12 @@ import argparse
 import math
 import os
 import statistics
+import sys
 import time
+from collections import Counter
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
@@ -161,6 +164,26 @@ def distinct(sentences: Iterable[TemplateSentence]) -> list[TemplateSentence]:
     return list({s.text: s for s in sentences}.values())
 
 
+def report_paraphrases(parser: Parser) -> None:
+    """Time the everyday-phrasing set (tests/ccg/paraphrases.py) and print role-exact rates by family."""
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests" / "ccg"))
+    from paraphrases import paraphrase_set  # type: ignore[import-not-found]
+
+    cases = paraphrase_set()
+    sentences = [TemplateSentence(c.family, c.text, c.program, ()) for c in cases]
+    timing, _ = time_ours(parser, sentences)
+    total: Counter[str] = Counter()
+    exact: Counter[str] = Counter()
+    for case in cases:
+        total[case.family] += 1
+        exact[case.family] += int(parser.parse(case.text).program == case.program)
+    print(f"\nparaphrase set (tests/ccg/paraphrases.py: {len(cases)} everyday phrasings of all 16 tasks)")
+    print(timing.line("phrasings ") + f"  role-exact: {sum(exact.values())}/{len(cases)}")
+    for family in total:
+        rate = exact[family] / total[family]
+        print(f"    {family:22s} {exact[family]:4d}/{total[family]:<4d} {100 * rate:6.1f}%")
+
+
 def main(argv: Sequence[str] | None = None) -> None:
     """Run the benchmark and print its table."""
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -194,6 +217,7 @@ def main(argv: Sequence[str] | None = None) -> None:
     print(ours_train.line("train  ") + f"  expected program: {ok_train}/{len(train)}")
     print(ours_test.line("test*  ") + f"  expected program: {ok_test}/{len(test)}")
     print("  (* test split: unseen words, parsed through syntactic bootstrapping)")
+    report_paraphrases(parser)
 
     nltk_lex = nltk_lexicon.fromstring(nltk_lexicon_text(lexicon), include_semantics=True)
     nltk_parser = nltk_chart.CCGChartParser(nltk_lex, nltk_chart.ApplicationRuleSet)

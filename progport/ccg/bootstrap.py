@@ -80,7 +80,8 @@ def _fixed_meaning(template: Term, category: Category) -> bool:
 class BootstrapModel:
     """p(semantics | syntax) estimated from a lexicon's single-word entries.
 
-    Conj and empty entries are excluded, and so are fixed meanings (``_fixed_meaning``): a generic
+    Conj and empty entries are excluded, every sense of a word that has a conj sense (the
+    two-goal "and"), and fixed meanings (``_fixed_meaning``): a generic
     noun (``object := N : scene()``) or a synonym of another constant (``place := verb(put)``) is
     no template for an unknown word, which must not silently become ``scene()`` or ``put``.
     """
@@ -90,8 +91,11 @@ class BootstrapModel:
             raise ValueError(f"alpha must be positive, got {alpha}")
         self.alpha = alpha
         pairs: Counter[tuple[Category, Term]] = Counter()
+        conjunctions = {e.phrase for e in lexicon.entries if e.category == CONJ}
         for entry in lexicon.entries:
             if entry.template is None or entry.category in (CONJ, EMPTY) or len(entry.phrase) != 1:
+                continue
+            if entry.phrase in conjunctions:  # "and", ",": their other senses are structural too
                 continue
             if _fixed_meaning(entry.template, entry.category):
                 continue

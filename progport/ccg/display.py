@@ -29,6 +29,9 @@ def format_result(result: ParseResult, explain: bool = False) -> str:
                 f"{pad}novel:     {word.word!r} bootstrapped as {word.category} : {word.semantics} "
                 f"(log prior {word.log_prior:.3f})"
             )
+            note = word.action_note()
+            if note is not None:
+                lines.append(f"{pad}action:    {note}")
         if explain and rank == 1:
             lines.append(f"{pad}derivation:")
             lines.extend(f"{pad}  {row}" for row in reading.derivation.format().splitlines())

@@ -17,7 +17,7 @@ from importlib import resources
 from pathlib import Path
 
 from progport.ccg.categories import BUILTIN_PRIMITIVES, CONJ, EMPTY, Category
-from progport.ccg.semantics import NOTHING, Const, Term, abstract_word, fill_word, normalize
+from progport.ccg.semantics import NOTHING, Const, Term, abstract_word, action_constants, fill_word, normalize
 from progport.ccg.semtypes import SemType, SemTypeError, category_type, check_type
 from progport.ccg.syntax import (
     CategoryDecl,
@@ -36,6 +36,7 @@ from progport.ccg.syntax import (
     read_statements,
     resolve_term,
 )
+from progport.ccg.tokens import COMMA
 from progport.dsl.signatures import SIGNATURES
 from progport.dsl.types import DslType
 from progport.errors import DataError, ProgportError
@@ -140,6 +141,11 @@ class Lexicon:
     def phrases(self) -> frozenset[str]:
         """Every word or phrase with at least one entry."""
         return frozenset(e.text for e in self.entries)
+
+    @cached_property
+    def action_constants(self) -> frozenset[str]:
+        """The Action constants the entries name (``put`` for "put", "place", "pick up" ...)."""
+        return frozenset(name for e in self.entries for name in action_constants(e.semantics))
 
     def senses(self, phrase: str) -> list[LexicalEntry]:
         """All entries of a word or phrase (space-separated)."""
@@ -288,9 +294,9 @@ class _Loader:
             return
         for word, pos in st.words:
             phrase = tuple(word.split())
-            bad = [w for w in phrase if not _WORD.fullmatch(w) or w != w.casefold()]
+            bad = [w for w in phrase if not (_WORD.fullmatch(w) or w == COMMA) or w != w.casefold()]
             if not phrase or bad:
-                self.error(f"{word!r} is not a lower-case word or phrase of words", pos)
+                self.error(f"{word!r} is not a lower-case word or phrase of words (or a comma)", pos)
                 continue
             self.sense(phrase, st, pos)
 

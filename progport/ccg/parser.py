@@ -9,7 +9,7 @@ sentence gets the same result on every machine.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 from progport.ccg.bootstrap import BootstrapModel, NovelSense
 from progport.ccg.categories import AtomicCategory, Category
@@ -40,7 +40,7 @@ from progport.ccg.results import (
     UnknownWord,
 )
 from progport.ccg.rules import DEFAULT_RULES, TypeOracle, build_rules
-from progport.ccg.semantics import Term
+from progport.ccg.semantics import Term, action_constants
 from progport.ccg.semtypes import SemType, SemTypeError
 from progport.ccg.tokens import surface_and_lemmas
 from progport.ccg.tokens import words as split_words
@@ -118,7 +118,7 @@ class Parser:
         self.limits = ChartLimits(self.config.max_cell_items, self.config.max_chart_items)
         self._known_words = self.lexicon.words
         self._programs: dict[Term, Call] = {}  # memo of meaning -> program conversions
-        self._builder = ProgramBuilder(self._programs)
+        self._builder = ProgramBuilder(self._programs, right_nest=True)  # chains nested to the right
         # read-only one-word lexical cells: (cell, items, signature)
         self._word_cells: dict[str, tuple[Cell, int, Signature]] = {}
         self._single: dict[str, tuple[LexicalEntry, ...]] = {}
@@ -206,11 +206,17 @@ class Parser:
                     margin=margin,
                     near_tie_threshold=cfg.near_tie,
                 )
-        # explain the failure with the lexicon's own senses and an unpruned chart: the chart just
-        # filled when it was that one, else a new one with a small extra budget of its own
-        if chart is None or bootstrap:
+        # explain the failure with an unpruned chart: with bootstrapping, one that keeps the guessed
+        # senses (so a word that fits its neighbours is not blamed), else or when that one runs out
+        # of its small extra budget, the lexicon's own senses (the chart just filled when it was that)
+        extra = max(cfg.max_chart_items // 4, 1)
+        if bootstrap:
+            chart = self._chart(words, self._lexical(words)[0], covered, bootstrap=True)
+            if not chart.fill(WorkBudget(extra)):
+                chart = None
+        if chart is None:
             chart = self._chart(words, self._lexical(words)[0], covered, bootstrap=False)
-            chart.fill(WorkBudget(max(cfg.max_chart_items // 4, 1)))
+            chart.fill(WorkBudget(extra))
         reason = (
             None
             if complete
@@ -372,25 +378,44 @@ class Parser:
 
     def _readings(self, chart: Chart, surface: tuple[str, ...], nbest: int) -> list[Reading]:
         readings: list[Reading] = []
+        seen: dict[Call, int] = {}  # program -> index in readings
         for item in self._roots(chart):
             try:  # arity, argument types and root type Plan (a lexicon bug would surface here)
                 program = self._builder.convert(item.meaning, expected=DslType.PLAN)
             except SemTypeError:
                 continue
-            novel = (
-                tuple(
-                    NovelWord(
-                        sense.word, pos, sense.category_text, sense.semantics_text, sense.template.log_prior
+            if readings:  # another bracketing of a chain is the same reading, with more derivations
+                if not seen:
+                    seen = {r.program: i for i, r in enumerate(readings)}
+                first = seen.get(program)
+                if first is not None:
+                    readings[first] = replace(
+                        readings[first], derivations=readings[first].derivations + item.count
                     )
-                    for pos, sense in novel_leaves(item)
-                )
-                if item.novel
-                else ()
+                    continue
+                seen[program] = len(readings)
+            novel = (
+                tuple(self._novel_word(pos, sense) for pos, sense in novel_leaves(item)) if item.novel else ()
             )
             readings.append(Reading(program, item.score, novel, item.count, item, surface))
             if len(readings) >= max(nbest, 2):
                 break
         return readings
+
+    def _novel_word(self, position: int, sense: NovelSense) -> NovelWord:
+        """What a reading reports of a bootstrapped word (for a verb: the action constant it maps to)."""
+        actions = action_constants(sense.semantics)
+        action = actions[0] if actions else None
+        trained = action if action in self.lexicon.action_constants else None
+        return NovelWord(
+            sense.word,
+            position,
+            sense.category_text,
+            sense.semantics_text,
+            sense.template.log_prior,
+            action,
+            trained,
+        )
 
     # --- failures ------------------------------------------------------------------------------
 
@@ -426,6 +451,16 @@ class Parser:
         tried: bool,
     ) -> str:
         parts: list[str] = []
+        fitted: list[str] = []
+        if tried:  # an unknown word inside a longer fragment got a sense that fits: not to blame
+            alone = {f.start for f in fragments if f.end - f.start == 1}
+            fitted = [
+                f"{u.word!r} (in {f.text!r})"
+                for u in unknown
+                for f in fragments
+                if f.start <= u.position < f.end and u.position not in alone
+            ]
+            unknown = tuple(u for u in unknown if u.position in alone)
         if unknown:
             distinct = list({u.word: u for u in unknown}.values())
             listed = ", ".join(u.describe() for u in distinct[:8])
@@ -447,4 +482,6 @@ class Parser:
             parts.append(
                 f"it splits into {len(fragments)} fragments: {pieces}; first failure: {failed.reason}"
             )
+        if fitted:
+            parts.append(f"bootstrapped to fit: {', '.join(dict.fromkeys(fitted))}")
         return "no parse: " + "; ".join(parts)

@@ -24,8 +24,9 @@ class ProgramBuilder:
     A parser keeps one for all its sentences, which share most sub-programs ("the brown box").
     """
 
-    def __init__(self, memo: dict[Term, Call] | None = None) -> None:
+    def __init__(self, memo: dict[Term, Call] | None = None, right_nest: bool = False) -> None:
         self.memo: dict[Term, Call] = memo if memo is not None else {}
+        self.right_nest = right_nest  # build chains of associative operations nested to the right
         self._constants: dict[DslType, dict[str, Constant]] = {}
         self._slots: dict[tuple[str, int], Slots | None] = {}
 
@@ -78,10 +79,52 @@ class ProgramBuilder:
                 if got is not want:
                     raise SemTypeError(f"argument of {term.op} must be {want}, got {got} ({arg})")
                 args.append(sub)
-        program = Call(term.op, tuple(args))
+        if self.right_nest and term.op in ASSOCIATIVE:
+            left, right = args  # both Object or both Plan: calls, not constants
+            assert isinstance(left, Call) and isinstance(right, Call)
+            program = _append(term.op, left, right)
+        else:
+            program = Call(term.op, tuple(args))
         if len(memo) < MAX_MEMO:
             memo[term] = program
         return program, sig.result
+
+
+ASSOCIATIVE = frozenset({"action_concat", "obj_union"})
+"""Operations whose bracketing does not matter: a sequence of plans, a union of objects."""
+
+
+def _append(op: str, left: Call, right: Call) -> Call:
+    """``op(left, right)`` for right-nested chains ``left`` and ``right``, nested to the right."""
+    if left.op != op:
+        return Call(op, (left, right))
+    first, rest = left.args
+    assert isinstance(first, Call) and isinstance(rest, Call)
+    return Call(op, (first, _append(op, rest, right)))
+
+
+def right_nested(program: Call) -> Call:
+    """``program`` with every chain of an associative operation nested to the right, so the
+    bracketings of "A then B then C" or "the heart, the star and the flower" are one program
+    (``program`` itself when it already is)."""
+    args = tuple(right_nested(a) if isinstance(a, Call) else a for a in program.args)
+    if program.op in ASSOCIATIVE:
+        operands: list[Call | Constant] = []
+        for arg in args:
+            if isinstance(arg, Call) and arg.op == program.op:
+                operands.extend(arg.args)  # already right-nested: its second argument is the rest
+                while isinstance(operands[-1], Call) and operands[-1].op == program.op:
+                    operands[-1:] = operands[-1].args
+            else:
+                operands.append(arg)
+        nested = operands[-1]
+        for operand in reversed(operands[:-1]):
+            nested = Call(program.op, (operand, nested))
+        assert isinstance(nested, Call)
+        return program if nested == program else nested
+    if all(a is b for a, b in zip(args, program.args, strict=True)):
+        return program
+    return Call(program.op, args)
 
 
 def term_to_program(

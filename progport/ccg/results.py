@@ -23,16 +23,30 @@ class NovelWord:
     category: str
     semantics: str
     log_prior: float
+    action: str | None = None  # the Action constant a bootstrapped verb names (None: not a verb)
+    trained_action: str | None = None  # the lexicon's (trained) action constant it maps to, if any
 
     def to_json(self) -> dict[str, Any]:
-        """JSON-ready dict."""
-        return {
+        """JSON-ready dict (``action`` and ``trained_action`` only for a verb sense)."""
+        out: dict[str, Any] = {
             "word": self.word,
             "position": self.position,
             "category": self.category,
             "semantics": self.semantics,
             "log_prior": round(self.log_prior, 6),
         }
+        if self.action is not None:
+            out["action"] = self.action
+            out["trained_action"] = self.trained_action
+        return out
+
+    def action_note(self) -> str | None:
+        """``'grab' is no trained action constant (trained: ...)`` for a verb sense, else None."""
+        if self.action is None:
+            return None
+        if self.trained_action is not None:
+            return f"verb {self.word!r} maps to the trained action constant {self.trained_action!r}"
+        return f"verb {self.word!r} maps to no trained action constant (action {self.action!r} is new)"
 
 
 @dataclass(frozen=True)

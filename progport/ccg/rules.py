@@ -102,13 +102,22 @@ def coordinate(op: str, conjunct: Term, conjunct_type: SemType) -> Term | None:
 
 @RULES.register("coordination")
 class Coordination(Rule):
-    """``conj X  =>  X\\X``: the conjunction's DSL operation joins X with the constituent on its left."""
+    """``conj X  =>  X\\X``: the conjunction's DSL operation joins X with the constituent on its left.
+
+    A conjunct is never itself a conjunction half ``Y\\Y`` (CCG's ``Y[conj]``): coordinated
+    pointwise it would repeat the argument the halves share ("the star, and the flower" as
+    star-and-flower with the star again; "A then B and then C" as A-then-B then A-then-C), and
+    nested halves would double categories ("and and and red"). The shipped lexicon has no lexical
+    ``Y\\Y`` category (one that had, an ``S\\S`` adverb say, could not coordinate it).
+    """
 
     name = "coordination"
     symbol = "<&>"
 
     def match(self, left: Category, right: Category, grammar: TypeOracle, at_end: bool) -> Match | None:
         if left != CONJ or right in (CONJ, EMPTY):
+            return None
+        if isinstance(right, Functor) and right.slash == "\\" and right.result == right.arg:
             return None
         right_type = grammar.semtype(right)
 

@@ -406,6 +406,15 @@ def constants(term: Term) -> set[str]:
     return {t.name for t in subterms(term) if isinstance(t, Const)}
 
 
+def action_constants(term: Term) -> list[str]:
+    """Names of the Action constants in ``term`` (the last argument of each ``do``), left to right."""
+    return [
+        t.args[-1].name
+        for t in subterms(term)
+        if isinstance(t, Op) and t.op == "do" and isinstance(t.args[-1], Const)
+    ]
+
+
 def rename_constant(term: Term, old: str, new: str) -> Term:
     """``term`` with constant ``old`` renamed to ``new``."""
     return fill_word(abstract_word(term, old), new)

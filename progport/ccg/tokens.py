@@ -1,4 +1,4 @@
-"""Tokeniser and lemmatiser for instructions: NFKC, lower-case, words only, plurals to singular.
+"""Tokeniser and lemmatiser for instructions: NFKC, lower-case, words and inner commas, plurals to singular.
 
 The lemmatiser is driven by the lexicon: a word the lexicon knows is kept (``glass``, ``scissors``);
 otherwise suffix rules propose singulars and the first one the lexicon knows wins; an unknown
@@ -14,6 +14,8 @@ from dataclasses import dataclass
 from types import MappingProxyType
 
 _TOKEN = re.compile(r"[^\W_]+")
+COMMA = ","
+_TOKEN_OR_COMMA = re.compile(r"[^\W_]+|,")
 MAX_WORD_CHARS = 64
 
 IRREGULAR: Mapping[str, str] = MappingProxyType(
@@ -68,15 +70,27 @@ def normalize_text(text: str) -> str:
 
 
 def words(text: str) -> list[str]:
-    """The words of ``text`` after normalisation; punctuation and symbols are dropped."""
+    """The words of ``text`` after normalisation; a comma between two words is a token of its own
+    (lists: "the heart, the star and the flower"), other punctuation and symbols are dropped."""
     text = normalize_text(text)
     found = text.split()
     # plain ASCII words between whitespace (the usual instruction) split as the pattern would
     if not (text.isascii() and "".join(found).isalnum()):
-        found = _TOKEN.findall(text)
+        found = _TOKEN.findall(text) if "," not in text else _commas(_TOKEN_OR_COMMA.findall(text))
     if len(text) <= MAX_WORD_CHARS:  # no word can be too long
         return found
-    return [w[:MAX_WORD_CHARS] for w in found]
+    return [w if w == COMMA else w[:MAX_WORD_CHARS] for w in found]
+
+
+def _commas(found: list[str]) -> list[str]:
+    """``found`` without commas at either end or after another comma."""
+    out: list[str] = []
+    for word in found:
+        if word != COMMA or (out and out[-1] != COMMA):
+            out.append(word)
+    if out and out[-1] == COMMA:
+        out.pop()
+    return out
 
 
 def lemmatize(word: str, known: Callable[[str], bool]) -> str:

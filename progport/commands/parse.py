@@ -4,7 +4,9 @@ Each TEXT argument is one instruction; ``--file PATH`` (``-`` = stdin) adds one 
 Sentences that fail to parse are reported (plain or JSON) and the command still exits 0. Bad input
 exits 2 with a one-line message before anything is parsed: a bad option, an unreadable file, text
 that is not valid UTF-8 (named by argument or line and byte offset), or an instruction over the
-parser's length limits. Output is always UTF-8, whatever the locale.
+parser's length limits. Output is always UTF-8, whatever the locale. ``--learn FILE`` keeps the
+words bootstrapping inferred (word, category, meaning, how often seen) in a user lexicon that later
+``--learn FILE`` runs load (docs/lexicon.md).
 """
 
 from __future__ import annotations
@@ -145,21 +147,45 @@ def register(app: typer.Typer) -> None:
             int, typer.Option("--nbest", metavar="K", help="Show up to K distinct programs per instruction.")
         ] = 1,
         explain: Annotated[bool, typer.Option("--explain", help="Show the best derivation.")] = False,
+        learn: Annotated[
+            Path | None,
+            typer.Option(
+                "--learn",
+                metavar="FILE",
+                help="Load the learned words of FILE (a user lexicon; created if missing) and add to it "
+                "the words bootstrapped here, with how often each was seen.",
+            ),
+        ] = None,
     ) -> None:
         """Parse instructions into DSL programs with the CCG."""
         from progport.ccg import Parser, ParserConfig, load_lexicon
         from progport.ccg.display import format_result
+        from progport.ccg.learned import load_with_learned, writable_problem, write_learned
 
         if nbest < 1:
             raise ConfigError(f"--nbest must be at least 1, got {nbest}")
         config = ParserConfig()
         instructions = read_instructions(text, file)
         check_lengths(instructions, config)  # all of them, before any work
-        parser = Parser(load_lexicon(lexicon), config)
+        problem = writable_problem(learn) if learn is not None else None
+        if problem is not None:
+            raise ConfigError(f"--learn: {problem}")
+        learned = load_with_learned(lexicon, learn) if learn is not None else None
+        parser = Parser(learned.lexicon if learned is not None else load_lexicon(lexicon), config)
+        base: list[Parser] = []  # without the learned words, for a sentence they make fail
+        results = []
         for instruction in instructions:
             result = parser.parse(instruction.text, nbest=nbest)
+            if learned is not None and not result.ok and learned.words:
+                if not base:
+                    base.append(Parser(load_lexicon(lexicon), config))
+                retry = base[0].parse(instruction.text, nbest=nbest)
+                result = retry if retry.ok else result
+            results.append(result)
             if as_json:
                 line = json.dumps(result.to_json(explain=explain), ensure_ascii=False)
             else:
                 line = format_result(result, explain)
             typer.echo(line.encode("utf-8"))  # bytes: UTF-8 whatever the locale's encoding
+        if learn is not None and learned is not None:
+            write_learned(learn, learned.learn(results))

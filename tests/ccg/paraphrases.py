@@ -14,8 +14,8 @@ import random
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 
-from progport.dsl.program import Call, action, filters, relation
-from progport.testing.templates import covering_sentences
+from progport.dsl.program import Call, action, concept, filters, relation
+from progport.testing.templates import TemplateSentence, covering_sentences
 
 
 @dataclass(frozen=True)
@@ -32,8 +32,21 @@ def _do(verb: str, pick: Call, place: Call, rel: str = "in") -> Call:
     return Call("do", (Call("goal", (pick, place, relation(rel))), action(verb)))
 
 
+def _operands(obj: Call) -> list[Call]:
+    if obj.op != "obj_union":
+        return [obj]
+    return [part for arg in obj.args if isinstance(arg, Call) for part in _operands(arg)]
+
+
 def _union(*objs: Call) -> Call:
-    return objs[0] if len(objs) == 1 else Call("obj_union", (objs[0], _union(*objs[1:])))
+    """The union of ``objs``, nested to the right and flat (union is associative: programs are)."""
+    parts = [part for obj in objs for part in _operands(obj)]
+    return parts[0] if len(parts) == 1 else Call("obj_union", (parts[0], _union(*parts[1:])))
+
+
+def _do_goals(verb: str, *plans: Call) -> Call:
+    """One ``do`` with the goals of one-goal ``plans``, under ``verb``."""
+    return Call("do", (*(plan.args[0] for plan in plans), action(verb)))
 
 
 def _then(a: Call, b: Call) -> Call:
@@ -73,6 +86,7 @@ REGRESSIONS: tuple[Paraphrase, ...] = (
         "put each green item in the gray bowl",
         _do("put", filters("green", base=SCENE), filters("bowl", "gray")),
     ),
+    Paraphrase("generic nouns", "pack everything in the brown box", _do("pack", SCENE, BROWN_BOX)),
     # verb synonyms and "pick (up) X and place it in Y"
     Paraphrase("verb synonyms", "pick up the red block and place it in the green bowl", RED_IN_GREEN),
     Paraphrase("verb synonyms", "pick the star and place it in the brown box", _do("put", STAR, BROWN_BOX)),
@@ -109,6 +123,21 @@ REGRESSIONS: tuple[Paraphrase, ...] = (
     Paraphrase("determiners", "put all red blocks in a green bowl", RED_IN_GREEN),
     Paraphrase("determiners", "put every red block in the green bowl", RED_IN_GREEN),
     Paraphrase("determiners", "put each red block in a green bowl", RED_IN_GREEN),
+    Paraphrase(
+        "determiners",
+        "pack an orange block into the brown box",
+        _do("pack", filters("block", "orange"), BROWN_BOX),
+    ),
+    Paraphrase(
+        "determiners",
+        "align the rope from the front left tip to the front right tip",
+        _do(
+            "align",
+            filters("rope"),
+            _union(filters("tip", "left", "front"), filters("tip", "right", "front")),
+            "to",
+        ),
+    ),
     # location phrases and relative clauses
     Paraphrase(
         "location phrases",
@@ -119,6 +148,16 @@ REGRESSIONS: tuple[Paraphrase, ...] = (
         "location phrases",
         "pack the star in the brown box on the left",
         _do("pack", STAR, filters("box", "brown", "left")),
+    ),
+    Paraphrase(
+        "location phrases",
+        "pack the star in the box that is on the right",
+        _do("pack", STAR, filters("box", "right")),
+    ),
+    Paraphrase(
+        "location phrases",
+        "pack the star in the box to the right",
+        _do("pack", STAR, filters("box", "right")),
     ),
     Paraphrase(
         "location phrases",
@@ -151,6 +190,11 @@ REGRESSIONS: tuple[Paraphrase, ...] = (
         _do("pack", STAR, _left_of_star(BROWN_BOX)),
     ),
     Paraphrase("location phrases", "put the red block in the bowl that is green", RED_IN_GREEN),
+    Paraphrase(  # like "middle of the stand": the part's filter on the stand
+        "location phrases",
+        "move the pink ring to the lighter brown side of the stand",
+        _do("move", filters("ring", "pink"), filters("stand", "side", "brown", "lighter"), "to"),
+    ),
     Paraphrase("location phrases", "put the red block in the bowl which is green", RED_IN_GREEN),
     # lists of three or more noun phrases
     Paraphrase(
@@ -160,8 +204,88 @@ REGRESSIONS: tuple[Paraphrase, ...] = (
     ),
     Paraphrase(
         "lists",
+        "pack the blue, red and green blocks into the brown box",
+        _do(
+            "pack",
+            _union(filters("block", "blue"), filters("block", "red"), filters("block", "green")),
+            BROWN_BOX,
+        ),
+    ),
+    Paraphrase(
+        "lists",
         "pack the heart, the star, the flower and the circle into the brown box",
         _do("pack", _union(filters("heart"), STAR, filters("flower"), filters("circle")), BROWN_BOX),
+    ),
+    # colour compounds describe one object: by the benchmark's convention (the template oracle's
+    # noun_phrase, "green and yellow striped towel") one filter chain per colour, joined by obj_union,
+    # which selects exactly the object that has both colours (each chain selects it)
+    Paraphrase(
+        "colour compounds",
+        "pack the black and white sneaker in the brown box",
+        _do("pack", _union(filters("sneaker", "black"), filters("sneaker", "white")), BROWN_BOX),
+    ),
+    Paraphrase(
+        "colour compounds",
+        "pack the heart, the green and yellow striped towel and the star into the brown box",
+        _do(
+            "pack",
+            _union(
+                filters("heart"),
+                _union(filters("towel", "striped", "green"), filters("towel", "striped", "yellow")),
+                STAR,
+            ),
+            BROWN_BOX,
+        ),
+    ),
+    # several goals under one verb: one do with two goals
+    Paraphrase(
+        "several goals",
+        "put the red block in the green bowl and the blue block in the yellow bowl",
+        _do_goals("put", RED_IN_GREEN, BLUE_IN_YELLOW),
+    ),
+    Paraphrase(
+        "several goals",
+        "put the red block in the green bowl, the blue block in the yellow bowl",
+        _do_goals("put", RED_IN_GREEN, BLUE_IN_YELLOW),
+    ),
+    Paraphrase(
+        "several goals",
+        "place the red block in the green bowl and the blue block in the yellow bowl",
+        _do_goals("put", RED_IN_GREEN, BLUE_IN_YELLOW),
+    ),
+    Paraphrase(
+        "several goals",
+        "pack the star in the brown box and the circle in the gray box",
+        _do_goals(
+            "pack", _do("pack", STAR, BROWN_BOX), _do("pack", filters("circle"), filters("box", "gray"))
+        ),
+    ),
+    Paraphrase(
+        "several goals",
+        "push the blue block into the red square and the green block into the yellow square",
+        _do_goals(
+            "push",
+            _do("push", filters("block", "blue"), filters("square", "red")),
+            _do("push", filters("block", "green"), filters("square", "yellow")),
+        ),
+    ),
+    Paraphrase(
+        "several goals",
+        "move the gray ring to the middle of the stand and the cyan ring to the lighter brown side",
+        _do_goals(
+            "move",
+            _do("move", filters("ring", "gray"), filters("stand", "middle"), "to"),
+            _do("move", filters("ring", "cyan"), filters("side", "brown", "lighter"), "to"),
+        ),
+    ),
+    Paraphrase(
+        "several goals",
+        "put the red block in the green bowl and the blue block in the yellow bowl, then push the green "
+        "block into the red square",
+        _then(
+            _do_goals("put", RED_IN_GREEN, BLUE_IN_YELLOW),
+            _do("push", filters("block", "green"), filters("square", "red")),
+        ),
     ),
     # sequences
     Paraphrase(
@@ -178,6 +302,16 @@ REGRESSIONS: tuple[Paraphrase, ...] = (
         "sequences",
         "first put the red block in the green bowl, then put the blue block in the yellow bowl",
         _then(RED_IN_GREEN, BLUE_IN_YELLOW),
+    ),
+    Paraphrase(
+        "sequences",
+        "put the red block in the green bowl and put the blue block in the yellow bowl",
+        _then(RED_IN_GREEN, BLUE_IN_YELLOW),
+    ),
+    Paraphrase(  # the goal phrase is shared by both clauses
+        "sequences",
+        "put the red block and then put the blue block in the green bowl",
+        _then(RED_IN_GREEN, _do("put", filters("block", "blue"), filters("bowl", "green"))),
     ),
     Paraphrase(
         "sequences",
@@ -278,6 +412,69 @@ FAMILIES: dict[str, Rewrite] = {
 }
 
 
+def _rename(node: Call, old: str, new: str) -> Call:
+    """``node`` with the concept ``old`` renamed ``new``."""
+    args = tuple(
+        _rename(a, old, new) if isinstance(a, Call) else (concept(new) if a == concept(old) else a)
+        for a in node.args
+    )
+    return Call(node.op, args)
+
+
+_VERB2 = ("pack", "push", "put", "move")  # the verbs with a two-goal sense
+_BROWN_BOX_ENDS = (" into the brown box", " in the brown box")
+_NONCES = (("box", "crate"), ("bowl", "dish"), ("block", "cube"), ("square", "zone"), ("box", "container"))
+
+
+def _several_goals(sentences: list[TemplateSentence], rng: random.Random, n: int) -> Iterator[Paraphrase]:
+    """ "V A in B and C in D": two single-goal template sentences with one verb, one ``do``."""
+    by_verb: dict[str, list[TemplateSentence]] = {}
+    for s in sentences:
+        verb = s.text.split(" ", 1)[0]
+        if verb in _VERB2 and len(s.program.args) == 2:
+            by_verb.setdefault(verb, []).append(s)
+    verbs = sorted(by_verb)
+    for i in range(n):
+        verb = verbs[i % len(verbs)]
+        a, b = rng.sample(by_verb[verb], 2)
+        text = f"{a.text}{rng.choice([' and', ',', ', and'])} {b.text.split(' ', 1)[1]}"
+        yield Paraphrase(
+            "several goals",
+            text,
+            Call("do", (a.program.args[0], b.program.args[0], action(verb))),
+            (a.task, b.task),
+        )
+
+
+def _lists(sentences: list[TemplateSentence], rng: random.Random, n: int) -> Iterator[Paraphrase]:
+    """ "pack A, B and C into the brown box": three noun phrases of packing sentences, one union."""
+    packs = [s for s in sentences if s.text.startswith("pack ") and s.text.endswith(_BROWN_BOX_ENDS)]
+    for _ in range(n):
+        chosen = rng.sample(packs, rng.choice((3, 3, 4)))
+        nps = [s.text.removeprefix("pack ").rsplit(" in", 1)[0] for s in chosen]
+        picks = [s.program.args[0].args[0] for s in chosen]
+        assert all(isinstance(x, Call) for x in picks)
+        comma = rng.choice((",", ""))
+        text = f"pack {', '.join(nps[:-1])}{comma} and {nps[-1]} into the brown box"
+        goal = Call("goal", (_union(*picks), BROWN_BOX, relation("in")))  # type: ignore[arg-type]
+        yield Paraphrase("lists", text, Call("do", (goal, action("pack"))), tuple(s.task for s in chosen))
+
+
+def _unseen_words(sentences: list[TemplateSentence], rng: random.Random, n: int) -> Iterator[Paraphrase]:
+    """Template sentences with a scene noun replaced by a word no lexicon has, in an everyday frame."""
+    order = sentences[:]
+    rng.shuffle(order)
+    made = 0
+    for s in order:
+        old, new = rng.choice(_NONCES)
+        if f" {old} " not in f" {s.text} " or made == n:
+            continue
+        text = " ".join(new if w == old else w for w in s.text.split())
+        frame = rng.choice(["{}", "please {}", "could you {}?", "{}.", "can you {}?"])
+        yield Paraphrase("unseen words", frame.format(text), _rename(s.program, old, new), (s.task,))
+        made += 1
+
+
 def paraphrase_set(seed: int = 0, per_family: int = 70) -> list[Paraphrase]:
     """Rewrites of template sentences (train and test split), ``per_family`` per family."""
     rng = random.Random(seed)
@@ -310,6 +507,8 @@ def paraphrase_set(seed: int = 0, per_family: int = 70) -> list[Paraphrase]:
                 "sequences", frame.format(a.text, b.text), _then(a.program, b.program), (a.task, b.task)
             )
         )
+    for family in (_several_goals, _lists, _unseen_words):
+        out.extend(family(sentences, random.Random(seed + 2), per_family // 2))
     return out
 
 

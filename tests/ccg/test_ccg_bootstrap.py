@@ -143,4 +143,4 @@ def test_bootstrapping_limits() -> None:
 
 def test_garbage_words_are_not_bootstrapped_into_a_program(parser: Parser) -> None:
     assert not parser.parse("x1 x2 x3 x4 x5 x6").ok  # more than half unknown
-    assert split_words("x1, x2!") == ["x1", "x2"]
+    assert split_words("x1, x2!") == ["x1", ",", "x2"]  # an inner comma is a token

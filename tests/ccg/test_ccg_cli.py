@@ -13,6 +13,7 @@ from typer.testing import CliRunner
 from progport.ccg.lexicon import default_lexicon_path
 from progport.cli import build_app
 from progport.dsl import parse_program, program_from_json
+from progport.errors import DataError
 
 RUNNER = CliRunner()
 APP = build_app()
@@ -131,7 +132,7 @@ def test_console_script_batch_with_failures_exits_0(tmp_path: Path) -> None:
 def test_lexicon_check_valid_and_invalid(tmp_path: Path) -> None:
     ok = RUNNER.invoke(APP, ["lexicon", "check", str(default_lexicon_path())])
     assert ok.exit_code == 0
-    assert "ok: 154 entries" in ok.stdout
+    assert "ok: 168 entries" in ok.stdout
     bad = tmp_path / "bad.lex"
     bad.write_text(
         "category S : Plan\ncategory N : Object\nred := N/Q : lambda x. x\nblue := adjective\n",
@@ -143,3 +144,79 @@ def test_lexicon_check_valid_and_invalid(tmp_path: Path) -> None:
     assert lines[0].startswith(f"{bad}:3:10: undeclared category 'Q'")
     assert lines[1].startswith(f"{bad}:4:9: unknown family 'adjective'")
     assert lines[2:] == [f"{bad}: invalid (2 problem(s))"]
+
+
+def test_parse_learn_keeps_bootstrapped_words_for_later_parses(tmp_path: Path) -> None:
+    learned = tmp_path / "me.json"
+    first = RUNNER.invoke(
+        APP, ["parse", "--json", "--learn", str(learned), "pack the daxy block in the brown box"]
+    )
+    assert first.exit_code == 0, first.output
+    assert json.loads(first.stdout)["novel_words"] == ["daxy"]
+    data = json.loads(learned.read_text(encoding="utf-8"))
+    assert data["words"] == [
+        {"word": "daxy", "category": "N/N", "semantics": "lambda x. filter(x, daxy)", "count": 1}
+    ]
+    # next time the word is known (nothing bootstrapped) and its count goes up; a sentence that
+    # needs another sense of it falls back to bootstrapping and learns that sense too
+    again = RUNNER.invoke(
+        APP,
+        [
+            "parse",
+            "--json",
+            "--learn",
+            str(learned),
+            "put the daxy block in the green bowl",
+            "pack the daxy in the box",
+        ],
+    )
+    assert again.exit_code == 0, again.output
+    known, other = (json.loads(line) for line in again.stdout.splitlines())
+    assert known["ok"] and known["novel_words"] == [] and "daxy" in known["program_text"]
+    assert other["ok"] and other["bootstrapped"][0]["category"] == "N"
+    words = {(w["category"], w["count"]) for w in json.loads(learned.read_text(encoding="utf-8"))["words"]}
+    assert words == {("N/N", 2), ("N", 1)}
+    check = RUNNER.invoke(APP, ["lexicon", "check", str(learned)])
+    assert check.exit_code == 0 and "ok: 2 learned words (3 sightings)" in check.stdout
+    based = RUNNER.invoke(APP, ["lexicon", "check", str(learned), "--lexicon", str(default_lexicon_path())])
+    assert based.exit_code == 0 and based.stdout == check.stdout
+
+
+def test_lexicon_check_learned_file_problems(tmp_path: Path) -> None:
+    bad = tmp_path / "bad.json"
+    words = [
+        {"word": "zz", "category": "N/Q", "semantics": "filter(scene(), zz)", "count": 1},
+        {"word": "yy", "category": "N", "semantics": "lambda x. x", "count": 2},
+        {"word": "red", "category": "N/N", "semantics": "lambda x. filter(x, red)", "count": 1},
+    ]
+    bad.write_text(json.dumps({"format": "progport-learned-lexicon", "version": 1, "words": words}))
+    result = RUNNER.invoke(APP, ["lexicon", "check", str(bad)])
+    assert result.exit_code == 2
+    lines = result.stdout.splitlines()
+    assert (
+        lines[0]
+        == f"{bad}: word 1 ('zz'): undeclared category 'Q' (declared: GOALS, N, NP, NR, PP, PPF, PPOF, S)"
+    )
+    assert lines[1].startswith(f"{bad}: word 2 ('yy'): 'yy' := N: lambda x. x has type")
+    assert lines[2].startswith(f"{bad}: word 3 ('red'): duplicate sense of 'red'")
+    assert lines[3] == f"{bad}: invalid (3 problem(s))"
+    parse = RUNNER.invoke(APP, ["parse", "--learn", str(bad), "pack the box"])
+    assert isinstance(parse.exception, DataError)  # the console script prints it as 'error: ...', exit 2
+    assert "invalid learned lexicon" in str(parse.exception) and "word 1 ('zz')" in str(parse.exception)
+    bad.write_text('{"format": "something else"}')
+    result = RUNNER.invoke(APP, ["lexicon", "check", str(bad)])
+    assert result.exit_code == 2 and "not a learned lexicon" in result.stdout
+    missing = RUNNER.invoke(APP, ["lexicon", "check", str(tmp_path / "none.json")])
+    assert missing.exit_code == 2 and "no such file" in missing.stdout
+
+
+def test_parse_learn_refuses_an_unwritable_file_before_parsing(tmp_path: Path) -> None:
+    from progport.errors import ConfigError
+
+    for target, message in (
+        (tmp_path / "no" / "dir.json", "no directory"),
+        (tmp_path, "is a directory"),
+    ):
+        result = RUNNER.invoke(APP, ["parse", "--learn", str(target), "pack the daxy in the box"])
+        assert isinstance(result.exception, ConfigError) and message in str(result.exception)
+        assert result.stdout == ""  # nothing parsed

@@ -131,3 +131,20 @@ def _parser() -> Parser:
     if not _PARSERS:
         _PARSERS.append(Parser())
     return _PARSERS[0]
+
+
+def test_failure_blames_what_failed_not_a_bootstrapped_word(parser: Parser) -> None:
+    # 'hexagon' and 'far' bootstrap into senses that fit their neighbours; the break is the PP
+    result = parser.parse("pack the blue hexagon in the box to the far left of the star")
+    _assert_well_formed_failure(result)
+    assert result.failure is not None
+    message = result.failure.message
+    assert "no sense of the unknown word" not in message
+    assert "first failure: neither 'pack the blue hexagon in the box' (S) nor" in message
+    assert "bootstrapped to fit: 'hexagon' (in 'pack the blue hexagon in the box')" in message
+    # a word that fits nothing is still named
+    result = Parser().parse("pack the box the")
+    assert (
+        result.failure is not None
+        and "first failure: forward application needs 'pack the box' (S/PP)" in result.failure.message
+    )

@@ -27,8 +27,12 @@ def test_shipped_lexicon_has_no_test_only_word(lexicon: Lexicon) -> None:
 def test_shipped_lexicon_senses(lexicon: Lexicon) -> None:
     a = {str(e.category): e for e in lexicon.senses("a")}
     assert set(a) == {"NP/N", "N/N"} and a["NP/N"].weight > a["N/N"].weight
-    assert [str(e.semantics) for e in lexicon.senses("and") if e.category == CONJ] == ["obj_union"]
-    assert len(lexicon.senses("and")) == 3  # and the list senses: "the heart, the star and the flower"
+    assert [str(e.semantics) for e in lexicon.senses("and") if e.category == CONJ] == [
+        "obj_union",
+        "action_concat",
+    ]
+    assert len(lexicon.senses("and")) == 3  # objects, clauses, two goals under one verb
+    assert [str(e.category) for e in lexicon.senses(",")][:2] == ["conj", "empty"]  # lists, or nothing
     assert lexicon.senses("and then")[0].category == CONJ
     assert lexicon.senses("pile of")[0].category == EMPTY
     into = lexicon.senses("into")[0]

@@ -140,13 +140,17 @@ def test_worst_inputs_at_the_limits_are_fast_and_repeatable(parser: Parser, text
     fresh = Parser(parser.lexicon)
     result, seconds = cpu_seconds(lambda: fresh.parse(text))
     assert seconds < 1.0, seconds
-    assert result.failure is not None and "work budget" in result.failure.message
+    # the modifier chains stop on the budget; "and and ..." fails at once, since a conjunction half
+    # is never coordinated again (progport.ccg.rules.Coordination)
+    assert result.failure is not None
+    assert ("work budget" in result.failure.message) == ("and and" not in text)
     same_outcome(result, parser.parse(text))  # a warm parser (other memos) stops at the same point
     same_outcome(result, fresh.parse(text))
 
 
 def test_nested_coordination_cannot_grow_categories_exponentially(parser: Parser) -> None:
-    # conj X => X\\X doubles a category: "and and ... and red" built categories of 2^k characters
+    # conj X => X\\X doubles a category: "and and ... and red" built categories of 2^k characters;
+    # a conjunction half is no conjunct, so halves do not nest (MAX_CATEGORY_CHARS stays as a cap)
     for n in (20, 40, 59):
         result, seconds = cpu_seconds(functools.partial(parser.parse, "and " * n + "red"))
         assert seconds < 1.0, (n, seconds)
@@ -155,7 +159,8 @@ def test_nested_coordination_cannot_grow_categories_exponentially(parser: Parser
     longest = max(
         len(str(it.category)) for s in range(9) for e in range(s + 1, 10) for it in chart.items(s, e)
     )
-    assert 100 < longest <= MAX_CATEGORY_CHARS
+    lexical = max(len(str(e.category)) for e in parser.lexicon)
+    assert longest <= 2 * lexical + 5 < MAX_CATEGORY_CHARS  # one level: X\\X of a lexical X at most
 
 
 def test_seven_way_coordination_fits_the_default_budget(parser: Parser) -> None:
@@ -347,10 +352,13 @@ def test_decode_lines_accepts_utf8_and_locates_the_first_bad_byte(data: bytes) -
         assert decode_lines(data, "-") == [(i, s.strip()) for i, s in enumerate(lines, 1) if s.strip()]
 
 
-def test_parse_command_imports_no_torch_or_pybullet() -> None:
+def test_parse_command_imports_no_torch_or_pybullet(tmp_path: Path) -> None:
+    learned = str(tmp_path / "learned.json")
     probe = (
-        "import sys\nfrom progport.cli import main\ntry:\n"
-        "    main(['parse', '--json', 'pack the flower in the brown box'])\nexcept SystemExit:\n    pass\n"
+        "import sys\nfrom progport.cli import main\nfor args in (['parse', '--json', 'pack the flower in "
+        f"the brown box'], ['parse', '--learn', {learned!r}, 'pack the daxy in the box'], "
+        f"['lexicon', 'check', {learned!r}]):\n"
+        "    try:\n        main(args)\n    except SystemExit:\n        pass\n"
         "print(sorted(m for m in ('torch', 'pybullet') if m in sys.modules))"
     )
     proc = subprocess.run(

@@ -31,6 +31,35 @@ def test_unknown_words_bootstrap_in_new_frames(parser: Parser) -> None:
     assert result.ok and {w.word: w.category for w in result.novel_words} == {"daxy": "N/N", "purple": "N/N"}
 
 
+def test_unknown_words_bootstrap_in_everyday_frames(parser: Parser) -> None:
+    cases = {
+        "put the red block in the brown container": ("container", "N"),
+        "can you push the blue block into the green zone?": ("zone", "N"),
+        "please pack the rubber duck in the brown box": ("rubber", "N/N"),
+    }
+    for text, (word, category) in cases.items():
+        result = parser.parse(text)
+        assert result.ok and (word, category) in [(w.word, w.category) for w in result.novel_words], text
+        assert all(w.action is None for w in result.novel_words)
+
+
+def test_unknown_verb_says_which_trained_action_it_maps_to(parser: Parser) -> None:
+    assert parser.lexicon.action_constants == {"pack", "push", "put", "move", "align"}
+    result = parser.parse("could you grab the red block and put it in the green bowl?")
+    assert result.ok and result.program is not None
+    [verb] = result.novel_words
+    assert (verb.word, verb.action, verb.trained_action) == ("grab", "grab", None)
+    assert verb.to_json()["trained_action"] is None
+    assert verb.action_note() == "verb 'grab' maps to no trained action constant (action 'grab' is new)"
+    from progport.ccg.display import format_result
+
+    assert "action:    verb 'grab' maps to no trained action constant" in format_result(result)
+    # a synonym in the lexicon carries the trained constant itself
+    placed = parser.parse("place the red block in the green bowl")
+    assert placed.novel_words == () and placed.program is not None
+    assert [c.name for c in placed.program.constants()][-1] == "put"
+
+
 def test_generic_nouns_never_bootstrap() -> None:
     # "object := N : scene()" and "place := verb(put)" are not templates an unknown word can take
     from progport.ccg.bootstrap import BootstrapModel
@@ -39,6 +68,9 @@ def test_generic_nouns_never_bootstrap() -> None:
     templates = {(str(t.category), str(t.template)) for t in BootstrapModel(load_lexicon()).templates}
     assert ("N", "scene()") not in templates
     assert not any("put" in template and "$WORD" not in template for _, template in templates)
+    # nor the structural senses of conjunctions (the two-goal "and", "A in B and C in D")
+    assert not any(category.startswith("(((GOALS") for category, _ in templates)
+    assert any(category == "S/GOALS" for category, _ in templates)  # an unknown verb may take two goals
 
 
 def test_paraphrase_set_rates(parser: Parser) -> None:
@@ -56,7 +88,7 @@ def test_paraphrase_set_rates(parser: Parser) -> None:
         else:
             wrong.append(case.text)
     rates = {family: exact[family] / total[family] for family in total}
-    assert set(rates) == {*FAMILIES, "sequences"}
+    assert set(rates) == {*FAMILIES, "sequences", "several goals", "lists", "unseen words"}
     assert sum(exact.values()) / sum(total.values()) >= 0.95, wrong
     assert all(rate >= 0.95 for rate in rates.values()), (rates, wrong)
 
@@ -90,3 +122,38 @@ def test_every_template_keeps_its_program_under_every_rewrite(parser: Parser, ta
             result = parser.parse(text)
             assert result.ok and result.program == sentence.program, (family, text, result.failure)
     assert rewritten >= 2 * len(sentences)  # politeness and case apply to every sentence
+
+
+# content rewrites first, then the frame, then case and punctuation (which would hide the words)
+_ORDER = ("determiners", "verb synonyms", "location phrases", "politeness", "case and punctuation")
+
+
+@settings(max_examples=120, deadline=None, derandomize=True)
+@given(
+    st.sampled_from(TEMPLATE_SENTENCES),
+    st.sets(st.sampled_from(_ORDER), min_size=2),
+    st.integers(0, 2**16),
+)
+def test_composed_rewrites_keep_the_template_program(
+    parser: Parser, sentence: TemplateSentence, families: set[str], seed: int
+) -> None:
+    rng = random.Random(seed)
+    text = sentence.text
+    for family in _ORDER:
+        if family in families:
+            text = FAMILIES[family](text, rng) or text
+    result = parser.parse(text)
+    assert result.ok and result.program == sentence.program, (text, result.failure)
+
+
+def test_three_clause_sequences_are_one_right_nested_program(parser: Parser) -> None:
+    from progport.ccg.programs import right_nested
+    from progport.dsl.program import Call
+
+    a, b, c = (s.program for s in TEMPLATE_SENTENCES[:3])
+    left = Call("action_concat", (Call("action_concat", (a, b)), c))
+    right = Call("action_concat", (a, Call("action_concat", (b, c))))
+    assert right_nested(left) == right and right_nested(right) is right and right_nested(a) is a
+    text = f"first {TEMPLATE_SENTENCES[0].text}, then {TEMPLATE_SENTENCES[1].text}, then {TEMPLATE_SENTENCES[2].text}"
+    result = parser.parse(text, nbest=3)
+    assert result.program == right and len(result.readings) == 1 and not result.near_tie

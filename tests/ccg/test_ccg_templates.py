@@ -8,6 +8,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from progport.ccg import Parser
+from progport.dsl.program import Call
 from progport.tasks.instructions import TEMPLATES
 from progport.testing.templates import (
     BUILDERS,
@@ -52,7 +53,9 @@ def test_chained_instructions(parser: Parser) -> None:
     three = chained(chained(TRAIN[0], TRAIN[40]), TRAIN[80])
     result = parser.parse(three.text, nbest=5)
     assert result.ok and result.program is not None and result.program.op == "action_concat"
-    assert len(result.readings) == 2  # "and then" is associative in syntax: both bracketings are programs
+    # "and then" is associative: both bracketings are one right-nested program with two derivations
+    assert len(result.readings) == 1 and result.readings[0].derivations >= 2 and not result.near_tie
+    assert result.program == Call("action_concat", (TRAIN[0].program, chained(TRAIN[40], TRAIN[80]).program))
 
 
 @settings(max_examples=60, deadline=None)

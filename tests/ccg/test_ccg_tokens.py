@@ -34,7 +34,15 @@ def test_lemmas(parser: Parser, word: str, lemma: str) -> None:
 
 
 def test_words_are_normalised() -> None:
-    assert words("Pack the RED, blocks!") == ["pack", "the", "red", "blocks"]
+    assert words("Pack the RED, blocks!") == [
+        "pack",
+        "the",
+        "red",
+        ",",
+        "blocks",
+    ]  # an inner comma is a token
+    assert words(", please,, pack it ,") == ["please", ",", "pack", "it"]  # not at the ends, not twice
+    assert words("pack the box, please.") == ["pack", "the", "box", ",", "please"]
     assert words("ＰＡＣＫ the box") == ["pack", "the", "box"]  # NFKC folds full-width letters
     assert words("café — naïve; 日本") == ["café", "naïve", "日本"]
     assert words("don't_stop") == ["don", "t", "stop"]

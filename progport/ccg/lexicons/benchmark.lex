@@ -8,9 +8,10 @@
 # Program conventions (docs/lexicon.md):
 #   * concept names are the (singular) words; a multi-word name is one filter per word, the head
 #     noun innermost: "toy school bus" -> filter(filter(filter(scene(), bus), school), toy);
-#   * "the", "a" (article), "all", "pile of", "objects", "with", "from", "of" carry no concept;
+#   * "the", "a"/"an" (article), "all", "pile of", "objects", "with", "from", "of" carry no concept;
 #     generic head nouns ("the blue objects", "every thing") are scene();
-#   * "and" between modifiers or noun phrases is obj_union; "and then" between clauses is action_concat;
+#   * "and" (or a comma) between modifiers or noun phrases is obj_union; "and", "then", "and then"
+#     between clauses are action_concat; "V A in B and C in D" is one do with two goals;
 #   * the action constant is the verb; "in"/"into" -> relation in, "to" -> relation to;
 #   * "left of X" / "right of X" -> relate(<box>, X, left|right), nested relative phrases branch right;
 #   * align's "from A to B" has the place target obj_union(A, B) with relation to.
@@ -23,6 +24,9 @@ category NR   : Object            # a nominal with a relative phrase: "brown box
 category PP   : Object -> Goal    # a goal phrase, waiting for the object to move: "into the brown box"
 category PPF  : Object            # align's "from" phrase: "from front left tip"
 category PPOF : Object            # an "of" phrase: "of the stand", "of the star"
+# two goals under one verb, "the red block in the green bowl and the blue block in the yellow bowl":
+# it hands the verb's two objects and two goal phrases to the verb's do-builder
+category GOALS : (Object -> (Object -> Goal) -> Object -> (Object -> Goal) -> Plan) -> Plan
 
 # --- families: sense templates; $WORD is the entry's word (or the constant in parentheses) -----
 family noun       := N : filter(scene(), $WORD)
@@ -31,38 +35,49 @@ family part       := N/PPOF : lambda x. filter(x, $WORD)
 family relational := (NR\N)/PPOF : lambda r. lambda x. relate(x, r, $WORD)
 family verb       := (S/PP)/NP : lambda o. lambda g. do(g(o), $WORD)
 family prep       := PP/NP : lambda p. lambda o. goal(o, p, $WORD)
+family verb2      := S/GOALS : lambda c. c(lambda a. lambda p. lambda b. lambda q. do(p(a), q(b), $WORD))
 
 # --- function words ---------------------------------------------------------------------------
 the := NP/N : lambda x. x
 the := NP/NR : lambda x. x
-a := NP/N : lambda x. x
+a, an := NP/N : lambda x. x
 a := adj @ 0.5                    # the letter A ("letter A shape"); the article is preferred
 of := PPOF/NP : lambda x. x
 from := PPF/N : lambda x. x
+from := PPF/NP : lambda x. x      # "from the front left tip to the front right tip"
 to := prep
 to := (PP\PPF)/N : lambda b. lambda a. lambda o. goal(o, obj_union(a, b), to)
+to := (PP\PPF)/NP : lambda b. lambda a. lambda o. goal(o, obj_union(a, b), to)
 in := prep
 into := prep(in)
 all, with, object := empty        # "all the ...", "spatula with red head", "dog statue objects"
 object, thing, item := N : scene() @ 0.5  # generic head nouns: "the blue objects", "every thing"
+everything := NP : scene()                # "pack everything in the brown box"
 all, every, each := NP/N : lambda x. x    # quantifiers without "the": "all red blocks"
 please, first, "can you", "could you", "would you" := empty   # politeness, "first ..., then ..."
-then, "and after that", "after that" := conj : action_concat  # ", then" (punctuation is dropped)
+then, "and after that", "after that" := conj : action_concat  # ", then" (the comma vanishes)
 "pile of" := empty
 and := conj : obj_union
-# lists (commas are dropped): "the heart, the star and the flower", "A, B, C and D"
-and := ((NP\NP)\NP)/NP : lambda z. lambda y. lambda x. obj_union(x, obj_union(y, z))
-and := (((NP\NP)\NP)\NP)/NP : lambda z. lambda y. lambda x. lambda w. obj_union(w, obj_union(x, obj_union(y, z)))
+and := conj : action_concat        # clauses: "put A in B and put C in D" (a sequence, like "and then")
+# lists: a comma between words is a token, a conjunction like "and" ("the heart, the star and the
+# flower", "the blue, red and green blocks") or else nothing ("please, put ...", "..., then ...")
+"," := conj : obj_union
+"," := empty @ 0.5
 "and then" := conj : action_concat
+# several goals under one verb: "put A in B and C in D" -> do(goal(A, B, in), goal(C, D, in), put)
+and, "," := (((GOALS\NP)\PP)/PP)/NP : lambda c. lambda q. lambda p. lambda a. lambda k. k(a, p, c, q)
 
 # --- location phrases after the noun: "the box on the right", "the box that is green",
 # --- "the box which is / to the left of the star" --------------------------------------------
-"on the", "that is", "which is" := (NR\N)/(N/N) : lambda a. lambda x. a(x)
-"to the", "on the", "that is", "which is" := ((NR\N)/PPOF)/((NR\N)/PPOF) : lambda r. r
+"on the", "to the", "that is", "which is" := (NR\N)/(N/N) : lambda a. lambda x. a(x)
+"to the", "on the" := ((NR\N)/PPOF)/((NR\N)/PPOF) : lambda r. r
+"that is", "which is" := (NR\N)/(NR\N) : lambda r. r   # "that is on the right", "which is left of X"
 
 # --- verbs ------------------------------------------------------------------------------------
 pack, push, put, move, align := verb
 place, set, drop, insert := verb(put)      # pick-and-place synonyms
+pack, push, put, move := verb2             # "put A in B and C in D": two goals, one verb
+place := verb2(put)
 slide, shove, sweep := verb(push)
 # "pick (up) X and place it in Y": one pick-and-place
 pick, "pick up" := verb(put)
@@ -76,6 +91,8 @@ black, striped, lighter, darker := adj
 left, right, middle, front, back := adj
 left, right := relational
 middle := part
+"side of" := N/NP : lambda x. filter(x, side)   # "the lighter brown side of the stand" (a phrase:
+                                                # no bootstrapping prior changes)
 
 # --- scene parts ------------------------------------------------------------------------------
 block, box, bowl, square, hole, rope, tip, corner, side, stand := noun

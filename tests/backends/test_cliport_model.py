@@ -93,9 +93,10 @@ def test_checkpoint_round_trip_keeps_the_conditioning(tmp_path: Path) -> None:
     with torch.no_grad():
         for parameter in model.parameters():  # FiLM starts at zero: make the sentence matter
             parameter.normal_(0.0, 0.1)
-    save_model(tmp_path / "m.safetensors", model, {"primitive_prototypes": {"pick_place": [1.0]}})
+    prototypes = {"kits": {"primitive": "pick_place", "embedding": [1.0] + [0.0] * 7}}
+    save_model(tmp_path / "m.safetensors", model, {"primitive_prototypes": prototypes})
     loaded, meta = load_model(tmp_path / "m.safetensors")
-    assert loaded.config == TINY and meta["primitive_prototypes"] == {"pick_place": [1.0]}
+    assert loaded.config == TINY and meta["primitive_prototypes"] == prototypes
     batch = SentenceKitting(TINY)(np.random.default_rng(3), 2)
     with torch.no_grad():
         for a, b in zip(model(batch), loaded(batch), strict=True):
@@ -116,11 +117,16 @@ def test_resume_equals_uninterrupted(tmp_path: Path) -> None:
         assert torch.equal(straight[name], split[name]), name
 
 
-def test_primitive_prototypes_are_unit_means_per_primitive() -> None:
-    texts = np.array([[1.0, 0.0], [0.0, 1.0], [0.0, -1.0]], dtype=np.float32)
-    table = primitive_prototypes(texts, ["push", "pick_place", "pick_place"])
-    assert table["push"] == [1.0, 0.0]
-    assert set(table) == {"push", "pick_place"} and np.linalg.norm(table["pick_place"]) <= 1.0
+def test_primitive_prototypes_are_unit_means_per_training_task() -> None:
+    texts = np.array([[1.0, 0.0], [0.0, 1.0], [0.0, 3.0], [1.0, 1.0]], dtype=np.float32)
+    table = primitive_prototypes(
+        texts, ["push", "pick_place", "pick_place", "pick_place"], ["piles", "bowls", "bowls", "kits"]
+    )
+    assert table["piles"] == {"primitive": "push", "embedding": [1.0, 0.0]}
+    assert table["bowls"] == {"primitive": "pick_place", "embedding": [0.0, 1.0]}
+    assert table["kits"]["embedding"] == pytest.approx([0.707107, 0.707107])
+    with pytest.raises(DataError, match="mixes primitives"):
+        primitive_prototypes(texts[:2], ["push", "pick_place"], ["piles", "piles"])
 
 
 def test_grounding_sections_follow_the_action() -> None:

@@ -26,7 +26,7 @@ from progport.core.records import Observation, Privileged
 from progport.dsl.executor import ProgramExecutor
 from progport.dsl.objects import ObjectSet
 from progport.pipeline.rollout.parsing import InstructionCache
-from progport.pipeline.rollout.policy import Decision, ProgramPolicy
+from progport.pipeline.rollout.policy import Decision, ProgramPolicy, SentencePolicy
 from progport.tasks.env import TabletopEnv
 from progport.testing.tiny_clip import tiny_architecture, tiny_clip
 
@@ -111,6 +111,43 @@ def test_every_vision_only_grounding_ignores_poisoned_simulator_data(
                 assert masks_of(other) == masks_of(reference), (backend, opts, action)
                 assert other.result.action == reference.result.action, (backend, opts, action)
                 assert np.array_equal(other.result.pick_scores, reference.result.pick_scores)
+
+
+def test_the_cliport_baseline_reads_only_pixels_and_the_sentence(
+    state: tuple[Observation, Privileged], tmp_path: Path
+) -> None:
+    import torch
+
+    from progport.backends.action.cliport import (
+        ENCODER_KEY,
+        PROTOTYPES_KEY,
+        cliport_model_config,
+        encoder_identity,
+    )
+    from progport.backends.action.transporter.config import profile
+    from progport.backends.action.transporter.model import build_model
+    from progport.backends.action.transporter.model_io import save_model
+
+    obs, real = state
+    model = build_model(cliport_model_config(profile("cpu-small").model))
+    with torch.no_grad():
+        for parameter in model.parameters():  # FiLM starts at zero: random weights make the sentence count
+            parameter.normal_(0.0, 0.05)
+    unit = [1.0] + [0.0] * (model.config.sentence_dim - 1)
+    metadata = {
+        ENCODER_KEY: encoder_identity(),
+        PROTOTYPES_KEY: {TASK: {"primitive": "pick_place", "embedding": unit}},
+    }
+    save_model(tmp_path / "cliport.safetensors", model, metadata)
+    policy = SentencePolicy(create_action("cliport", {"checkpoint": tmp_path / "cliport.safetensors"}))
+    reference = policy.decide(obs, None)
+    assert reference.parsed is None and reference.trace is None
+    for privileged in (real, poisoned(real, 1), poisoned(real, 2)):
+        other = policy.decide(obs, privileged)
+        assert other.result.action == reference.result.action
+        assert np.array_equal(other.result.pick_scores, reference.result.pick_scores)
+    reworded = policy.decide(replace(obs, instruction="pack the heart in the box"), None)
+    assert not np.array_equal(reworded.result.pick_scores, reference.result.pick_scores)
 
 
 def test_privileged_groundings_do_read_the_simulator(state: tuple[Observation, Privileged]) -> None:

@@ -4,7 +4,8 @@ CLIPort (Shridhar et al., CoRL 2021) conditions its pick and place networks on t
 here the same trunk as progport's ``transporter`` (same profile widths, rotations and crops) gets
 the frozen all-MiniLM-L6-v2 embedding of the instruction as its FiLM input at the bottleneck and at
 every decoder stage, with uniform maps (no parser, no program, no grounding). Which primitive to run
-(pick-and-place or push) is the nearest training-sentence centroid, stored in the checkpoint.
+(pick-and-place or push) is that of the training task whose sentence centroid is nearest, stored in
+the checkpoint (CLIPort is told each task's primitive).
 Deviations from CLIPort are listed in docs/cliport.md.
 """
 
@@ -26,7 +27,7 @@ from progport.core.records import PrimitiveName
 from progport.errors import ConfigError, DataError
 
 ENCODER_KEY: Final = "text_encoder"  # checkpoint metadata: the sentence encoder's identity
-PROTOTYPES_KEY: Final = "primitive_prototypes"  # checkpoint metadata: primitive -> mean sentence embedding
+PROTOTYPES_KEY: Final = "primitive_prototypes"  # checkpoint metadata: training task -> primitive, centroid
 LABEL: Final = "cliport-minilm"  # how results tables name this baseline (its language stream is MiniLM)
 
 
@@ -52,22 +53,41 @@ def encoder_identity() -> dict[str, str]:
     return {"package": minilm.PACKAGE, "weights_sha256": minilm.WEIGHTS_SHA256}
 
 
-def primitive_prototypes(texts: np.ndarray, primitives: Sequence[str]) -> dict[str, list[float]]:
-    """Mean unit sentence embedding of the training instructions of each primitive (rounded for JSON)."""
-    table: dict[str, list[float]] = {}
-    for name in sorted(set(primitives)):
-        rows = texts[[i for i, p in enumerate(primitives) if p == name]]
-        mean = rows.mean(axis=0)
-        table[name] = [round(float(v), 6) for v in mean / max(float(np.linalg.norm(mean)), 1e-12)]
+def primitive_prototypes(
+    texts: np.ndarray, primitives: Sequence[str], groups: Sequence[str]
+) -> dict[str, dict[str, Any]]:
+    """Per training task (``groups``): its primitive and the mean unit embedding of its instructions.
+
+    CLIPort is told each task's primitive; the baseline instead recognises which training task an
+    instruction resembles (unseen words included) and runs that task's primitive.
+    """
+    table: dict[str, dict[str, Any]] = {}
+    for group in sorted(set(groups)):
+        members = [i for i, g in enumerate(groups) if g == group]
+        kinds = sorted({primitives[i] for i in members})
+        if len(kinds) != 1:
+            raise DataError(f"training task {group!r} mixes primitives {kinds}: one primitive per task")
+        mean = texts[members].mean(axis=0)
+        unit = mean / max(float(np.linalg.norm(mean)), 1e-12)
+        table[group] = {"primitive": kinds[0], "embedding": [round(float(v), 6) for v in unit]}
     return table
 
 
-def _checked_prototypes(metadata: Mapping[str, Any], where: Path) -> dict[str, np.ndarray]:
+def _checked_prototypes(metadata: Mapping[str, Any], where: Path, dim: int) -> list[tuple[str, np.ndarray]]:
     raw = metadata.get(PROTOTYPES_KEY)
     valid = set(get_args(PrimitiveName))
-    if not isinstance(raw, dict) or not raw or not set(raw) <= valid:
-        raise DataError(f"{where}: not a cliport checkpoint (no {PROTOTYPES_KEY} for {sorted(valid)})")
-    return {name: np.asarray(vector, dtype=np.float32) for name, vector in raw.items()}
+    problem = f"{where}: not a cliport checkpoint ({PROTOTYPES_KEY}: task -> primitive and {dim}-d embedding)"
+    if not isinstance(raw, dict) or not raw:
+        raise DataError(problem)
+    table = []
+    for entry in raw.values():
+        if not isinstance(entry, dict) or entry.get("primitive") not in valid:
+            raise DataError(problem)
+        vector = np.asarray(entry.get("embedding"), dtype=np.float32)
+        if vector.shape != (dim,) or not np.isfinite(vector).all():
+            raise DataError(problem)
+        table.append((str(entry["primitive"]), vector))
+    return table
 
 
 class CliportOptions(TransporterOptions):
@@ -102,7 +122,7 @@ class CliportAction(TransporterAction):
                 f"{self.checkpoint}: trained with sentence encoder {recorded!r}, "
                 f"but this install has {encoder_identity()!r}"
             )
-        self.prototypes = _checked_prototypes(self.metadata, self.checkpoint)
+        self.prototypes = _checked_prototypes(self.metadata, self.checkpoint, self.config.sentence_dim)
         self.encoder = MiniLMEncoder.load(str(self.device))
         self._sentences: LRUCache[str, np.ndarray] = LRUCache(options.sentence_cache_size)
 
@@ -124,7 +144,7 @@ class CliportAction(TransporterAction):
         return torch.from_numpy(self.embed([r.obs.instruction for r in requests])).to(self.device)
 
     def primitive(self, request: ActionRequest) -> PrimitiveName:
-        """The primitive whose training-sentence centroid is nearest the instruction's embedding."""
+        """The primitive of the training task whose instructions' centroid is nearest the instruction."""
         vector = self.embed([request.obs.instruction])[0]
-        best = max(self.prototypes, key=lambda name: float(self.prototypes[name] @ vector))
-        return cast(PrimitiveName, best)  # a key checked against PrimitiveName on load
+        best = max(self.prototypes, key=lambda entry: float(entry[1] @ vector))
+        return cast(PrimitiveName, best[0])  # checked against PrimitiveName on load

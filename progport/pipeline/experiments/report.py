@@ -121,8 +121,8 @@ def markdown(
         cells = []
         for task, demos in columns:
             theirs = numbers.lookup(spec.name, gap.method, gap.setting, supervision, demos, task)
-            cells.append(gap.reason + (f" ({theirs:.1f})" if theirs is not None else ""))
-        label = f"{gap.method} ({gap.setting}, {gap.grounding})"
+            cells.append("n/a" + (f" ({theirs:.1f})" if theirs is not None else ""))
+        label = f"{gap.method} ({gap.setting}, {gap.grounding}): {gap.reason}"
         lines.append("| " + " | ".join([label, *cells, "-"]) + " |")
     lines += ["", "## Cost of each row", ""]
     lines += [

@@ -192,7 +192,11 @@ def train_run(config: TrainRunConfig, log: Log, pool: Executor[Any, Any] | None 
     wait_for_rank_zero()
     if rank != 0:
         folders = ensure_all_demos(config, log)  # complete by now: nothing is generated
-    steps = (step for folder in folders for step in demo_steps(folder, config.demos))
+    steps = (
+        (task, step)
+        for task, folder in zip(config.tasks, folders, strict=True)
+        for step in demo_steps(folder, config.demos)
+    )
     model_config, bank, skipped, extra = samples_for(config, chosen.model, steps)
     log(
         f"samples: {bank.size} grounded steps from {len(config.tasks)} task(s) ({skipped} skipped: "
@@ -232,13 +236,13 @@ def train_run(config: TrainRunConfig, log: Log, pool: Executor[Any, Any] | None 
 
 
 def samples_for(
-    config: TrainRunConfig, base: TransporterConfig, steps: Iterable[RecordedStep]
+    config: TrainRunConfig, base: TransporterConfig, steps: Iterable[tuple[str, RecordedStep]]
 ) -> tuple[TransporterConfig, SampleBank, int, dict[str, Any]]:
     """The model config, samples, skipped steps and extra checkpoint metadata of the run's action.
 
-    ``transporter``: every step parsed and grounded with the configured backend. ``cliport``: the
-    baseline's sentence-conditioned variant of the profile's model, every step with its instruction's
-    embedding, and the primitive centroids its inference chooses push or pick-and-place with.
+    ``steps``: (task, step). ``transporter``: every step parsed and grounded with the configured
+    backend. ``cliport``: the baseline's sentence-conditioned variant of the profile's model, every step
+    with its instruction's embedding, and per task the centroid its inference picks the primitive with.
     """
     from progport.pipeline.training.sample_bank import build_bank, build_sentence_bank
 
@@ -255,12 +259,13 @@ def samples_for(
         from progport.backends.text.minilm import MiniLMEncoder
 
         model_config = cliport_model_config(base)
-        recorded = list(steps)
+        pairs = list(steps)
+        tasks, recorded = [task for task, _ in pairs], [step for _, step in pairs]
         unique = sorted({s.obs.instruction for s in recorded})
         embeddings = dict(zip(unique, MiniLMEncoder.load().encode(unique), strict=True))
         bank = build_sentence_bank(recorded, model_config, embeddings)
         texts = np.stack([embeddings[s.obs.instruction] for s in recorded])
-        prototypes = primitive_prototypes(texts, [s.action.primitive for s in recorded])
+        prototypes = primitive_prototypes(texts, [s.action.primitive for s in recorded], tasks)
         return model_config, bank, 0, {ENCODER_KEY: encoder_identity(), PROTOTYPES_KEY: prototypes}
     from progport.backends.grounding.base import create_grounding
     from progport.ccg import Parser, load_lexicon
@@ -270,7 +275,7 @@ def samples_for(
     assert config.grounding is not None  # checked by check_grounding_section
     executor = ProgramExecutor(create_grounding(config.grounding.name, config.grounding.options))
     parses = InstructionCache(Parser(load_lexicon(config.parser.lexicon)))
-    bank, skipped = build_bank(steps, base, executor, parses)
+    bank, skipped = build_bank((step for _, step in steps), base, executor, parses)
     return base, bank, skipped, {}
 
 

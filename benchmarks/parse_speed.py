@@ -12,7 +12,8 @@ phrases, no coordination rule and no bootstrapping, so the converter (1) deletes
 best derivation uses as ``empty`` from the token list, (2) joins the phrases it uses into one token
 (``and_then``), (3) expands
 each ``conj`` entry into one ``(X\\X)/X`` entry per coordinable category X of the lexicon with the
-same pointwise meaning, and (4) skips sentences with words outside the lexicon (e.g. "ring").
+same pointwise meaning, (4) spells digits in primitive names as words (NLTK's are letters only:
+``GOALS3`` -> ``GOALSThree``), and (5) skips sentences with words outside the lexicon (e.g. "ring").
 """
 
 from __future__ import annotations
@@ -20,6 +21,7 @@ from __future__ import annotations
 import argparse
 import math
 import os
+import re
 import statistics
 import sys
 import time
@@ -71,10 +73,18 @@ def _subcategories(cat: Category) -> Iterable[Category]:
         yield from _subcategories(cat.arg)
 
 
+_DIGITS = ("Zero", "One", "Two", "Three", "Four", "Five", "Six", "Seven", "Eight", "Nine")
+
+
+def nltk_category(cat: Category | str) -> str:
+    """A category in NLTK's syntax, where primitive names are letters only: ``GOALS3`` -> ``GOALSThree``."""
+    return re.sub(r"[0-9]", lambda m: _DIGITS[int(m.group())], str(cat))
+
+
 def nltk_lexicon_text(lexicon: Lexicon) -> str:
     """The lexicon in NLTK's ``word => category {semantics}`` format (see the module docstring)."""
     prims = sorted(lexicon.primitives, key=lambda p: (p != "S", p))  # the first primitive is the start
-    lines = [":- " + ", ".join(prims)]
+    lines = [":- " + ", ".join(map(nltk_category, prims))]
     categories = {c for e in lexicon for c in _subcategories(e.category)} - {CONJ, EMPTY}
     tag = 0
     for entry in lexicon:
@@ -95,10 +105,12 @@ def nltk_lexicon_text(lexicon: Lexicon) -> str:
                 meaning = Lam(body, "y")
                 functor = Functor(Functor(cat, "\\", cat), "/", cat)
                 tag += 1
-                lines.append(f"{token} => {functor} {{{to_nltk_logic(meaning, tag=tag)}}}")
+                lines.append(f"{token} => {nltk_category(functor)} {{{to_nltk_logic(meaning, tag=tag)}}}")
             continue
         tag += 1
-        lines.append(f"{token} => {entry.category} {{{to_nltk_logic(entry.semantics, tag=tag)}}}")
+        lines.append(
+            f"{token} => {nltk_category(entry.category)} {{{to_nltk_logic(entry.semantics, tag=tag)}}}"
+        )
     return "\n".join(lines)
 
 

@@ -83,10 +83,18 @@ def read_derivation(item: Item, words: tuple[str, ...], start: int = 0) -> Deriv
     )
 
 
-def novel_leaves(item: Item, start: int = 0) -> list[tuple[int, NovelSense]]:
-    """(position, sense) of every bootstrapped leaf in the best derivation of ``item`` (at ``start``)."""
+def novel_leaves(
+    item: Item, start: int = 0, clause: Category | None = None, around: Term | None = None
+) -> list[tuple[int, NovelSense, Term | None]]:
+    """(position, sense, clause meaning) of every bootstrapped leaf in the best derivation of
+    ``item`` (at ``start``): the meaning of the smallest item of category ``clause`` (``S``: the
+    instruction a bootstrapped verb is part of) that contains the leaf, None without one."""
     if not item.novel:
         return []
+    if clause is not None and item.category == clause:
+        around = item.meaning
     if item.left is not None and item.right is not None:
-        return novel_leaves(item.left, start) + novel_leaves(item.right, start + item.left.width)
-    return [(start, item.sense)] if isinstance(item.sense, NovelSense) else []
+        return novel_leaves(item.left, start, clause, around) + novel_leaves(
+            item.right, start + item.left.width, clause, around
+        )
+    return [(start, item.sense, around)] if isinstance(item.sense, NovelSense) else []

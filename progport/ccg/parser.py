@@ -12,7 +12,7 @@ from __future__ import annotations
 from dataclasses import dataclass, replace
 
 from progport.ccg.bootstrap import BootstrapModel, NovelSense
-from progport.ccg.categories import AtomicCategory, Category
+from progport.ccg.categories import AtomicCategory, Category, Functor
 from progport.ccg.chart import (
     DEFAULT_MAX_CHART_ITEMS,
     Cell,
@@ -93,6 +93,13 @@ class ParserConfig:
         if n > self.max_words:
             return f"instruction too long: {n} words (at most {self.max_words})"
         return None
+
+
+def _final_result(cat: Category) -> Category:
+    """The category after all arguments: ``(S/PLACE)/NP`` gives ``S``."""
+    while isinstance(cat, Functor):
+        cat = cat.result
+    return cat
 
 
 class _Grammar(TypeOracle):
@@ -395,16 +402,27 @@ class Parser:
                     continue
                 seen[program] = len(readings)
             novel = (
-                tuple(self._novel_word(pos, sense) for pos, sense in novel_leaves(item)) if item.novel else ()
+                tuple(
+                    self._novel_word(pos, sense, clause)
+                    for pos, sense, clause in novel_leaves(item, clause=self.start)
+                )
+                if item.novel
+                else ()
             )
             readings.append(Reading(program, item.score, novel, item.count, item, surface))
             if len(readings) >= max(nbest, 2):
                 break
         return readings
 
-    def _novel_word(self, position: int, sense: NovelSense) -> NovelWord:
-        """What a reading reports of a bootstrapped word (for a verb: the action constant it maps to)."""
+    def _novel_word(self, position: int, sense: NovelSense, clause: Term | None = None) -> NovelWord:
+        """What a reading reports of a bootstrapped word (for a verb: the action constant it maps to).
+
+        A verb sense that names no action of its own (the pick verb of "grab X and put it in Y")
+        maps to the action of ``clause``, the meaning of the smallest instruction it is part of.
+        """
         actions = action_constants(sense.semantics)
+        if not actions and clause is not None and _final_result(sense.category) == self.start:
+            actions = action_constants(clause)
         action = actions[0] if actions else None
         trained = action if action in self.lexicon.action_constants else None
         return NovelWord(

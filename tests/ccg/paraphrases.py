@@ -11,9 +11,11 @@ Two sources, grouped by phrasing family:
 from __future__ import annotations
 
 import random
+import re
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 
+from progport.core import vocabulary
 from progport.dsl.program import Call, action, concept, filters, relation
 from progport.testing.templates import TemplateSentence, covering_sentences
 
@@ -57,6 +59,7 @@ SCENE = Call("scene", ())
 BROWN_BOX = filters("box", "brown")
 RED_IN_GREEN = _do("put", filters("block", "red"), filters("bowl", "green"))
 BLUE_IN_YELLOW = _do("put", filters("block", "blue"), filters("bowl", "yellow"))
+PINK_IN_RED = _do("put", filters("block", "pink"), filters("bowl", "red"))
 STAR = filters("star")
 
 
@@ -287,6 +290,108 @@ REGRESSIONS: tuple[Paraphrase, ...] = (
             _do("push", filters("block", "green"), filters("square", "red")),
         ),
     ),
+    # three goals under one verb: one do with three goals, like the two-goal case
+    Paraphrase(
+        "three goals",
+        "put the red block in the green bowl, the blue block in the yellow bowl and the pink block in the red bowl",
+        _do_goals("put", RED_IN_GREEN, BLUE_IN_YELLOW, PINK_IN_RED),
+    ),
+    Paraphrase(
+        "three goals",
+        "put the red block in the green bowl, the blue block in the yellow bowl, and the pink block in the red "
+        "bowl",
+        _do_goals("put", RED_IN_GREEN, BLUE_IN_YELLOW, PINK_IN_RED),
+    ),
+    Paraphrase(
+        "three goals",
+        "put the red block in the green bowl, the blue block in the yellow bowl, the pink block in the red bowl",
+        _do_goals("put", RED_IN_GREEN, BLUE_IN_YELLOW, PINK_IN_RED),
+    ),
+    Paraphrase(
+        "three goals",
+        "put the red block in the green bowl and the blue block in the yellow bowl and the pink block in the "
+        "red bowl",
+        _do_goals("put", RED_IN_GREEN, BLUE_IN_YELLOW, PINK_IN_RED),
+    ),
+    Paraphrase(
+        "three goals",
+        "place the red block in the green bowl, the blue block in the yellow bowl and the pink block in the red "
+        "bowl",
+        _do_goals("put", RED_IN_GREEN, BLUE_IN_YELLOW, PINK_IN_RED),
+    ),
+    Paraphrase(
+        "three goals",
+        "pack the star in the brown box, the circle in the gray box and the heart in the brown box",
+        _do_goals(
+            "pack",
+            _do("pack", STAR, BROWN_BOX),
+            _do("pack", filters("circle"), filters("box", "gray")),
+            _do("pack", filters("heart"), BROWN_BOX),
+        ),
+    ),
+    Paraphrase(
+        "three goals",
+        "push the blue block into the red square, the green block into the yellow square and the red block "
+        "into the blue square",
+        _do_goals(
+            "push",
+            _do("push", filters("block", "blue"), filters("square", "red")),
+            _do("push", filters("block", "green"), filters("square", "yellow")),
+            _do("push", filters("block", "red"), filters("square", "blue")),
+        ),
+    ),
+    Paraphrase(
+        "three goals",
+        "move the gray ring to the middle of the stand, the cyan ring to the lighter brown side and the blue "
+        "ring to the darker brown side",
+        _do_goals(
+            "move",
+            _do("move", filters("ring", "gray"), filters("stand", "middle"), "to"),
+            _do("move", filters("ring", "cyan"), filters("side", "brown", "lighter"), "to"),
+            _do("move", filters("ring", "blue"), filters("side", "brown", "darker"), "to"),
+        ),
+    ),
+    Paraphrase(
+        "three goals",
+        "put the red block in the green bowl, the blue block in the yellow bowl and the pink block in the red "
+        "bowl, then push the green block into the red square",
+        _then(
+            _do_goals("put", RED_IN_GREEN, BLUE_IN_YELLOW, PINK_IN_RED),
+            _do("push", filters("block", "green"), filters("square", "red")),
+        ),
+    ),
+    # discourse openers before an instruction vanish
+    Paraphrase("openers", "now pack the heart in the brown box", _do("pack", filters("heart"), BROWN_BOX)),
+    Paraphrase("openers", "okay put the red block in the green bowl", RED_IN_GREEN),
+    Paraphrase("openers", "Ok, put the red block in the green bowl.", RED_IN_GREEN),
+    Paraphrase("openers", "go ahead and put the red block in the green bowl", RED_IN_GREEN),
+    Paraphrase("openers", "I want you to put the red block in the green bowl", RED_IN_GREEN),
+    Paraphrase("openers", "i would like you to put the red block in the green bowl", RED_IN_GREEN),
+    Paraphrase("openers", "let's put the red block in the green bowl", RED_IN_GREEN),
+    Paraphrase("openers", "lets put the red block in the green bowl", RED_IN_GREEN),
+    Paraphrase("openers", "okay, now could you put the red block in the green bowl?", RED_IN_GREEN),
+    Paraphrase(
+        "openers",
+        "go ahead and pick up the red block and place it in the green bowl, then put the blue block in the "
+        "yellow bowl",
+        _then(RED_IN_GREEN, BLUE_IN_YELLOW),
+    ),
+    # an unknown verb before "and put it in Y" is the pick verb of a pick-and-place (a put)
+    Paraphrase("pick verbs", "grab the star and put it in the brown box", _do("put", STAR, BROWN_BOX)),
+    Paraphrase("pick verbs", "take the red block and place it in the green bowl", RED_IN_GREEN),
+    Paraphrase("pick verbs", "pick up all the red blocks and put them in the green bowl", RED_IN_GREEN),
+    Paraphrase("pick verbs", "grab all the red blocks and then place them in the green bowl", RED_IN_GREEN),
+    Paraphrase("pick verbs", "lift the red block and then put it into the green bowl", RED_IN_GREEN),
+    Paraphrase(
+        "pick verbs",
+        "could you grab the hexagon and set it in the brown box?",
+        _do("put", filters("hexagon"), BROWN_BOX),
+    ),
+    Paraphrase(
+        "pick verbs",
+        "grab the star and put it in the brown box, then take the circle and place it in the brown box",
+        _then(_do("put", STAR, BROWN_BOX), _do("put", filters("circle"), BROWN_BOX)),
+    ),
     # sequences
     Paraphrase(
         "sequences",
@@ -403,12 +508,31 @@ def _location(text: str, rng: random.Random) -> str | None:
     return None
 
 
+_OPENERS = (
+    "now {}",
+    "okay {}",
+    "ok, {}",
+    "okay, now {}",
+    "go ahead and {}",
+    "i want you to {}",
+    "i would like you to {}",
+    "let's {}",
+    "lets {}",
+    "ok now {}",
+)
+
+
+def _openers(text: str, rng: random.Random) -> str:
+    return rng.choice(_OPENERS).format(text)
+
+
 FAMILIES: dict[str, Rewrite] = {
     "politeness": _politeness,
     "case and punctuation": _case_punctuation,
     "determiners": _determiners,
     "verb synonyms": _synonyms,
     "location phrases": _location,
+    "openers": _openers,
 }
 
 
@@ -444,6 +568,63 @@ def _several_goals(sentences: list[TemplateSentence], rng: random.Random, n: int
             Call("do", (a.program.args[0], b.program.args[0], action(verb))),
             (a.task, b.task),
         )
+
+
+_UNSEEN = vocabulary.test_only_words() | {"ring"}  # words no lexicon may have ("ring": by design)
+_MAX_UNSEEN = 6  # ParserConfig.max_novel_words: more unknown words are not bootstrapped
+
+
+def _unseen_count(*texts: str) -> int:
+    """How many words of ``texts`` (plural or not) are test-split words, unknown to the lexicon."""
+    return sum(w in _UNSEEN or w.removesuffix("s") in _UNSEEN for t in texts for w in t.lower().split())
+
+
+def _three_goals(sentences: list[TemplateSentence], rng: random.Random, n: int) -> Iterator[Paraphrase]:
+    """ "V A in B, C in D and E in F": three single-goal template sentences with one verb, one ``do``."""
+    by_verb: dict[str, list[TemplateSentence]] = {}
+    for s in sentences:
+        verb = s.text.split(" ", 1)[0]
+        if verb in _VERB2 and len(s.program.args) == 2:
+            by_verb.setdefault(verb, []).append(s)
+    verbs = sorted(by_verb)
+    for i in range(n):
+        verb = verbs[i % len(verbs)]
+        a, b, c = rng.sample(by_verb[verb], 3)
+        while _unseen_count(a.text, b.text, c.text) > _MAX_UNSEEN:  # the parser's bootstrapping limit
+            a, b, c = rng.sample(by_verb[verb], 3)
+        frame = rng.choice(["{}, {} and {}", "{}, {}, and {}", "{}, {}, {}", "{} and {} and {}"])
+        text = frame.format(a.text, b.text.split(" ", 1)[1], c.text.split(" ", 1)[1])
+        goals = (a.program.args[0], b.program.args[0], c.program.args[0])
+        yield Paraphrase("three goals", text, Call("do", (*goals, action(verb))), (a.task, b.task, c.task))
+
+
+PICK_VERBS = ("grab", "take", "lift", "fetch", "grasp")  # none is a lexicon word
+_PLACE_IT = ("put it", "place it", "set it", "drop it", "then put it", "then place it")
+_PLURAL = {"all", "blocks", "objects", "every", "each"}  # "grab all the red blocks and put them in ..."
+
+
+def _pick_verbs(sentences: list[TemplateSentence], rng: random.Random, n: int) -> Iterator[Paraphrase]:
+    """ "grab X and put it in Y": a single-object template sentence with an "in" goal as a
+    pick-and-place whose pick verb no lexicon has; the action is the place verb's (put)."""
+    singular = [
+        s
+        for s in sentences
+        if len(s.program.args) == 2
+        and s.program.args[0].args[2] == relation("in")  # type: ignore[union-attr]
+        and "pile" not in s.text.split()  # piles are pushed, not picked
+    ]
+    order = singular[:]
+    rng.shuffle(order)
+    for s in order[:n]:
+        pick, prep, goal = re.split(r" (in|into) ", s.text.split(" ", 1)[1], maxsplit=1)
+        frame = rng.choice(["{}", "{}", "could you {}?", "please {}"])
+        place = rng.choice(_PLACE_IT)
+        if _PLURAL & set(pick.split()):
+            place = place.replace(" it", " them")
+        text = frame.format(f"{rng.choice(PICK_VERBS)} {pick} and {place} {prep} {goal}")
+        target = s.program.args[0]
+        assert isinstance(target, Call)
+        yield Paraphrase("pick verbs", text, Call("do", (target, action("put"))), (s.task,))
 
 
 def _lists(sentences: list[TemplateSentence], rng: random.Random, n: int) -> Iterator[Paraphrase]:
@@ -507,7 +688,7 @@ def paraphrase_set(seed: int = 0, per_family: int = 70) -> list[Paraphrase]:
                 "sequences", frame.format(a.text, b.text), _then(a.program, b.program), (a.task, b.task)
             )
         )
-    for family in (_several_goals, _lists, _unseen_words):
+    for family in (_several_goals, _lists, _unseen_words, _three_goals, _pick_verbs):
         out.extend(family(sentences, random.Random(seed + 2), per_family // 2))
     return out
 

@@ -132,7 +132,7 @@ def test_console_script_batch_with_failures_exits_0(tmp_path: Path) -> None:
 def test_lexicon_check_valid_and_invalid(tmp_path: Path) -> None:
     ok = RUNNER.invoke(APP, ["lexicon", "check", str(default_lexicon_path())])
     assert ok.exit_code == 0
-    assert "ok: 168 entries" in ok.stdout
+    assert "ok: 189 entries" in ok.stdout
     bad = tmp_path / "bad.lex"
     bad.write_text(
         "category S : Plan\ncategory N : Object\nred := N/Q : lambda x. x\nblue := adjective\n",
@@ -195,7 +195,7 @@ def test_lexicon_check_learned_file_problems(tmp_path: Path) -> None:
     lines = result.stdout.splitlines()
     assert (
         lines[0]
-        == f"{bad}: word 1 ('zz'): undeclared category 'Q' (declared: GOALS, N, NP, NR, PP, PPF, PPOF, S)"
+        == f"{bad}: word 1 ('zz'): undeclared category 'Q' (declared: GOALS, GOALS3, N, NP, NR, PLACE, PP, PPF, PPOF, S)"
     )
     assert lines[1].startswith(f"{bad}: word 2 ('yy'): 'yy' := N: lambda x. x has type")
     assert lines[2].startswith(f"{bad}: word 3 ('red'): duplicate sense of 'red'")

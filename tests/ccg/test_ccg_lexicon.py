@@ -31,7 +31,7 @@ def test_shipped_lexicon_senses(lexicon: Lexicon) -> None:
         "obj_union",
         "action_concat",
     ]
-    assert len(lexicon.senses("and")) == 3  # objects, clauses, two goals under one verb
+    assert len(lexicon.senses("and")) == 4  # objects, clauses, two and three goals under one verb
     assert [str(e.category) for e in lexicon.senses(",")][:2] == ["conj", "empty"]  # lists, or nothing
     assert lexicon.senses("and then")[0].category == CONJ
     assert lexicon.senses("pile of")[0].category == EMPTY

@@ -11,6 +11,7 @@ from hypothesis import strategies as st
 from paraphrases import FAMILIES, REGRESSIONS, Paraphrase, paraphrase_set
 
 from progport.ccg import Parser
+from progport.dsl.program import Call, action
 from progport.tasks import instructions as ins
 from progport.testing.templates import TemplateSentence, covering_sentences
 
@@ -44,16 +45,28 @@ def test_unknown_words_bootstrap_in_everyday_frames(parser: Parser) -> None:
 
 
 def test_unknown_verb_says_which_trained_action_it_maps_to(parser: Parser) -> None:
+    from progport.ccg.display import format_result
+
     assert parser.lexicon.action_constants == {"pack", "push", "put", "move", "align"}
-    result = parser.parse("could you grab the red block and put it in the green bowl?")
+    result = parser.parse("could you grab the red block in the green bowl?")
     assert result.ok and result.program is not None
     [verb] = result.novel_words
     assert (verb.word, verb.action, verb.trained_action) == ("grab", "grab", None)
     assert verb.to_json()["trained_action"] is None
     assert verb.action_note() == "verb 'grab' maps to no trained action constant (action 'grab' is new)"
-    from progport.ccg.display import format_result
-
     assert "action:    verb 'grab' maps to no trained action constant" in format_result(result)
+    # before "and put it in Y" an unknown verb is the pick verb of a pick-and-place: a put, and the
+    # word is still reported (its sense names no action; the instruction's is the place verb's)
+    result = parser.parse("could you grab the red block and put it in the green bowl?")
+    assert (
+        result.ok
+        and result.program == parser.parse("pick up the red block and put it in the green bowl").program
+    )
+    [verb] = result.novel_words
+    assert (verb.word, verb.category, verb.semantics) == ("grab", "(S/PLACE)/NP", "lambda o. lambda k. k(o)")
+    assert (verb.action, verb.trained_action) == ("put", "put")
+    assert verb.action_note() == "verb 'grab' maps to the trained action constant 'put'"
+    assert "action:    verb 'grab' maps to the trained action constant 'put'" in format_result(result)
     # a synonym in the lexicon carries the trained constant itself
     placed = parser.parse("place the red block in the green bowl")
     assert placed.novel_words == () and placed.program is not None
@@ -71,6 +84,9 @@ def test_generic_nouns_never_bootstrap() -> None:
     # nor the structural senses of conjunctions (the two-goal "and", "A in B and C in D")
     assert not any(category.startswith("(((GOALS") for category, _ in templates)
     assert any(category == "S/GOALS" for category, _ in templates)  # an unknown verb may take two goals
+    assert any(category == "S/GOALS3" for category, _ in templates)  # or three
+    pick = ("(S/PLACE)/NP", "lambda o. lambda k. k(o)")
+    assert pick in templates  # or be the pick verb of a pick-and-place
 
 
 def test_paraphrase_set_rates(parser: Parser) -> None:
@@ -88,7 +104,19 @@ def test_paraphrase_set_rates(parser: Parser) -> None:
         else:
             wrong.append(case.text)
     rates = {family: exact[family] / total[family] for family in total}
-    assert set(rates) == {*FAMILIES, "sequences", "several goals", "lists", "unseen words"}
+    assert set(rates) == {
+        *FAMILIES,
+        "sequences",
+        "several goals",
+        "lists",
+        "unseen words",
+        "three goals",
+        "pick verbs",
+    }
+    assert all(
+        total[family] >= 20 and len({t for c in cases if c.family == family for t in c.tasks}) >= 3
+        for family in total
+    )
     assert sum(exact.values()) / sum(total.values()) >= 0.95, wrong
     assert all(rate >= 0.95 for rate in rates.values()), (rates, wrong)
 
@@ -124,8 +152,9 @@ def test_every_template_keeps_its_program_under_every_rewrite(parser: Parser, ta
     assert rewritten >= 2 * len(sentences)  # politeness and case apply to every sentence
 
 
-# content rewrites first, then the frame, then case and punctuation (which would hide the words)
-_ORDER = ("determiners", "verb synonyms", "location phrases", "politeness", "case and punctuation")
+# content rewrites first, then the frame and the opener before it, then case and punctuation (which
+# would hide the words)
+_ORDER = ("determiners", "verb synonyms", "location phrases", "politeness", "openers", "case and punctuation")
 
 
 @settings(max_examples=120, deadline=None, derandomize=True)
@@ -157,3 +186,32 @@ def test_three_clause_sequences_are_one_right_nested_program(parser: Parser) -> 
     text = f"first {TEMPLATE_SENTENCES[0].text}, then {TEMPLATE_SENTENCES[1].text}, then {TEMPLATE_SENTENCES[2].text}"
     result = parser.parse(text, nbest=3)
     assert result.program == right and len(result.readings) == 1 and not result.near_tie
+
+
+def test_unknown_pick_verbs_are_reported_and_give_put(parser: Parser) -> None:
+    from paraphrases import PICK_VERBS
+
+    cases = [c for c in paraphrase_set() if c.family == "pick verbs"]
+    assert {w for c in cases for w in c.text.split()} >= set(PICK_VERBS)
+    for case in cases:
+        result = parser.parse(case.text)
+        assert result.ok and result.program == case.program, case.text
+        [verb] = [w for w in result.novel_words if w.word in PICK_VERBS]
+        assert (verb.category, verb.action, verb.trained_action) == ("(S/PLACE)/NP", "put", "put"), case.text
+
+
+def test_several_goals_are_one_do_in_sentence_order(parser: Parser) -> None:
+    """Two and three goals (with or without the comma before "and") give one ``do``; four do not parse."""
+    puts = [s for s in TEMPLATE_SENTENCES if s.task == "put-blocks-in-bowls" and len(s.program.args) == 2]
+    goals = [s.program.args[0] for s in puts[:4]]
+    rests = [s.text.removeprefix("put ") for s in puts[:4]]
+    for text, n in (
+        (f"put {rests[0]} and {rests[1]}", 2),
+        (f"put {rests[0]}, {rests[1]} and {rests[2]}", 3),
+        (f"put {rests[0]}, {rests[1]}, and {rests[2]}", 3),
+        (f"put {rests[0]} and {rests[1]} and {rests[2]}", 3),
+    ):
+        result = parser.parse(text, nbest=3)
+        assert result.ok and len(result.readings) == 1, text
+        assert result.program == Call("do", (*goals[:n], action("put"))), text
+    assert not parser.parse(f"put {rests[0]}, {rests[1]}, {rests[2]} and {rests[3]}").ok

@@ -11,8 +11,10 @@
 #   * "the", "a"/"an" (article), "all", "pile of", "objects", "with", "from", "of" carry no concept;
 #     generic head nouns ("the blue objects", "every thing") are scene();
 #   * "and" (or a comma) between modifiers or noun phrases is obj_union; "and", "then", "and then"
-#     between clauses are action_concat; "V A in B and C in D" is one do with two goals;
-#   * the action constant is the verb; "in"/"into" -> relation in, "to" -> relation to;
+#     between clauses are action_concat; "V A in B and C in D" is one do with two goals,
+#     "V A in B, C in D and E in F" one with three;
+#   * the action constant is the verb (in "pick X and place it in Y" the place verb's, put);
+#     "in"/"into" -> relation in, "to" -> relation to;
 #   * "left of X" / "right of X" -> relate(<box>, X, left|right), nested relative phrases branch right;
 #   * align's "from A to B" has the place target obj_union(A, B) with relation to.
 
@@ -27,6 +29,11 @@ category PPOF : Object            # an "of" phrase: "of the stand", "of the star
 # two goals under one verb, "the red block in the green bowl and the blue block in the yellow bowl":
 # it hands the verb's two objects and two goal phrases to the verb's do-builder
 category GOALS : (Object -> (Object -> Goal) -> Object -> (Object -> Goal) -> Plan) -> Plan
+# three goals, "the red block in the green bowl, the blue block in the yellow bowl and ...": the same
+# with three objects and goal phrases (a meaning's type fixes how many, so each count is a category)
+category GOALS3 : (Object -> (Object -> Goal) -> Object -> (Object -> Goal) -> Object -> (Object -> Goal) -> Plan) -> Plan
+# the place half of a pick-and-place, "and place it in the brown box": it waits for the picked object
+category PLACE : Object -> Plan
 
 # --- families: sense templates; $WORD is the entry's word (or the constant in parentheses) -----
 family noun       := N : filter(scene(), $WORD)
@@ -36,6 +43,7 @@ family relational := (NR\N)/PPOF : lambda r. lambda x. relate(x, r, $WORD)
 family verb       := (S/PP)/NP : lambda o. lambda g. do(g(o), $WORD)
 family prep       := PP/NP : lambda p. lambda o. goal(o, p, $WORD)
 family verb2      := S/GOALS : lambda c. c(lambda a. lambda p. lambda b. lambda q. do(p(a), q(b), $WORD))
+family verb3      := S/GOALS3 : lambda c. c(lambda a. lambda p. lambda b. lambda q. lambda d. lambda r. do(p(a), q(b), r(d), $WORD))
 
 # --- function words ---------------------------------------------------------------------------
 the := NP/N : lambda x. x
@@ -55,6 +63,8 @@ object, thing, item := N : scene() @ 0.5  # generic head nouns: "the blue object
 everything := NP : scene()                # "pack everything in the brown box"
 all, every, each := NP/N : lambda x. x    # quantifiers without "the": "all red blocks"
 please, first, "can you", "could you", "would you" := empty   # politeness, "first ..., then ..."
+# discourse openers ("let's" is the tokens "let" "s"): "now pack ...", "ok, put ...", "go ahead and put ..."
+now, okay, ok, "go ahead and", "i want you to", "i would like you to", "let s", lets := empty
 then, "and after that", "after that" := conj : action_concat  # ", then" (the comma vanishes)
 "pile of" := empty
 and := conj : obj_union
@@ -66,6 +76,9 @@ and := conj : action_concat        # clauses: "put A in B and put C in D" (a seq
 "and then" := conj : action_concat
 # several goals under one verb: "put A in B and C in D" -> do(goal(A, B, in), goal(C, D, in), put)
 and, "," := (((GOALS\NP)\PP)/PP)/NP : lambda c. lambda q. lambda p. lambda a. lambda k. k(a, p, c, q)
+# three: "put A in B, C in D and E in F" -> do(goal(A, B, in), goal(C, D, in), goal(E, F, in), put);
+# the comma (or "and") before two goals adds a third
+and, "," := ((GOALS3\NP)\PP)/GOALS : lambda g. lambda p. lambda a. lambda k. g(lambda c. lambda q. lambda e. lambda r. k(a, p, c, q, e, r))
 
 # --- location phrases after the noun: "the box on the right", "the box that is green",
 # --- "the box which is / to the left of the star" --------------------------------------------
@@ -78,10 +91,15 @@ pack, push, put, move, align := verb
 place, set, drop, insert := verb(put)      # pick-and-place synonyms
 pack, push, put, move := verb2             # "put A in B and C in D": two goals, one verb
 place := verb2(put)
+pack, push, put, move := verb3             # "put A in B, C in D and E in F": three goals
+place := verb3(put)
 slide, shove, sweep := verb(push)
-# "pick (up) X and place it in Y": one pick-and-place
-pick, "pick up" := verb(put)
-"and place it", "and put it", "and set it", "and drop it", "and then place it", "and then put it" := PP/PP : lambda g. g
+# "pick (up) X and place it in Y": one pick-and-place whose action is the place verb's; the pick
+# verb only hands its object over, so an unknown verb there ("grab X and put it in Y") is
+# bootstrapped as a pick verb and the instruction is still a put
+pick, "pick up" := (S/PLACE)/NP : lambda o. lambda k. k(o)
+"and place it", "and put it", "and set it", "and drop it", "and then place it", "and then put it" := PLACE/PP : lambda g. lambda o. do(g(o), put)
+"and place them", "and put them", "and set them", "and drop them", "and then place them", "and then put them" := PLACE/PP : lambda g. lambda o. do(g(o), put)
 
 # --- colours (train split) and other properties -----------------------------------------------
 blue, red, green, yellow, brown, gray, cyan := adj

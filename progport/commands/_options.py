@@ -3,8 +3,9 @@
 Each flag reaches only the backend that declares the matching option: ``--device`` goes to every
 backend whose ``Options`` has a ``device`` field, ``--checkpoint`` to the action backend's
 ``checkpoint``, ``--clip-checkpoint`` (maskclip) and ``--grounding-checkpoint`` (learned) to the
-grounding backend's ``checkpoint``. A flag given for a backend that has no such option, or for
-another backend than its own, is an error, not silently dropped.
+grounding backend's ``checkpoint`` (``--clip-checkpoint`` goes to an action backend's own
+``clip_checkpoint`` where it has one: ``cliport-clip``). A flag given for a backend that has no such
+option, or for another backend than its own, is an error, not silently dropped.
 """
 
 from __future__ import annotations
@@ -28,7 +29,7 @@ def grounding_option(default: str) -> Any:
         None,
         "--grounding",
         help=f"Grounding backend: gt, oracle, maskclip, learned (or a plugin); default {default} "
-        "(none with --action cliport, which reads the whole instruction).",
+        "(none with --action cliport or cliport-clip, which read the whole instruction).",
     )
 
 
@@ -43,7 +44,9 @@ def chosen_grounding(grounding: str | None, action: str, default: str) -> str | 
 
 def action_option(default: str) -> Any:
     return typer.Option(
-        default, "--action", help="Action backend: heuristic, transporter, cliport (or a plugin)."
+        default,
+        "--action",
+        help="Action backend: heuristic, transporter, cliport, cliport-clip (or a plugin).",
     )
 
 
@@ -57,7 +60,9 @@ def checkpoint_option() -> Any:
 
 def clip_checkpoint_option() -> Any:
     return typer.Option(
-        None, "--clip-checkpoint", help="CLIP weights for maskclip (or set PROGPORT_CLIP_CHECKPOINT)."
+        None,
+        "--clip-checkpoint",
+        help="CLIP weights for maskclip or --action cliport-clip (or set PROGPORT_CLIP_CHECKPOINT).",
     )
 
 
@@ -146,6 +151,14 @@ def backend_options(
     return options
 
 
+def action_takes_clip(action: str) -> bool:
+    """Whether ``--clip-checkpoint`` reaches the action backend (its ``clip_checkpoint``: cliport-clip)."""
+    from progport.backends.action.base import ACTION
+    from progport.backends.options import NoOptions
+
+    return "clip_checkpoint" in getattr(ACTION.get(action), "Options", NoOptions).model_fields
+
+
 def grounding_section(
     grounding: str | None,
     action: str,
@@ -195,16 +208,15 @@ def run_config(
     from progport.pipeline.config import RunConfig
 
     shared = {"device": device}
+    flags: dict[str, tuple[str, Any]] = {"--checkpoint": ("checkpoint", checkpoint)}
+    if action_takes_clip(action):  # the action's own CLIP towers, not a grounding's
+        flags["--clip-checkpoint"] = ("clip_checkpoint", clip_checkpoint)
+        clip_checkpoint = None
     config = RunConfig.build(
         env=dict(env) if env is not None else None,
         parser={"lexicon": lexicon},
         grounding=grounding_section(grounding, action, device, clip_checkpoint, grounding_checkpoint),
-        action={
-            "name": action,
-            "options": backend_options(
-                "action", action, shared, {"--checkpoint": ("checkpoint", checkpoint)}
-            ),
-        },
+        action={"name": action, "options": backend_options("action", action, shared, flags)},
         episodes=dict(episodes or {}),
     )
     config.validate_names()

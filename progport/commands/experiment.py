@@ -46,7 +46,10 @@ def register(app: typer.Typer) -> None:
             None, "--tasks", help="Evaluated tasks (default: all of the table's)."
         ),
         methods: str | None = typer.Option(
-            None, "--methods", help="progport and/or cliport (default: those the table compares)."
+            None,
+            "--methods",
+            help="progport and/or cliport (default: those the table compares); with --clip-checkpoint, "
+            "cliport gives cliport-minilm and cliport-clip rows.",
         ),
         settings: str = typer.Option("single,multi", "--settings", help="single and/or multi."),
         demos: str = typer.Option("100", "--demos", help="Demonstrations per training task, e.g. 100,1000."),
@@ -132,6 +135,7 @@ def register(app: typer.Typer) -> None:
             groundings=sections,
             gt=opt.grounding_section("gt", "transporter", device, None, None) if spec.ablation else None,
             clip_weights=clip_checkpoint is not None,
+            clip_checkpoint=clip_checkpoint,
             parser={"lexicon": lexicon},
             profile=profile,
             iterations=iters,

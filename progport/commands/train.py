@@ -22,7 +22,8 @@ def register(app: typer.Typer) -> None:
         action: str = typer.Option(
             "transporter",
             "--action",
-            help="What to train: transporter (progport's action modules) or cliport (the monolithic baseline).",
+            help="What to train: transporter (progport's action modules), cliport (the monolithic baseline) "
+            "or cliport-clip (the baseline with CLIP towers; needs --clip-checkpoint).",
         ),
         iters: int | None = typer.Option(None, "--iters", min=1, help="Iterations (default: the profile's)."),
         batch: int | None = typer.Option(None, "--batch", min=1, help="Batch size (default: the profile's)."),
@@ -64,7 +65,8 @@ def register(app: typer.Typer) -> None:
         """Train Q_pick/Q_place with the cross-entropy of Eq. 5 on grounded demonstrations.
 
         With --action cliport, train the monolithic baseline instead: the same networks conditioned on
-        the whole instruction's sentence embedding, from the same demonstrations, without grounding.
+        the whole instruction's sentence embedding, from the same demonstrations, without grounding;
+        --action cliport-clip embeds it with CLIP's text tower and adds CLIP relevance maps.
         """
         from progport.backends.action.transporter.config import profile as get_profile
         from progport.pipeline.training.run import (
@@ -81,6 +83,7 @@ def register(app: typer.Typer) -> None:
             opt.check_input_file(lexicon, "--lexicon")
         get_profile(profile)
         where = opt.executor_config(executor, workers, ray_address)
+        towers = opt.action_takes_clip(action)  # cliport-clip: --clip-checkpoint is its CLIP towers
         config = TrainRunConfig.build(
             tasks=tuple(split_tasks(tasks)),
             out=out,
@@ -92,9 +95,10 @@ def register(app: typer.Typer) -> None:
                 opt.chosen_grounding(grounding, action, "gt"),
                 action,
                 device,
-                clip_checkpoint,
+                None if towers else clip_checkpoint,
                 grounding_checkpoint,
             ),
+            clip=({"checkpoint": str(clip_checkpoint)} if clip_checkpoint else {}) if towers else None,
             parser={"lexicon": lexicon},
             profile=profile,
             iterations=iters,

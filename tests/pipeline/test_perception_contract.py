@@ -140,6 +140,43 @@ def test_the_cliport_baseline_reads_only_pixels_and_the_sentence(
     }
     save_model(tmp_path / "cliport.safetensors", model, metadata)
     policy = SentencePolicy(create_action("cliport", {"checkpoint": tmp_path / "cliport.safetensors"}))
+    check_reads_only_pixels_and_the_sentence(policy, obs, real)
+
+
+def test_the_cliport_clip_baseline_reads_only_pixels_and_the_sentence(
+    state: tuple[Observation, Privileged], clip_file: Path, tmp_path: Path
+) -> None:
+    import torch
+
+    from progport.backends.action.cliport import ENCODER_KEY, PROTOTYPES_KEY
+    from progport.backends.action.cliport_clip import CLIP_CONFIG_KEY, ClipTowers, cliport_clip_model_config
+    from progport.backends.action.transporter.config import profile
+    from progport.backends.action.transporter.model import build_model
+    from progport.backends.action.transporter.model_io import save_model
+    from progport.backends.grounding.maskclip.config import MaskCLIPConfig
+
+    obs, real = state
+    towers = ClipTowers.load(MaskCLIPConfig(checkpoint=clip_file))
+    model = build_model(cliport_clip_model_config(profile("cpu-small").model, towers.dim))
+    with torch.no_grad():
+        for parameter in model.parameters():  # FiLM starts at zero: random weights make the sentence count
+            parameter.normal_(0.0, 0.05)
+    metadata = {
+        ENCODER_KEY: towers.identity,
+        CLIP_CONFIG_KEY: towers.recorded_config(),
+        PROTOTYPES_KEY: {TASK: {"primitive": "pick_place", "embedding": [1.0] + [0.0] * (towers.dim - 1)}},
+    }
+    save_model(tmp_path / "cliport-clip.safetensors", model, metadata)
+    options = {"checkpoint": tmp_path / "cliport-clip.safetensors", "clip_checkpoint": clip_file}
+    check_reads_only_pixels_and_the_sentence(
+        SentencePolicy(create_action("cliport-clip", options)), obs, real
+    )
+
+
+def check_reads_only_pixels_and_the_sentence(
+    policy: SentencePolicy, obs: Observation, real: Privileged
+) -> None:
+    """Same decision with real or poisoned privileged data; another instruction changes the scores."""
     reference = policy.decide(obs, None)
     assert reference.parsed is None and reference.trace is None
     for privileged in (real, poisoned(real, 1), poisoned(real, 2)):

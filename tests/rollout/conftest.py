@@ -25,7 +25,7 @@ def run_progport(*args: str, cache: Path, timeout: int = 600) -> subprocess.Comp
     )
 
 
-@pytest.fixture
+@pytest.fixture(scope="session")
 def progport() -> Runner:
-    """The CLI runner (see ``run_progport``)."""
+    """The CLI runner (see ``run_progport``); session-wide, so module fixtures can train with it."""
     return run_progport

@@ -65,6 +65,64 @@ def test_zero_shot_tiny_then_resumed(progport: Runner, tmp_path: Path) -> None:
 
 
 @pytest.mark.slow
+def test_clip_weights_add_the_cliport_clip_rows(progport: Runner, tmp_path: Path) -> None:
+    from progport.backends.grounding.maskclip.checkpoint import save_clip_checkpoint
+    from progport.testing.tiny_clip import tiny_architecture, tiny_clip
+
+    clip, out = tmp_path / "tiny.safetensors", tmp_path / "zs"
+    save_clip_checkpoint(tiny_clip("vit", seed=0), clip, tiny_architecture("vit"))
+    args = ["experiment", "zero-shot", "--out", str(out), "--tasks", "packing-shapes", "--methods", "cliport"]
+    summary = _summary(progport(*args, "--clip-checkpoint", str(clip), *TINY, cache=tmp_path / "cache"))
+    assert summary["trained"] == 2
+    assert [(r["method"], r["grounding"]) for r in summary["rows"]] == [
+        ("cliport", "none"),
+        ("cliport-clip", "none"),
+    ]
+    results = _files(out)
+    assert results["unavailable"] == []  # the CLIP rows are measured, not listed
+    assert {r["paper_supervision"] for r in results["rows"]} <= {"clip", None}
+    clip_row = results["rows"][1]
+    assert Path(clip_row["model"]).name.startswith("cliport-clip-none-single-2d-")
+    table = (out / "results.md").read_text()
+    assert "| cliport-minilm (single) |" in table and "| cliport-clip (single) |" in table
+
+
+def test_clip_weights_plan_cliport_clip_models_beside_the_paper(tmp_path: Path) -> None:
+    from progport.pipeline.experiments.config import ExperimentConfig
+    from progport.pipeline.experiments.paper import paper_numbers
+    from progport.pipeline.experiments.plan import paper_method, plan, unavailable
+    from progport.pipeline.experiments.runner import eval_config
+    from progport.pipeline.experiments.tables import TABLES
+
+    spec, weights = TABLES.get("zero-shot"), tmp_path / "clip.safetensors"
+    common = {"table": "zero-shot", "out": tmp_path, "tasks": ("packing-shapes",), "groundings": ()}
+    without = ExperimentConfig.build(**common, methods=("cliport",))
+    with_clip = ExperimentConfig.build(
+        **common, methods=("cliport",), clip_weights=True, clip_checkpoint=weights
+    )
+    assert {c.training.method for c in plan(without, spec)} == {"cliport"}
+    gaps = unavailable(without, spec)
+    assert [(u.method, u.grounding, u.reason) for u in gaps] == [
+        ("cliport", "clip", "needs CLIP weights (--clip-checkpoint)")
+    ] * 2
+    cells = plan(with_clip, spec)
+    methods = [(c.training.method, c.training.setting) for c in cells]
+    assert methods == [(m, s) for m in ("cliport", "cliport-clip") for s in ("single", "multi")]
+    assert unavailable(with_clip, spec) == []
+    minilm, clip = cells[0].training, cells[2].training
+    assert minilm.folder(with_clip) == plan(without, spec)[0].training.folder(without)  # same model as before
+    assert clip.run_config(with_clip, tmp_path).clip == {"checkpoint": str(weights)}
+    assert clip.folder(with_clip).name.startswith("cliport-clip-none-single-100d-")
+    evaluated = eval_config(clip, None, clip.folder(with_clip), with_clip)
+    assert evaluated.action.name == "cliport-clip" and evaluated.grounding is None
+    assert evaluated.action.options["clip_checkpoint"] == str(weights)
+    paper = paper_numbers().lookup(
+        "zero-shot", paper_method("cliport-clip"), "single", "clip", 100, "packing-shapes"
+    )
+    assert paper is not None
+
+
+@pytest.mark.slow
 def test_compositional_tiny_trains_on_the_building_blocks(progport: Runner, tmp_path: Path) -> None:
     out = tmp_path / "comp"
     done = progport(

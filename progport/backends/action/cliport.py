@@ -46,6 +46,12 @@ def cliport_model_config(base: TransporterConfig) -> TransporterConfig:
     return config
 
 
+def primitive_constant(primitive: str, config: TransporterConfig) -> str:
+    """The action constant a sentence model's maps are built with: the push constant for a push
+    (``grounding_maps`` then dilates its pick map by ``push_reach``: ``cliport-clip``), else none."""
+    return config.push_actions[0] if primitive == "push" and config.push_actions else ""
+
+
 def encoder_identity() -> dict[str, str]:
     """What a checkpoint records about the sentence encoder it was trained with."""
     from progport.backends.text import minilm
@@ -107,40 +113,49 @@ class CliportAction(TransporterAction):
     reads_instruction = True
 
     def __init__(self, options: CliportOptions | None = None) -> None:
-        from progport.backends.text.minilm import MiniLMEncoder
-
-        options = options or CliportOptions()
+        options = options or self.Options()
         if options.checkpoint is None:
             raise ConfigError(
-                "the cliport baseline needs a trained run (--checkpoint RUN); "
-                "train one with `progport train --action cliport`"
+                f"the {self.name} baseline needs a trained run (--checkpoint RUN); "
+                f"train one with `progport train --action {self.name}`"
             )
         super().__init__(options)
+        self.load_encoder(options)
+        self.prototypes = _checked_prototypes(self.metadata, self.checkpoint, self.config.sentence_dim)
+        self._sentences: LRUCache[str, np.ndarray] = LRUCache(options.sentence_cache_size)
+
+    def load_encoder(self, options: CliportOptions) -> None:
+        """Check the sentence encoder the checkpoint records against this install's, and load it."""
+        from progport.backends.text.minilm import MiniLMEncoder
+
         recorded = self.metadata.get(ENCODER_KEY)
         if recorded != encoder_identity():
             raise DataError(
                 f"{self.checkpoint}: trained with sentence encoder {recorded!r}, "
                 f"but this install has {encoder_identity()!r}"
             )
-        self.prototypes = _checked_prototypes(self.metadata, self.checkpoint, self.config.sentence_dim)
         self.encoder = MiniLMEncoder.load(str(self.device))
-        self._sentences: LRUCache[str, np.ndarray] = LRUCache(options.sentence_cache_size)
+
+    def encode(self, sentences: list[str]) -> np.ndarray:
+        """(N, D) unit embeddings of ``sentences`` from the frozen encoder (no cache)."""
+        return self.encoder.encode(sentences)
 
     def embed(self, instructions: Sequence[str]) -> np.ndarray:
-        """(N, 384) embeddings of ``instructions`` (each computed once while it stays in the cache)."""
+        """(N, D) embeddings of ``instructions`` (each computed once while it stays in the cache)."""
         known: dict[str, np.ndarray] = {}
         for sentence in set(instructions):
             vector = self._sentences.get(sentence)
             if vector is not None:
                 known[sentence] = vector
         missing = sorted(set(instructions) - set(known))
-        known.update(zip(missing, self.encoder.encode(missing), strict=True))
+        if missing:
+            known.update(zip(missing, self.encode(missing), strict=True))
         for sentence in missing:
             self._sentences.put(sentence, known[sentence])
         return np.stack([known[s] for s in instructions])
 
     def sentence_embeddings(self, requests: list[ActionRequest]) -> torch.Tensor:
-        """The instructions' embeddings as the model's (B, 384) FiLM input."""
+        """The instructions' embeddings as the model's (B, D) FiLM input."""
         return torch.from_numpy(self.embed([r.obs.instruction for r in requests])).to(self.device)
 
     def primitive(self, request: ActionRequest) -> PrimitiveName:

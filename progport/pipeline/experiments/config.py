@@ -31,6 +31,7 @@ class ExperimentConfig(Section):
     data: Path | None = None  # demonstrations folder (None: DIR/demos); tables may share one
     models: Path | None = None  # trained models (None: DIR/models); tables may share them too
     clip_weights: bool = False  # --clip-checkpoint given: rows that need CLIP weights can be produced
+    clip_checkpoint: Path | None = None  # weights of the cliport-clip rows (None: $PROGPORT_CLIP_CHECKPOINT)
     parser: ParserSection = ParserSection()
     profile: str = "cpu-small"
     iterations: int | None = Field(default=None, ge=1)  # None: the profile's

@@ -17,8 +17,20 @@ from progport.pipeline.experiments.config import ExperimentConfig
 from progport.pipeline.experiments.tables import TableSpec
 from progport.pipeline.training.run import TrainRunConfig
 
-ACTIONS = {"progport": "transporter", "cliport": "cliport"}  # method -> the action backend it trains
+CLIP_VARIANT = "cliport-clip"  # the cliport method's rows with CLIP towers (only with CLIP weights)
+# a row's method -> the action backend it trains ("cliport" rows are the MiniLM variant, cliport-minilm)
+ACTIONS = {"progport": "transporter", "cliport": "cliport", CLIP_VARIANT: "cliport-clip"}
 NO_GROUNDING = "none"  # the grounding column of a method that reads the whole instruction
+
+
+def variants(method: str, config: ExperimentConfig) -> tuple[str, ...]:
+    """The row methods of a ``--methods`` entry: cliport is cliport-minilm, plus cliport-clip with CLIP weights."""
+    return ("cliport", CLIP_VARIANT) if method == "cliport" and config.clip_weights else (method,)
+
+
+def paper_method(method: str) -> str:
+    """The paper's method a row sits beside (cliport-clip and cliport-minilm both beside CLIPort)."""
+    return "cliport" if method == CLIP_VARIANT else method
 
 
 @dataclass(frozen=True)
@@ -33,6 +45,9 @@ class Training:
 
     def run_config(self, config: ExperimentConfig, folder: Path, resume: bool = False) -> TrainRunConfig:
         """The ``progport train`` configuration of this model inside the experiment folder."""
+        clip = None
+        if self.method == CLIP_VARIANT:
+            clip = {"checkpoint": str(config.clip_checkpoint)} if config.clip_checkpoint else {}
         return TrainRunConfig.build(
             tasks=self.tasks,
             out=folder,
@@ -41,6 +56,7 @@ class Training:
             workers=config.workers,
             action=ACTIONS[self.method],
             grounding=self.grounding,
+            clip=clip,
             parser=config.parser,
             profile=config.profile,
             iterations=config.iterations,
@@ -52,9 +68,11 @@ class Training:
 
     def folder(self, config: ExperimentConfig) -> Path:
         """``DIR/models/<method>-<grounding>-<setting>-<demos>d-<hash>`` (or under ``--models``)."""
-        identity = self.run_config(config, Path("."), False).model_dump(
-            mode="json", exclude={"out", "data", "workers", "device", "resume", "nproc", "loader_workers"}
-        )
+        run = self.run_config(config, Path("."), False)
+        unkeyed = {"out", "data", "workers", "device", "resume", "nproc", "loader_workers"}
+        if run.clip is None:  # added with cliport-clip: earlier models keep their folders
+            unkeyed.add("clip")
+        identity = run.model_dump(mode="json", exclude=unkeyed)
         digest = sha256_bytes(json.dumps(identity, sort_keys=True).encode())[:10]
         grounding = self.grounding.name if self.grounding is not None else NO_GROUNDING
         return config.models_dir / f"{self.method}-{grounding}-{self.setting}-{self.demos}d-{digest}"
@@ -93,7 +111,7 @@ class Unavailable:
 def plan(config: ExperimentConfig, spec: TableSpec) -> list[Cell]:
     """Every evaluation cell of the experiment, in table order (methods, settings, demos, groundings, tasks)."""
     cells: list[Cell] = []
-    for method in config.methods:
+    for method in (variant for listed in config.methods for variant in variants(listed, config)):
         trained_with: tuple[BackendSection | None, ...] = (
             config.groundings if method == "progport" else (None,)
         )
@@ -112,7 +130,8 @@ def plan(config: ExperimentConfig, spec: TableSpec) -> list[Cell]:
 
 
 def unavailable(config: ExperimentConfig, spec: TableSpec) -> list[Unavailable]:
-    """The paper's rows this run cannot produce: MaskCLIP and CLIPort-with-CLIP rows without CLIP weights."""
+    """The paper's rows this run cannot produce: MaskCLIP and CLIPort-with-CLIP rows without CLIP weights
+    (with them, cliport's CLIP rows are cliport-clip models; progport's need ``--grounding maskclip``)."""
     rows: list[Unavailable] = []
     for setting in config.settings:
         for demos in config.demos:
@@ -123,11 +142,7 @@ def unavailable(config: ExperimentConfig, spec: TableSpec) -> list[Unavailable]:
                     else "add --grounding maskclip"
                 )
                 rows.append(Unavailable("progport", setting, demos, "maskclip", reason))
-            if "cliport" in config.methods:
-                reason = (
-                    "needs CLIP weights (--clip-checkpoint)"
-                    if not config.clip_weights
-                    else "needs the baseline's CLIP towers (not built yet; cliport-minilm is the row beside it)"
-                )
+            if "cliport" in config.methods and not config.clip_weights:
+                reason = "needs CLIP weights (--clip-checkpoint)"
                 rows.append(Unavailable("cliport", setting, demos, "clip", reason))
     return rows

@@ -18,7 +18,7 @@ from progport.pipeline.experiments.plan import Unavailable
 from progport.pipeline.experiments.tables import TableSpec
 
 FORMAT = "progport-experiment-results"
-LABELS = {"progport": "progport", "cliport": "cliport-minilm"}  # how each method's rows are named
+LABELS = {"progport": "progport", "cliport": "cliport-minilm", "cliport-clip": "cliport-clip"}  # row names
 
 
 @dataclass(frozen=True)
@@ -98,7 +98,7 @@ def markdown(
         f"Each cell: ours, mean reward x100 over {config.episodes} {config.split} episodes "
         f"(profile {config.profile}), then the paper's number in parentheses ({spec.paper_table}; "
         f"progport rows beside the paper's ProgramPort with MaskCLIP{', or GT for gt rows' if spec.ablation else ''}, "
-        "cliport-minilm beside the paper's CLIPort with CLIP). Column headers: task (demos).",
+        "cliport-minilm and cliport-clip beside the paper's CLIPort with CLIP). Column headers: task (demos).",
         "",
         "| " + " | ".join(header) + " |",
         "|" + "---|" * len(header),

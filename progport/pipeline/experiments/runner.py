@@ -19,7 +19,16 @@ from progport.io.atomic import atomic_write_text
 from progport.pipeline.config import BackendSection, RunConfig
 from progport.pipeline.experiments.config import ExperimentConfig
 from progport.pipeline.experiments.paper import paper_numbers
-from progport.pipeline.experiments.plan import ACTIONS, Cell, Training, Unavailable, plan, unavailable
+from progport.pipeline.experiments.plan import (
+    ACTIONS,
+    CLIP_VARIANT,
+    Cell,
+    Training,
+    Unavailable,
+    paper_method,
+    plan,
+    unavailable,
+)
 from progport.pipeline.experiments.report import ResultRow, write_results
 from progport.pipeline.experiments.tables import TableSpec
 
@@ -168,10 +177,13 @@ def eval_config(
 ) -> RunConfig:
     """The run configuration that evaluates ``training``'s model in ``folder`` with ``grounding``."""
     action = ACTIONS[training.method]
+    options = {"checkpoint": str(folder), "device": config.device}
+    if training.method == CLIP_VARIANT and config.clip_checkpoint is not None:
+        options["clip_checkpoint"] = str(config.clip_checkpoint)
     run_config = RunConfig.build(
         parser=config.parser,
         grounding=grounding,
-        action={"name": action, "options": {"checkpoint": str(folder), "device": config.device}},
+        action={"name": action, "options": options},
         episodes={"count": config.episodes},
     )
     run_config.validate_names()
@@ -188,11 +200,12 @@ def _row(
     spec: TableSpec,
 ) -> ResultRow:
     t = cell.training
-    if t.method == "cliport":
+    method = paper_method(t.method)
+    if method == "cliport":
         supervision = "clip"
     else:
         supervision = "gt" if spec.ablation and cell.grounding_name == "gt" else "maskclip"
-    paper = paper_numbers().lookup(spec.name, t.method, t.setting, supervision, t.demos, cell.task)
+    paper = paper_numbers().lookup(spec.name, method, t.setting, supervision, t.demos, cell.task)
     return ResultRow(
         method=t.method,
         setting=t.setting,

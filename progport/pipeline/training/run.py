@@ -15,15 +15,18 @@ from dataclasses import asdict, is_dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from pydantic import Field
+from pydantic import Field, field_validator, model_validator
 
 from progport.errors import ConfigError
 from progport.pipeline.config import BackendSection, ParserSection, Section, check_grounding_section
 
 if TYPE_CHECKING:
+    import numpy as np
+
     from progport.backends.action.transporter.config import TransporterConfig
+    from progport.backends.grounding.maskclip.config import MaskCLIPConfig
     from progport.executors import Executor, ExecutorConfig
-    from progport.pipeline.training.sample_bank import RecordedStep, SampleBank
+    from progport.pipeline.training.sample_bank import RecordedStep, Relevance, SampleBank
 
 Log = Callable[[str], None]
 
@@ -46,7 +49,10 @@ class TrainRunConfig(DemoRunConfig):
     """The whole configuration of one training run (saved as ``RUN/train-config.json``)."""
 
     grounding: BackendSection | None  # None exactly for an action that reads the instruction (cliport)
-    action: str = Field(default="transporter", pattern=r"^(transporter|cliport)$")
+    action: str = Field(default="transporter", pattern=r"^(transporter|cliport|cliport-clip)$")
+    # cliport-clip only: MaskCLIPConfig options of its frozen CLIP towers (checkpoint, clip_model, ...;
+    # None or {}: weights from $PROGPORT_CLIP_CHECKPOINT); they run on the run's device
+    clip: dict[str, Any] | None = None
     parser: ParserSection = ParserSection()
     profile: str = "cpu-small"
     iterations: int | None = Field(default=None, ge=1)
@@ -57,6 +63,28 @@ class TrainRunConfig(DemoRunConfig):
     nproc: int = Field(default=1, ge=1)  # DDP processes on this machine (the global batch stays batch_size)
     precision: str = Field(default="auto", pattern=r"^(auto|fp32|bf16)$")  # auto: bf16 on CUDA if supported
     loader_workers: int | None = Field(default=None, ge=0)  # DataLoader workers (None: 2 on CUDA, 0 on CPU)
+
+    @field_validator("clip")
+    @classmethod
+    def _clip_options(cls, value: dict[str, Any] | None) -> dict[str, Any] | None:
+        if value is not None:
+            from progport.backends.grounding.maskclip.config import MaskCLIPConfig
+
+            MaskCLIPConfig(**value)  # a bad option is a ConfigError naming it
+        return value
+
+    @model_validator(mode="after")
+    def _clip_for_cliport_clip(self) -> TrainRunConfig:
+        if self.clip is not None and self.action != "cliport-clip":
+            where = f"--action cliport-clip, not {self.action}"
+            raise ValueError(f"CLIP towers (--clip-checkpoint) apply to {where}")
+        return self
+
+    def clip_config(self, device: str) -> MaskCLIPConfig:
+        """The CLIP towers of a cliport-clip run, on ``device``."""
+        from progport.backends.grounding.maskclip.config import MaskCLIPConfig
+
+        return MaskCLIPConfig(**{**(self.clip or {}), "device": device})
 
     def batch(self) -> int:
         """The global batch size: ``batch_size``, else the profile's."""
@@ -197,7 +225,9 @@ def train_run(config: TrainRunConfig, log: Log, pool: Executor[Any, Any] | None 
         for task, folder in zip(config.tasks, folders, strict=True)
         for step in demo_steps(folder, config.demos)
     )
-    model_config, bank, skipped, extra = samples_for(config, chosen.model, steps)
+    local_rank = int(os.environ.get("LOCAL_RANK", "0")) if size > 1 else 0
+    device = rank_device(config.device, local_rank) if size > 1 else config.device
+    model_config, bank, skipped, extra = samples_for(config, chosen.model, steps, device)
     log(
         f"samples: {bank.size} grounded steps from {len(config.tasks)} task(s) ({skipped} skipped: "
         f"instruction not parsed or not grounded) in {time.perf_counter() - started:.0f} s"
@@ -216,8 +246,6 @@ def train_run(config: TrainRunConfig, log: Log, pool: Executor[Any, Any] | None 
     if rank == 0:
         config.out.mkdir(parents=True, exist_ok=True)
         atomic_write_text(config.out / "train-config.json", config.model_dump_json(indent=2) + "\n")
-    local_rank = int(os.environ.get("LOCAL_RANK", "0")) if size > 1 else 0
-    device = rank_device(config.device, local_rank) if size > 1 else config.device
     on_cuda = rank_device(device, 0) != "cpu"
     loader_workers = config.loader_workers if config.loader_workers is not None else (2 if on_cuda else 0)
     result = run_training(
@@ -236,37 +264,41 @@ def train_run(config: TrainRunConfig, log: Log, pool: Executor[Any, Any] | None 
 
 
 def samples_for(
-    config: TrainRunConfig, base: TransporterConfig, steps: Iterable[tuple[str, RecordedStep]]
+    config: TrainRunConfig,
+    base: TransporterConfig,
+    steps: Iterable[tuple[str, RecordedStep]],
+    device: str = "cpu",
 ) -> tuple[TransporterConfig, SampleBank, int, dict[str, Any]]:
     """The model config, samples, skipped steps and extra checkpoint metadata of the run's action.
 
     ``steps``: (task, step). ``transporter``: every step parsed and grounded with the configured
     backend. ``cliport``: the baseline's sentence-conditioned variant of the profile's model, every step
     with its instruction's embedding, and per task the centroid its inference picks the primitive with.
+    ``cliport-clip``: the same with CLIP's sentence embeddings and each step's CLIP relevance map (CLIP
+    on ``device``), recording the CLIP weights' identity and map settings.
     """
-    from progport.pipeline.training.sample_bank import build_bank, build_sentence_bank
+    from progport.pipeline.training.sample_bank import build_bank
 
     if config.action == "cliport":
-        import numpy as np
-
-        from progport.backends.action.cliport import (
-            ENCODER_KEY,
-            PROTOTYPES_KEY,
-            cliport_model_config,
-            encoder_identity,
-            primitive_prototypes,
-        )
+        from progport.backends.action.cliport import ENCODER_KEY, cliport_model_config, encoder_identity
         from progport.backends.text.minilm import MiniLMEncoder
 
-        model_config = cliport_model_config(base)
-        pairs = list(steps)
-        tasks, recorded = [task for task, _ in pairs], [step for _, step in pairs]
-        unique = sorted({s.obs.instruction for s in recorded})
-        embeddings = dict(zip(unique, MiniLMEncoder.load().encode(unique), strict=True))
-        bank = build_sentence_bank(recorded, model_config, embeddings)
-        texts = np.stack([embeddings[s.obs.instruction] for s in recorded])
-        prototypes = primitive_prototypes(texts, [s.action.primitive for s in recorded], tasks)
-        return model_config, bank, 0, {ENCODER_KEY: encoder_identity(), PROTOTYPES_KEY: prototypes}
+        encoder = MiniLMEncoder.load()
+        return _sentence_samples(
+            cliport_model_config(base), steps, encoder.encode, None, {ENCODER_KEY: encoder_identity()}
+        )
+    if config.action == "cliport-clip":
+        from progport.backends.action.cliport import ENCODER_KEY
+        from progport.backends.action.cliport_clip import (
+            CLIP_CONFIG_KEY,
+            ClipTowers,
+            cliport_clip_model_config,
+        )
+
+        towers = ClipTowers.load(config.clip_config(device))
+        extra = {ENCODER_KEY: towers.identity, CLIP_CONFIG_KEY: towers.recorded_config()}
+        model_config = cliport_clip_model_config(base, towers.dim)
+        return _sentence_samples(model_config, steps, towers.encode, towers.relevance, extra)
     from progport.backends.grounding.base import create_grounding
     from progport.ccg import Parser, load_lexicon
     from progport.dsl.executor import ProgramExecutor
@@ -277,6 +309,29 @@ def samples_for(
     parses = InstructionCache(Parser(load_lexicon(config.parser.lexicon)))
     bank, skipped = build_bank((step for _, step in steps), base, executor, parses)
     return base, bank, skipped, {}
+
+
+def _sentence_samples(
+    model_config: TransporterConfig,
+    steps: Iterable[tuple[str, RecordedStep]],
+    encode: Callable[[list[str]], np.ndarray],
+    relevance: Relevance | None,
+    extra: dict[str, Any],
+) -> tuple[TransporterConfig, SampleBank, int, dict[str, Any]]:
+    """A sentence-conditioned baseline's samples (every step) and its per-task primitive prototypes."""
+    import numpy as np
+
+    from progport.backends.action.cliport import PROTOTYPES_KEY, primitive_prototypes
+    from progport.pipeline.training.sample_bank import build_sentence_bank
+
+    pairs = list(steps)
+    tasks, recorded = [task for task, _ in pairs], [step for _, step in pairs]
+    unique = sorted({s.obs.instruction for s in recorded})
+    embeddings = dict(zip(unique, encode(unique), strict=True))
+    bank = build_sentence_bank(recorded, model_config, embeddings, relevance)
+    texts = np.stack([embeddings[s.obs.instruction] for s in recorded])
+    prototypes = primitive_prototypes(texts, [s.action.primitive for s in recorded], tasks)
+    return model_config, bank, 0, {**extra, PROTOTYPES_KEY: prototypes}
 
 
 def _result_json(result: object) -> dict[str, object]:

@@ -8,12 +8,14 @@ kept at model resolution in one ``SampleBank`` that draws batches from the train
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Iterator, Mapping
+from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, replace
+from itertools import islice
 
 import numpy as np
 import torch
 
+from progport.backends.action.cliport import primitive_constant
 from progport.backends.action.transporter.batch import TransporterBatch
 from progport.backends.action.transporter.config import TransporterConfig
 from progport.backends.action.transporter.samples import DemoStep, batch_from_steps
@@ -23,7 +25,9 @@ from progport.dsl.executor import ExecutionError, ProgramExecutor
 from progport.errors import DataError
 from progport.pipeline.rollout.parsing import InstructionCache
 
-CHUNK = 64  # observations converted to tensors at a time
+CHUNK = 64  # observations converted to tensors (and relevance maps computed) at a time
+# (rgbs, (B, D) sentence embeddings) -> (B, H, W) relevance maps in [0, 1]
+Relevance = Callable[[Sequence[np.ndarray], np.ndarray], np.ndarray]
 
 
 @dataclass(frozen=True)
@@ -101,17 +105,33 @@ def build_bank(
 
 
 def build_sentence_bank(
-    steps: Iterable[RecordedStep], config: TransporterConfig, embeddings: Mapping[str, np.ndarray]
+    steps: Iterable[RecordedStep],
+    config: TransporterConfig,
+    embeddings: Mapping[str, np.ndarray],
+    relevance: Relevance | None = None,
 ) -> SampleBank:
-    """Samples for a sentence-conditioned model: uniform maps (no grounding), each instruction's embedding.
+    """Samples for a sentence-conditioned model: each instruction's embedding, and maps without grounding.
 
     Nothing is parsed or grounded, so no step is skipped: the monolithic baseline learns from every one.
+    The maps are uniform, or with ``relevance`` (``cliport-clip``) each step's relevance map as both
+    maps, computed CHUNK steps at a time, with the push constant on push steps (its pick map dilated).
     """
     ones = np.ones((workspace.HEIGHT, workspace.WIDTH), dtype=np.float32)
-    samples = (
-        DemoStep(s.obs, ones, ones, s.action, "", "", text=embeddings[s.obs.instruction]) for s in steps
-    )
-    return SampleBank(config, stack_steps(samples, config))
+
+    def samples() -> Iterator[DemoStep]:
+        remaining = iter(steps)
+        while chunk := list(islice(remaining, CHUNK)):
+            texts = [embeddings[s.obs.instruction] for s in chunk]
+            if relevance is None:
+                maps = [ones] * len(chunk)
+                words = [""] * len(chunk)
+            else:
+                maps = list(relevance([s.obs.rgb for s in chunk], np.stack(texts)))
+                words = [primitive_constant(s.action.primitive, config) for s in chunk]
+            for s, text, m, word in zip(chunk, texts, maps, words, strict=True):
+                yield DemoStep(s.obs, m, m, s.action, word, "", text=text)
+
+    return SampleBank(config, stack_steps(samples(), config))
 
 
 def stack_steps(samples: Iterable[DemoStep], config: TransporterConfig) -> TransporterBatch:

@@ -70,9 +70,10 @@ class TransporterConfig(_Frozen):
     push_actions: tuple[str, ...] = ("push",)  # action constants executed as a push, not pick-and-place
     push_reach: float = 0.08  # metres: a push starts behind its object, so its pick map is dilated this far
     pick_sees_goal: bool = True  # Q_pick also gets the place map and goal-relative coordinates as inputs
-    # FiLM input: the program's action/relation constants, or a sentence embedding (the cliport baseline)
-    conditioning: Literal["constants", "sentence"] = "constants"
-    sentence_dim: int = 384  # size of the frozen sentence embedding a "sentence" model is conditioned on
+    # FiLM input: the program's action/relation constants, or a frozen sentence embedding: MiniLM's
+    # ("sentence", the cliport baseline) or CLIP's text tower ("clip-sentence", cliport-clip)
+    conditioning: Literal["constants", "sentence", "clip-sentence"] = "constants"
+    sentence_dim: int = 384  # size of the frozen sentence embedding a sentence-conditioned model reads
 
     @field_validator(
         "height", "width", "n_rotations", "crop_size", "blocks_per_level", "feature_dim", "sentence_dim"
@@ -134,7 +135,7 @@ class TransporterConfig(_Frozen):
     @property
     def text_dim(self) -> int:
         """Width of a batch's ``text`` field: the sentence embedding's, or 0 for a constants model."""
-        return self.sentence_dim if self.conditioning == "sentence" else 0
+        return 0 if self.conditioning == "constants" else self.sentence_dim
 
     @property
     def stride(self) -> int:

@@ -69,6 +69,7 @@ class SentenceConditioning(nn.Module):
 CONDITIONINGS: dict[str, type[ConstantEmbedding] | type[SentenceConditioning]] = {
     "constants": ConstantEmbedding,
     "sentence": SentenceConditioning,
+    "clip-sentence": SentenceConditioning,  # the same FiLM input; the embedding comes from CLIP's text tower
 }
 
 

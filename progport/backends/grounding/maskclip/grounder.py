@@ -143,8 +143,25 @@ class MaskCLIPGrounder:
 
     def ground_batch(self, rgbs: Sequence[np.ndarray], concept: str) -> np.ndarray:
         """(B, H, W) float32 soft masks in [0, 1] of ``concept`` on same-shape (H, W, 3) heightmaps."""
-        scores = to_heightmap(self.cosine(rgbs, self.contrast_set(concept)), rgbs[0].shape[:2])
-        masks = self.normaliser(scores, self.logit_scale).clamp(0.0, 1.0)
+        return self.normalised(self.cosine(rgbs, self.contrast_set(concept)), rgbs[0].shape[:2])
+
+    def query_maps(self, rgbs: Sequence[np.ndarray], queries: torch.Tensor) -> np.ndarray:
+        """(B, H, W) float32 maps in [0, 1]: each heightmap's dense features against its own unit embedding.
+
+        ``queries`` (B, D) are CLIP text-space vectors (e.g. whole sentences from ``encode_text``); each is
+        scored against the background concepts and normalised exactly as ``ground_batch`` scores a concept.
+        """
+        features = self.image_features(rgbs)
+        scores = torch.einsum("bdhw,bd->bhw", features, queries.to(features))[:, None]
+        if self.normaliser.uses_background:
+            names = list(dict.fromkeys(map(self.concept_name, self.config.backgrounds)))
+            others = torch.einsum("bdhw,nd->bnhw", features, self.text_embeddings(names).to(features))
+            scores = torch.cat([scores, others], dim=1)
+        return self.normalised(scores, rgbs[0].shape[:2])
+
+    def normalised(self, scores: torch.Tensor, heightmap_shape: tuple[int, int]) -> np.ndarray:
+        """(B, 1 + K, h, w) cosine grids (channel 0 scored) -> (B, H, W) float32 heightmap masks in [0, 1]."""
+        masks = self.normaliser(to_heightmap(scores, heightmap_shape), self.logit_scale).clamp(0.0, 1.0)
         return masks.cpu().numpy().astype(np.float32)
 
     def ground(self, rgb: np.ndarray, concept: str) -> np.ndarray:

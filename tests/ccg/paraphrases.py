@@ -550,13 +550,19 @@ _BROWN_BOX_ENDS = (" into the brown box", " in the brown box")
 _NONCES = (("box", "crate"), ("bowl", "dish"), ("block", "cube"), ("square", "zone"), ("box", "container"))
 
 
-def _several_goals(sentences: list[TemplateSentence], rng: random.Random, n: int) -> Iterator[Paraphrase]:
-    """ "V A in B and C in D": two single-goal template sentences with one verb, one ``do``."""
+def _single_goal_by_verb(sentences: list[TemplateSentence]) -> dict[str, list[TemplateSentence]]:
+    """Single-goal template sentences of the verbs with a several-goal sense, by verb."""
     by_verb: dict[str, list[TemplateSentence]] = {}
     for s in sentences:
         verb = s.text.split(" ", 1)[0]
         if verb in _VERB2 and len(s.program.args) == 2:
             by_verb.setdefault(verb, []).append(s)
+    return by_verb
+
+
+def _several_goals(sentences: list[TemplateSentence], rng: random.Random, n: int) -> Iterator[Paraphrase]:
+    """ "V A in B and C in D": two single-goal template sentences with one verb, one ``do``."""
+    by_verb = _single_goal_by_verb(sentences)
     verbs = sorted(by_verb)
     for i in range(n):
         verb = verbs[i % len(verbs)]
@@ -581,11 +587,7 @@ def _unseen_count(*texts: str) -> int:
 
 def _three_goals(sentences: list[TemplateSentence], rng: random.Random, n: int) -> Iterator[Paraphrase]:
     """ "V A in B, C in D and E in F": three single-goal template sentences with one verb, one ``do``."""
-    by_verb: dict[str, list[TemplateSentence]] = {}
-    for s in sentences:
-        verb = s.text.split(" ", 1)[0]
-        if verb in _VERB2 and len(s.program.args) == 2:
-            by_verb.setdefault(verb, []).append(s)
+    by_verb = _single_goal_by_verb(sentences)
     verbs = sorted(by_verb)
     for i in range(n):
         verb = verbs[i % len(verbs)]

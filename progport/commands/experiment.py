@@ -69,7 +69,9 @@ def register(app: typer.Typer) -> None:
         seed: int = typer.Option(0, "--seed", min=0, help="Training seed of every model."),
         device: str = opt.device_option(),
         threads: int | None = typer.Option(None, "--threads", min=1, help="CPU threads for torch."),
-        workers: int = typer.Option(1, "--workers", min=1, help="Processes generating missing demos."),
+        workers: int | None = opt.workers_option("demos, trainings and evaluation episodes"),
+        executor: str = opt.executor_option(),
+        ray_address: str | None = opt.ray_address_option(),
         data: Path | None = typer.Option(
             None, "--data", help="Demonstrations folder (default: DIR/demos); several tables can share one."
         ),
@@ -86,13 +88,15 @@ def register(app: typer.Typer) -> None:
         """Generate demos, train every configuration, evaluate on the test split and tabulate beside the paper.
 
         Rerunning the same command reuses every trained model and finished episode; a changed option
-        redoes only what it changes (models are keyed by their training configuration).
+        redoes only what it changes (models are keyed by their training configuration). With
+        --workers or --executor ray, models train side by side, one per worker (docs/scaling.md).
         """
         from rich.console import Console
         from rich.progress import Progress
 
         from progport.backends.action.transporter.config import profile as get_profile
         from progport.errors import ConfigError
+        from progport.executors import open_executor
         from progport.pipeline.experiments.config import ExperimentConfig
         from progport.pipeline.experiments.runner import check_folder, run_experiment
         from progport.pipeline.experiments.tables import TABLES
@@ -143,23 +147,30 @@ def register(app: typer.Typer) -> None:
             episodes=episodes,
             seed=seed,
             device=device,
-            workers=workers,
+            workers=workers or 1,
             data=data,
             models=models,
         )
         config.check()
         check_folder(config)
+        where = opt.executor_config(executor, workers, ray_address)
         set_threads(threads)
         console = Console(stderr=True)
         command = shlex.join(["progport", *sys.argv[1:]]) if sys.argv[1:2] == ["experiment"] else ""
-        with Progress(console=console, transient=as_json) as progress:
+        with open_executor(where) as pool, Progress(console=console, transient=as_json) as progress:
 
             def bar(label: str, total: int) -> Callable[[], None]:
                 job = progress.add_task(label, total=total)
                 return lambda: progress.advance(job)
 
             result = run_experiment(
-                config, spec, lambda line: console.print(line, highlight=False), bar, command
+                config,
+                spec,
+                lambda line: console.print(line, highlight=False),
+                bar,
+                command,
+                executor=pool,
+                threads=threads,
             )
         if as_json:
             typer.echo(json.dumps(result.summary()))

@@ -53,7 +53,7 @@ class Training:
             out=folder,
             demos=self.demos,
             data=config.data_dir,
-            workers=config.workers,
+            workers=1,  # where its demos are generated is the experiment's executor, not the model's
             action=ACTIONS[self.method],
             grounding=self.grounding,
             clip=clip,

@@ -19,6 +19,9 @@ from progport.pipeline.experiments.tables import TableSpec
 
 FORMAT = "progport-experiment-results"
 LABELS = {"progport": "progport", "cliport": "cliport-minilm", "cliport-clip": "cliport-clip"}  # row names
+# the paper's name of each row method, and of the grounding behind each of its numbers
+PAPER_METHODS = {"progport": "ProgramPort", "cliport": "CLIPort", "cliport-clip": "CLIPort"}
+SUPERVISIONS = {"maskclip": "MaskCLIP", "gt": "GT", "clip": "CLIP"}
 
 
 @dataclass(frozen=True)
@@ -77,6 +80,13 @@ def _series_label(series: tuple[str, str, str]) -> str:
     method, setting, grounding = series
     where = "" if grounding == "none" else f", {grounding}"
     return f"{LABELS.get(method, method)} ({setting}{where})"
+
+
+def _paper_label(method: str, setting: str, rows: Sequence[ResultRow | None]) -> str:
+    """The paper's series a chart series sits beside, e.g. "ProgramPort (single, MaskCLIP)"."""
+    supervision = next((r.paper_supervision for r in rows if r is not None and r.paper_supervision), None)
+    where = f", {SUPERVISIONS.get(supervision, supervision)}" if supervision else ""
+    return f"{PAPER_METHODS.get(method, method)} ({setting}{where})"
 
 
 def markdown(
@@ -169,7 +179,7 @@ def write_chart(path: Path, spec: TableSpec, rows: Sequence[ResultRow]) -> None:
             color=colours(index % 10),
             alpha=0.35,
             hatch="//",
-            label=f"paper: {label}",
+            label=f"paper: {_paper_label(method, setting, [by_key.get((key, t)) for t in tasks])}, {demos} demos",
         )
     axes.set_xticks(x, tasks, rotation=20, ha="right", fontsize=8)
     axes.set_ylabel("mean reward x100")

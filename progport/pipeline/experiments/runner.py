@@ -3,6 +3,14 @@
 Every stage resumes: a model whose folder holds a finished checkpoint is reused (an interrupted one
 continues from its state), every evaluation appends to an episode log that a rerun continues, and
 ``results.*`` are rewritten atomically after each model's evaluation.
+
+Everything runs on one executor (``progport.executors``). On the default one (this process) the
+models are trained one after the other here, each generating its missing demos first. On a parallel
+one (a local pool or Ray) this process first generates every missing demo folder (attempts on the
+workers), then each model still to train is one unit (``train_unit``: one model folder, trained or
+continued by the worker, which writes its checkpoints there; on a multi-node cluster ``--out``,
+``--data`` and ``--models`` must be on a shared file system), and evaluation episodes are units too.
+A model's bytes depend on its seed (and its torch threads), never on the executor or the workers.
 """
 
 from __future__ import annotations
@@ -10,11 +18,13 @@ from __future__ import annotations
 import json
 import time
 from collections.abc import Callable
+from contextlib import closing
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 from progport.errors import ConfigError
+from progport.executors import Executor, Resources
 from progport.io.atomic import atomic_write_text
 from progport.pipeline.config import BackendSection, RunConfig
 from progport.pipeline.experiments.config import ExperimentConfig
@@ -31,6 +41,7 @@ from progport.pipeline.experiments.plan import (
 )
 from progport.pipeline.experiments.report import ResultRow, write_results
 from progport.pipeline.experiments.tables import TableSpec
+from progport.pipeline.training.run import TrainRunConfig
 
 Log = Callable[[str], None]
 EpisodeBar = Callable[[str, int], Callable[[], None]]  # (label, total) -> advance-by-one
@@ -86,9 +97,20 @@ def check_folder(config: ExperimentConfig) -> None:
 
 
 def run_experiment(
-    config: ExperimentConfig, spec: TableSpec, log: Log, bar: EpisodeBar, command: str = ""
+    config: ExperimentConfig,
+    spec: TableSpec,
+    log: Log,
+    bar: EpisodeBar,
+    command: str = "",
+    executor: Executor[Any, Any] | None = None,
+    threads: int | None = None,
 ) -> ExperimentResult:
-    """Train and evaluate everything ``config`` names, writing ``DIR/results.{json,md,png}`` as rows finish."""
+    """Train and evaluate everything ``config`` names, writing ``DIR/results.{json,md,png}`` as rows finish.
+
+    Demos, trainings and evaluation episodes run on ``executor`` (default: this process, in turn);
+    its workers use ``threads`` torch threads each (default 1).
+    """
+    pool = executor if executor is not None else Executor()
     check_folder(config)
     config.out.mkdir(parents=True, exist_ok=True)
     atomic_write_text(config.out / CONFIG_FILE, json.dumps(config.model_dump(mode="json"), indent=2) + "\n")
@@ -96,30 +118,80 @@ def run_experiment(
     missing = tuple(unavailable(config, spec))
     trainings = {cell.training.folder(config): cell.training for cell in cells}  # Training holds dicts
     log(f"{spec.paper_table} ({spec.name}): {len(trainings)} model(s), {len(cells)} row(s)")
-    trained = reused = 0
-    for number, training in enumerate(trainings.values(), start=1):
-        log(
-            f"model {number}/{len(trainings)}: {training.method} {training.setting} "
-            f"{training.demos} demos on {','.join(training.tasks)}"
-        )
-        fresh = ensure_model(training, config, log)
-        trained, reused = trained + fresh, reused + (not fresh)
+    trained, reused = train_models(list(trainings.values()), config, log, executor, threads)
     rows: list[ResultRow] = []
     groups: dict[tuple[Path, str], list[Cell]] = {}
     for cell in cells:
         groups.setdefault((cell.training.folder(config), cell.grounding_name), []).append(cell)
     for (folder, _), group in groups.items():
-        rows.extend(evaluate_group(group, folder, config, spec, bar))
+        rows.extend(evaluate_group(group, folder, config, spec, bar, pool, threads))
         write_results(config, spec, rows, missing, command)
     return ExperimentResult(spec, config.out, tuple(rows), missing, trained, reused)
 
 
-def ensure_model(training: Training, config: ExperimentConfig, log: Log) -> bool:
-    """Train (or continue) ``training``'s model in its folder unless it is finished; True when trained now."""
+def train_models(
+    trainings: list[Training],
+    config: ExperimentConfig,
+    log: Log,
+    executor: Executor[Any, Any] | None = None,
+    threads: int | None = None,
+) -> tuple[int, int]:
+    """Every model trained or reused (see the module docstring); returns (trained now, reused).
+
+    On a serial ``executor`` (or None) each model trains here in turn (``ensure_model``).
+    """
+    pool = executor if executor is not None else Executor()
+    parallel = pool.kind != "serial"
+    if parallel:  # every demo folder first: trainings running side by side only read them
+        ensure_experiment_demos(trainings, config, log, pool)
+    trained = reused = 0
+    units: list[TrainingUnit] = []
+    for number, training in enumerate(trainings, start=1):
+        log(
+            f"model {number}/{len(trainings)}: {training.method} {training.setting} "
+            f"{training.demos} demos on {','.join(training.tasks)}"
+        )
+        if not parallel:
+            fresh = ensure_model(training, config, log)
+            trained, reused = trained + fresh, reused + (not fresh)
+            continue
+        run_config = model_to_train(training, config, log)
+        if run_config is None:
+            reused += 1
+        else:
+            units.append(TrainingUnit(run_config, threads or 1))
+    if units:
+        gpus = 1.0 if config.device.startswith("cuda") else 0.0
+        need = Resources(cpus=float(threads or 1), gpus=gpus)
+        with closing(pool.map(train_unit, units, in_flight=pool.slots, resources=need)) as finished:
+            for unit, lines in finished:
+                log(f"  trained {unit.config.out.name}")
+                for line in lines:
+                    log(f"    {line}")
+                trained += 1
+    return trained, reused
+
+
+def ensure_experiment_demos(
+    trainings: list[Training], config: ExperimentConfig, log: Log, pool: Executor[Any, Any]
+) -> None:
+    """Every training task's demos (the largest count any model needs), generated on ``pool`` where missing."""
+    from progport.pipeline.training.demos_source import ensure_demos
+
+    needed: dict[str, int] = {}
+    for training in trainings:
+        for task in training.tasks:
+            needed[task] = max(needed.get(task, 0), training.demos)
+    for task, count in needed.items():
+        log(f"demos: {task} x{count} in {config.data_dir}")
+        ensure_demos(task, count, config.data_dir, config.workers, executor=pool)
+
+
+def model_to_train(training: Training, config: ExperimentConfig, log: Log) -> TrainRunConfig | None:
+    """The run configuration that trains (or continues) ``training``'s model; None when it is finished."""
     from progport.backends.action.transporter.config import profile
     from progport.backends.action.transporter.model_io import MODEL_FILE, load_model
     from progport.backends.action.transporter.train_state import STATE_FILE
-    from progport.pipeline.training.run import train
 
     folder = training.folder(config)
     target = config.iterations or profile(config.profile).train.iterations
@@ -127,17 +199,63 @@ def ensure_model(training: Training, config: ExperimentConfig, log: Log) -> bool
         _, metadata = load_model(folder)
         if int(metadata.get("iteration", 0)) >= target:
             log(f"  reused {folder.name} ({target} iterations)")
-            return False
+            return None
     resume = (folder / STATE_FILE).is_file()
     log(f"  {'continuing' if resume else 'training'} {folder.name}")
-    train(training.run_config(config, folder, resume), lambda line: log(f"  {line}"))
+    return training.run_config(config, folder, resume)
+
+
+def ensure_model(training: Training, config: ExperimentConfig, log: Log) -> bool:
+    """Train (or continue) ``training``'s model here unless it is finished; True when trained now.
+
+    As ``progport train`` would: missing demos on ``config.workers`` local processes.
+    """
+    from progport.executors import ExecutorConfig
+    from progport.pipeline.training.run import train
+
+    run_config = model_to_train(training, config, log)
+    if run_config is None:
+        return False
+    train(run_config, lambda line: log(f"  {line}"), ExecutorConfig(workers=config.workers))
     return True
 
 
+@dataclass(frozen=True)
+class TrainingUnit:
+    """One model to train (or continue) on a worker: its run configuration and the worker's torch threads."""
+
+    config: TrainRunConfig
+    threads: int = 1
+
+
+def train_unit(unit: TrainingUnit) -> tuple[str, ...]:
+    """Train ``unit``'s model into its folder in this process (any worker); returns its log lines.
+
+    Its demos are complete (``ensure_experiment_demos``), so the worker generates nothing.
+    """
+    import torch
+
+    from progport.pipeline.training.run import train_run
+
+    torch.set_num_threads(unit.threads)
+    lines: list[str] = []
+    train_run(unit.config, lines.append)
+    return tuple(lines)
+
+
 def evaluate_group(
-    cells: list[Cell], folder: Path, config: ExperimentConfig, spec: TableSpec, bar: EpisodeBar
+    cells: list[Cell],
+    folder: Path,
+    config: ExperimentConfig,
+    spec: TableSpec,
+    bar: EpisodeBar,
+    executor: Executor[Any, Any] | None = None,
+    threads: int | None = None,
 ) -> list[ResultRow]:
-    """Evaluate one model with one grounding on each cell's task; a rerun plays only missing episodes."""
+    """Evaluate one model with one grounding on each cell's task; a rerun plays only missing episodes.
+
+    The episodes run on ``executor`` (default: this process), workers with ``threads`` torch threads.
+    """
     from progport.backends.action.transporter.model_io import load_model, resolve_checkpoint
     from progport.pipeline.evaluation.episode_log import EpisodeLog, fingerprint, log_name
     from progport.pipeline.evaluation.evaluate import evaluate_tasks
@@ -165,7 +283,15 @@ def evaluate_group(
         )
         started = time.perf_counter()
         score = evaluate_tasks(
-            policy, run_config, [cell.task], config.split, config.episodes, _hook(advance), log=episodes_log
+            policy,
+            run_config,
+            [cell.task],
+            config.split,
+            config.episodes,
+            _hook(advance),
+            executor=executor,
+            log=episodes_log,
+            threads=threads,
         )[cell.task]
         spent = seconds.add(cell.task, time.perf_counter() - started if played else 0.0)
         rows.append(_row(cell, score, metadata, spent, folder, config, spec))

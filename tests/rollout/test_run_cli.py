@@ -32,6 +32,23 @@ def test_run_json_contract_and_viz(progport: Runner, tmp_path: Path) -> None:
     assert Image.open(pictures[0]).size[0] > 600
 
 
+def test_viz_pictures_the_step_that_failed(progport: Runner, tmp_path: Path) -> None:
+    """A parse failure ends the episode; --viz still writes that step's scene with why it failed."""
+    lexicon = tmp_path / "articles.lex"  # no verb: no task instruction parses
+    lexicon.write_text(
+        "category S : Plan\ncategory NP : Object\ncategory N : Object\nthe := NP/N : lambda x. x\n"
+    )
+    viz = tmp_path / "viz"
+    done = progport(
+        "run", "packing-shapes", "--grounding", "oracle", "--action", "heuristic", "--episodes", "1", "--json",
+        "--lexicon", str(lexicon), "--viz", str(viz), cache=tmp_path / "cache",
+    )  # fmt: skip
+    assert done.returncode == 0, done.stderr
+    summary = json.loads(done.stdout.strip().splitlines()[-1])
+    assert summary["score"] == 0.0 and summary["parse_failures"] == 1
+    assert [p.name for p in viz.glob("*.png")] == ["packing-shapes-seed10001-step00.png"]
+
+
 def test_run_unknown_task_is_one_line(progport: Runner, tmp_path: Path) -> None:
     done = progport("run", "packing-shape", cache=tmp_path)
     assert done.returncode == 2

@@ -12,10 +12,10 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from progport.core.records import observation_from_gym, privileged_from_gym
+from progport.core.records import Observation, observation_from_gym, privileged_from_gym
 from progport.errors import ProgportError
 from progport.io.atomic import inside
-from progport.pipeline.rollout.policy import ParseFailure, Policy
+from progport.pipeline.rollout.policy import Decision, ParseFailure, Policy
 from progport.tasks.env import TabletopEnv
 
 
@@ -43,21 +43,18 @@ def run_episode(env: TabletopEnv, policy: Policy, seed: int, viz_dir: Path | Non
         obs = observation_from_gym(obs_dict, info)
         repeat = repeat + 1 if obs.instruction == previous else 0
         previous = obs.instruction
+        path = inside(viz_dir, f"{env.task.id}-seed{seed}-step{step:02d}.png") if viz_dir else None
         try:
             decision = policy.decide(obs, privileged_from_gym(obs_dict, info), repeat)
-        except ParseFailure as err:
-            parse_failures += 1
+        except ProgportError as err:  # a parse or execution failure ends the episode
+            parse_failures += int(isinstance(err, ParseFailure))
+            exec_failures += int(not isinstance(err, ParseFailure))
             errors.append(f"step {step}: {err}")
+            if path is not None:  # the step that failed is the one a user wants to look at
+                _write_figure(path, obs, f"{obs.instruction}\nfailed: {err}")
             break
-        except ProgportError as err:
-            exec_failures += 1
-            errors.append(f"step {step}: {err}")
-            break
-        if viz_dir is not None:
-            from progport.pipeline.viz.step_figure import write_step_figure
-
-            path = inside(viz_dir, f"{env.task.id}-seed{seed}-step{step:02d}.png")
-            write_step_figure(path, obs, decision.program_text, decision.trace, decision.result)
+        if path is not None:
+            _write_figure(path, obs, "", decision)
         obs_dict, reward, terminated, truncated, info = env.step(decision.result.action)
         total += reward
         steps += 1
@@ -75,6 +72,15 @@ def run_episode(env: TabletopEnv, policy: Policy, seed: int, viz_dir: Path | Non
         exec_failures,
         tuple(errors),
     )
+
+
+def _write_figure(path: Path, obs: Observation, title: str, decision: Decision | None = None) -> None:
+    from progport.pipeline.viz.step_figure import write_step_figure
+
+    if decision is None:
+        write_step_figure(path, obs, "", None, None, title)
+    else:
+        write_step_figure(path, obs, decision.program_text, decision.trace, decision.result, title)
 
 
 def run_episodes(

@@ -92,8 +92,9 @@ def step_figure_png(
             ax.set_title(
                 f"{name} scores ({pose.x:.3f}, {pose.y:.3f}, {math.degrees(pose.yaw):.0f} deg)", fontsize=7
             )
-    header = title or obs.instruction
-    fig.suptitle("\n".join([header, *textwrap.wrap(program_text, 150)]), fontsize=8)
+    width = min(150, 55 * cols)  # characters per title line that fit the figure's width
+    header = [part for line in (title or obs.instruction).splitlines() for part in textwrap.wrap(line, width)]
+    fig.suptitle("\n".join([*header, *textwrap.wrap(program_text, width)]), fontsize=8)
     fig.tight_layout()
     buffer = io.BytesIO()
     fig.savefig(buffer, format="png", dpi=90)

@@ -118,7 +118,7 @@ def run_experiment(
     missing = tuple(unavailable(config, spec))
     trainings = {cell.training.folder(config): cell.training for cell in cells}  # Training holds dicts
     log(f"{spec.paper_table} ({spec.name}): {len(trainings)} model(s), {len(cells)} row(s)")
-    trained, reused = train_models(list(trainings.values()), config, log, executor, threads)
+    trained, reused = train_models(list(trainings.values()), config, log, pool, threads)
     rows: list[ResultRow] = []
     groups: dict[tuple[Path, str], list[Cell]] = {}
     for cell in cells:
@@ -133,14 +133,13 @@ def train_models(
     trainings: list[Training],
     config: ExperimentConfig,
     log: Log,
-    executor: Executor[Any, Any] | None = None,
+    pool: Executor[Any, Any],
     threads: int | None = None,
 ) -> tuple[int, int]:
     """Every model trained or reused (see the module docstring); returns (trained now, reused).
 
-    On a serial ``executor`` (or None) each model trains here in turn (``ensure_model``).
+    On a serial ``pool`` each model trains here in turn (``ensure_model``).
     """
-    pool = executor if executor is not None else Executor()
     parallel = pool.kind != "serial"
     if parallel:  # every demo folder first: trainings running side by side only read them
         ensure_experiment_demos(trainings, config, log, pool)

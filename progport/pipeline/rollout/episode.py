@@ -75,12 +75,13 @@ def run_episode(env: TabletopEnv, policy: Policy, seed: int, viz_dir: Path | Non
 
 
 def _write_figure(path: Path, obs: Observation, title: str, decision: Decision | None = None) -> None:
+    """The step's picture: with its ``decision`` (program, masks, action), else the scene alone."""
     from progport.pipeline.viz.step_figure import write_step_figure
 
     if decision is None:
         write_step_figure(path, obs, "", None, None, title)
-    else:
-        write_step_figure(path, obs, decision.program_text, decision.trace, decision.result, title)
+        return
+    write_step_figure(path, obs, decision.program_text, decision.trace, decision.result, title)
 
 
 def run_episodes(

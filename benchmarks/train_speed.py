@@ -1,7 +1,9 @@
-"""Training iterations/s and inference ms per action of the Transporter profiles, batched vs batch size 1.
+"""Training iterations/s and inference ms per action of the Transporter profiles, batched vs batch size 1;
+with ``--cost``, what a trained model's training cost (the shipped one by default).
 
 Usage: ``python benchmarks/train_speed.py [--profiles cpu-small,paper] [--device cpu|cuda|all]
-[--batch 8] [--iters 5] [--warmup 1] [--threads N] [--json OUT.json]``. Batches come from the synthetic kitting source, so no
+[--batch 8] [--iters 5] [--warmup 1] [--threads N] [--json OUT.json]``, or
+``python benchmarks/train_speed.py --cost [CHECKPOINT_OR_RUN ...]``. Batches come from the synthetic kitting source, so no
 simulator or dataset is needed. "looped" runs the same network one sample at a time (CLIPort's batch
 size 1): training takes one AdamW step per sample, inference one forward pass per action.
 """
@@ -18,12 +20,13 @@ from dataclasses import asdict, dataclass
 import numpy as np
 import torch
 
+from progport.backends.action.transporter.backend import default_checkpoint
 from progport.backends.action.transporter.batch import TransporterBatch
 from progport.backends.action.transporter.config import profile
 from progport.backends.action.transporter.inference import infer
 from progport.backends.action.transporter.loss import transporter_loss
 from progport.backends.action.transporter.model import TransporterNet, build_model
-from progport.backends.action.transporter.model_io import summarize
+from progport.backends.action.transporter.model_io import load_model, resolve_checkpoint, summarize
 from progport.testing.synthetic_transporter import SyntheticKitting
 
 
@@ -119,6 +122,59 @@ def measure(name: str, device: torch.device, batch_size: int, iters: int, warmup
     )
 
 
+@dataclass(frozen=True)
+class CostRow:
+    """What one trained model cost, from the metadata its checkpoint records."""
+
+    checkpoint: str
+    tasks: int
+    demos: int
+    samples: int
+    sampling: str
+    iterations: int
+    batch: int
+    wall_hours: float
+    threads: int | None  # torch threads per process; None when the checkpoint predates recording them
+    processes: int
+    cpu_hours: float | None  # wall x threads x processes: the cores the training held
+
+
+def training_cost(path: str) -> CostRow:
+    """The training cost recorded in the checkpoint at ``path`` (a run folder or a model file)."""
+    _, meta = load_model(resolve_checkpoint(path))
+    threads = meta.get("torch_threads")
+    processes = int(meta.get("processes", 1))
+    hours = float(meta["train_seconds"]) / 3600.0
+    return CostRow(
+        checkpoint=path,
+        tasks=len(meta.get("tasks", [])),
+        demos=int(meta.get("demos", 0)),
+        samples=int(meta.get("samples", 0)),
+        sampling=str(meta.get("sampling", "pooled")),  # checkpoints before per-task sampling were pooled
+        iterations=int(meta["iteration"]),
+        batch=int(meta["train"]["batch_size"]),
+        wall_hours=hours,
+        threads=int(threads) if threads is not None else None,
+        processes=processes,
+        cpu_hours=hours * int(threads) * processes if threads is not None else None,
+    )
+
+
+def cost_markdown(rows: list[CostRow]) -> str:
+    """The cost rows as a Markdown table."""
+    head = (
+        "| checkpoint | tasks | demos/task | samples | sampling | iterations | batch | wall h | threads x procs "
+        "| CPU-hours |\n|---|---|---|---|---|---|---|---|---|---|\n"
+    )
+    body = "".join(
+        f"| {r.checkpoint} | {r.tasks} | {r.demos} | {r.samples} | {r.sampling} | {r.iterations} | {r.batch} | "
+        f"{r.wall_hours:.2f} | {r.threads if r.threads is not None else 'not recorded'} x {r.processes} | "
+        f"{f'{r.cpu_hours:.2f}' if r.cpu_hours is not None else 'not recorded'} |\n"
+        for r in rows
+    )
+    return head + body
+
+
 def markdown(rows: list[SpeedRow]) -> str:
     """The rows as a Markdown table."""
     head = (
@@ -147,7 +203,26 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--warmup", type=int, default=1, help="untimed calls before each phase")
     parser.add_argument("--threads", type=int, default=None, help="torch intra-op threads (default: torch's)")
     parser.add_argument("--json", dest="json_path", default=None, help="also write the rows as JSON here")
+    parser.add_argument(
+        "--cost",
+        nargs="*",
+        default=None,
+        metavar="CHECKPOINT",
+        help="report the training cost recorded in these checkpoints or run folders (none given: the shipped one)",
+    )
     args = parser.parse_args(argv)
+    if args.cost is not None:
+        shipped = default_checkpoint()
+        paths = args.cost or ([str(shipped)] if shipped is not None else [])
+        if not paths:
+            print("error: --cost without a checkpoint, and this install ships none", file=sys.stderr)
+            return 2
+        costs = [training_cost(path) for path in paths]
+        print(cost_markdown(costs), end="")
+        if args.json_path:
+            with open(args.json_path, "w", encoding="utf-8") as handle:
+                json.dump([asdict(r) for r in costs], handle, indent=2)
+        return 0
     if args.threads:
         torch.set_num_threads(args.threads)
     devices = [torch.device("cpu")] if args.device in ("cpu", "all") else []

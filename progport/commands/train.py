@@ -15,7 +15,9 @@ def register(app: typer.Typer) -> None:
 
     @app.command("train")
     def train(
-        tasks: str = typer.Option(..., "--tasks", help="Task id or comma-separated ids (multi-task)."),
+        tasks: str = typer.Option(
+            ..., "--tasks", help="Task id or comma-separated ids (multi-task); basic: the 10 basic tasks."
+        ),
         out: Path = typer.Option(..., "--out", help="Run folder (checkpoints, metrics.csv, loss curve)."),
         demos: int = typer.Option(100, "--demos", min=1, help="Train demonstrations per task."),
         grounding: str | None = opt.grounding_option("gt"),
@@ -29,6 +31,9 @@ def register(app: typer.Typer) -> None:
         batch: int | None = typer.Option(None, "--batch", min=1, help="Batch size (default: the profile's)."),
         profile: str = typer.Option(
             "cpu-small", "--profile", help="Model/training profile: cpu-small or paper."
+        ),
+        rotations: int | None = typer.Option(
+            None, "--rotations", min=1, help="Place rotation bins over 360 degrees (default: the profile's)."
         ),
         device: str = opt.device_option(),
         threads: int | None = typer.Option(
@@ -61,6 +66,11 @@ def register(app: typer.Typer) -> None:
         ),
         executor: str = opt.executor_option(),
         ray_address: str | None = opt.ray_address_option(),
+        sampling: str = typer.Option(
+            "per-task",
+            "--sampling",
+            help="per-task: each sample's task drawn uniformly, then one of its steps; pooled: all steps alike.",
+        ),
     ) -> None:
         """Train Q_pick/Q_place with the cross-entropy of Eq. 5 on grounded demonstrations.
 
@@ -101,6 +111,7 @@ def register(app: typer.Typer) -> None:
             clip=({"checkpoint": str(clip_checkpoint)} if clip_checkpoint else {}) if towers else None,
             parser={"lexicon": lexicon},
             profile=profile,
+            rotations=rotations,
             iterations=iters,
             batch_size=batch,
             seed=seed,
@@ -109,6 +120,7 @@ def register(app: typer.Typer) -> None:
             nproc=nproc,
             precision=precision,
             loader_workers=loader_workers,
+            sampling=sampling,
         )
         check_run_folder(config)
         summary = train(config, lambda line: typer.echo(line, err=True), where, threads)

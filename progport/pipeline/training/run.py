@@ -11,13 +11,13 @@ from __future__ import annotations
 import os
 import time
 from collections.abc import Callable, Iterable
-from dataclasses import asdict, is_dataclass
+from dataclasses import asdict, is_dataclass, replace
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, Literal
 
 from pydantic import Field, field_validator, model_validator
 
-from progport.errors import ConfigError
+from progport.errors import ConfigError, DataError
 from progport.pipeline.config import BackendSection, ParserSection, Section, check_grounding_section
 
 if TYPE_CHECKING:
@@ -55,6 +55,7 @@ class TrainRunConfig(DemoRunConfig):
     clip: dict[str, Any] | None = None
     parser: ParserSection = ParserSection()
     profile: str = "cpu-small"
+    rotations: int | None = Field(default=None, ge=1)  # place rotation bins (default: the profile's)
     iterations: int | None = Field(default=None, ge=1)
     batch_size: int | None = Field(default=None, ge=1)
     seed: int = Field(default=0, ge=0)
@@ -63,6 +64,9 @@ class TrainRunConfig(DemoRunConfig):
     nproc: int = Field(default=1, ge=1)  # DDP processes on this machine (the global batch stays batch_size)
     precision: str = Field(default="auto", pattern=r"^(auto|fp32|bf16)$")  # auto: bf16 on CUDA if supported
     loader_workers: int | None = Field(default=None, ge=0)  # DataLoader workers (None: 2 on CUDA, 0 on CPU)
+    # per-task: each draw picks a task uniformly, then one of its steps; pooled: every step alike (a task
+    # with long episodes, like separating-small-piles, then dominates a multi-task run)
+    sampling: Literal["per-task", "pooled"] = "per-task"
 
     @field_validator("clip")
     @classmethod
@@ -94,14 +98,18 @@ class TrainRunConfig(DemoRunConfig):
 
 
 def split_tasks(text: str) -> list[str]:
-    """``"a,b"`` -> ``["a", "b"]``, validated against the task registry."""
-    from progport.tasks.registry import get_task
+    """``"a,b"`` -> ``["a", "b"]``, validated against the task registry; ``basic`` names the 10 basic tasks."""
+    from progport.tasks.registry import BASIC_TASKS, get_task
 
-    tasks = [t.strip() for t in text.split(",") if t.strip()]
+    tasks: list[str] = []
+    for name in (t.strip() for t in text.split(",") if t.strip()):
+        for task in BASIC_TASKS if name == "basic" else (name,):
+            get_task(task)
+            if task in tasks:
+                raise ConfigError(f"--tasks names {task!r} twice")
+            tasks.append(task)
     if not tasks:
-        raise ConfigError("--tasks is empty: give one or more task ids separated by commas")
-    for task in tasks:
-        get_task(task)
+        raise ConfigError("--tasks is empty: give one or more task ids separated by commas (or basic)")
     return tasks
 
 
@@ -113,11 +121,36 @@ def set_threads(threads: int | None) -> None:
         torch.set_num_threads(threads)
 
 
+# what a resumed run must share with the run it continues (it defines the samples); a field missing from
+# an older run's train-config.json had this value then
+RESUME_FIXED = {
+    "tasks": None, "demos": None, "action": None, "grounding": None, "sampling": "pooled", "rotations": None,
+}  # fmt: skip
+
+
 def check_run_folder(config: TrainRunConfig) -> None:
-    """Refuse, before any work, a new run into a folder that holds one (or a resume of nothing)."""
+    """Refuse, before any work, a new run into a folder that holds one, a resume of nothing, or a resume
+    whose tasks, demos, action, grounding or sampling differ from the run's."""
+    import json
+
     from progport.backends.action.transporter.train_state import STATE_FILE
 
     check_state_file(config.out / STATE_FILE, config.resume, "a training run")
+    saved_file = config.out / "train-config.json"
+    if not config.resume or not saved_file.is_file():
+        return
+    try:
+        saved = json.loads(saved_file.read_text())
+    except (OSError, ValueError) as err:
+        raise DataError(f"{saved_file}: not a readable run configuration ({err})") from err
+    now = config.model_dump(mode="json")
+    changed = [
+        f"{name} ({saved.get(name, before)!r} -> {now[name]!r})"
+        for name, before in RESUME_FIXED.items()
+        if saved.get(name, before) != now[name]
+    ]
+    if changed:
+        raise ConfigError(f"cannot resume {config.out}: the run was trained with other {', '.join(changed)}")
 
 
 def check_state_file(state: Path, resume: bool, what: str) -> None:
@@ -128,6 +161,13 @@ def check_state_file(state: Path, resume: bool, what: str) -> None:
         raise ConfigError(
             f"{state.parent} already holds {what}; pass --resume to continue it or choose another --out"
         )
+
+
+def torch_threads() -> int:
+    """Torch's intra-op CPU threads in this process (recorded with a run to state its CPU cost)."""
+    import torch
+
+    return int(torch.get_num_threads())
 
 
 def precision_for(precision: str, device: str) -> str:
@@ -221,16 +261,18 @@ def train_run(config: TrainRunConfig, log: Log, pool: Executor[Any, Any] | None 
     if rank != 0:
         folders = ensure_all_demos(config, log)  # complete by now: nothing is generated
     steps = (
-        (task, step)
+        (task, replace(step, task=task))
         for task, folder in zip(config.tasks, folders, strict=True)
         for step in demo_steps(folder, config.demos)
     )
     local_rank = int(os.environ.get("LOCAL_RANK", "0")) if size > 1 else 0
     device = rank_device(config.device, local_rank) if size > 1 else config.device
-    model_config, bank, skipped, extra = samples_for(config, chosen.model, steps, device)
+    base = chosen.model if config.rotations is None else chosen.model.replace(n_rotations=config.rotations)
+    model_config, bank, skipped, extra = samples_for(config, base, steps, device)
     log(
         f"samples: {bank.size} grounded steps from {len(config.tasks)} task(s) ({skipped} skipped: "
-        f"instruction not parsed or not grounded) in {time.perf_counter() - started:.0f} s"
+        f"instruction not parsed or not grounded) in {time.perf_counter() - started:.0f} s, "
+        f"sampled {'uniformly per task' if config.sampling == 'per-task' else 'pooled'}"
     )
     metadata = {
         "tasks": list(config.tasks),
@@ -239,7 +281,11 @@ def train_run(config: TrainRunConfig, log: Log, pool: Executor[Any, Any] | None 
         "grounding": config.grounding.name if config.grounding is not None else None,
         "profile": config.profile,
         "samples": bank.size,
+        "sampling": config.sampling,
+        "task_samples": bank.group_sizes() if config.sampling == "per-task" else None,
         "skipped_steps": skipped,
+        "torch_threads": torch_threads(),  # per process: CPU-hours = train_seconds x threads x processes
+        "processes": size,
         **extra,
         "run_config": config.model_dump(mode="json"),  # inside every checkpoint of the run
     }
@@ -279,14 +325,14 @@ def samples_for(
     """
     from progport.pipeline.training.sample_bank import build_bank
 
+    per_task = config.sampling == "per-task"
     if config.action == "cliport":
         from progport.backends.action.cliport import ENCODER_KEY, cliport_model_config, encoder_identity
         from progport.backends.text.minilm import MiniLMEncoder
 
         encoder = MiniLMEncoder.load()
-        return _sentence_samples(
-            cliport_model_config(base), steps, encoder.encode, None, {ENCODER_KEY: encoder_identity()}
-        )
+        identity = {ENCODER_KEY: encoder_identity()}
+        return _sentence_samples(cliport_model_config(base), steps, encoder.encode, None, identity, per_task)
     if config.action == "cliport-clip":
         from progport.backends.action.cliport import ENCODER_KEY
         from progport.backends.action.cliport_clip import (
@@ -298,7 +344,7 @@ def samples_for(
         towers = ClipTowers.load(config.clip_config(device))
         extra = {ENCODER_KEY: towers.identity, CLIP_CONFIG_KEY: towers.recorded_config()}
         model_config = cliport_clip_model_config(base, towers.dim)
-        return _sentence_samples(model_config, steps, towers.encode, towers.relevance, extra)
+        return _sentence_samples(model_config, steps, towers.encode, towers.relevance, extra, per_task)
     from progport.backends.grounding.base import create_grounding
     from progport.ccg import Parser, load_lexicon
     from progport.dsl.executor import ProgramExecutor
@@ -307,7 +353,7 @@ def samples_for(
     assert config.grounding is not None  # checked by check_grounding_section
     executor = ProgramExecutor(create_grounding(config.grounding.name, config.grounding.options))
     parses = InstructionCache(Parser(load_lexicon(config.parser.lexicon)))
-    bank, skipped = build_bank((step for _, step in steps), base, executor, parses)
+    bank, skipped = build_bank((step for _, step in steps), base, executor, parses, per_task)
     return base, bank, skipped, {}
 
 
@@ -317,6 +363,7 @@ def _sentence_samples(
     encode: Callable[[list[str]], np.ndarray],
     relevance: Relevance | None,
     extra: dict[str, Any],
+    per_task: bool,
 ) -> tuple[TransporterConfig, SampleBank, int, dict[str, Any]]:
     """A sentence-conditioned baseline's samples (every step) and its per-task primitive prototypes."""
     import numpy as np
@@ -328,7 +375,7 @@ def _sentence_samples(
     tasks, recorded = [task for task, _ in pairs], [step for _, step in pairs]
     unique = sorted({s.obs.instruction for s in recorded})
     embeddings = dict(zip(unique, encode(unique), strict=True))
-    bank = build_sentence_bank(recorded, model_config, embeddings, relevance)
+    bank = build_sentence_bank(recorded, model_config, embeddings, relevance, per_task)
     texts = np.stack([embeddings[s.obs.instruction] for s in recorded])
     prototypes = primitive_prototypes(texts, [s.action.primitive for s in recorded], tasks)
     return model_config, bank, 0, {**extra, PROTOTYPES_KEY: prototypes}

@@ -33,32 +33,55 @@ Relevance = Callable[[Sequence[np.ndarray], np.ndarray], np.ndarray]
 @dataclass(frozen=True)
 class RecordedStep:
     """One recorded expert step before grounding: what the camera saw, what the simulator knew, the expert's
-    action and the instruction's repeat index."""
+    action, the instruction's repeat index and the task it was recorded in."""
 
     obs: Observation
     privileged: Privileged
     action: Action
     repeat: int = 0
+    task: str = ""
 
 
 class SampleBank:
-    """All samples of a training set at model resolution; a ``SampleSource`` for the trainer."""
+    """All samples of a training set at model resolution; a ``SampleSource`` for the trainer.
 
-    def __init__(self, config: TransporterConfig, batch: TransporterBatch) -> None:
+    With ``groups`` (one label per sample, e.g. its task) a draw picks a group uniformly, then a sample
+    of that group uniformly, so a task with long episodes does not crowd out the others.
+    """
+
+    def __init__(
+        self, config: TransporterConfig, batch: TransporterBatch, groups: Sequence[str] | None = None
+    ) -> None:
         self.config = config
         self.data = batch.validate(config)
+        labels = list(groups) if groups is not None else [""] * self.data.size
+        if len(labels) != self.data.size:
+            raise DataError(f"{len(labels)} group labels for {self.data.size} samples")
+        self.groups = tuple(sorted(set(labels)))
+        code = np.array([self.groups.index(label) for label in labels], dtype=np.int64)
+        self._members = np.argsort(code, kind="stable")  # sample indices, grouped in label order
+        self._counts = np.bincount(code, minlength=len(self.groups))
+        self._starts = np.concatenate([[0], np.cumsum(self._counts)[:-1]])
 
     @property
     def size(self) -> int:
         return self.data.size
 
+    def group_sizes(self) -> dict[str, int]:
+        """Samples per group label."""
+        return {label: int(n) for label, n in zip(self.groups, self._counts, strict=True)}
+
     def __call__(self, rng: np.random.Generator, batch_size: int) -> TransporterBatch:
-        """``batch_size`` samples drawn uniformly with replacement using only ``rng``."""
+        """``batch_size`` samples drawn with replacement using only ``rng`` (uniform per group, then within)."""
         return self.gather(self.indices(rng, batch_size))
 
     def indices(self, rng: np.random.Generator, batch_size: int) -> np.ndarray:
         """Which samples ``__call__`` takes (an ``IndexedSource``: the trainer may gather elsewhere)."""
-        return rng.integers(0, self.size, size=batch_size)
+        if len(self.groups) <= 1:  # one group: uniform over samples, the draw of a single-task bank
+            return rng.integers(0, self.size, size=batch_size)
+        group = rng.integers(0, len(self.groups), size=batch_size)
+        within = rng.integers(0, self._counts[group])
+        return self._members[self._starts[group] + within]
 
     def gather(self, index: np.ndarray) -> TransporterBatch:
         """The samples at ``index``, at full precision."""
@@ -76,13 +99,16 @@ def build_bank(
     config: TransporterConfig,
     executor: ProgramExecutor,
     parses: InstructionCache,
+    per_task: bool = True,
 ) -> tuple[SampleBank, int]:
     """Ground every step and stack the samples; returns the bank and how many steps were skipped.
 
     A step is skipped (and counted) when its instruction does not parse or a module grounds nothing,
-    exactly the cases in which the executor could not act at test time either.
+    exactly the cases in which the executor could not act at test time either. With ``per_task`` the
+    bank samples each step's task uniformly (``RecordedStep.task``), else every step alike.
     """
     skipped = 0
+    tasks: list[str] = []
 
     def grounded() -> Iterator[DemoStep]:
         nonlocal skipped
@@ -97,11 +123,13 @@ def build_bank(
                 skipped += 1
                 continue
             goal = chosen.goal
+            tasks.append(step.task)
             yield DemoStep(
                 step.obs, goal.pick.mask, goal.place.mask, step.action, chosen.action, goal.relation
             )
 
-    return SampleBank(config, stack_steps(grounded(), config)), skipped
+    batch = stack_steps(grounded(), config)
+    return SampleBank(config, batch, tasks if per_task else None), skipped
 
 
 def build_sentence_bank(
@@ -109,13 +137,16 @@ def build_sentence_bank(
     config: TransporterConfig,
     embeddings: Mapping[str, np.ndarray],
     relevance: Relevance | None = None,
+    per_task: bool = True,
 ) -> SampleBank:
     """Samples for a sentence-conditioned model: each instruction's embedding, and maps without grounding.
 
     Nothing is parsed or grounded, so no step is skipped: the monolithic baseline learns from every one.
     The maps are uniform, or with ``relevance`` (``cliport-clip``) each step's relevance map as both
     maps, computed CHUNK steps at a time, with the push constant on push steps (its pick map dilated).
+    ``per_task`` as in ``build_bank``.
     """
+    tasks: list[str] = []
     ones = np.ones((workspace.HEIGHT, workspace.WIDTH), dtype=np.float32)
 
     def samples() -> Iterator[DemoStep]:
@@ -129,9 +160,11 @@ def build_sentence_bank(
                 maps = list(relevance([s.obs.rgb for s in chunk], np.stack(texts)))
                 words = [primitive_constant(s.action.primitive, config) for s in chunk]
             for s, text, m, word in zip(chunk, texts, maps, words, strict=True):
+                tasks.append(s.task)
                 yield DemoStep(s.obs, m, m, s.action, word, "", text=text)
 
-    return SampleBank(config, stack_steps(samples(), config))
+    batch = stack_steps(samples(), config)
+    return SampleBank(config, batch, tasks if per_task else None)
 
 
 def stack_steps(samples: Iterable[DemoStep], config: TransporterConfig) -> TransporterBatch:

@@ -13,7 +13,7 @@ from progport.backends.action.base import ACTION, ActionRequest, create_action
 from progport.backends.action.transporter import preprocess
 from progport.backends.action.transporter.backend import TransporterAction
 from progport.backends.action.transporter.config import TransporterConfig
-from progport.backends.action.transporter.inference import model_pixel_to_xy
+from progport.backends.action.transporter.inference import model_pixel_to_xy, refine_place
 from progport.backends.action.transporter.model import build_model
 from progport.backends.action.transporter.model_io import save_model
 from progport.backends.action.transporter.preprocess import (
@@ -82,9 +82,16 @@ def test_act_returns_a_valid_action_inside_the_grounded_regions(
         assert mask[int(u), int(v)] == 1.0  # the output fusion keeps the argmax on the grounded region
     assert action.pose0.yaw == 0.0
     assert -math.pi < action.pose1.yaw <= math.pi
-    assert any(
-        math.isclose(action.pose1.yaw, 2 * math.pi * r / 6 - (2 * math.pi if r > 3 else 0)) for r in range(6)
-    )
+    # sub-pixel decoding: within half a bin of a bin's yaw, and exactly a bin's yaw without it
+    bins = [2 * math.pi * r / 6 for r in range(6)]
+    gap = min(abs(math.remainder(action.pose1.yaw - b, 2 * math.pi)) for b in bins)
+    assert gap <= math.pi / 6 + 1e-9
+    plain = create_action("transporter", {"checkpoint": str(checkpoint), "subpixel": False})
+    argmax = plain.act(ActionRequest(_observation(0), *_masks(), verb, "in")).action
+    assert any(math.isclose(math.remainder(argmax.pose1.yaw - b, 2 * math.pi), 0, abs_tol=1e-9) for b in bins)
+    assert argmax.pose0 == action.pose0  # the pick is the argmax pixel either way
+    step = 4 * workspace.PIXEL_SIZE  # one model pixel: the refined place stays within it of the argmax
+    assert abs(argmax.pose1.x - action.pose1.x) <= step and abs(argmax.pose1.y - action.pose1.y) <= step
     assert result.pick_scores.shape == (320, 160) and result.pick_scores.dtype == np.float32
     assert result.place_scores.shape == (6, 320, 160)
     # probabilities per model pixel, each repeated over the 4 x 4 heightmap pixels it covers
@@ -99,7 +106,11 @@ def test_batched_requests_match_single_requests(checkpoint: Path) -> None:
     batched = backend.act_batch(requests)
     for request, result in zip(requests, batched, strict=True):
         single = backend.act(request)
-        assert single.action == result.action
+        assert (
+            single.action.pose0 == result.action.pose0 and single.action.primitive == result.action.primitive
+        )
+        a, b = single.action.pose1, result.action.pose1  # refined from logits equal up to float rounding
+        assert (a.x, a.y, a.yaw) == pytest.approx((b.x, b.y, b.yaw), abs=1e-5)
         np.testing.assert_allclose(single.place_scores, result.place_scores, rtol=1e-4, atol=1e-9)
 
 
@@ -191,3 +202,26 @@ def test_expert_steps_become_batches_the_backend_reproduces(checkpoint: Path) ->
     off = Action(SE2Pose(2.0, 0.0), expert.pose1)
     with pytest.raises(DataError, match=r"expert pose0 \(2\.000, 0\.000\) lies outside"):
         batch_from_steps([DemoStep(_observation(0), pick, place, off, "pack", "in")], QUARTER)
+
+
+def test_refined_place_is_the_local_mean_and_the_parabola_vertex() -> None:
+    logits = torch.full((6, 10, 8), -20.0)
+    logits[2, 4, 3] = 0.0
+    assert refine_place(logits, (4, 3), 2) == pytest.approx(
+        (4.0, 3.0, 2.0), abs=1e-6
+    )  # a lone peak stays put
+    logits[2, 5, 3] = 0.0  # an equal neighbour below: half a pixel down
+    row, col, _ = refine_place(logits, (4, 3), 2)
+    assert (row, col) == pytest.approx((4.5, 3.0), abs=1e-6)
+    # logits -(r - 2.3)^2 over the bins at the maximum's pixel: the parabola's vertex is bin 2.3
+    for r in range(6):
+        logits[r, 4, 3] = -((r - 2.3) ** 2)
+    assert refine_place(logits, (4, 3), 2)[2] == pytest.approx(2.3, abs=1e-6)
+    # the bins are circular: at bin 0 the neighbours are bins 5 and 1; the shift is at most half a bin
+    for r, value in enumerate([0.0, -4.0, -9.0, -9.0, -9.0, -0.1]):
+        logits[r, 0, 0] = value
+    assert -0.5 <= refine_place(logits, (0, 0), 0)[2] < 0.0
+    logits[:, 0, 0] = torch.tensor([0.0, 1.0, -9.0, -9.0, -9.0, -9.0])  # not a maximum: clipped to half a bin
+    assert refine_place(logits, (0, 0), 0)[2] == pytest.approx(0.5)
+    logits[:, 0, 0] = 0.0  # flat: no shift
+    assert refine_place(logits, (0, 0), 0)[2] == 0.0

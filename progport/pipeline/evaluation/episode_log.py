@@ -31,11 +31,18 @@ def log_name(grounding: str, split: str) -> str:
     return f"episodes-{grounding}-{split}.jsonl"
 
 
+# raised when a default changes what a policy does with the same checkpoint and options, so that an
+# evaluation never continues a log its episodes would not reproduce (2: sub-pixel place decoding)
+POLICY_REVISION = 2
+
+
 def fingerprint(config: RunConfig, checkpoint: Path | None) -> str:
-    """SHA-256 over the configuration (less the episode count and env) and the checkpoint's bytes."""
+    """SHA-256 over the configuration (less the episode count and env), the checkpoint's bytes and
+    ``POLICY_REVISION``."""
     what: dict[str, Any] = {
         k: v for k, v in config.model_dump(mode="json").items() if k not in ("episodes", "env")
     }
+    what["policy_revision"] = POLICY_REVISION
     if checkpoint is not None:
         what["checkpoint_sha256"] = sha256_file(checkpoint) if checkpoint.is_file() else None
     return sha256_bytes(json.dumps(what, sort_keys=True).encode())

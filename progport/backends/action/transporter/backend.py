@@ -45,6 +45,10 @@ class TransporterOptions(BaseModel):
     device: str = Field(
         default="cpu", pattern=r"^(auto|cpu|cuda(:\d+)?)$", description="auto, cpu, cuda or cuda:N."
     )
+    subpixel: bool = Field(
+        default=True,
+        description="Refine the place pose and its yaw around the maximum (False: the argmax pixel and bin).",
+    )
 
 
 @ACTION.register("transporter")
@@ -70,6 +74,7 @@ class TransporterAction(ActionBackend):
         self.model, self.metadata = load_model(path, self.device)
         self.config = self.model.config
         self.checkpoint = path
+        self.subpixel = options.subpixel
         if self.config.conditioning != self.conditioning:
             owner = action_for(self.config.conditioning)
             raise ConfigError(
@@ -115,7 +120,7 @@ class TransporterAction(ActionBackend):
         return "push" if request.action in self.config.push_actions else "pick_place"
 
     def _result(self, result: Inference, index: int, request: ActionRequest) -> ActionResult:
-        action = to_action(result, index, self.config, self.primitive(request))
+        action = to_action(result, index, self.config, self.primitive(request), self.subpixel)
         full = (workspace.HEIGHT, workspace.WIDTH)
         pick = torch.softmax(result.pick_logits[index].flatten(), 0).reshape(
             1, 1, *result.pick_logits.shape[1:]

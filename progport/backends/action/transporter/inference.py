@@ -81,11 +81,47 @@ def model_pixel_to_xy(pixel: tuple[int, int], config: TransporterConfig) -> tupl
     return float(x), float(y)
 
 
-def to_action(result: Inference, index: int, config: TransporterConfig, primitive: PrimitiveName) -> Action:
-    """Sample ``index`` of ``result`` as an Action: pose0 at yaw 0, pose1 at the relative rotation's yaw."""
+def refine_place(logits: Tensor, pixel: tuple[int, int], rotation: int) -> tuple[float, float, float]:
+    """Sub-pixel place and sub-bin rotation around a joint maximum of one sample's (R, H, W) place logits.
+
+    Pixel: the probability-weighted mean of the 3 x 3 pixels around it at its rotation. Rotation: the
+    vertex of the parabola through the logits of its bin and the two neighbouring bins (circular), at
+    most half a bin away. Returns (row, col, rotation) as fractional model pixels and bins.
+    """
+    n_rot, h, w = logits.shape
+    row, col = pixel
+    top, left = max(row - 1, 0), max(col - 1, 0)
+    window = logits[rotation, top : min(row + 2, h), left : min(col + 2, w)].double()
+    weights = torch.softmax(window.flatten(), 0).reshape(window.shape)
+    rows = torch.arange(top, top + window.shape[0], dtype=torch.float64)
+    cols = torch.arange(left, left + window.shape[1], dtype=torch.float64)
+    sub_row = float((weights.sum(1) * rows).sum())
+    sub_col = float((weights.sum(0) * cols).sum())
+    before, at, after = (float(logits[(rotation + k) % n_rot, row, col]) for k in (-1, 0, 1))
+    curvature = before - 2.0 * at + after
+    shift = 0.5 * (before - after) / curvature if curvature < 0 else 0.0
+    return sub_row, sub_col, rotation + max(-0.5, min(0.5, shift))
+
+
+def to_action(
+    result: Inference, index: int, config: TransporterConfig, primitive: PrimitiveName, subpixel: bool = False
+) -> Action:
+    """Sample ``index`` of ``result`` as an Action: pose0 at yaw 0, pose1 at the relative rotation's yaw.
+
+    ``subpixel``: the place pose and its yaw refined around the maximum (``refine_place``).
+    """
     pick = result.pick_pixel[index].tolist()
     place = result.place_pixel[index].tolist()
+    rotation = int(result.rotation_bin[index])
     x0, y0 = model_pixel_to_xy((pick[0], pick[1]), config)
-    x1, y1 = model_pixel_to_xy((place[0], place[1]), config)
-    yaw = bin_to_yaw(int(result.rotation_bin[index]), config.n_rotations)
+    if not subpixel:
+        x1, y1 = model_pixel_to_xy((place[0], place[1]), config)
+        return Action(
+            SE2Pose(x0, y0, 0.0), SE2Pose(x1, y1, bin_to_yaw(rotation, config.n_rotations)), primitive
+        )
+    row, col, fraction = refine_place(result.place_logits[index], (place[0], place[1]), rotation)
+    full = model_to_full_pixel((row, col), config)  # affine, so fractional pixels map exactly
+    x1, y1 = (float(c) for c in workspace.pix_to_xy(full[0], full[1]))
+    yaw = 2.0 * math.pi * fraction / config.n_rotations
+    yaw = math.atan2(math.sin(yaw), math.cos(yaw))
     return Action(SE2Pose(x0, y0, 0.0), SE2Pose(x1, y1, yaw), primitive)

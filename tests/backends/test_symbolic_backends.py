@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from progport.backends.action import ActionRequest, create_action
+from progport.backends.action.heuristic import fit_place, footprint
 from progport.backends.grounding import create_grounding
 from progport.core import workspace as ws
 from progport.core.records import ObjectInfo, Observation, Privileged
@@ -123,3 +124,52 @@ def test_heuristic_push_start_stays_in_the_workspace() -> None:
     place = (obs.segm == 3).astype(np.float32)
     action = create_action("heuristic").act(ActionRequest(obs.obs, pick, place, "push", "in")).action
     assert ws.in_workspace(action.pose0.x, action.pose0.y)
+
+
+def _l_shape(mask: np.ndarray, row: int, col: int) -> None:
+    mask[row : row + 10, col : col + 3] = 1.0
+    mask[row + 7 : row + 10, col : col + 8] = 1.0
+
+
+def test_heuristic_fits_the_footprint_into_a_hole_of_its_shape_turned() -> None:
+    # an L-shaped piece and a hole of the same L turned by 90 degrees: only that turn fits, at one place
+    piece = np.zeros((ws.HEIGHT, ws.WIDTH), np.float32)
+    _l_shape(piece, 20, 20)
+    pick = (22, 21)
+    offsets = footprint(piece, pick)
+    hole = np.zeros((ws.HEIGHT, ws.WIDTH), bool)
+    for dr, dc in offsets:  # a +90 degree turn about z: (col, row) -> (-row, col)
+        hole[200 + dc, 100 - dr] = True
+    fitted = fit_place(offsets, hole)
+    assert fitted is not None
+    (row, col), yaw, _ = fitted
+    assert (row, col) == (200, 100) and yaw == pytest.approx(np.pi / 2)
+    assert fit_place(offsets, np.zeros_like(hole)) is None  # fits nowhere
+    obs = make_obs().obs
+    action = (
+        create_action("heuristic").act(ActionRequest(obs, piece, hole.astype(np.float32), "put", "in")).action
+    )
+    assert action.pose1.yaw == pytest.approx(np.pi / 2)
+    u0, v0 = (int(c) for c in ws.xy_to_pix(action.pose0.x, action.pose0.y))
+    u1, v1 = (int(c) for c in ws.xy_to_pix(action.pose1.x, action.pose1.y))
+    landed = [(u1 + dc, v1 - dr) for dr, dc in footprint(piece, (u0, v0))]  # the piece, turned about the pick
+    assert all(hole[u, v] for u, v in landed) and len(landed) == hole.sum()
+
+
+def test_heuristic_picks_what_is_not_in_its_target_yet() -> None:
+    state = make_obs()
+    blocks = np.isin(state.segm, (1, 2)).astype(np.float32)
+    box = (state.segm == 3).astype(np.float32)
+    placed = blocks.copy()
+    placed[40:60, 100:120] = 0.0
+    placed[230:250, 60:80] = 1.0  # the blue block already in the box (and larger than the red one)
+    placed[225:255, 55:85] = 1.0
+    action = create_action("heuristic").act(ActionRequest(state.obs, placed, box, "pack", "in")).action
+    u0, v0 = ws.xy_to_pix(action.pose0.x, action.pose0.y)
+    assert state.segm[u0, v0] == 1  # the red block, not the larger one inside the box
+    everything_placed = np.zeros_like(blocks)
+    everything_placed[225:255, 55:85] = 1.0
+    again = (
+        create_action("heuristic").act(ActionRequest(state.obs, everything_placed, box, "pack", "in")).action
+    )
+    assert 225 <= ws.xy_to_pix(again.pose0.x, again.pose0.y)[0] < 255  # nothing left outside: it still acts

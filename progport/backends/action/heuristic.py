@@ -1,8 +1,12 @@
-"""The ``heuristic`` action backend: perfect-grounding, naive-action reference with no learning.
+"""The ``heuristic`` action backend: a geometric reference with no learning.
 
-Pick at the most interior pixel of the pick mask, place at the most interior pixel of the place mask,
-yaw 0. For pushes, start behind the chosen object on the line through the target's interior point
-and push through to that point. Instances are connected components of a mask's support (``progport.dsl.objects.support``).
+Pick at the most interior pixel of the pick mask's instances that are not in the place mask yet.
+Place where the picked instance's footprint fits inside the place mask: for each of ``FIT_YAWS``
+the footprint, turned about the pick point, is slid over the place mask (one FFT correlation), and
+the place is the position and yaw where it fits with the most clearance (``fit_place``); where it
+fits nowhere, the most interior pixel of the place mask at yaw 0. For pushes, start behind the
+chosen object on the line through the target's interior point and push through to that point. Instances are connected
+components of a mask's support (``progport.dsl.objects.support``).
 """
 
 from __future__ import annotations
@@ -19,6 +23,7 @@ from progport.errors import ProgportError
 
 PUSH_ACTIONS = frozenset({"push"})
 PUSH_BACKOFF_M = 0.04  # how far behind the object the spatula starts
+FIT_YAWS = tuple(np.deg2rad(np.arange(0.0, 180.0, 15.0)))  # turns tried to fit a footprint into its target
 
 
 def interior_score(mask: np.ndarray) -> np.ndarray:
@@ -38,6 +43,60 @@ def most_interior(mask: np.ndarray, what: str) -> tuple[int, int]:
         )
     u, v = np.unravel_index(int(np.argmax(score)), score.shape)
     return int(u), int(v)
+
+
+def outside(mask: np.ndarray, place: np.ndarray) -> np.ndarray:
+    """``mask`` without its instances whose centre lies in ``place``'s support (already placed objects)."""
+    labels, count = ndimage.label(support(mask))
+    if count == 0:
+        return mask
+    inside = support(place)
+    centres = np.round(np.array(ndimage.center_of_mass(labels > 0, labels, range(1, count + 1)))).astype(int)
+    placed = [index + 1 for index, (u, v) in enumerate(centres) if inside[u, v]]
+    return np.where(np.isin(labels, placed), 0.0, mask).astype(mask.dtype)
+
+
+def footprint(mask: np.ndarray, pick: tuple[int, int]) -> np.ndarray:
+    """(N, 2) (row, col) offsets from ``pick`` of the pixels of the mask instance that holds it."""
+    labels, _ = ndimage.label(support(mask))
+    label = labels[pick]
+    rows, cols = np.nonzero(labels == label) if label else (np.array([pick[0]]), np.array([pick[1]]))
+    return np.stack([rows - pick[0], cols - pick[1]], axis=1)
+
+
+def fit_place(
+    offsets: np.ndarray, target: np.ndarray, yaws: tuple[float, ...] = FIT_YAWS
+) -> tuple[tuple[int, int], float, np.ndarray] | None:
+    """Where and at which yaw footprint ``offsets`` (about the pick point) lies wholly inside ``target``.
+
+    Returns the pick point's destination (row, col) with the most clearance (distance to where the
+    footprint stops fitting) over all yaws, that yaw and its clearance map; None if it fits nowhere.
+    """
+    from scipy.signal import fftconvolve
+
+    best: tuple[float, tuple[int, int], float, np.ndarray] | None = None
+    area = target.astype(np.float32)
+    for yaw in yaws:
+        c, s = np.cos(yaw), np.sin(yaw)  # a turn by +yaw about world z: (x, y) = (col, row) directions
+        rows = np.rint(s * offsets[:, 1] + c * offsets[:, 0]).astype(int)
+        cols = np.rint(c * offsets[:, 1] - s * offsets[:, 0]).astype(int)
+        reach = int(max(np.abs(rows).max(), np.abs(cols).max()))
+        kernel = np.zeros((2 * reach + 1, 2 * reach + 1), dtype=np.float32)
+        kernel[reach + rows, reach + cols] = 1.0
+        # inside[q] = sum_s target[q + s]: a correlation, i.e. a convolution with the flipped kernel
+        inside = fftconvolve(area, kernel[::-1, ::-1], mode="same")
+        fits = inside >= kernel.sum() - 0.5
+        if not fits.any():
+            continue
+        clearance = ndimage.distance_transform_edt(fits).astype(np.float32)
+        depth = float(clearance.max())
+        if best is None or depth > best[0] + 1e-6:
+            u, v = np.unravel_index(int(np.argmax(clearance)), clearance.shape)
+            best = (depth, (int(u), int(v)), float(yaw), clearance)
+    if best is None:
+        return None
+    _, pixel, yaw, clearance = best
+    return pixel, yaw, clearance
 
 
 def pixel_pose(u: int, v: int, yaw: float = 0.0) -> SE2Pose:
@@ -71,9 +130,16 @@ class HeuristicAction(ActionBackend):
         place_u, place_v = most_interior(request.place_mask, "place")
         if request.action in PUSH_ACTIONS:
             return self._push(request, place_scores, (place_u, place_v))
-        pick_scores = interior_score(request.pick_mask)
-        pick_u, pick_v = most_interior(request.pick_mask, "pick")
-        action = Action(pixel_pose(pick_u, pick_v), pixel_pose(place_u, place_v), "pick_place")
+        pick_scores = interior_score(outside(request.pick_mask, request.place_mask))
+        if pick_scores.max() <= 0:  # everything is in place already: the executor still asks for a move
+            pick_scores = interior_score(request.pick_mask)
+        pick_u, pick_v = most_interior(pick_scores, "pick")
+        fitted = fit_place(footprint(request.pick_mask, (pick_u, pick_v)), support(request.place_mask))
+        if fitted is not None:
+            (place_u, place_v), yaw, place_scores = fitted
+        else:
+            yaw = 0.0
+        action = Action(pixel_pose(pick_u, pick_v), pixel_pose(place_u, place_v, yaw), "pick_place")
         return ActionResult(action, pick_scores, place_scores)
 
     def _push(

@@ -19,7 +19,9 @@ def register(app: typer.Typer) -> None:
 
     @grounding_app.command("train")
     def train(
-        tasks: str = typer.Option(..., "--tasks", help="Task id or comma-separated ids (train split)."),
+        tasks: str = typer.Option(
+            ..., "--tasks", help="Task id or comma-separated ids (train split); basic: the 10 basic tasks."
+        ),
         out: Path = typer.Option(..., "--out", help="Run folder (model.safetensors, loss.png, state)."),
         demos: int = typer.Option(20, "--demos", min=1, help="Train demonstrations per task."),
         iters: int = typer.Option(3000, "--iters", min=1, help="Training iterations."),

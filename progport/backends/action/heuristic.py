@@ -5,8 +5,8 @@ Place where the picked instance's footprint fits inside the place mask: for each
 the footprint, turned about the pick point, is slid over the place mask (one FFT correlation), and
 the place is the position and yaw where it fits with the most clearance (``fit_place``); where it
 fits nowhere, the most interior pixel of the place mask at yaw 0. For pushes, start behind the
-chosen object on the line through the target's interior point and push through to that point. Instances are connected
-components of a mask's support (``progport.dsl.objects.support``).
+chosen object on the line through the target's interior point and push through to that point.
+Instances are connected components of a mask's support (``progport.dsl.objects.support``).
 """
 
 from __future__ import annotations

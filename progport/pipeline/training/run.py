@@ -130,7 +130,7 @@ RESUME_FIXED = {
 
 def check_run_folder(config: TrainRunConfig) -> None:
     """Refuse, before any work, a new run into a folder that holds one, a resume of nothing, or a resume
-    whose tasks, demos, action, grounding or sampling differ from the run's."""
+    whose tasks, demos, action, grounding backend, sampling or rotations differ from the run's."""
     import json
 
     from progport.backends.action.transporter.train_state import STATE_FILE
@@ -144,10 +144,17 @@ def check_run_folder(config: TrainRunConfig) -> None:
     except (OSError, ValueError) as err:
         raise DataError(f"{saved_file}: not a readable run configuration ({err})") from err
     now = config.model_dump(mode="json")
+
+    def fixed(values: dict[str, Any], name: str) -> Any:
+        value = values.get(name, RESUME_FIXED[name])
+        return (
+            value.get("name") if name == "grounding" and isinstance(value, dict) else value
+        )  # not its device
+
     changed = [
-        f"{name} ({saved.get(name, before)!r} -> {now[name]!r})"
-        for name, before in RESUME_FIXED.items()
-        if saved.get(name, before) != now[name]
+        f"{name} ({fixed(saved, name)!r} -> {fixed(now, name)!r})"
+        for name in RESUME_FIXED
+        if fixed(saved, name) != fixed(now, name)
     ]
     if changed:
         raise ConfigError(f"cannot resume {config.out}: the run was trained with other {', '.join(changed)}")

@@ -45,14 +45,19 @@ def most_interior(mask: np.ndarray, what: str) -> tuple[int, int]:
     return int(u), int(v)
 
 
+def in_place(centres: list[tuple[float, float]], place: np.ndarray) -> np.ndarray:
+    """(N,) whether each instance centre (row, col) lies in ``place``'s support (already placed)."""
+    return support(place)[tuple(np.round(np.array(centres)).astype(int).T)]
+
+
 def outside(mask: np.ndarray, place: np.ndarray) -> np.ndarray:
     """``mask`` without its instances whose centre lies in ``place``'s support (already placed objects)."""
     labels, count = ndimage.label(support(mask))
     if count == 0:
         return mask
-    inside = support(place)
-    centres = np.round(np.array(ndimage.center_of_mass(labels > 0, labels, range(1, count + 1)))).astype(int)
-    placed = [index + 1 for index, (u, v) in enumerate(centres) if inside[u, v]]
+    placed = 1 + np.flatnonzero(
+        in_place(ndimage.center_of_mass(labels > 0, labels, range(1, count + 1)), place)
+    )
     return np.where(np.isin(labels, placed), 0.0, mask).astype(mask.dtype)
 
 
@@ -154,7 +159,7 @@ class HeuristicAction(ActionBackend):
         centres = ndimage.center_of_mass(binary, labels, range(1, count + 1))
         centres_xy = np.array([workspace.pix_to_xy(u, v) for u, v in centres], dtype=np.float64)
         # Only instances outside the target region still need pushing.
-        inside = support(request.place_mask)[tuple(np.round(np.array(centres)).astype(int).T)]
+        inside = in_place(centres, request.place_mask)
         candidates = np.flatnonzero(~inside) if (~inside).any() else np.arange(count)
         dists = np.linalg.norm(centres_xy[candidates] - target_xy, axis=1)
         chosen = centres_xy[candidates[int(np.argmax(dists))]]

@@ -74,8 +74,8 @@ def yaw_to_bin(yaw: float, n_rotations: int) -> int:
     return round(yaw / (2.0 * math.pi / n_rotations)) % n_rotations
 
 
-def model_pixel_to_xy(pixel: tuple[int, int], config: TransporterConfig) -> tuple[float, float]:
-    """World (x, y) of the centre of model pixel (row, col)."""
+def model_pixel_to_xy(pixel: tuple[float, float], config: TransporterConfig) -> tuple[float, float]:
+    """World (x, y) of the centre of model pixel (row, col) (or of a fractional pixel position)."""
     full = model_to_full_pixel(pixel, config)
     x, y = workspace.pix_to_xy(full[0], full[1])
     return float(x), float(y)
@@ -120,8 +120,9 @@ def to_action(
             SE2Pose(x0, y0, 0.0), SE2Pose(x1, y1, bin_to_yaw(rotation, config.n_rotations)), primitive
         )
     row, col, fraction = refine_place(result.place_logits[index], (place[0], place[1]), rotation)
-    full = model_to_full_pixel((row, col), config)  # affine, so fractional pixels map exactly
-    x1, y1 = (float(c) for c in workspace.pix_to_xy(full[0], full[1]))
+    x1, y1 = model_pixel_to_xy((row, col), config)  # pixel -> world is affine: fractions map exactly
     yaw = 2.0 * math.pi * fraction / config.n_rotations
-    yaw = math.atan2(math.sin(yaw), math.cos(yaw))
+    yaw = math.atan2(
+        math.sin(yaw), math.cos(yaw)
+    )  # (not bin_to_yaw's modulo: rounding differs, episodes too)
     return Action(SE2Pose(x0, y0, 0.0), SE2Pose(x1, y1, yaw), primitive)

@@ -14,8 +14,8 @@ so a worker that dies leaves no partial file, and whoever consumes the stream wr
 
 - ``local`` with one worker runs the units in this process, one by one (no pool).
 - ``local`` with N workers: a ``concurrent.futures.ProcessPoolExecutor`` (spawned processes); a
-  worker that dies (killed, out of memory) breaks the pool, which is rebuilt and every unit that was
-  in flight runs again, up to ``retries`` times each.
+  worker that dies (killed, out of memory) breaks the pool, which is rebuilt; the units that were
+  in flight then rerun one at a time, and one that kills its worker alone is retried ``retries`` times.
 - ``ray``: Ray tasks (``pip install 'progport[ray]'``), joining ``address`` (or ``$RAY_ADDRESS``),
   else a local Ray instance of ``workers`` CPUs; Ray re-runs a task whose worker died
   (``max_retries``). An exception raised by ``fn`` itself is never retried: it reaches the caller
@@ -26,6 +26,7 @@ This module imports no progport layer (it sits beside ``progport.errors`` and ``
 
 from __future__ import annotations
 
+import collections
 import concurrent.futures as cf
 import contextlib
 import importlib.util
@@ -38,7 +39,7 @@ import signal
 import socket
 from collections.abc import Callable, Generator, Iterable
 from concurrent.futures.process import BrokenProcessPool
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from types import TracebackType
 from typing import Any, Generic, TypeVar
 
@@ -172,6 +173,16 @@ class Executor(Generic[U, R]):
         self.close()
 
 
+@dataclass(frozen=True)
+class _Entry(Generic[U]):
+    """A unit the pool holds: its submission order and how often its worker died while it ran alone."""
+
+    order: int
+    unit: U
+    deaths: int = 0
+    submitted: bool = True
+
+
 def _quiet_worker() -> None:
     """Pool worker setup: Ctrl-C is the parent's to handle (it stops the workers itself)."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
@@ -207,58 +218,82 @@ class PoolExecutor(Executor[U, R]):
         in_flight: int | None = None,
         resources: Resources | None = None,
     ) -> Generator[tuple[U, R], None, None]:
+        """As ``Executor.map``; after a worker death the units that were in flight rerun one at a time.
+
+        A pool that breaks cannot say which unit killed it (a finished unit's result may be lost with
+        it), so a death is charged to a unit only when it was the one unit in flight.
+        """
         limit = max(1, in_flight or 2 * self.workers)
         source = iter(units)
-        pending: dict[cf.Future[R], tuple[int, U, int]] = {}  # future -> (order, unit, runs so far)
+        pending: dict[cf.Future[R], _Entry[U]] = {}
+        suspects: collections.deque[_Entry[U]] = collections.deque()  # rerun alone, oldest first
         order = itertools.count()
         exhausted = False
         try:
             while True:
-                while not exhausted and len(pending) < limit:
-                    unit = next(source, _END)
-                    if unit is _END:
-                        exhausted = True
-                        break
-                    try:
-                        future = self._live_pool().submit(fn, unit)
-                    except BrokenProcessPool:  # broke since the last wait: rerun what was in flight
-                        self._restart(fn, pending)
-                        future = self._live_pool().submit(fn, unit)
-                    pending[future] = (next(order), unit, 1)
+                if suspects:
+                    if not pending:
+                        entry = suspects.popleft()
+                        if not self._submit(fn, entry, pending):
+                            self._broke(pending, suspects)
+                else:
+                    while not exhausted and len(pending) < limit:
+                        unit = next(source, _END)
+                        if unit is _END:
+                            exhausted = True
+                            break
+                        if not self._submit(fn, _Entry(next(order), unit), pending):
+                            self._broke(pending, suspects)  # broke since the last wait
+                            break
                 if not pending:
+                    if suspects:
+                        continue
                     return
                 done, _ = cf.wait(pending, return_when=cf.FIRST_COMPLETED)
                 broken = False
-                for future in sorted(done, key=lambda f: pending[f][0]):
+                for future in sorted(done, key=lambda f: pending[f].order):
                     if isinstance(future.exception(), BrokenProcessPool):
-                        broken = True  # every unit in flight failed with it; rerun them below
+                        broken = True  # every unit in flight failed with it
                         continue
-                    _, unit, _ = pending.pop(future)
-                    yield unit, future.result()  # fn's own exception is raised here, not retried
+                    entry = pending.pop(future)
+                    yield entry.unit, future.result()  # fn's own exception is raised here, not retried
                 if broken:
-                    self._restart(fn, pending)
+                    self._broke(pending, suspects)
         finally:
             for future in pending:
                 future.cancel()
 
-    def _restart(self, fn: Callable[[U], R], pending: dict[cf.Future[R], tuple[int, U, int]]) -> None:
-        """A worker died, breaking the pool: start a new one and resubmit every unit that was in flight.
+    def _submit(self, fn: Callable[[U], R], entry: _Entry[U], pending: dict[cf.Future[R], _Entry[U]]) -> bool:
+        """Hand ``entry`` to the pool; False if the pool is broken (the entry is then in ``pending``)."""
+        try:
+            future = self._live_pool().submit(fn, entry.unit)
+        except BrokenProcessPool:
+            future = cf.Future()
+            future.set_exception(BrokenProcessPool("the pool broke before the unit was submitted"))
+            pending[future] = replace(entry, submitted=False)
+            return False
+        pending[future] = entry
+        return True
 
-        The pool hands units out in submission order, so the oldest ``workers`` units in flight are the
-        ones that were running: only they are charged with the death (the others were waiting).
+    def _broke(self, pending: dict[cf.Future[R], _Entry[U]], suspects: collections.deque[_Entry[U]]) -> None:
+        """A worker died, breaking the pool: drop it and queue every unit in flight to rerun alone.
+
+        A unit that was alone in flight when its worker died is charged with the death, and given
+        up after ``retries`` such reruns.
         """
         self._terminate()
-        broken = sorted(pending.values(), key=lambda entry: entry[0])
+        entries = sorted(pending.values(), key=lambda entry: entry.order)
         pending.clear()
-        charged = [(order, unit, runs + (i < self.workers)) for i, (order, unit, runs) in enumerate(broken)]
-        for _, unit, runs in charged:
-            if runs > self.retries + 1:
-                raise WorkerLost(
-                    f"a worker process died each of the {runs - 1} times it ran {unit!r}; giving up "
-                    f"(retries: {self.retries})"
-                )
-        for order, unit, runs in charged:
-            pending[self._live_pool().submit(fn, unit)] = (order, unit, runs)
+        running = [entry for entry in entries if entry.submitted]
+        if len(running) == 1:
+            entries = [replace(entry, deaths=entry.deaths + entry.submitted) for entry in entries]
+            for entry in entries:
+                if entry.deaths > self.retries:
+                    raise WorkerLost(
+                        f"a worker process died each of the {entry.deaths} times it ran {entry.unit!r} "
+                        f"on its own; giving up (retries: {self.retries})"
+                    )
+        suspects.extendleft(replace(entry, submitted=True) for entry in reversed(entries))
 
     def _terminate(self) -> None:
         pool, self._pool = self._pool, None

@@ -43,3 +43,15 @@ class AlwaysDie:
 
     def __call__(self, x: int) -> int:
         os._exit(17)
+
+
+@dataclass(frozen=True)
+class DieOn:
+    """Kills its worker every time it runs unit ``bad``; any other unit is squared."""
+
+    bad: int
+
+    def __call__(self, x: int) -> int:
+        if x == self.bad:
+            os._exit(17)
+        return square(x)

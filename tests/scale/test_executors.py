@@ -11,7 +11,7 @@ import pytest
 
 from progport.errors import ConfigError
 from progport.executors import Executor, ExecutorConfig, PoolExecutor, WorkerLost, open_executor
-from progport.testing.units import AlwaysDie, DieOnce, refuse_three, square
+from progport.testing.units import AlwaysDie, DieOn, DieOnce, refuse_three, square
 
 
 def test_serial_and_pool_give_every_result() -> None:
@@ -40,6 +40,12 @@ def test_a_unit_whose_worker_died_runs_again(tmp_path: Path) -> None:
     with PoolExecutor(2, retries=2) as pool:
         assert sorted(pool.map(DieOnce(tmp_path), range(4))) == [(i, i) for i in range(4)]
     assert len(list(tmp_path.glob("ran-*"))) == 4
+
+
+def test_the_unit_that_kills_its_worker_is_the_one_given_up() -> None:
+    # The pool cannot tell which unit in flight killed it; the death is charged only to a lone unit.
+    with PoolExecutor(2, retries=1) as pool, pytest.raises(WorkerLost, match=r"times it ran 5 on its own"):
+        list(pool.map(DieOn(5), range(10), in_flight=4))
 
 
 def test_a_unit_that_always_kills_its_worker_is_given_up() -> None:

@@ -69,7 +69,8 @@ def register(app: typer.Typer) -> None:
         sampling: str = typer.Option(
             "per-task",
             "--sampling",
-            help="per-task: each sample's task drawn uniformly, then one of its steps; pooled: all steps alike.",
+            help="per-task: each sample's task drawn uniformly, then one of its steps; pooled: all steps "
+            "alike; sqrt: a task in proportion to the square root of its steps.",
         ),
     ) -> None:
         """Train Q_pick/Q_place with the cross-entropy of Eq. 5 on grounded demonstrations.

@@ -3,7 +3,8 @@
 Semantics: ``scene()`` is the grounding's map of every object (the simulator's segmentation for
 privileged groundings, the paper's uniform map otherwise); ``filter(x, c)`` is the elementwise min of
 x and the grounding of c, except for spatial words, which select among the instances of x;
-``obj_union`` is the elementwise max; ``relate`` keeps instances of x on side rel of y; ``goal`` pairs
+``obj_union`` is the elementwise max; ``obj_span`` the region from one set to the other (the convex
+hull of both supports, for align's "from A to B"); ``relate`` keeps instances of x on side rel of y; ``goal`` pairs
 the object to move with its target (dropping instances already ``in`` the target); ``do`` binds
 goals to an action constant; ``action_concat`` runs plans in sequence. Acting on a plan step is the
 pipeline's business (``progport.pipeline.rollout``): execution knows nothing of action modules.
@@ -16,6 +17,7 @@ from typing import Any
 
 import numpy as np
 from scipy import ndimage
+from scipy.spatial import ConvexHull
 
 from progport.core.records import Observation, Privileged
 from progport.dsl import spatial
@@ -131,6 +133,41 @@ def _union(ctx: Context, a: ObjectSet, b: ObjectSet) -> ObjectSet:
     return ObjectSet(np.maximum(a.mask, b.mask))
 
 
+def _span(ctx: Context, a: ObjectSet, b: ObjectSet) -> ObjectSet:
+    """Both sets and everything between them: their maps, and the convex hull of their supports at the
+    weaker set's peak (a rope laid from a to b lies inside it)."""
+    if a.empty or b.empty:
+        raise EmptyGroundingError("a span needs both of its ends")
+    hull = convex_hull(a.support | b.support)
+    level = min(float(a.mask.max()), float(b.mask.max()))
+    return ObjectSet(np.maximum(np.maximum(a.mask, b.mask), hull.astype(np.float32) * level))
+
+
+def convex_hull(region: np.ndarray) -> np.ndarray:
+    """The filled convex hull (boolean, same shape) of a boolean image's pixel centres."""
+    points = np.argwhere(region).astype(np.float64)
+    if len(points) < 3 or np.linalg.matrix_rank(points - points[0]) < 2:
+        return _segment(region, points)  # collinear pixels: the hull is the segment between the extremes
+    hull = ConvexHull(points)
+    rows, cols = np.indices(region.shape)
+    grid = np.stack([rows.ravel(), cols.ravel()], axis=1).astype(np.float64)
+    inside = np.all(grid @ hull.equations[:, :2].T + hull.equations[:, 2] <= 1e-9, axis=1)
+    return inside.reshape(region.shape) | region
+
+
+def _segment(region: np.ndarray, points: np.ndarray) -> np.ndarray:
+    """``region`` and the pixels on the segment between its two extreme (collinear) pixels."""
+    filled = region.copy()
+    if len(points) < 2:
+        return filled
+    along = (points - points[0]) @ (points[-1] - points[0])
+    start, end = points[np.argmin(along)], points[np.argmax(along)]
+    steps = int(np.abs(end - start).max())
+    line = np.rint(start + np.linspace(0.0, 1.0, steps + 1)[:, None] * (end - start)).astype(np.int64)
+    filled[line[:, 0], line[:, 1]] = True
+    return filled
+
+
 def outstanding(pick: ObjectSet, place: ObjectSet) -> ObjectSet:
     """Instances of ``pick`` not yet inside ``place`` (inside = within the filled place footprint)."""
     region = ndimage.binary_fill_holes(place.support)
@@ -161,6 +198,7 @@ MASK_OPS = OpTable(
         "filter": _filter,
         "relate": _relate,
         "obj_union": _union,
+        "obj_span": _span,
         "goal": _goal,
         "do": _do,
         "action_concat": _concat,

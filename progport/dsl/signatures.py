@@ -1,4 +1,7 @@
-"""Signatures of the seven DSL operations, exactly as in the paper's Table 4.
+"""Signatures of the DSL operations: the paper's seven (Table 4) and ``obj_span``.
+
+``obj_span`` is progport's addition: align's "from A to B" denotes A, B and the region between them
+(where the rope's middle beads go), which a union of the two ends does not cover.
 
 ``do`` is the only variadic operation: ``do(Goal+, Action) -> Plan`` takes one or more goals
 followed by one action constant.
@@ -63,6 +66,7 @@ SIGNATURES: Mapping[str, OpSignature] = MappingProxyType(
             OpSignature("goal", (_O, _O, _R), _G),
             OpSignature("do", (_G, _A), _PL, repeated=0),
             OpSignature("obj_union", (_O, _O), _O),
+            OpSignature("obj_span", (_O, _O), _O),
             OpSignature("action_concat", (_PL, _PL), _PL),
         )
     }

@@ -87,7 +87,7 @@ BUILDERS.add("separating-large-piles", _separating)
 @BUILDERS.register("align-rope")
 def _align_rope(s: Slots) -> Call:
     start, end = s["direction"].split(" to ")
-    place = Call("obj_union", (noun_phrase(start), noun_phrase(end)))
+    place = Call("obj_span", (noun_phrase(start), noun_phrase(end)))
     return _do("align", filters("rope"), place, "to")
 
 

@@ -137,7 +137,7 @@ REGRESSIONS: tuple[Paraphrase, ...] = (
         _do(
             "align",
             filters("rope"),
-            _union(filters("tip", "left", "front"), filters("tip", "right", "front")),
+            Call("obj_span", (filters("tip", "left", "front"), filters("tip", "right", "front"))),
             "to",
         ),
     ),

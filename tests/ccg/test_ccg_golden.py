@@ -26,7 +26,7 @@ GOLDEN = {
         "do(goal(filter(filter(scene(), block), red), filter(filter(scene(), square), green), in), push)"
     ),
     "align the rope from front left tip to front right tip": (
-        "do(goal(filter(scene(), rope), obj_union(filter(filter(filter(scene(), tip), left), front), "
+        "do(goal(filter(scene(), rope), obj_span(filter(filter(filter(scene(), tip), left), front), "
         "filter(filter(filter(scene(), tip), right), front)), to), align)"
     ),
     "put the red letter A shape in the left letter A shape hole": (

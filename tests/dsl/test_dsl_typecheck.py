@@ -20,7 +20,7 @@ from progport.dsl import (
 from progport.dsl.program import filters, scene
 
 
-def test_signatures_are_exactly_table_4() -> None:
+def test_signatures_are_table_4_and_obj_span() -> None:
     rendered = {name: str(sig) for name, sig in SIGNATURES.items()}
     assert rendered == {
         "scene": "scene() -> Object",
@@ -29,6 +29,7 @@ def test_signatures_are_exactly_table_4() -> None:
         "goal": "goal(Object, Object, ObjRel) -> Goal",
         "do": "do(Goal+, Action) -> Plan",
         "obj_union": "obj_union(Object, Object) -> Object",
+        "obj_span": "obj_span(Object, Object) -> Object",
         "action_concat": "action_concat(Plan, Plan) -> Plan",
     }
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
 
@@ -88,6 +88,41 @@ def test_union_and_concat() -> None:
     plan = run(text)
     assert len(plan.steps) == 2
     assert ids_of(plan.steps[1].goal.pick.mask) == {3}
+
+
+def test_span_covers_both_ends_and_the_region_between_them() -> None:
+    """The span of two boxes is their convex hull: the star between them is inside, the block beside is not."""
+    boxes = "filter(filter(scene(), box), left), filter(filter(scene(), box), right)"
+    plan = run(f"do(goal(filter(scene(), star), obj_span({boxes}), to), align)")
+    span = plan.step(0).goal.place.mask
+    assert span[20:300, 40:120].min() == 1.0 and span[160, 80] == 1.0  # the boxes, the star between
+    assert span[185, 25] == 0.0 and span.sum() == 280 * 80  # the blue block beside, nothing else
+
+
+@settings(max_examples=25, deadline=None)
+@given(
+    st.integers(0, H - 1),
+    st.integers(0, W - 1),
+    st.integers(0, H - 1),
+    st.integers(0, W - 1),
+    st.sampled_from([0.25, 1.0]),
+)
+def test_span_of_two_points_is_the_segment_between_them(
+    r0: int, c0: int, r1: int, c1: int, level: float
+) -> None:
+    """Every pixel centre on the segment between two one-pixel sets is in their span, at the weaker peak."""
+    assume((r0, c0) != (r1, c1))
+    a, b = np.zeros((H, W), np.float32), np.zeros((H, W), np.float32)
+    a[r0, c0], b[r1, c1] = 1.0, level
+    obs = Observation(np.zeros((H, W, 3), np.uint8), np.zeros((H, W), np.float32), "")
+    span = MASK_OPS.get("obj_span")(Context(obs, FixedGrounding({})), ObjectSet(a), ObjectSet(b)).mask
+    assert span[r0, c0] == 1.0 and span[r1, c1] == level
+    steps = max(abs(r1 - r0), abs(c1 - c0))
+    for t in range(1, steps):
+        r, c = r0 + (r1 - r0) * t / steps, c0 + (c1 - c0) * t / steps
+        if r == int(r) and c == int(c):
+            assert span[int(r), int(c)] == level
+    assert span.max() == 1.0 and (span > 0).sum() <= 2 * (steps + 1)
 
 
 def test_empty_grounding_names_the_node() -> None:

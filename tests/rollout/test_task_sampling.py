@@ -13,7 +13,7 @@ import pytest
 from progport.backends.action.transporter.config import TransporterConfig
 from progport.errors import ConfigError, DataError
 from progport.pipeline.training.run import split_tasks
-from progport.pipeline.training.sample_bank import SampleBank
+from progport.pipeline.training.sample_bank import SAMPLING_EXPONENTS, SampleBank
 from progport.tasks.registry import BASIC_TASKS
 from progport.testing.ddp import TINY
 from progport.testing.synthetic_transporter import SyntheticKitting
@@ -38,6 +38,22 @@ def test_each_group_is_drawn_equally_often_and_uniformly_within() -> None:
     assert bank.group_sizes() == {"long": 36, "short": 4}
 
 
+@pytest.mark.parametrize(
+    ("sampling", "short_share"), [("per-task", 0.5), ("sqrt", 2 / 8), ("pooled", 4 / 40)]
+)
+def test_a_task_is_drawn_in_proportion_to_its_steps_to_the_sampling_power(
+    sampling: str, short_share: float
+) -> None:
+    groups = ["long"] * 36 + ["short"] * 4  # sqrt: weights 6 and 2
+    bank = SampleBank(
+        CONFIG, SyntheticKitting(CONFIG)(np.random.default_rng(0), 40), groups, SAMPLING_EXPONENTS[sampling]
+    )
+    assert bank.group_shares()["short"] == pytest.approx(short_share)
+    drawn = bank.indices(np.random.default_rng(11), 40_000)
+    assert abs((drawn >= 36).mean() - short_share) < 0.01
+    assert np.bincount(drawn, minlength=40).min() > 0  # every sample is reachable
+
+
 def test_draws_are_deterministic_and_one_group_draws_as_before() -> None:
     mixed = _bank(["a", "b"] * 20)
     first = mixed.indices(np.random.default_rng(3), 64)
@@ -49,6 +65,11 @@ def test_draws_are_deterministic_and_one_group_draws_as_before() -> None:
     )
     assert np.array_equal(
         single.indices(np.random.default_rng(3), 64), _bank(None).indices(np.random.default_rng(3), 64)
+    )
+    # pooled sampling of a multi-task bank is that same draw over all its samples
+    pooled = SampleBank(CONFIG, mixed.data, ["a", "b"] * 20, SAMPLING_EXPONENTS["pooled"])
+    assert np.array_equal(
+        pooled.indices(np.random.default_rng(3), 64), np.random.default_rng(3).integers(0, 40, 64)
     )
 
 

@@ -16,7 +16,8 @@
 #   * the action constant is the verb (in "pick X and place it in Y" the place verb's, put);
 #     "in"/"into" -> relation in, "to" -> relation to;
 #   * "left of X" / "right of X" -> relate(<box>, X, left|right), nested relative phrases branch right;
-#   * align's "from A to B" has the place target obj_union(A, B) with relation to.
+#   * align's "from A to B" has the place target obj_span(A, B) (A, B and the region between them)
+#     with relation to.
 
 # --- primitive categories and their semantic types ---------------------------------------------
 category S    : Plan              # an instruction
@@ -54,8 +55,8 @@ of := PPOF/NP : lambda x. x
 from := PPF/N : lambda x. x
 from := PPF/NP : lambda x. x      # "from the front left tip to the front right tip"
 to := prep
-to := (PP\PPF)/N : lambda b. lambda a. lambda o. goal(o, obj_union(a, b), to)
-to := (PP\PPF)/NP : lambda b. lambda a. lambda o. goal(o, obj_union(a, b), to)
+to := (PP\PPF)/N : lambda b. lambda a. lambda o. goal(o, obj_span(a, b), to)
+to := (PP\PPF)/NP : lambda b. lambda a. lambda o. goal(o, obj_span(a, b), to)
 in := prep
 into := prep(in)
 all, with, object := empty        # "all the ...", "spatula with red head", "dog statue objects"

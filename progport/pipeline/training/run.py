@@ -65,8 +65,9 @@ class TrainRunConfig(DemoRunConfig):
     precision: str = Field(default="auto", pattern=r"^(auto|fp32|bf16)$")  # auto: bf16 on CUDA if supported
     loader_workers: int | None = Field(default=None, ge=0)  # DataLoader workers (None: 2 on CUDA, 0 on CPU)
     # per-task: each draw picks a task uniformly, then one of its steps; pooled: every step alike (a task
-    # with long episodes, like separating-small-piles, then dominates a multi-task run)
-    sampling: Literal["per-task", "pooled"] = "per-task"
+    # with long episodes, like separating-small-piles, then dominates a multi-task run); sqrt: a task
+    # in proportion to the square root of its steps (SAMPLING_EXPONENTS)
+    sampling: Literal["per-task", "sqrt", "pooled"] = "per-task"
 
     @field_validator("clip")
     @classmethod
@@ -276,10 +277,12 @@ def train_run(config: TrainRunConfig, log: Log, pool: Executor[Any, Any] | None 
     device = rank_device(config.device, local_rank) if size > 1 else config.device
     base = chosen.model if config.rotations is None else chosen.model.replace(n_rotations=config.rotations)
     model_config, bank, skipped, extra = samples_for(config, base, steps, device)
+    from progport.pipeline.training.sample_bank import SAMPLING_DESCRIPTIONS
+
     log(
         f"samples: {bank.size} grounded steps from {len(config.tasks)} task(s) ({skipped} skipped: "
         f"instruction not parsed or not grounded) in {time.perf_counter() - started:.0f} s, "
-        f"sampled {'uniformly per task' if config.sampling == 'per-task' else 'pooled'}"
+        f"sampled {SAMPLING_DESCRIPTIONS[config.sampling]}"
     )
     metadata = {
         "tasks": list(config.tasks),
@@ -289,7 +292,8 @@ def train_run(config: TrainRunConfig, log: Log, pool: Executor[Any, Any] | None 
         "profile": config.profile,
         "samples": bank.size,
         "sampling": config.sampling,
-        "task_samples": bank.group_sizes() if config.sampling == "per-task" else None,
+        "task_samples": bank.group_sizes(),
+        "task_shares": {task: round(share, 4) for task, share in bank.group_shares().items()},
         "skipped_steps": skipped,
         "torch_threads": torch_threads(),  # per process: CPU-hours = train_seconds x threads x processes
         "processes": size,
@@ -332,14 +336,15 @@ def samples_for(
     """
     from progport.pipeline.training.sample_bank import build_bank
 
-    per_task = config.sampling == "per-task"
     if config.action == "cliport":
         from progport.backends.action.cliport import ENCODER_KEY, cliport_model_config, encoder_identity
         from progport.backends.text.minilm import MiniLMEncoder
 
         encoder = MiniLMEncoder.load()
         identity = {ENCODER_KEY: encoder_identity()}
-        return _sentence_samples(cliport_model_config(base), steps, encoder.encode, None, identity, per_task)
+        return _sentence_samples(
+            cliport_model_config(base), steps, encoder.encode, None, identity, config.sampling
+        )
     if config.action == "cliport-clip":
         from progport.backends.action.cliport import ENCODER_KEY
         from progport.backends.action.cliport_clip import (
@@ -351,7 +356,7 @@ def samples_for(
         towers = ClipTowers.load(config.clip_config(device))
         extra = {ENCODER_KEY: towers.identity, CLIP_CONFIG_KEY: towers.recorded_config()}
         model_config = cliport_clip_model_config(base, towers.dim)
-        return _sentence_samples(model_config, steps, towers.encode, towers.relevance, extra, per_task)
+        return _sentence_samples(model_config, steps, towers.encode, towers.relevance, extra, config.sampling)
     from progport.backends.grounding.base import create_grounding
     from progport.ccg import Parser, load_lexicon
     from progport.dsl.executor import ProgramExecutor
@@ -360,7 +365,7 @@ def samples_for(
     assert config.grounding is not None  # checked by check_grounding_section
     executor = ProgramExecutor(create_grounding(config.grounding.name, config.grounding.options))
     parses = InstructionCache(Parser(load_lexicon(config.parser.lexicon)))
-    bank, skipped = build_bank((step for _, step in steps), base, executor, parses, per_task)
+    bank, skipped = build_bank((step for _, step in steps), base, executor, parses, config.sampling)
     return base, bank, skipped, {}
 
 
@@ -370,7 +375,7 @@ def _sentence_samples(
     encode: Callable[[list[str]], np.ndarray],
     relevance: Relevance | None,
     extra: dict[str, Any],
-    per_task: bool,
+    sampling: str,
 ) -> tuple[TransporterConfig, SampleBank, int, dict[str, Any]]:
     """A sentence-conditioned baseline's samples (every step) and its per-task primitive prototypes."""
     import numpy as np
@@ -382,7 +387,7 @@ def _sentence_samples(
     tasks, recorded = [task for task, _ in pairs], [step for _, step in pairs]
     unique = sorted({s.obs.instruction for s in recorded})
     embeddings = dict(zip(unique, encode(unique), strict=True))
-    bank = build_sentence_bank(recorded, model_config, embeddings, relevance, per_task)
+    bank = build_sentence_bank(recorded, model_config, embeddings, relevance, sampling)
     texts = np.stack([embeddings[s.obs.instruction] for s in recorded])
     prototypes = primitive_prototypes(texts, [s.action.primitive for s in recorded], tasks)
     return model_config, bank, 0, {**extra, PROTOTYPES_KEY: prototypes}

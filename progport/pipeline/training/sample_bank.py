@@ -11,6 +11,8 @@ from __future__ import annotations
 from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, replace
 from itertools import islice
+from types import MappingProxyType
+from typing import Final
 
 import numpy as np
 import torch
@@ -25,6 +27,16 @@ from progport.dsl.executor import ExecutionError, ProgramExecutor
 from progport.errors import DataError
 from progport.pipeline.rollout.parsing import InstructionCache
 
+# A task's share of the draws is proportional to its number of steps to this power: per-task draws
+# every task equally often, pooled every step alike (long-episode tasks dominate), sqrt in between.
+SAMPLING_EXPONENTS: Final = MappingProxyType({"per-task": 0.0, "sqrt": 0.5, "pooled": 1.0})
+SAMPLING_DESCRIPTIONS: Final = MappingProxyType(
+    {
+        "per-task": "uniformly per task",
+        "sqrt": "per task in proportion to the square root of its steps",
+        "pooled": "pooled",
+    }
+)
 CHUNK = 64  # observations converted to tensors (and relevance maps computed) at a time
 # (rgbs, (B, D) sentence embeddings) -> (B, H, W) relevance maps in [0, 1]
 Relevance = Callable[[Sequence[np.ndarray], np.ndarray], np.ndarray]
@@ -45,12 +57,17 @@ class RecordedStep:
 class SampleBank:
     """All samples of a training set at model resolution; a ``SampleSource`` for the trainer.
 
-    With ``groups`` (one label per sample, e.g. its task) a draw picks a group uniformly, then a sample
-    of that group uniformly, so a task with long episodes does not crowd out the others.
+    With ``groups`` (one label per sample, e.g. its task) a draw picks a group with probability
+    proportional to its size to the power ``exponent`` (0: uniformly, so a task with long episodes does
+    not crowd out the others; 1: every sample alike), then a sample of that group uniformly.
     """
 
     def __init__(
-        self, config: TransporterConfig, batch: TransporterBatch, groups: Sequence[str] | None = None
+        self,
+        config: TransporterConfig,
+        batch: TransporterBatch,
+        groups: Sequence[str] | None = None,
+        exponent: float = 0.0,
     ) -> None:
         self.config = config
         self.data = batch.validate(config)
@@ -62,6 +79,9 @@ class SampleBank:
         self._members = np.argsort(code, kind="stable")  # sample indices, grouped in label order
         self._counts = np.bincount(code, minlength=len(self.groups))
         self._starts = np.concatenate([[0], np.cumsum(self._counts)[:-1]])
+        self.exponent = exponent
+        weights = self._counts.astype(np.float64) ** exponent
+        self._shares = weights / weights.sum()
 
     @property
     def size(self) -> int:
@@ -75,11 +95,18 @@ class SampleBank:
         """``batch_size`` samples drawn with replacement using only ``rng`` (uniform per group, then within)."""
         return self.gather(self.indices(rng, batch_size))
 
+    def group_shares(self) -> dict[str, float]:
+        """The probability that a draw picks each group."""
+        return {label: float(p) for label, p in zip(self.groups, self._shares, strict=True)}
+
     def indices(self, rng: np.random.Generator, batch_size: int) -> np.ndarray:
         """Which samples ``__call__`` takes (an ``IndexedSource``: the trainer may gather elsewhere)."""
-        if len(self.groups) <= 1:  # one group: uniform over samples, the draw of a single-task bank
+        if len(self.groups) <= 1 or self.exponent == 1.0:  # every sample alike: a single-task bank's draw
             return rng.integers(0, self.size, size=batch_size)
-        group = rng.integers(0, len(self.groups), size=batch_size)
+        if self.exponent == 0.0:
+            group = rng.integers(0, len(self.groups), size=batch_size)
+        else:
+            group = rng.choice(len(self.groups), size=batch_size, p=self._shares)
         within = rng.integers(0, self._counts[group])
         return self._members[self._starts[group] + within]
 
@@ -99,13 +126,13 @@ def build_bank(
     config: TransporterConfig,
     executor: ProgramExecutor,
     parses: InstructionCache,
-    per_task: bool = True,
+    sampling: str = "per-task",
 ) -> tuple[SampleBank, int]:
     """Ground every step and stack the samples; returns the bank and how many steps were skipped.
 
     A step is skipped (and counted) when its instruction does not parse or a module grounds nothing,
-    exactly the cases in which the executor could not act at test time either. With ``per_task`` the
-    bank samples each step's task uniformly (``RecordedStep.task``), else every step alike.
+    exactly the cases in which the executor could not act at test time either. ``sampling`` (a key of
+    ``SAMPLING_EXPONENTS``) says how often the bank draws each step's task (``RecordedStep.task``).
     """
     skipped = 0
     tasks: list[str] = []
@@ -129,7 +156,7 @@ def build_bank(
             )
 
     batch = stack_steps(grounded(), config)
-    return SampleBank(config, batch, tasks if per_task else None), skipped
+    return SampleBank(config, batch, tasks, SAMPLING_EXPONENTS[sampling]), skipped
 
 
 def build_sentence_bank(
@@ -137,14 +164,14 @@ def build_sentence_bank(
     config: TransporterConfig,
     embeddings: Mapping[str, np.ndarray],
     relevance: Relevance | None = None,
-    per_task: bool = True,
+    sampling: str = "per-task",
 ) -> SampleBank:
     """Samples for a sentence-conditioned model: each instruction's embedding, and maps without grounding.
 
     Nothing is parsed or grounded, so no step is skipped: the monolithic baseline learns from every one.
     The maps are uniform, or with ``relevance`` (``cliport-clip``) each step's relevance map as both
     maps, computed CHUNK steps at a time, with the push constant on push steps (its pick map dilated).
-    ``per_task`` as in ``build_bank``.
+    ``sampling`` as in ``build_bank``.
     """
     tasks: list[str] = []
     ones = np.ones((workspace.HEIGHT, workspace.WIDTH), dtype=np.float32)
@@ -164,7 +191,7 @@ def build_sentence_bank(
                 yield DemoStep(s.obs, m, m, s.action, word, "", text=text)
 
     batch = stack_steps(samples(), config)
-    return SampleBank(config, batch, tasks if per_task else None)
+    return SampleBank(config, batch, tasks, SAMPLING_EXPONENTS[sampling])
 
 
 def stack_steps(samples: Iterable[DemoStep], config: TransporterConfig) -> TransporterBatch:

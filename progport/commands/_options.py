@@ -112,6 +112,15 @@ def ray_address_option() -> Any:
     return typer.Option(None, "--ray-address", help=RAY_ADDRESS_HELP)
 
 
+def sampling_option() -> Any:
+    return typer.Option(
+        "per-task",
+        "--sampling",
+        help="How a multi-task training draws each sample's task. per-task: uniformly, then one of its "
+        "steps; pooled: all steps alike; sqrt: in proportion to the square root of its steps.",
+    )
+
+
 def workers_option(what: str) -> Any:
     return typer.Option(
         None, "--workers", help=f"Parallel workers for {what} (default 1; with a Ray cluster, all its CPUs)."

@@ -65,6 +65,7 @@ def register(app: typer.Typer) -> None:
             None, "--iters", min=1, help="Training iterations (default: the profile's)."
         ),
         batch: int | None = typer.Option(None, "--batch", min=1, help="Batch size (default: the profile's)."),
+        sampling: str = opt.sampling_option(),
         episodes: int = typer.Option(100, "--episodes", min=1, help="Test episodes per task and row."),
         seed: int = typer.Option(0, "--seed", min=0, help="Training seed of every model."),
         device: str = opt.device_option(),
@@ -144,6 +145,7 @@ def register(app: typer.Typer) -> None:
             profile=profile,
             iterations=iters,
             batch_size=batch,
+            sampling=sampling,
             episodes=episodes,
             seed=seed,
             device=device,

@@ -66,12 +66,7 @@ def register(app: typer.Typer) -> None:
         ),
         executor: str = opt.executor_option(),
         ray_address: str | None = opt.ray_address_option(),
-        sampling: str = typer.Option(
-            "per-task",
-            "--sampling",
-            help="per-task: each sample's task drawn uniformly, then one of its steps; pooled: all steps "
-            "alike; sqrt: a task in proportion to the square root of its steps.",
-        ),
+        sampling: str = opt.sampling_option(),
     ) -> None:
         """Train Q_pick/Q_place with the cross-entropy of Eq. 5 on grounded demonstrations.
 

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 from typing_extensions import Self
@@ -18,6 +18,10 @@ from typing_extensions import Self
 from progport.backends.options import validation_message
 from progport.errors import ConfigError
 from progport.io.atomic import atomic_write_bytes
+
+# How a multi-task training draws each sample's task (progport.pipeline.training.sample_bank):
+# per-task uniformly, pooled every step alike, sqrt in proportion to the square root of its steps.
+Sampling = Literal["per-task", "sqrt", "pooled"]
 
 CONFIG_FILE = "run-config.json"
 

@@ -184,6 +184,10 @@ def test_prepositions_tiny(progport: Runner, tmp_path: Path) -> None:
         (["experiment", "zero-shot", "--out", "O", "--settings", "single,dual"], "settings"),
         (["experiment", "zero-shot", "--out", "O", "--demos", "100,many"], "--demos"),
         (["experiment", "zero-shot", "--out", "O", "--grounding", "oracel"], "did you mean 'oracle'"),
+        (
+            ["experiment", "zero-shot", "--out", "O", "--sampling", "random"],
+            "option 'sampling': Input should be 'per-task', 'sqrt' or 'pooled'",
+        ),
     ],
 )
 def test_bad_options_are_one_line_before_any_work(
@@ -193,3 +197,22 @@ def test_bad_options_are_one_line_before_any_work(
     assert done.returncode == 2, done.stderr
     assert message in done.stderr and len(done.stderr.strip().splitlines()) == 1
     assert not (tmp_path / "O").exists()
+
+
+def test_sampling_reaches_every_training_and_keys_its_model(tmp_path: Path) -> None:
+    from progport.pipeline.experiments.config import ExperimentConfig
+    from progport.pipeline.experiments.plan import plan
+    from progport.pipeline.experiments.tables import TABLES
+
+    spec = TABLES.get("zero-shot")
+    common = {
+        "table": "zero-shot",
+        "out": tmp_path,
+        "tasks": ("packing-shapes",),
+        "groundings": ({"name": "oracle"},),
+    }
+    default, sqrt = ExperimentConfig.build(**common), ExperimentConfig.build(**common, sampling="sqrt")
+    first, other = plan(default, spec)[0].training, plan(sqrt, spec)[0].training
+    assert first.run_config(default, tmp_path).sampling == "per-task"
+    assert other.run_config(sqrt, tmp_path).sampling == "sqrt"
+    assert first.folder(default) != other.folder(sqrt)  # a model trained with other sampling is not reused

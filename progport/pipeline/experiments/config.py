@@ -8,7 +8,7 @@ from typing import TYPE_CHECKING, Literal
 from pydantic import Field
 
 from progport.errors import ConfigError
-from progport.pipeline.config import BackendSection, ParserSection, Section
+from progport.pipeline.config import BackendSection, ParserSection, Sampling, Section
 
 if TYPE_CHECKING:
     from progport.pipeline.experiments.tables import TableSpec
@@ -36,6 +36,7 @@ class ExperimentConfig(Section):
     profile: str = "cpu-small"
     iterations: int | None = Field(default=None, ge=1)  # None: the profile's
     batch_size: int | None = Field(default=None, ge=1)  # None: the profile's
+    sampling: Sampling = "per-task"  # how multi-task trainings draw their tasks (part of a model's key)
     episodes: int = Field(default=100, ge=1)
     split: str = "test"
     seed: int = Field(default=0, ge=0)

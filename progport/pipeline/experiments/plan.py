@@ -61,6 +61,7 @@ class Training:
             profile=config.profile,
             iterations=config.iterations,
             batch_size=config.batch_size,
+            sampling=config.sampling,
             seed=config.seed,
             device=config.device,
             resume=resume,

@@ -13,12 +13,18 @@ import time
 from collections.abc import Callable, Iterable
 from dataclasses import asdict, is_dataclass, replace
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, Literal
+from typing import TYPE_CHECKING, Any
 
 from pydantic import Field, field_validator, model_validator
 
 from progport.errors import ConfigError, DataError
-from progport.pipeline.config import BackendSection, ParserSection, Section, check_grounding_section
+from progport.pipeline.config import (
+    BackendSection,
+    ParserSection,
+    Sampling,
+    Section,
+    check_grounding_section,
+)
 
 if TYPE_CHECKING:
     import numpy as np
@@ -64,10 +70,8 @@ class TrainRunConfig(DemoRunConfig):
     nproc: int = Field(default=1, ge=1)  # DDP processes on this machine (the global batch stays batch_size)
     precision: str = Field(default="auto", pattern=r"^(auto|fp32|bf16)$")  # auto: bf16 on CUDA if supported
     loader_workers: int | None = Field(default=None, ge=0)  # DataLoader workers (None: 2 on CUDA, 0 on CPU)
-    # per-task: each draw picks a task uniformly, then one of its steps; pooled: every step alike (a task
-    # with long episodes, like separating-small-piles, then dominates a multi-task run); sqrt: a task
-    # in proportion to the square root of its steps (SAMPLING_EXPONENTS)
-    sampling: Literal["per-task", "sqrt", "pooled"] = "per-task"
+    # pooled lets a task with long episodes, like separating-small-piles, dominate a multi-task run
+    sampling: Sampling = "per-task"
 
     @field_validator("clip")
     @classmethod

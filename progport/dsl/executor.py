@@ -3,9 +3,9 @@
 Semantics: ``scene()`` is the grounding's map of every object (the simulator's segmentation for
 privileged groundings, the paper's uniform map otherwise); ``filter(x, c)`` is the elementwise min of
 x and the grounding of c, except for spatial words, which select among the instances of x;
-``obj_union`` is the elementwise max; ``obj_span`` the region from one set to the other (the convex
-hull of both supports, for align's "from A to B"); ``relate`` keeps instances of x on side rel of y; ``goal`` pairs
-the object to move with its target (dropping instances already ``in`` the target); ``do`` binds
+``obj_union`` is the elementwise max; ``obj_span`` both sets and the region between them (the convex
+hull of their supports, for align's "from A to B"); ``relate`` keeps instances of x on side rel of y;
+``goal`` pairs the object to move with its target (dropping instances already ``in`` the target); ``do`` binds
 goals to an action constant; ``action_concat`` runs plans in sequence. Acting on a plan step is the
 pipeline's business (``progport.pipeline.rollout``): execution knows nothing of action modules.
 """

@@ -92,7 +92,7 @@ class SampleBank:
         return {label: int(n) for label, n in zip(self.groups, self._counts, strict=True)}
 
     def __call__(self, rng: np.random.Generator, batch_size: int) -> TransporterBatch:
-        """``batch_size`` samples drawn with replacement using only ``rng`` (uniform per group, then within)."""
+        """``batch_size`` samples drawn with replacement using only ``rng`` (as ``indices`` says)."""
         return self.gather(self.indices(rng, batch_size))
 
     def group_shares(self) -> dict[str, float]:

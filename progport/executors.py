@@ -180,7 +180,6 @@ class _Entry(Generic[U]):
     order: int
     unit: U
     deaths: int = 0
-    submitted: bool = True
 
 
 def _quiet_worker() -> None:
@@ -235,15 +234,17 @@ class PoolExecutor(Executor[U, R]):
                     if not pending:
                         entry = suspects.popleft()
                         if not self._submit(fn, entry, pending):
-                            self._broke(pending, suspects)
+                            suspects.appendleft(entry)  # the pool broke before it ran: not charged
                 else:
                     while not exhausted and len(pending) < limit:
                         unit = next(source, _END)
                         if unit is _END:
                             exhausted = True
                             break
-                        if not self._submit(fn, _Entry(next(order), unit), pending):
-                            self._broke(pending, suspects)  # broke since the last wait
+                        entry = _Entry(next(order), unit)
+                        if not self._submit(fn, entry, pending):  # broke since the last wait
+                            self._broke(pending, suspects)
+                            suspects.append(entry)  # the newest, and it never ran: not charged
                             break
                 if not pending:
                     if suspects:
@@ -264,15 +265,11 @@ class PoolExecutor(Executor[U, R]):
                 future.cancel()
 
     def _submit(self, fn: Callable[[U], R], entry: _Entry[U], pending: dict[cf.Future[R], _Entry[U]]) -> bool:
-        """Hand ``entry`` to the pool; False if the pool is broken (the entry is then in ``pending``)."""
+        """Hand ``entry`` to the pool and add it to ``pending``; False (and not added) if the pool is broken."""
         try:
-            future = self._live_pool().submit(fn, entry.unit)
+            pending[self._live_pool().submit(fn, entry.unit)] = entry
         except BrokenProcessPool:
-            future = cf.Future()
-            future.set_exception(BrokenProcessPool("the pool broke before the unit was submitted"))
-            pending[future] = replace(entry, submitted=False)
             return False
-        pending[future] = entry
         return True
 
     def _broke(self, pending: dict[cf.Future[R], _Entry[U]], suspects: collections.deque[_Entry[U]]) -> None:
@@ -284,16 +281,14 @@ class PoolExecutor(Executor[U, R]):
         self._terminate()
         entries = sorted(pending.values(), key=lambda entry: entry.order)
         pending.clear()
-        running = [entry for entry in entries if entry.submitted]
-        if len(running) == 1:
-            entries = [replace(entry, deaths=entry.deaths + entry.submitted) for entry in entries]
-            for entry in entries:
-                if entry.deaths > self.retries:
-                    raise WorkerLost(
-                        f"a worker process died each of the {entry.deaths} times it ran {entry.unit!r} "
-                        f"on its own; giving up (retries: {self.retries})"
-                    )
-        suspects.extendleft(replace(entry, submitted=True) for entry in reversed(entries))
+        if len(entries) == 1:
+            entries = [replace(entries[0], deaths=entries[0].deaths + 1)]
+            if entries[0].deaths > self.retries:
+                raise WorkerLost(
+                    f"a worker process died each of the {entries[0].deaths} times it ran {entries[0].unit!r} "
+                    f"on its own; giving up (retries: {self.retries})"
+                )
+        suspects.extendleft(reversed(entries))
 
     def _terminate(self) -> None:
         pool, self._pool = self._pool, None

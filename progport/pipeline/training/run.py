@@ -152,9 +152,9 @@ def check_run_folder(config: TrainRunConfig) -> None:
 
     def fixed(values: dict[str, Any], name: str) -> Any:
         value = values.get(name, RESUME_FIXED[name])
-        return (
-            value.get("name") if name == "grounding" and isinstance(value, dict) else value
-        )  # not its device
+        if name == "grounding" and isinstance(value, dict):
+            return value.get("name")  # a grounding's name, not its options
+        return value
 
     changed = [
         f"{name} ({fixed(saved, name)!r} -> {fixed(now, name)!r})"

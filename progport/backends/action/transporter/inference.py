@@ -122,7 +122,6 @@ def to_action(
     row, col, fraction = refine_place(result.place_logits[index], (place[0], place[1]), rotation)
     x1, y1 = model_pixel_to_xy((row, col), config)  # pixel -> world is affine: fractions map exactly
     yaw = 2.0 * math.pi * fraction / config.n_rotations
-    yaw = math.atan2(
-        math.sin(yaw), math.cos(yaw)
-    )  # (not bin_to_yaw's modulo: rounding differs, episodes too)
+    # wrapped with atan2, not bin_to_yaw's modulo: their rounding differs, and so would the episodes
+    yaw = math.atan2(math.sin(yaw), math.cos(yaw))
     return Action(SE2Pose(x0, y0, 0.0), SE2Pose(x1, y1, yaw), primitive)

@@ -146,6 +146,41 @@ def test_existing_runs_are_not_overwritten_and_resume_checks_settings(tmp_path: 
         Trainer(TINY.replace(embed_dim=8), QUICK, source, run, resume=True, progress=False)
 
 
+def test_cooldown_lowers_the_learning_rate_linearly_over_the_last_iterations() -> None:
+    schedule = TrainConfig(iterations=10, lr=1e-3, cooldown=4)
+    rates = [schedule.lr_at(i) for i in range(10)]
+    assert rates[:6] == [1e-3] * 6
+    assert rates[6:] == pytest.approx([1e-3, 7.5e-4, 5e-4, 2.5e-4])
+    assert all(TrainConfig(iterations=10, lr=1e-3).lr_at(i) == 1e-3 for i in range(10))
+    assert TrainConfig.from_dict({"iterations": 10}).cooldown == 0  # runs saved before the field: constant
+    with pytest.raises(ConfigError, match="cooldown must lie between 0 and the 10 iterations, got 11"):
+        TrainConfig(iterations=10).replace(cooldown=11)
+
+
+def test_the_trainer_steps_with_the_scheduled_rate_and_logs_it(tmp_path: Path) -> None:
+    schedule = QUICK.replace(cooldown=4, log_every=1)
+    train(TINY, schedule, SyntheticKitting(TINY), tmp_path / "run", progress=False)
+    logged = [float(row["lr"]) for row in _metrics(tmp_path / "run")]
+    assert logged == pytest.approx([schedule.lr_at(i) for i in range(6)])
+    assert logged[0] == schedule.lr and logged[-1] == pytest.approx(schedule.lr / 4)
+
+
+def test_a_resumed_run_may_add_a_cooldown_only_after_the_iterations_done(tmp_path: Path) -> None:
+    source = SyntheticKitting(TINY, distractors=1)
+    straight = QUICK.replace(iterations=8, cooldown=2)
+    train(TINY, straight, source, tmp_path / "straight", progress=False)
+    train(TINY, QUICK, source, tmp_path / "split", progress=False)  # 6 iterations at a constant rate
+    with pytest.raises(ConfigError, match="would change from iteration 5, before the 6 already done"):
+        Trainer(TINY, QUICK.replace(cooldown=1), source, tmp_path / "split", resume=True, progress=False)
+    train(TINY, straight, source, tmp_path / "split", resume=True, progress=False)
+    a, b = _weights(tmp_path / "straight"), _weights(tmp_path / "split")
+    assert all(torch.equal(a[name], b[name]) for name in a)  # as if the cooldown had been planned
+    with pytest.raises(ConfigError, match="would change from iteration 6, before the 8 already done"):
+        Trainer(
+            TINY, straight.replace(iterations=10), source, tmp_path / "split", resume=True, progress=False
+        )
+
+
 @pytest.mark.skipif(torch.cuda.is_available(), reason="checks the message on machines without a GPU")
 def test_cuda_without_a_gpu_is_a_config_error(tmp_path: Path) -> None:
     with pytest.raises(ConfigError, match="no CUDA GPU"):

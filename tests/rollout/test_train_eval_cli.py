@@ -35,11 +35,16 @@ def test_train_resume_eval_model_info(progport: Runner, tmp_path: Path) -> None:
     assert summary["iterations"] == 2 and summary["samples"] == 2 and summary["skipped_steps"] == 0
     again = progport("train", *common, "--iters", "2", cache=cache)
     assert again.returncode == 2 and "--resume" in again.stderr
-    resumed = progport("train", *common, "--iters", "4", "--resume", cache=cache)
+    early = progport("train", *common, "--iters", "4", "--cooldown", "3", "--resume", cache=cache)
+    assert early.returncode == 2 and early.stderr.strip().splitlines()[-1] == (
+        f"error: cannot resume {run} with 4 iterations and a cooldown of 3: the learning rate would change "
+        "from iteration 1, before the 2 already done (a cooldown may start at iteration 2 or later)"
+    )
+    resumed = progport("train", *common, "--iters", "4", "--cooldown", "2", "--resume", cache=cache)
     assert resumed.returncode == 0, resumed.stderr
     with open(run / "metrics.csv") as handle:
-        iterations = [int(row["iteration"]) for row in csv.DictReader(handle)]
-    assert iterations[-1] == 4
+        rows = [(int(row["iteration"]), float(row["lr"])) for row in csv.DictReader(handle)]
+    assert rows == [(2, 2e-4), (4, pytest.approx(1e-4))]  # the added cooldown's last step: half the rate
     assert (run / "loss.png").stat().st_size > 1000 and (run / "model.safetensors").exists()
 
     evaluated = progport("eval", str(run), "--episodes", "1", "--grounding", "gt", "--json", cache=cache)
@@ -52,3 +57,12 @@ def test_train_resume_eval_model_info(progport: Runner, tmp_path: Path) -> None:
 
     info = progport("model", "info", "--checkpoint", str(run), "--json", cache=cache)
     assert info.returncode == 0 and json.loads(info.stdout)["parameters"] > 0
+
+
+def test_a_cooldown_longer_than_the_run_is_refused_before_work(progport: Runner, tmp_path: Path) -> None:
+    run = tmp_path / "run"
+    args = ["--tasks", "packing-shapes", "--out", str(run), "--iters", "5", "--cooldown", "9"]
+    refused = progport("train", *args, cache=tmp_path / "cache")
+    assert refused.returncode == 2
+    assert refused.stderr.strip() == "error: --cooldown 9 is longer than the run's 5 iterations (--iters)"
+    assert not run.exists()

@@ -63,6 +63,9 @@ class TrainRunConfig(DemoRunConfig):
     profile: str = "cpu-small"
     rotations: int | None = Field(default=None, ge=1)  # place rotation bins (default: the profile's)
     iterations: int | None = Field(default=None, ge=1)
+    cooldown: int | None = Field(
+        default=None, ge=0
+    )  # final iterations of linear lr decay (None: the profile's)
     batch_size: int | None = Field(default=None, ge=1)
     seed: int = Field(default=0, ge=0)
     device: str = "cpu"
@@ -262,6 +265,13 @@ def train_run(config: TrainRunConfig, log: Log, pool: Executor[Any, Any] | None 
     changes: dict[str, int] = {"seed": config.seed}
     if config.iterations is not None:
         changes["iterations"] = config.iterations
+    if config.cooldown is not None:
+        iterations = changes.get("iterations", chosen.train.iterations)
+        if config.cooldown > iterations:
+            raise ConfigError(
+                f"--cooldown {config.cooldown} is longer than the run's {iterations} iterations (--iters)"
+            )
+        changes["cooldown"] = config.cooldown
     if config.batch_size is not None:
         changes["batch_size"] = config.batch_size
     train_config = chosen.train.replace(**changes)

@@ -180,6 +180,9 @@ class TrainConfig(_Frozen):
     augment_margin: int = (
         2  # perturbations that move a target pixel closer than this to the border are dropped
     )
+    # the last ``cooldown`` iterations lower the learning rate linearly towards 0 (the decay phase of a
+    # warmup-stable-decay schedule); 0 keeps it constant, as the paper does
+    cooldown: int = 0
 
     @field_validator("iterations", "batch_size", "checkpoint_every", "log_every")
     @classmethod
@@ -194,6 +197,25 @@ class TrainConfig(_Frozen):
         if not value > 0.0:
             raise ValueError("must be positive")
         return value
+
+    @model_validator(mode="after")
+    def _cooldown_fits(self) -> TrainConfig:
+        if not 0 <= self.cooldown <= self.iterations:
+            raise ValueError(
+                f"cooldown must lie between 0 and the {self.iterations} iterations, got {self.cooldown}"
+            )
+        return self
+
+    @property
+    def cooldown_start(self) -> int:
+        """The first iteration (0-based) whose learning rate is below ``lr``."""
+        return self.iterations - self.cooldown
+
+    def lr_at(self, iteration: int) -> float:
+        """Learning rate of the step that completes iteration ``iteration + 1`` (0-based ``iteration``)."""
+        if iteration < self.cooldown_start:
+            return self.lr
+        return self.lr * max(self.iterations - iteration, 0) / self.cooldown
 
 
 @dataclass(frozen=True)

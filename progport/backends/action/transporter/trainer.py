@@ -65,7 +65,9 @@ RUN_FILE = "run.json"
 METRICS_FILE = "metrics.csv"
 CURVE_FILE = "loss.png"
 METRIC_FIELDS = ("iteration", "loss", "pick_loss", "place_loss", "lr", "elapsed_s")
-RESUMABLE_CHANGES = {"iterations", "checkpoint_every"}  # train fields a resumed run may change
+# train fields a resumed run may change (iterations and cooldown only where the learning rate of the
+# iterations already done stays what it was, ``_check_schedule``)
+RESUMABLE_CHANGES = {"iterations", "checkpoint_every", "cooldown"}
 PRECISIONS = ("fp32", "bf16")
 
 
@@ -185,10 +187,24 @@ class Trainer:
                 f"cannot resume {self.out_dir} with different training settings: {', '.join(sorted(changed))}"
             )
         self.counters = restore_state(saved, self.model, self.optimizer, self.sampler, self.augmenter)
+        self._check_schedule(saved_train)
         self.metadata = {**run.get("metadata", {}), **self.metadata}
         self.history = self._read_metrics(up_to=self.counters.iteration)
         if self.writer:
             self._write_metrics_file(self.history)
+
+    def _check_schedule(self, saved: TrainConfig) -> None:
+        """Refuse new ``--iters``/``--cooldown`` that would rewrite the learning rate of iterations already done."""
+        done = self.counters.iteration
+        new = self.config
+        unchanged = (saved.iterations, saved.cooldown) == (new.iterations, new.cooldown)
+        if unchanged or min(saved.cooldown_start, new.cooldown_start) >= done:
+            return
+        raise ConfigError(
+            f"cannot resume {self.out_dir} with {new.iterations} iterations and a cooldown of {new.cooldown}: "
+            f"the learning rate would change from iteration {min(saved.cooldown_start, new.cooldown_start)}, "
+            f"before the {done} already done (a cooldown may start at iteration {done} or later)"
+        )
 
     # -- metrics ----------------------------------------------------------------------------------
     def _read_metrics(self, up_to: int) -> list[dict[str, float]]:
@@ -307,6 +323,8 @@ class Trainer:
         )
         self.optimizer.zero_grad(set_to_none=True)
         terms.total.backward()
+        for group in self.optimizer.param_groups:
+            group["lr"] = self.config.lr_at(self.counters.iteration)
         self.optimizer.step()
         return float(terms.pick.detach()), float(terms.place.detach())
 

@@ -38,7 +38,8 @@ def test_train_resume_eval_model_info(progport: Runner, tmp_path: Path) -> None:
     early = progport("train", *common, "--iters", "4", "--cooldown", "3", "--resume", cache=cache)
     assert early.returncode == 2 and early.stderr.strip().splitlines()[-1] == (
         f"error: cannot resume {run} with 4 iterations and a cooldown of 3: the learning rate would change "
-        "from iteration 1, before the 2 already done (a cooldown may start at iteration 2 or later)"
+        "from iteration 1, before the 2 already done (a cooldown may start at iteration 2 or later; "
+        "the run was saved with 2 iterations and a cooldown of 0)"
     )
     resumed = progport("train", *common, "--iters", "4", "--cooldown", "2", "--resume", cache=cache)
     assert resumed.returncode == 0, resumed.stderr

@@ -63,9 +63,8 @@ class TrainRunConfig(DemoRunConfig):
     profile: str = "cpu-small"
     rotations: int | None = Field(default=None, ge=1)  # place rotation bins (default: the profile's)
     iterations: int | None = Field(default=None, ge=1)
-    cooldown: int | None = Field(
-        default=None, ge=0
-    )  # final iterations of linear lr decay (None: the profile's)
+    # final iterations of linear learning-rate decay (None: the profile's)
+    cooldown: int | None = Field(default=None, ge=0)
     batch_size: int | None = Field(default=None, ge=1)
     seed: int = Field(default=0, ge=0)
     device: str = "cpu"

@@ -203,7 +203,8 @@ class Trainer:
         raise ConfigError(
             f"cannot resume {self.out_dir} with {new.iterations} iterations and a cooldown of {new.cooldown}: "
             f"the learning rate would change from iteration {min(saved.cooldown_start, new.cooldown_start)}, "
-            f"before the {done} already done (a cooldown may start at iteration {done} or later)"
+            f"before the {done} already done (a cooldown may start at iteration {done} or later; "
+            f"the run was saved with {saved.iterations} iterations and a cooldown of {saved.cooldown})"
         )
 
     # -- metrics ----------------------------------------------------------------------------------

@@ -121,6 +121,39 @@ def sampling_option() -> Any:
     )
 
 
+def model_settings_option() -> Any:
+    return typer.Option(
+        None,
+        "--model",
+        help="A model setting FIELD=VALUE over the profile's (repeatable; VALUE is JSON or a word), "
+        "e.g. --model place_gate=object. `progport model info` lists a checkpoint's settings.",
+    )
+
+
+def model_settings(pairs: list[str] | None) -> dict[str, Any]:
+    """``--model FIELD=VALUE`` pairs -> {field: value}; VALUE is read as JSON, else kept as a string."""
+    import json
+
+    from progport.backends.action.transporter.config import TransporterConfig
+
+    fields = TransporterConfig.model_fields
+    settings: dict[str, Any] = {}
+    for pair in pairs or []:
+        field, sep, text = pair.partition("=")
+        if not sep or not field.strip():
+            raise ConfigError(f"--model {pair!r}: expected FIELD=VALUE, e.g. place_gate=object")
+        field = field.strip()
+        if field not in fields:
+            raise ConfigError(
+                f"--model {pair!r}: {field!r} is not a model setting (settings: {', '.join(fields)})"
+            )
+        try:
+            settings[field] = json.loads(text)
+        except ValueError:
+            settings[field] = text
+    return settings
+
+
 def workers_option(what: str) -> Any:
     return typer.Option(
         None, "--workers", help=f"Parallel workers for {what} (default 1; with a Ray cluster, all its CPUs)."

@@ -74,6 +74,7 @@ def register(app: typer.Typer) -> None:
         executor: str = opt.executor_option(),
         ray_address: str | None = opt.ray_address_option(),
         sampling: str = opt.sampling_option(),
+        model: list[str] | None = opt.model_settings_option(),
     ) -> None:
         """Train Q_pick/Q_place with the cross-entropy of Eq. 5 on grounded demonstrations.
 
@@ -125,6 +126,7 @@ def register(app: typer.Typer) -> None:
             precision=precision,
             loader_workers=loader_workers,
             sampling=sampling,
+            overrides=opt.model_settings(model),
         )
         check_run_folder(config)
         summary = train(config, lambda line: typer.echo(line, err=True), where, threads)

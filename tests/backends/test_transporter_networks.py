@@ -16,7 +16,14 @@ from progport.backends.action.transporter.inference import argmax_place, bin_to_
 from progport.backends.action.transporter.model import build_model
 from progport.backends.action.transporter.networks import DecoderStage, FiLM
 from progport.backends.action.transporter.pick import goal_channels
-from progport.backends.action.transporter.place import correlate_conv, correlate_fft, rotated_crops
+from progport.backends.action.transporter.place import (
+    correlate_conv,
+    correlate_fft,
+    instance_offset,
+    rotated_crops,
+    rotated_offsets,
+    shifted_gates,
+)
 from progport.errors import ConfigError
 from progport.testing.synthetic_transporter import SyntheticKitting
 
@@ -166,6 +173,57 @@ def test_zero_grounding_map_gates_decoder_features_and_output() -> None:
     assert (pixel[:, 1] >= 16).all()
     gap = logits[..., 16:].amax(dim=(1, 2, 3)) - logits[..., :16].amax(dim=(1, 2, 3))
     assert (gap > math.log(1.0 / config.mask_floor) - 2.0).all()
+
+
+def _ring(h: int, w: int, centre: tuple[int, int], outer: float, inner: float) -> torch.Tensor:
+    rows, cols = torch.meshgrid(torch.arange(h), torch.arange(w), indexing="ij")
+    radius = torch.hypot(rows - centre[0] + 0.0, cols - centre[1] + 0.0)
+    return ((radius <= outer) & (radius >= inner)).float()[None, None]
+
+
+def test_instance_offset_points_from_the_pick_pixel_to_its_instance_centre() -> None:
+    # Two rings in one pick map: the offset is to the centre of the ring under the pick pixel only.
+    pick_map = _ring(40, 40, (10, 10), 5.0, 2.0) + _ring(40, 40, (28, 30), 5.0, 2.0)
+    pixels = torch.tensor([[10, 14], [24, 30], [0, 39]])  # on ring 1's rim, on ring 2's, off both
+    offsets = instance_offset(pick_map.expand(3, -1, -1, -1), pixels, reach=12)
+    torch.testing.assert_close(offsets, torch.tensor([[0.0, -4.0], [4.0, 0.0], [0.0, 0.0]]))
+
+
+def test_rotated_offsets_turn_as_the_query_crop_turns_its_content() -> None:
+    # Where the crop of bin r shows the instance's centre is where the rotated offset says it is.
+    pick_map = torch.zeros(1, 1, 32, 32)
+    pick_map[0, 0, 17, 19] = 1.0  # the centre, 1 row down and 3 columns right of the pick pixel
+    offset = torch.tensor([[1.0, 3.0]])
+    crops = rotated_crops(pick_map, torch.tensor([[16, 16]]), 4, 16)[:, 0]
+    seen = [torch.nonzero(c > 0.5)[0].float() - 8.0 for c in crops]
+    torch.testing.assert_close(torch.stack(seen), rotated_offsets(offset, 4)[0])
+
+
+def test_object_gates_shift_the_place_map_so_the_centre_lands_inside() -> None:
+    place_map = torch.zeros(1, 1, 24, 24)
+    place_map[0, 0, 12, 12] = 1.0  # a one-pixel peg
+    gates = shifted_gates(place_map, torch.tensor([[0.0, -4.0]]), 4)  # centre 4 columns left of the pick
+    # bin 0: the pick point must go 4 columns right of the peg; bin 1 (+90 deg): 4 rows below it
+    peaks = [tuple(torch.nonzero(g > 0.99)[0].tolist()) for g in gates[0]]
+    assert peaks == [(12, 16), (16, 12), (12, 8), (8, 12)]
+    torch.testing.assert_close(shifted_gates(place_map, torch.zeros(1, 2), 4), place_map.expand(1, 4, -1, -1))
+
+
+def test_object_gating_follows_the_action_kind() -> None:
+    config = TINY.replace(height=32, width=32, widths=(8, 8, 8), crop_size=24, place_gate="object")
+    assert config.object_gated_ids == (True, True, True, False, True, False, True)  # push, align: no
+    model = build_model(config, seed=4).eval()
+    pick_map = _ring(32, 32, (10, 10), 4.0, 1.5).expand(2, -1, -1, -1)
+    place_map = torch.rand(2, 1, 32, 32, generator=torch.Generator().manual_seed(0))
+    ids = torch.tensor([config.action_id("move"), config.action_id("align")])
+    pixels = torch.tensor([[10, 14], [10, 14]])
+    gate = model.place.gate(pick_map, place_map, ids, pixels)
+    assert gate.shape == (2, 4, 32, 32)
+    torch.testing.assert_close(gate[0, 0, :, 8:], place_map[0, 0, :, 4:-4])  # shifted by the 4 columns
+    torch.testing.assert_close(gate[1], place_map[1].expand(4, -1, -1))  # align gates its bead, unshifted
+    plain = build_model(config.replace(place_gate="suction"), seed=4).eval()
+    assert plain.place.gate(pick_map, place_map, ids, pixels) is place_map
+    assert TransporterConfig.from_saved({}, "old").place_gate == "suction"  # checkpoints made before it
 
 
 def test_pick_output_follows_the_pick_map() -> None:

@@ -35,6 +35,12 @@ def test_train_resume_eval_model_info(progport: Runner, tmp_path: Path) -> None:
     assert summary["iterations"] == 2 and summary["samples"] == 2 and summary["skipped_steps"] == 0
     again = progport("train", *common, "--iters", "2", cache=cache)
     assert again.returncode == 2 and "--resume" in again.stderr
+    other = progport(
+        "train", *common, "--iters", "4", "--resume", "--model", "place_gate=object", cache=cache
+    )
+    assert other.returncode == 2 and other.stderr.strip().splitlines()[-1] == (
+        f"error: cannot resume {run}: the run was trained with other overrides ({{}} -> {{'place_gate': 'object'}})"
+    )
     early = progport("train", *common, "--iters", "4", "--cooldown", "3", "--resume", cache=cache)
     assert early.returncode == 2 and early.stderr.strip().splitlines()[-1] == (
         f"error: cannot resume {run} with 4 iterations and a cooldown of 3: the learning rate would change "
@@ -66,4 +72,18 @@ def test_a_cooldown_longer_than_the_run_is_refused_before_work(progport: Runner,
     refused = progport("train", *args, cache=tmp_path / "cache")
     assert refused.returncode == 2
     assert refused.stderr.strip() == "error: --cooldown 9 is longer than the run's 5 iterations (--iters)"
+    assert not run.exists()
+
+
+def test_model_settings_are_checked_before_work(progport: Runner, tmp_path: Path) -> None:
+    run = tmp_path / "run"
+    base = ["train", "--tasks", "packing-shapes", "--out", str(run), "--iters", "1"]
+    cases = {
+        "place_gate=centre": "error: TransporterConfig: place_gate: Input should be 'suction' or 'object' (got 'centre')",
+        "bogus=1": "error: --model 'bogus=1': 'bogus' is not a model setting (settings: height, width,",
+        "place_gate": "error: --model 'place_gate': expected FIELD=VALUE, e.g. place_gate=object",
+    }
+    for setting, message in cases.items():
+        refused = progport(*base, "--model", setting, cache=tmp_path / "cache")
+        assert refused.returncode == 2 and refused.stderr.strip().startswith(message), refused.stderr
     assert not run.exists()

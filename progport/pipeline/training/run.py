@@ -74,6 +74,8 @@ class TrainRunConfig(DemoRunConfig):
     loader_workers: int | None = Field(default=None, ge=0)  # DataLoader workers (None: 2 on CUDA, 0 on CPU)
     # pooled lets a task with long episodes, like separating-small-piles, dominate a multi-task run
     sampling: Sampling = "per-task"
+    # TransporterConfig fields set over the profile's (``--model FIELD=VALUE``)
+    overrides: dict[str, Any] = Field(default_factory=dict)
 
     @field_validator("clip")
     @classmethod
@@ -130,14 +132,15 @@ def set_threads(threads: int | None) -> None:
 
 # what a resumed run must share with the run it continues (it defines the samples); a field missing from
 # an older run's train-config.json had this value then
-RESUME_FIXED = {
+RESUME_FIXED: dict[str, Any] = {
     "tasks": None, "demos": None, "action": None, "grounding": None, "sampling": "pooled", "rotations": None,
+    "overrides": {},
 }  # fmt: skip
 
 
 def check_run_folder(config: TrainRunConfig) -> None:
     """Refuse, before any work, a new run into a folder that holds one, a resume of nothing, or a resume
-    whose tasks, demos, action, grounding backend, sampling or rotations differ from the run's."""
+    whose tasks, demos, action, grounding backend, sampling, rotations or --model settings differ from the run's."""
     import json
 
     from progport.backends.action.transporter.train_state import STATE_FILE
@@ -274,6 +277,10 @@ def train_run(config: TrainRunConfig, log: Log, pool: Executor[Any, Any] | None 
     if config.batch_size is not None:
         changes["batch_size"] = config.batch_size
     train_config = chosen.train.replace(**changes)
+    settings = dict(config.overrides) | (
+        {} if config.rotations is None else {"n_rotations": config.rotations}
+    )
+    base = chosen.model.replace(**settings)  # a bad setting is refused before any work
     check_grounding_section(config.action, config.grounding)
     started = time.perf_counter()
     if rank == 0:
@@ -288,7 +295,6 @@ def train_run(config: TrainRunConfig, log: Log, pool: Executor[Any, Any] | None 
     )
     local_rank = int(os.environ.get("LOCAL_RANK", "0")) if size > 1 else 0
     device = rank_device(config.device, local_rank) if size > 1 else config.device
-    base = chosen.model if config.rotations is None else chosen.model.replace(n_rotations=config.rotations)
     model_config, bank, skipped, extra = samples_for(config, base, steps, device)
     from progport.pipeline.training.sample_bank import SAMPLING_DESCRIPTIONS
 

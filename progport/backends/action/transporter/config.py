@@ -45,7 +45,7 @@ def _describe(err: ValidationError) -> str:
 
 # Values of fields added after the first checkpoints were written, for configs that lack them: such
 # checkpoints were trained without the feature, so a missing field means "off", not the new default.
-LEGACY_FIELDS: dict[str, Any] = {"push_reach": 0.0, "pick_sees_goal": False}
+LEGACY_FIELDS: dict[str, Any] = {"push_reach": 0.0, "pick_sees_goal": False, "place_gate": "suction"}
 
 
 class TransporterConfig(_Frozen):
@@ -70,6 +70,11 @@ class TransporterConfig(_Frozen):
     push_actions: tuple[str, ...] = ("push",)  # action constants executed as a push, not pick-and-place
     push_reach: float = 0.08  # metres: a push starts behind its object, so its pick map is dilated this far
     pick_sees_goal: bool = True  # Q_pick also gets the place map and goal-relative coordinates as inputs
+    # What Q_place's output fusion gates: where the suction cup goes ("suction", Eq. 4 as in the paper),
+    # or where the picked instance's centre lands ("object"): a ring picked on its rim 2.5 cm from its
+    # centre has its expert place 2.5 cm outside a peg's map. Pushes and point_actions keep "suction".
+    place_gate: Literal["suction", "object"] = "suction"
+    point_actions: tuple[str, ...] = ("align",)  # goals for the picked point itself (a rope's bead)
     # FiLM input: the program's action/relation constants, or a frozen sentence embedding: MiniLM's
     # ("sentence", the cliport baseline) or CLIP's text tower ("clip-sentence", cliport-clip)
     conditioning: Literal["constants", "sentence", "clip-sentence"] = "constants"
@@ -121,9 +126,10 @@ class TransporterConfig(_Frozen):
                     f"{name}={size} must be divisible by 2**(len(widths)-1)={stride} "
                     f"(widths={list(self.widths)})"
                 )
-        missing = [a for a in self.push_actions if a not in self.actions]
-        if missing:
-            raise ValueError(f"push_actions {missing} are not in actions {list(self.actions)}")
+        for name in ("push_actions", "point_actions"):
+            missing = [a for a in getattr(self, name) if a not in self.actions]
+            if missing:
+                raise ValueError(f"{name} {missing} are not in actions {list(self.actions)}")
         return self
 
     @classmethod
@@ -154,6 +160,12 @@ class TransporterConfig(_Frozen):
         return round(self.push_reach / (workspace.PIXEL_SIZE * rows)), round(
             self.push_reach / (workspace.PIXEL_SIZE * cols)
         )
+
+    @property
+    def object_gated_ids(self) -> tuple[bool, ...]:
+        """Per action embedding index: does ``place_gate='object'`` shift its place map (0, unknown: yes)."""
+        point = set(self.push_actions) | set(self.point_actions)
+        return (True, *(word not in point for word in self.actions))
 
     def action_id(self, word: str) -> int:
         """Embedding index of an action constant (0 = unknown)."""

@@ -4,6 +4,8 @@ A key FCN runs over the whole image (gated by the place map); a query FCN runs o
 pick pixel taken from n rotated copies of the image (one ``grid_sample`` for all samples and
 rotations); their cross-correlation gives (B, R, H, W) logits, fused with the place map (Eq. 4).
 Rotation bin r means the object turns by +2*pi*r/R (counter-clockwise about world z) from pick to place.
+With ``place_gate='object'`` the output fusion gates where the picked instance's centre lands: for bin r
+the place map is shifted by the offset from the pick pixel to that centre, turned by the bin's angle.
 """
 
 from __future__ import annotations
@@ -88,8 +90,53 @@ def rotated_crops(stack: Tensor, pick_pixel: Tensor, n_rotations: int, size: int
     return crops.reshape(b * n_rotations, channels, size, size)
 
 
+def instance_offset(pick_map: Tensor, pick_pixel: Tensor, reach: int) -> Tensor:
+    """(B, 1, H, W) pick maps and (B, 2) pick pixels -> (B, 2) (row, col) offsets to the centroid of the
+    map's instance under each pixel: the map (> 0.5) grown from the pixel for ``reach`` steps; 0 if off it."""
+    mask = (pick_map > 0.5).to(pick_map.dtype)
+    b, _, h, w = mask.shape
+    rows, cols = pick_pixel[:, 0].long(), pick_pixel[:, 1].long()
+    region = torch.zeros_like(mask)
+    index = torch.arange(b, device=mask.device)
+    region[index, 0, rows, cols] = mask[index, 0, rows, cols]
+    for _ in range(reach):  # a flood fill through the mask, one pixel ring per step
+        region = F.max_pool2d(region, 3, stride=1, padding=1) * mask
+    mass = region.sum(dim=(1, 2, 3))
+    grid_r = torch.arange(h, device=mask.device, dtype=mask.dtype)[:, None]
+    grid_c = torch.arange(w, device=mask.device, dtype=mask.dtype)[None, :]
+    centre_r = (region[:, 0] * grid_r).sum(dim=(1, 2)) / mass.clamp(min=1.0)
+    centre_c = (region[:, 0] * grid_c).sum(dim=(1, 2)) / mass.clamp(min=1.0)
+    offset = torch.stack([centre_r - rows.to(mask.dtype), centre_c - cols.to(mask.dtype)], dim=1)
+    return torch.where(mass[:, None] > 0, offset, torch.zeros_like(offset))
+
+
+def rotated_offsets(offset: Tensor, n_rotations: int) -> Tensor:
+    """(B, 2) (row, col) offsets -> (B, R, 2): each turned by bin r's angle, as ``crop_grid`` turns content."""
+    theta = rotation_angles(n_rotations, offset.device)[None].to(offset.dtype)  # (1, R)
+    cos, sin = torch.cos(theta), torch.sin(theta)
+    rows, cols = offset[:, 0:1], offset[:, 1:2]
+    return torch.stack([sin * cols + cos * rows, cos * cols - sin * rows], dim=-1)
+
+
+def shifted_gates(place_map: Tensor, offset: Tensor, n_rotations: int) -> Tensor:
+    """(B, 1, H, W) place map, (B, 2) (row, col) offsets -> (B, R, H, W): bin r's gate at q is the map at
+    q + R(theta_r) offset, where the instance's centre lands when the pick point goes to q."""
+    b, _, h, w = place_map.shape
+    turned = rotated_offsets(offset, n_rotations).reshape(b * n_rotations, 2)
+    affine = torch.zeros(b * n_rotations, 2, 3, device=place_map.device, dtype=place_map.dtype)
+    affine[:, 0, 0] = affine[:, 1, 1] = 1.0
+    affine[:, 0, 2] = 2.0 * turned[:, 1] / w
+    affine[:, 1, 2] = 2.0 * turned[:, 0] / h
+    grid = F.affine_grid(affine, [b * n_rotations, 1, h, w], align_corners=False)
+    maps = place_map.repeat_interleave(n_rotations, dim=0)
+    gates = F.grid_sample(maps, grid, mode="bilinear", padding_mode="zeros", align_corners=False)
+    return gates.reshape(b, n_rotations, h, w)
+
+
 class PlaceModule(nn.Module):
     """Image, pick map, place map, constants and pick pixel (B, 2) as (row, col) -> (B, R, H, W) fused logits."""
+
+    object_gated: Tensor  # (len(actions) + 1,) bool per action embedding index, ``object_gated_ids``
 
     def __init__(self, config: TransporterConfig) -> None:
         super().__init__()
@@ -99,6 +146,7 @@ class PlaceModule(nn.Module):
         self.query = FusedFCN(config, IN_CHANNELS, config.feature_dim, self.constants.dim)
         self.correlate = CORRELATIONS.get(config.correlation)
         self.logit_scale = 1.0 / math.sqrt(config.feature_dim * config.crop_size**2)
+        self.register_buffer("object_gated", torch.tensor(config.object_gated_ids), persistent=False)
 
     def forward(
         self,
@@ -118,4 +166,12 @@ class PlaceModule(nn.Module):
         crop_map = crops[:, IN_CHANNELS:] if cfg.fuse_query else torch.ones_like(crops[:, IN_CHANNELS:])
         kernels = self.query(crops[:, :IN_CHANNELS], crop_map, cond.repeat_interleave(cfg.n_rotations, dim=0))
         logits = self.correlate(key, kernels) * self.logit_scale
-        return fuse_output(logits, place_map, cfg.mask_floor)
+        return fuse_output(logits, self.gate(pick_map, place_map, action_id, pick_pixel), cfg.mask_floor)
+
+    def gate(self, pick_map: Tensor, place_map: Tensor, action_id: Tensor, pick_pixel: Tensor) -> Tensor:
+        """What the output fusion multiplies: the place map, or per rotation its shift (``place_gate``)."""
+        if self.config.place_gate == "suction":
+            return place_map
+        offset = instance_offset(pick_map, pick_pixel, self.config.crop_size // 2)
+        offset = offset * self.object_gated[action_id][:, None].to(offset.dtype)  # point actions: no shift
+        return shifted_gates(place_map, offset, self.config.n_rotations)

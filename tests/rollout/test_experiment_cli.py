@@ -216,3 +216,5 @@ def test_sampling_reaches_every_training_and_keys_its_model(tmp_path: Path) -> N
     assert first.run_config(default, tmp_path).sampling == "per-task"
     assert other.run_config(sqrt, tmp_path).sampling == "sqrt"
     assert first.folder(default) != other.folder(sqrt)  # a model trained with other sampling is not reused
+    # fields added to the training config since (cooldown, --model overrides) keep earlier folders
+    assert first.folder(default).name == "progport-oracle-single-100d-002f1bf388"

@@ -73,6 +73,8 @@ class Training:
         unkeyed = {"out", "data", "workers", "device", "resume", "nproc", "loader_workers"}
         if run.clip is None:  # added with cliport-clip: earlier models keep their folders
             unkeyed.add("clip")
+        if run.cooldown is None and not run.overrides:  # added later, and unused here: the same folders
+            unkeyed |= {"cooldown", "overrides"}
         identity = run.model_dump(mode="json", exclude=unkeyed)
         digest = sha256_bytes(json.dumps(identity, sort_keys=True).encode())[:10]
         grounding = self.grounding.name if self.grounding is not None else NO_GROUNDING

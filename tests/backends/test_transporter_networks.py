@@ -147,7 +147,8 @@ def test_place_module_is_equivariant_to_translating_the_scene(shift: tuple[int, 
 
 
 def test_zero_grounding_map_gates_decoder_features_and_output() -> None:
-    config = TINY.replace(height=32, width=32, widths=(8, 8, 8), crop_size=8)
+    # the paper's fusion (Eq. 4) at the suction point; the object gate shifts the map (tests below)
+    config = TINY.replace(height=32, width=32, widths=(8, 8, 8), crop_size=8, place_gate="suction")
     model = build_model(config, seed=1).eval()
     batch = random_batch(config, 2, seed=2)
     place_map = torch.ones(2, 1, 32, 32)

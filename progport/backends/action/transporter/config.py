@@ -72,8 +72,8 @@ class TransporterConfig(_Frozen):
     pick_sees_goal: bool = True  # Q_pick also gets the place map and goal-relative coordinates as inputs
     # What Q_place's output fusion gates: where the suction cup goes ("suction", Eq. 4 as in the paper),
     # or where the picked instance's centre lands ("object"): a ring picked on its rim 2.5 cm from its
-    # centre has its expert place 2.5 cm outside a peg's map. Pushes and point_actions keep "suction".
-    place_gate: Literal["suction", "object"] = "suction"
+    # centre has its expert place 3 cm outside a peg's map. Pushes and point_actions keep "suction".
+    place_gate: Literal["suction", "object"] = "object"
     point_actions: tuple[str, ...] = ("align",)  # goals for the picked point itself (a rope's bead)
     # FiLM input: the program's action/relation constants, or a frozen sentence embedding: MiniLM's
     # ("sentence", the cliport baseline) or CLIP's text tower ("clip-sentence", cliport-clip)

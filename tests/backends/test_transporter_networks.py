@@ -20,6 +20,7 @@ from progport.backends.action.transporter.place import (
     correlate_conv,
     correlate_fft,
     instance_offset,
+    pick_channels,
     rotated_crops,
     rotated_offsets,
     shifted_gates,
@@ -127,7 +128,10 @@ def test_place_module_is_equivariant_to_translating_the_scene(shift: tuple[int, 
     # Objects stay far enough from the border that padding and GroupNorm statistics are unchanged;
     # shifts are multiples of the encoder stride (4), where a strided FCN is exactly equivariant.
     size = 96
-    config = TINY.replace(height=size, width=size, widths=(8, 8, 8), crop_size=8, mask_as_input=False)
+    # (place_sees_pick off: its goal channels are measured from the place map, which stays put here)
+    config = TINY.replace(
+        height=size, width=size, widths=(8, 8, 8), crop_size=8, mask_as_input=False, place_sees_pick=False
+    )
     model = build_model(config, seed=3).eval()
     blobs = [(44, 42, 4), (49, 52, 3), (42, 51, 2)]
     du, dv = shift
@@ -267,6 +271,27 @@ def test_the_pick_stream_sees_the_goal_only_when_configured() -> None:
             a = model.pick(batch.image, ones, left, batch.action_id, batch.relation_id)
             b = model.pick(batch.image, ones, right, batch.action_id, batch.relation_id)
         assert bool((a - b).abs().max() > 1e-4) is differs
+
+
+def test_the_place_key_sees_the_pick_only_when_configured() -> None:
+    """Uniform inputs make every interior crop alike: only the pick-relative channels tell two picks apart."""
+    config = TINY.replace(height=48, width=48, crop_size=8)
+    ones = torch.ones(1, 1, 48, 48)
+    image = torch.zeros(1, 6, 48, 48)
+    ids = torch.tensor([1]), torch.tensor([1])
+    for cfg, differs in ((config, True), (config.replace(place_sees_pick=False), False)):
+        model = build_model(cfg, seed=12).eval()
+        with torch.no_grad():
+            a = model.place(image, ones, ones, *ids, torch.tensor([[20, 20]]))
+            b = model.place(image, ones, ones, *ids, torch.tensor([[26, 22]]))
+        assert bool((a - b).abs().max() > 1e-5) is differs
+
+
+def test_pick_channels_are_offsets_from_the_pick() -> None:
+    channels = pick_channels(torch.tensor([[2, 3]]), 6, 8)
+    assert channels.shape == (1, 3, 6, 8) and channels[0, :, 2, 3].abs().max() == 0.0
+    torch.testing.assert_close(channels[0, :2, 5, 7], torch.tensor([3 / 8, 4 / 8]))
+    torch.testing.assert_close(channels[0, 2, 5, 7], torch.tensor(5 / 8))
 
 
 def test_constants_condition_the_output_through_film() -> None:

@@ -45,7 +45,9 @@ def _describe(err: ValidationError) -> str:
 
 # Values of fields added after the first checkpoints were written, for configs that lack them: such
 # checkpoints were trained without the feature, so a missing field means "off", not the new default.
-LEGACY_FIELDS: dict[str, Any] = {"push_reach": 0.0, "pick_sees_goal": False, "place_gate": "suction"}
+LEGACY_FIELDS: dict[str, Any] = {
+    "push_reach": 0.0, "pick_sees_goal": False, "place_gate": "suction", "place_sees_pick": False,
+}  # fmt: skip
 
 
 class TransporterConfig(_Frozen):
@@ -71,10 +73,13 @@ class TransporterConfig(_Frozen):
     push_reach: float = 0.08  # metres: a push starts behind its object, so its pick map is dilated this far
     pick_sees_goal: bool = True  # Q_pick also gets the place map and goal-relative coordinates as inputs
     # What Q_place's output fusion gates: where the suction cup goes ("suction", Eq. 4 as in the paper),
-    # or where the picked instance's centre lands ("object"): a ring picked on its rim 2.5 cm from its
-    # centre has its expert place 3 cm outside a peg's map. Pushes and point_actions keep "suction".
+    # or where the picked instance's centre lands ("object"): a ring is picked on its rim, so its expert
+    # place lies about 3 cm outside the peg's map. Pushes and point_actions keep "suction".
     place_gate: Literal["suction", "object"] = "object"
     point_actions: tuple[str, ...] = ("align",)  # goals for the picked point itself (a rope's bead)
+    # Q_place's key also gets goal-relative coordinates and the offset from the pick pixel: how far a
+    # push travels (where it stops short of the zone centre) depends on both
+    place_sees_pick: bool = True
     # FiLM input: the program's action/relation constants, or a frozen sentence embedding: MiniLM's
     # ("sentence", the cliport baseline) or CLIP's text tower ("clip-sentence", cliport-clip)
     conditioning: Literal["constants", "sentence", "clip-sentence"] = "constants"

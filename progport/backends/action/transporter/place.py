@@ -6,6 +6,8 @@ rotations); their cross-correlation gives (B, R, H, W) logits, fused with the pl
 Rotation bin r means the object turns by +2*pi*r/R (counter-clockwise about world z) from pick to place.
 With ``place_gate='object'`` the output fusion gates where the picked instance's centre lands: for bin r
 the place map is shifted by the offset from the pick pixel to that centre, turned by the bin's angle.
+With ``place_sees_pick`` the key also gets, at every pixel, the offset to the place map's centroid and
+the offset from the pick pixel (CoordConv-style), so that it can tell how far from the pick a place is.
 """
 
 from __future__ import annotations
@@ -19,7 +21,7 @@ from torch import Tensor, nn
 
 from progport.backends.action.transporter.config import TransporterConfig
 from progport.backends.action.transporter.networks import FusedFCN, fuse_output, make_conditioning
-from progport.backends.action.transporter.pick import IN_CHANNELS
+from progport.backends.action.transporter.pick import GOAL_CHANNELS, IN_CHANNELS, goal_channels
 from progport.registry import Registry
 
 Correlation = Callable[[Tensor, Tensor], Tensor]
@@ -54,6 +56,21 @@ def correlate_fft(key: Tensor, kernels: Tensor) -> Tensor:
 
 def _at_least_float32(x: Tensor) -> Tensor:
     return x.float() if x.dtype in (torch.float16, torch.bfloat16) else x
+
+
+PICK_CHANNELS = 3  # row and column offset from the pick pixel, distance to it
+
+
+def pick_channels(pick_pixel: Tensor, height: int, width: int) -> Tensor:
+    """(B, 2) pick pixels (row, col) -> (B, 3, H, W): each pixel's offset from the pick and its length,
+    in units of the image's longer side (as ``goal_channels``)."""
+    rows = torch.arange(height, device=pick_pixel.device, dtype=torch.float32)
+    cols = torch.arange(width, device=pick_pixel.device, dtype=torch.float32)
+    scale = float(max(height, width))
+    pick = pick_pixel.float()
+    dr = (rows[None, :, None] - pick[:, 0, None, None]).expand(-1, height, width) / scale
+    dc = (cols[None, None, :] - pick[:, 1, None, None]).expand(-1, height, width) / scale
+    return torch.stack([dr, dc, torch.sqrt(dr * dr + dc * dc)], dim=1)
 
 
 def rotation_angles(n_rotations: int, device: torch.device | None = None) -> Tensor:
@@ -142,7 +159,8 @@ class PlaceModule(nn.Module):
         super().__init__()
         self.config = config
         self.constants = make_conditioning(config)
-        self.key = FusedFCN(config, IN_CHANNELS, config.feature_dim, self.constants.dim)
+        extra = GOAL_CHANNELS + PICK_CHANNELS if config.place_sees_pick else 0
+        self.key = FusedFCN(config, IN_CHANNELS + extra, config.feature_dim, self.constants.dim)
         self.query = FusedFCN(config, IN_CHANNELS, config.feature_dim, self.constants.dim)
         self.correlate = CORRELATIONS.get(config.correlation)
         self.logit_scale = 1.0 / math.sqrt(config.feature_dim * config.crop_size**2)
@@ -161,7 +179,12 @@ class PlaceModule(nn.Module):
         """Fused place logits (B, R, H, W) for the given pick pixels."""
         cfg = self.config
         cond = self.constants(action_id, relation_id, text)
-        key = self.key(image, place_map, cond)
+        key_input = image
+        if cfg.place_sees_pick:
+            h, w = image.shape[-2:]
+            relative = pick_channels(pick_pixel, h, w).to(image.dtype)
+            key_input = torch.cat([image, goal_channels(place_map), relative], dim=1)
+        key = self.key(key_input, place_map, cond)
         crops = rotated_crops(torch.cat([image, pick_map], dim=1), pick_pixel, cfg.n_rotations, cfg.crop_size)
         crop_map = crops[:, IN_CHANNELS:] if cfg.fuse_query else torch.ones_like(crops[:, IN_CHANNELS:])
         kernels = self.query(crops[:, :IN_CHANNELS], crop_map, cond.repeat_interleave(cfg.n_rotations, dim=0))

@@ -81,6 +81,7 @@ def test_the_variant_is_cliports_trunk_with_clip_inputs() -> None:
     config = cliport_clip_model_config(base, 512)
     assert config.conditioning == "clip-sentence" and config.text_dim == 512
     assert config.mask_as_input and config.fuse_query and not config.pick_sees_goal
+    assert not config.place_sees_pick and config.place_gate == "suction"
     assert config.push_reach == base.push_reach > 0
     minilm = cliport_model_config(base)
     for same in ("height", "width", "widths", "n_rotations", "crop_size", "blocks_per_level", "correlation"):

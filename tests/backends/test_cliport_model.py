@@ -45,6 +45,7 @@ def test_the_baseline_is_the_profile_trunk_with_a_sentence_input() -> None:
     config = cliport_model_config(base)
     assert config.conditioning == "sentence" and config.text_dim == 384
     assert not config.mask_as_input and not config.pick_sees_goal
+    assert not config.place_sees_pick and config.place_gate == "suction"  # CLIPort's place stream
     for same in ("height", "width", "widths", "n_rotations", "crop_size", "blocks_per_level"):
         assert getattr(config, same) == getattr(base, same), same
     assert base.text_dim == 0

@@ -42,6 +42,8 @@ def cliport_model_config(base: TransporterConfig) -> TransporterConfig:
         pick_sees_goal=False,  # no place map to locate the goal from
         fuse_query=False,
         push_reach=0.0,
+        place_sees_pick=False,  # CLIPort's key reads the image alone
+        place_gate="suction",  # no pick mask to find the picked instance in
     )
     return config
 

@@ -62,8 +62,9 @@ def cliport_clip_model_config(base: TransporterConfig, sentence_dim: int) -> Tra
     as progport's grounding maps are), ``fuse_query`` (the query crop is gated by its relevance: CLIPort's
     query network reads the crop through its language-conditioned semantic stream too) and
     ``push_reach`` (a push starts behind its object, off the relevance map, which the output fusion
-    would suppress) are on again. ``pick_sees_goal`` stays off: the place map is the same sentence-wide
-    map, whose centroid lies between the object and its target, not at the goal.
+    would suppress) are on again. ``pick_sees_goal`` and ``place_sees_pick`` stay off: the place map is
+    the same sentence-wide map, whose centroid lies between the object and its target, not at the goal;
+    so does the suction gate (a relevance map has no instance to find the picked object's centre in).
     """
     config: TransporterConfig = cliport_model_config(base).replace(
         conditioning="clip-sentence",

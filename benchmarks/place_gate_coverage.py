@@ -35,11 +35,14 @@ GATES = ("suction", "object")
 def coverage(folder: Path, demos: int, grounding: str) -> dict[str, float]:
     """Share of the task's grounded steps whose expert (pixel, rotation) lies inside each gate (> 0.5)."""
     executor, parses = ProgramExecutor(create_grounding(grounding)), InstructionCache(Parser())
+    base = profile("cpu-small").model
+    bank, _ = build_bank(
+        demo_steps(folder, demos), base, executor, parses
+    )  # samples do not depend on the gate
+    t = bank.data.tensors()
     row: dict[str, float] = {}
     for gate in GATES:
-        config = profile("cpu-small").model.replace(place_gate=gate)
-        bank, _ = build_bank(demo_steps(folder, demos), config, executor, parses)
-        t = bank.data.tensors()
+        config = base.replace(place_gate=gate)
         gates = PlaceModule(config).gate(
             t["pick_map"].float(), t["place_map"].float(), t["action_id"], t["pick_pixel"]
         )

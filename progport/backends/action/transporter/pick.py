@@ -23,17 +23,25 @@ def goal_channels(place_map: Tensor) -> Tensor:
 
     An empty map has no centroid; its offsets are measured from the image centre.
     """
-    b, _, h, w = place_map.shape
+    _, _, h, w = place_map.shape
     weights = place_map[:, 0].clamp(min=0.0)
     mass = weights.sum(dim=(1, 2))
     rows = torch.arange(h, device=place_map.device, dtype=place_map.dtype)
     cols = torch.arange(w, device=place_map.device, dtype=place_map.dtype)
     centre_r = torch.where(mass > 0, (weights.sum(2) * rows).sum(1) / mass.clamp(min=1e-6), (h - 1) / 2)
     centre_c = torch.where(mass > 0, (weights.sum(1) * cols).sum(1) / mass.clamp(min=1e-6), (w - 1) / 2)
-    scale = float(max(h, w))
-    dr = (rows[None, :, None] - centre_r[:, None, None]).expand(b, h, w) / scale
-    dc = (cols[None, None, :] - centre_c[:, None, None]).expand(b, h, w) / scale
-    return torch.stack([place_map[:, 0], dr, dc, torch.sqrt(dr * dr + dc * dc)], dim=1)
+    return torch.cat([place_map, offset_channels(centre_r, centre_c, h, w)], dim=1)
+
+
+def offset_channels(centre_r: Tensor, centre_c: Tensor, height: int, width: int) -> Tensor:
+    """(B,) centres (row, col) -> (B, 3, H, W): each pixel's (row, col) offset from its centre and the
+    offset's length, in units of the image's longer side (in the centres' dtype)."""
+    rows = torch.arange(height, device=centre_r.device, dtype=centre_r.dtype)
+    cols = torch.arange(width, device=centre_r.device, dtype=centre_r.dtype)
+    scale = float(max(height, width))
+    dr = (rows[None, :, None] - centre_r[:, None, None]).expand(-1, height, width) / scale
+    dc = (cols[None, None, :] - centre_c[:, None, None]).expand(-1, height, width) / scale
+    return torch.stack([dr, dc, torch.sqrt(dr * dr + dc * dc)], dim=1)
 
 
 class PickModule(nn.Module):

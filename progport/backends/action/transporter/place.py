@@ -21,7 +21,12 @@ from torch import Tensor, nn
 
 from progport.backends.action.transporter.config import TransporterConfig
 from progport.backends.action.transporter.networks import FusedFCN, fuse_output, make_conditioning
-from progport.backends.action.transporter.pick import GOAL_CHANNELS, IN_CHANNELS, goal_channels
+from progport.backends.action.transporter.pick import (
+    GOAL_CHANNELS,
+    IN_CHANNELS,
+    goal_channels,
+    offset_channels,
+)
 from progport.registry import Registry
 
 Correlation = Callable[[Tensor, Tensor], Tensor]
@@ -64,13 +69,8 @@ PICK_CHANNELS = 3  # row and column offset from the pick pixel, distance to it
 def pick_channels(pick_pixel: Tensor, height: int, width: int) -> Tensor:
     """(B, 2) pick pixels (row, col) -> (B, 3, H, W): each pixel's offset from the pick and its length,
     in units of the image's longer side (as ``goal_channels``)."""
-    rows = torch.arange(height, device=pick_pixel.device, dtype=torch.float32)
-    cols = torch.arange(width, device=pick_pixel.device, dtype=torch.float32)
-    scale = float(max(height, width))
     pick = pick_pixel.float()
-    dr = (rows[None, :, None] - pick[:, 0, None, None]).expand(-1, height, width) / scale
-    dc = (cols[None, None, :] - pick[:, 1, None, None]).expand(-1, height, width) / scale
-    return torch.stack([dr, dc, torch.sqrt(dr * dr + dc * dc)], dim=1)
+    return offset_channels(pick[:, 0], pick[:, 1], height, width)
 
 
 def rotation_angles(n_rotations: int, device: torch.device | None = None) -> Tensor:

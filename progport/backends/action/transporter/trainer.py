@@ -198,11 +198,12 @@ class Trainer:
         done = self.counters.iteration
         new = self.config
         unchanged = (saved.iterations, saved.cooldown) == (new.iterations, new.cooldown)
-        if unchanged or min(saved.cooldown_start, new.cooldown_start) >= done:
+        first_change = min(saved.cooldown_start, new.cooldown_start)
+        if unchanged or first_change >= done:
             return
         raise ConfigError(
             f"cannot resume {self.out_dir} with {new.iterations} iterations and a cooldown of {new.cooldown}: "
-            f"the learning rate would change from iteration {min(saved.cooldown_start, new.cooldown_start)}, "
+            f"the learning rate would change from iteration {first_change}, "
             f"before the {done} already done (a cooldown may start at iteration {done} or later; "
             f"the run was saved with {saved.iterations} iterations and a cooldown of {saved.cooldown})"
         )

@@ -121,6 +121,16 @@ def sampling_option() -> Any:
     )
 
 
+def cooldown_option() -> Any:
+    return typer.Option(
+        None,
+        "--cooldown",
+        min=0,
+        help="Final iterations over which the learning rate falls linearly towards 0 (default: the "
+        "profile's, 0: constant). A resumed run may add one that starts after its last iteration.",
+    )
+
+
 def model_settings_option() -> Any:
     return typer.Option(
         None,

@@ -64,8 +64,10 @@ def register(app: typer.Typer) -> None:
         iters: int | None = typer.Option(
             None, "--iters", min=1, help="Training iterations (default: the profile's)."
         ),
+        cooldown: int | None = opt.cooldown_option(),
         batch: int | None = typer.Option(None, "--batch", min=1, help="Batch size (default: the profile's)."),
         sampling: str = opt.sampling_option(),
+        model: list[str] | None = opt.model_settings_option(),
         episodes: int = typer.Option(100, "--episodes", min=1, help="Test episodes per task and row."),
         seed: int = typer.Option(0, "--seed", min=0, help="Training seed of every model."),
         device: str = opt.device_option(),
@@ -144,8 +146,10 @@ def register(app: typer.Typer) -> None:
             parser={"lexicon": lexicon},
             profile=profile,
             iterations=iters,
+            cooldown=cooldown,
             batch_size=batch,
             sampling=sampling,
+            overrides=opt.model_settings(model),
             episodes=episodes,
             seed=seed,
             device=device,

@@ -28,13 +28,7 @@ def register(app: typer.Typer) -> None:
             "or cliport-clip (the baseline with CLIP towers; needs --clip-checkpoint).",
         ),
         iters: int | None = typer.Option(None, "--iters", min=1, help="Iterations (default: the profile's)."),
-        cooldown: int | None = typer.Option(
-            None,
-            "--cooldown",
-            min=0,
-            help="Final iterations over which the learning rate falls linearly towards 0 (default: the "
-            "profile's, 0: constant). A resumed run may add one that starts after its last iteration.",
-        ),
+        cooldown: int | None = opt.cooldown_option(),
         batch: int | None = typer.Option(None, "--batch", min=1, help="Batch size (default: the profile's)."),
         profile: str = typer.Option(
             "cpu-small", "--profile", help="Model/training profile: cpu-small or paper."

@@ -188,6 +188,15 @@ def test_prepositions_tiny(progport: Runner, tmp_path: Path) -> None:
             ["experiment", "zero-shot", "--out", "O", "--sampling", "random"],
             "option 'sampling': Input should be 'per-task', 'sqrt' or 'pooled'",
         ),
+        (
+            ["experiment", "zero-shot", "--out", "O", "--iters", "5", "--cooldown", "9"],
+            "--cooldown 9 is longer than the run's 5 iterations (--iters)",
+        ),
+        (
+            ["experiment", "zero-shot", "--out", "O", "--model", "place_gat=object"],
+            "'place_gat' is not a model setting",
+        ),
+        (["experiment", "zero-shot", "--out", "O", "--model", "place_gate=sideways"], "place_gate"),
     ],
 )
 def test_bad_options_are_one_line_before_any_work(
@@ -218,3 +227,28 @@ def test_sampling_reaches_every_training_and_keys_its_model(tmp_path: Path) -> N
     assert first.folder(default) != other.folder(sqrt)  # a model trained with other sampling is not reused
     # fields added to the training config since (cooldown, --model overrides) keep earlier folders
     assert first.folder(default).name == "progport-oracle-single-100d-002f1bf388"
+
+
+def test_cooldown_and_model_settings_reach_every_training_and_key_its_model(tmp_path: Path) -> None:
+    from progport.pipeline.experiments.config import ExperimentConfig
+    from progport.pipeline.experiments.plan import plan
+    from progport.pipeline.experiments.tables import TABLES
+
+    spec = TABLES.get("zero-shot")
+    common = {
+        "table": "zero-shot",
+        "out": tmp_path,
+        "tasks": ("packing-shapes",),
+        "groundings": ({"name": "oracle"},),
+    }
+    default = ExperimentConfig.build(**common)
+    cooled = ExperimentConfig.build(**common, cooldown=50)
+    paper = ExperimentConfig.build(**common, overrides={"place_gate": "suction"})
+    configs = (default, cooled, paper)
+    trainings = [plan(config, spec) for config in configs]
+    assert {cell.training.run_config(cooled, tmp_path).cooldown for cell in trainings[1]} == {50}
+    assert {cell.training.run_config(paper, tmp_path).settings()[1].place_gate for cell in trainings[2]} == {
+        "suction"
+    }
+    folders = [cells[0].training.folder(config) for cells, config in zip(trainings, configs, strict=True)]
+    assert len(set(folders)) == 3  # a model trained with another schedule or setting is not reused

@@ -116,7 +116,7 @@ def test_train_reports_samples_per_task_and_refuses_a_resume_with_other_sampling
     other = progport("train", *common, "--iters", "2", "--resume", "--sampling", "pooled", cache=cache)
     assert other.returncode == 2
     assert other.stderr.strip().splitlines()[-1] == (
-        f"error: cannot resume {run}: the run was trained with other sampling ('per-task' -> 'pooled')"
+        f"error: cannot resume {run}: the run was trained with other --sampling ('per-task' -> 'pooled')"
     )
     # a run folder written before per-task sampling existed was pooled
     saved = json.loads((run / "train-config.json").read_text())

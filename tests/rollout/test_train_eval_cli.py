@@ -39,7 +39,7 @@ def test_train_resume_eval_model_info(progport: Runner, tmp_path: Path) -> None:
         "train", *common, "--iters", "4", "--resume", "--model", "place_gate=object", cache=cache
     )
     assert other.returncode == 2 and other.stderr.strip().splitlines()[-1] == (
-        f"error: cannot resume {run}: the run was trained with other overrides ({{}} -> {{'place_gate': 'object'}})"
+        f"error: cannot resume {run}: the run was trained with other --model ({{}} -> {{'place_gate': 'object'}})"
     )
     early = progport("train", *common, "--iters", "4", "--cooldown", "3", "--resume", cache=cache)
     assert early.returncode == 2 and early.stderr.strip().splitlines()[-1] == (

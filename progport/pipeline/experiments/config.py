@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import TYPE_CHECKING, Literal
+from typing import TYPE_CHECKING, Any, Literal
 
 from pydantic import Field
 
@@ -35,8 +35,12 @@ class ExperimentConfig(Section):
     parser: ParserSection = ParserSection()
     profile: str = "cpu-small"
     iterations: int | None = Field(default=None, ge=1)  # None: the profile's
+    cooldown: int | None = Field(
+        default=None, ge=0
+    )  # final iterations of learning-rate decay (None: the profile's)
     batch_size: int | None = Field(default=None, ge=1)  # None: the profile's
     sampling: Sampling = "per-task"  # how multi-task trainings draw their tasks (part of a model's key)
+    overrides: dict[str, Any] = Field(default_factory=dict)  # ``--model FIELD=VALUE`` of every training
     episodes: int = Field(default=100, ge=1)
     split: str = "test"
     seed: int = Field(default=0, ge=0)

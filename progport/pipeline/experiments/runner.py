@@ -112,11 +112,13 @@ def run_experiment(
     """
     pool = executor if executor is not None else Executor()
     check_folder(config)
+    cells = plan(config, spec)
+    trainings = {cell.training.folder(config): cell.training for cell in cells}  # Training holds dicts
+    for folder, training in trainings.items():
+        training.run_config(config, folder).settings()  # --cooldown, --model: refused before any work
     config.out.mkdir(parents=True, exist_ok=True)
     atomic_write_text(config.out / CONFIG_FILE, json.dumps(config.model_dump(mode="json"), indent=2) + "\n")
-    cells = plan(config, spec)
     missing = tuple(unavailable(config, spec))
-    trainings = {cell.training.folder(config): cell.training for cell in cells}  # Training holds dicts
     log(f"{spec.paper_table} ({spec.name}): {len(trainings)} model(s), {len(cells)} row(s)")
     trained, reused = train_models(list(trainings.values()), config, log, pool, threads)
     rows: list[ResultRow] = []

@@ -29,7 +29,7 @@ from progport.pipeline.config import (
 if TYPE_CHECKING:
     import numpy as np
 
-    from progport.backends.action.transporter.config import TransporterConfig
+    from progport.backends.action.transporter.config import TrainConfig, TransporterConfig
     from progport.backends.grounding.maskclip.config import MaskCLIPConfig
     from progport.executors import Executor, ExecutorConfig
     from progport.pipeline.training.sample_bank import RecordedStep, Relevance, SampleBank
@@ -99,6 +99,26 @@ class TrainRunConfig(DemoRunConfig):
 
         return MaskCLIPConfig(**{**(self.clip or {}), "device": device})
 
+    def settings(self) -> tuple[TrainConfig, TransporterConfig]:
+        """The profile's training and model configs with this run's changes (a bad one: one ConfigError)."""
+        from progport.backends.action.transporter.config import profile as get_profile
+
+        chosen = get_profile(self.profile)
+        changes: dict[str, int] = {"seed": self.seed}
+        if self.iterations is not None:
+            changes["iterations"] = self.iterations
+        if self.cooldown is not None:
+            iterations = changes.get("iterations", chosen.train.iterations)
+            if self.cooldown > iterations:
+                raise ConfigError(
+                    f"--cooldown {self.cooldown} is longer than the run's {iterations} iterations (--iters)"
+                )
+            changes["cooldown"] = self.cooldown
+        if self.batch_size is not None:
+            changes["batch_size"] = self.batch_size
+        settings = dict(self.overrides) | ({} if self.rotations is None else {"n_rotations": self.rotations})
+        return chosen.train.replace(**changes), chosen.model.replace(**settings)
+
     def batch(self) -> int:
         """The global batch size: ``batch_size``, else the profile's."""
         from progport.backends.action.transporter.config import profile as get_profile
@@ -136,6 +156,7 @@ RESUME_FIXED: dict[str, Any] = {
     "tasks": None, "demos": None, "action": None, "grounding": None, "sampling": "pooled", "rotations": None,
     "overrides": {},
 }  # fmt: skip
+RESUME_FLAGS = {name: "--model" if name == "overrides" else f"--{name}" for name in RESUME_FIXED}  # as typed
 
 
 def check_run_folder(config: TrainRunConfig) -> None:
@@ -162,7 +183,7 @@ def check_run_folder(config: TrainRunConfig) -> None:
         return value
 
     changed = [
-        f"{name} ({fixed(saved, name)!r} -> {fixed(now, name)!r})"
+        f"{RESUME_FLAGS[name]} ({fixed(saved, name)!r} -> {fixed(now, name)!r})"
         for name in RESUME_FIXED
         if fixed(saved, name) != fixed(now, name)
     ]
@@ -254,7 +275,6 @@ def train_run(config: TrainRunConfig, log: Log, pool: Executor[Any, Any] | None 
     Rank 0 generates missing demonstrations (on the executor ``pool``) while the other ranks wait; every rank
     grounds the same samples; the trainer splits each batch over the ranks and rank 0 writes.
     """
-    from progport.backends.action.transporter.config import profile as get_profile
     from progport.backends.action.transporter.trainer import train as run_training
     from progport.backends.action.transporter.trainer import world
     from progport.io.atomic import atomic_write_text
@@ -263,24 +283,7 @@ def train_run(config: TrainRunConfig, log: Log, pool: Executor[Any, Any] | None 
 
     check_run_folder(config)
     rank, size = world()
-    chosen = get_profile(config.profile)
-    changes: dict[str, int] = {"seed": config.seed}
-    if config.iterations is not None:
-        changes["iterations"] = config.iterations
-    if config.cooldown is not None:
-        iterations = changes.get("iterations", chosen.train.iterations)
-        if config.cooldown > iterations:
-            raise ConfigError(
-                f"--cooldown {config.cooldown} is longer than the run's {iterations} iterations (--iters)"
-            )
-        changes["cooldown"] = config.cooldown
-    if config.batch_size is not None:
-        changes["batch_size"] = config.batch_size
-    train_config = chosen.train.replace(**changes)
-    settings = dict(config.overrides) | (
-        {} if config.rotations is None else {"n_rotations": config.rotations}
-    )
-    base = chosen.model.replace(**settings)  # a bad setting is refused before any work
+    train_config, base = config.settings()  # a bad setting is refused before any work
     check_grounding_section(config.action, config.grounding)
     started = time.perf_counter()
     if rank == 0:

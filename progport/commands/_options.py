@@ -11,7 +11,7 @@ option, or for another backend than its own, is an error, not silently dropped.
 from __future__ import annotations
 
 import os
-from collections.abc import Mapping
+from collections.abc import Iterable, Mapping
 from pathlib import Path
 from typing import Any
 
@@ -131,6 +131,15 @@ def cooldown_option() -> Any:
     )
 
 
+def net_settings_option() -> Any:
+    return typer.Option(
+        None,
+        "--net",
+        help="A network setting FIELD=VALUE (repeatable; VALUE is JSON or a word), e.g. --net stem_depth=2 "
+        "--net decode_stem=true. docs/learned-grounding.md lists them.",
+    )
+
+
 def model_settings_option() -> Any:
     return typer.Option(
         None,
@@ -141,21 +150,36 @@ def model_settings_option() -> Any:
 
 
 def model_settings(pairs: list[str] | None) -> dict[str, Any]:
-    """``--model FIELD=VALUE`` pairs -> {field: value}; VALUE is read as JSON, else kept as a string."""
-    import json
-
+    """``--model FIELD=VALUE`` pairs -> {field: value} of TransporterConfig fields."""
     from progport.backends.action.transporter.config import TransporterConfig
 
-    fields = TransporterConfig.model_fields
+    return field_settings(pairs, "--model", "model", TransporterConfig.model_fields, "place_gate=object")
+
+
+def net_settings(pairs: list[str] | None) -> dict[str, Any]:
+    """``--net FIELD=VALUE`` pairs -> {field: value} of the learned grounding's NetConfig fields."""
+    from progport.backends.grounding.learned.config import NetConfig
+
+    return field_settings(pairs, "--net", "network", NetConfig.model_fields, "stem_depth=2")
+
+
+def field_settings(
+    pairs: list[str] | None, flag: str, what: str, fields: Iterable[str], example: str
+) -> dict[str, Any]:
+    """``FIELD=VALUE`` pairs of ``flag`` (``what`` settings) -> {field: value}; VALUE is read as JSON, else
+    kept as a string."""
+    import json
+
+    names = list(fields)
     settings: dict[str, Any] = {}
     for pair in pairs or []:
         field, sep, text = pair.partition("=")
         if not sep or not field.strip():
-            raise ConfigError(f"--model {pair!r}: expected FIELD=VALUE, e.g. place_gate=object")
+            raise ConfigError(f"{flag} {pair!r}: expected FIELD=VALUE, e.g. {example}")
         field = field.strip()
-        if field not in fields:
+        if field not in names:
             raise ConfigError(
-                f"--model {pair!r}: {field!r} is not a model setting (settings: {', '.join(fields)})"
+                f"{flag} {pair!r}: {field!r} is not a {what} setting (settings: {', '.join(names)})"
             )
         try:
             settings[field] = json.loads(text)

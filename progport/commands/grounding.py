@@ -32,6 +32,7 @@ def register(app: typer.Typer) -> None:
         data: Path | None = typer.Option(None, "--data", help="Demonstrations folder (default: RUN/demos)."),
         workers: int = typer.Option(1, "--workers", min=1, help="Processes for generating missing demos."),
         resume: bool = typer.Option(False, "--resume", help="Continue the run in --out."),
+        net: list[str] | None = opt.net_settings_option(),
     ) -> None:
         """Learn (RGB-D heightmap, concept word) -> mask from train-split demos; prints one JSON line."""
         from progport.pipeline.grounding.train import GroundingTrainRunConfig, check_grounding_run_folder
@@ -43,6 +44,7 @@ def register(app: typer.Typer) -> None:
         config = GroundingTrainRunConfig.build(
             tasks=tuple(split_tasks(tasks)), out=out, demos=demos, data=data, workers=workers,
             iterations=iters, batch_size=batch, seed=seed, device=device, resume=resume,
+            net=opt.net_settings(net),
         )  # fmt: skip
         check_grounding_run_folder(config)
         from progport.backends.device import resolve_device

@@ -70,6 +70,16 @@ def test_network_scores_every_concept_of_every_image() -> None:
     assert unstemmed(
         unstemmed.inputs(rgb[:, ::2, ::2], torch.zeros(3, 160, 80)), torch.randn(3, 2, DIMENSION)
     ).shape == (3, 2, 80, 40)
+    finer = TINY.model_copy(update={"stem_depth": 2, "decode_stem": True})
+    assert finer.output_scale == 2
+    assert GroundingNet(finer)(image, torch.randn(3, 2, DIMENSION)).shape == (3, 2, 160, 80)
+    # the new fields' defaults add no parameters: checkpoints saved before them load as they were
+    assert (
+        GroundingNet(TINY).state_dict().keys()
+        == GroundingNet(NetConfig(**TINY.model_dump())).state_dict().keys()
+    )
+    with pytest.raises(ValueError, match="strided stem"):
+        NetConfig(stem_stride=1, decode_stem=True)
 
 
 def test_targets_are_the_oracles_concept_masks(states: list[tuple[Observation, Privileged]]) -> None:

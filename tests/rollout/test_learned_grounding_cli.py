@@ -39,11 +39,19 @@ def test_train_resume_eval_and_run_with_a_learned_grounding(progport: Runner, tm
         "2",
         "--out",
         str(run),
+        "--net",
+        "stem_depth=1",
+        "--net",
+        "decode_stem=true",  # masks at half resolution: eval and run below load the run's network
     ]
     summary = last_json(progport(*common, "--iters", "2", cache=cache))
     assert summary["iterations"] == 2 and summary["observations"] == 2 and summary["concepts"] > 5
     assert (run / "loss.png").stat().st_size > 1000 and (run / "model.safetensors").is_file()
     one_error_line(progport(*common, "--iters", "2", cache=cache), "--resume")
+    one_error_line(
+        progport(*common[:-2], "--iters", "3", "--resume", cache=cache),
+        "the run was trained with other --net ({'stem_depth': 1, 'decode_stem': True} -> {'stem_depth': 1})",
+    )
     assert last_json(progport(*common, "--iters", "3", "--resume", cache=cache))["iterations"] == 3
 
     scored = last_json(progport("grounding", "eval", str(run), "--split", "test", "--episodes", "1", "--json",
@@ -63,6 +71,10 @@ def test_train_resume_eval_and_run_with_a_learned_grounding(progport: Runner, tm
 
 def test_checkpoint_flags_reach_their_own_backend_only(progport: Runner, tmp_path: Path) -> None:
     cache = tmp_path / "cache"
+    train = ["grounding", "train", "--tasks", "packing-shapes", "--out", str(tmp_path / "g")]
+    one_error_line(progport(*train, "--net", "stem=2", cache=cache), "'stem' is not a network setting")
+    one_error_line(progport(*train, "--net", "stem_depth=-1", cache=cache), "net.stem_depth")
+    assert not (tmp_path / "g").exists()
     one_error_line(
         progport(
             "run",

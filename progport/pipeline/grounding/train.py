@@ -9,13 +9,18 @@ from __future__ import annotations
 import time
 from collections.abc import Callable, Iterator
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-from pydantic import Field
+from pydantic import Field, field_validator
 
+from progport.errors import ConfigError, DataError
 from progport.pipeline.training.run import DemoRunConfig, check_state_file
 
+if TYPE_CHECKING:
+    from progport.backends.grounding.learned.config import NetConfig
+
 Log = Callable[[str], None]
+CONFIG_FILE = "grounding-config.json"
 
 
 class GroundingTrainRunConfig(DemoRunConfig):
@@ -27,13 +32,43 @@ class GroundingTrainRunConfig(DemoRunConfig):
     seed: int = Field(default=0, ge=0)
     device: str = "cpu"
     resume: bool = False
+    # NetConfig fields set over the defaults (``--net FIELD=VALUE``)
+    net: dict[str, Any] = Field(default_factory=dict)
+
+    @field_validator("net")
+    @classmethod
+    def _net_settings(cls, value: dict[str, Any]) -> dict[str, Any]:
+        from progport.backends.grounding.learned.config import NetConfig
+
+        NetConfig(**value)  # a bad setting is a ConfigError naming it
+        return value
+
+    def net_config(self) -> NetConfig:
+        """The network of this run: the defaults with its ``--net`` settings."""
+        from progport.backends.grounding.learned.config import NetConfig
+
+        return NetConfig(**self.net)
 
 
 def check_grounding_run_folder(config: GroundingTrainRunConfig) -> None:
-    """Refuse, before any work, a new run into a folder that holds one (or a resume of nothing)."""
+    """Refuse, before any work, a new run into a folder that holds one, a resume of nothing, or a resume
+    with other ``--net`` settings than the run's."""
+    import json
+
     from progport.backends.grounding.learned.trainer import STATE_FILE
 
     check_state_file(config.out / STATE_FILE, config.resume, "a grounding run")
+    saved_file = config.out / CONFIG_FILE
+    if not config.resume or not saved_file.is_file():
+        return
+    try:
+        saved = json.loads(saved_file.read_text()).get("net", {})
+    except (OSError, ValueError, AttributeError) as err:
+        raise DataError(f"{saved_file}: not a readable grounding run configuration ({err})") from err
+    if saved != config.net:
+        raise ConfigError(
+            f"cannot resume {config.out}: the run was trained with other --net ({saved!r} -> {config.net!r})"
+        )
 
 
 def demo_observations(folders: list[Path], n: int) -> Iterator[Any]:
@@ -47,7 +82,7 @@ def demo_observations(folders: list[Path], n: int) -> Iterator[Any]:
 
 def grounding_train_run(config: GroundingTrainRunConfig, log: Log, progress: bool = True) -> dict[str, Any]:
     """Generate missing demos, build the concept-mask samples, train, and return the run summary."""
-    from progport.backends.grounding.learned.config import NetConfig, TrainConfig
+    from progport.backends.grounding.learned.config import TrainConfig
     from progport.backends.grounding.learned.samples import SampleSet, make_sample
     from progport.backends.grounding.learned.trainer import GroundingTrainer
     from progport.backends.text.concepts import prompt_embeddings
@@ -56,7 +91,7 @@ def grounding_train_run(config: GroundingTrainRunConfig, log: Log, progress: boo
     from progport.pipeline.training.run import ensure_all_demos
 
     check_grounding_run_folder(config)
-    net = NetConfig()
+    net = config.net_config()
     started = time.perf_counter()
     folders = ensure_all_demos(config, log)
     samples = SampleSet.build(make_sample(obs, privileged, net.input_scale, net.output_scale)
@@ -67,7 +102,7 @@ def grounding_train_run(config: GroundingTrainRunConfig, log: Log, progress: boo
     train = TrainConfig(iterations=config.iterations, batch_size=config.batch_size, seed=config.seed)
     metadata = {"tasks": list(config.tasks), "demos": config.demos, "observations": len(samples)}
     config.out.mkdir(parents=True, exist_ok=True)
-    atomic_write_text(config.out / "grounding-config.json", config.model_dump_json(indent=2) + "\n")
+    atomic_write_text(config.out / CONFIG_FILE, config.model_dump_json(indent=2) + "\n")
     trainer = GroundingTrainer(
         samples,
         lambda words: prompt_embeddings(encoder.encode, words, net.templates),

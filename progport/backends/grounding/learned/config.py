@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 # Prompt templates averaged into one embedding per concept (as MaskCLIP ensembles CLIP's prompts).
 TEMPLATES: tuple[str, ...] = ("{}", "a {}.", "a photo of a {}.", "there is a {} in the scene.")
@@ -22,11 +22,22 @@ class NetConfig(BaseModel):
     input_scale: int = Field(default=1, ge=1)  # heightmap pixels per input pixel
     stem_stride: int = Field(default=2, ge=1)  # a strided 3x3 stem before the U-Net (1: none)
     stem_width: int = Field(default=16, ge=1)
+    # 3x3 convolutions after the stem, at its resolution: capacity where letters' strokes are still resolved
+    stem_depth: int = Field(default=0, ge=0)
+    # one more decoder level, at the stem's resolution (skip from the stem): masks at 1/2, not 1/4
+    decode_stem: bool = False
 
     @property
     def output_scale(self) -> int:
-        """Heightmap pixels per output pixel (the U-Net ends at half its input's resolution)."""
-        return self.input_scale * self.stem_stride * 2
+        """Heightmap pixels per output pixel (the U-Net ends at half its input's resolution, or at the
+        stem's with ``decode_stem``)."""
+        return self.input_scale * self.stem_stride * (1 if self.decode_stem else 2)
+
+    @model_validator(mode="after")
+    def _stem_to_decode(self) -> NetConfig:
+        if (self.decode_stem or self.stem_depth) and self.stem_stride == 1:
+            raise ValueError("decode_stem and stem_depth need a strided stem (stem_stride > 1)")
+        return self
 
 
 class TrainConfig(BaseModel):

@@ -13,16 +13,18 @@ from torch import Tensor, nn
 from progport.backends.grounding.learned.config import NetConfig
 
 
-def _block(inputs: int, outputs: int, stride: int = 1) -> nn.Sequential:
+def _conv(inputs: int, outputs: int, stride: int = 1) -> tuple[nn.Module, ...]:
+    """A 3x3 convolution, GroupNorm and ReLU."""
     groups = 4 if outputs % 4 == 0 else 1
-    return nn.Sequential(
+    return (
         nn.Conv2d(inputs, outputs, 3, stride=stride, padding=1, bias=False),
         nn.GroupNorm(groups, outputs),
         nn.ReLU(inplace=True),
-        nn.Conv2d(outputs, outputs, 3, padding=1, bias=False),
-        nn.GroupNorm(groups, outputs),
-        nn.ReLU(inplace=True),
     )
+
+
+def _block(inputs: int, outputs: int, stride: int = 1) -> nn.Sequential:
+    return nn.Sequential(*_conv(inputs, outputs, stride), *_conv(outputs, outputs))
 
 
 class GroundingNet(nn.Module):
@@ -34,7 +36,11 @@ class GroundingNet(nn.Module):
         widths = config.widths
         stem = config.stem_width if config.stem_stride > 1 else 4
         self.stem = (
-            nn.Sequential(nn.Conv2d(4, stem, 3, stride=config.stem_stride, padding=1), nn.ReLU(inplace=True))
+            nn.Sequential(
+                nn.Conv2d(4, stem, 3, stride=config.stem_stride, padding=1),
+                nn.ReLU(inplace=True),
+                *(layer for _ in range(config.stem_depth) for layer in _conv(stem, stem)),
+            )
             if config.stem_stride > 1
             else nn.Identity()
         )
@@ -44,7 +50,8 @@ class GroundingNet(nn.Module):
         self.up = nn.ModuleList(
             _block(widths[i + 1] + widths[i], widths[i]) for i in reversed(range(len(widths) - 1))
         )
-        self.features = nn.Conv2d(widths[0], config.feature_dim, 1)
+        self.stem_up = _block(widths[0] + stem, stem) if config.decode_stem else None
+        self.features = nn.Conv2d(stem if config.decode_stem else widths[0], config.feature_dim, 1)
         self.text = nn.Sequential(
             nn.Linear(config.text_dim, config.text_hidden),
             nn.ReLU(inplace=True),
@@ -65,11 +72,14 @@ class GroundingNet(nn.Module):
     def image_features(self, image: Tensor) -> Tensor:
         """(B, D, h, w) per-pixel features (``NetConfig.output_scale`` coarser than the heightmap)."""
         skips = []
-        x = self.stem(image)
+        x = stem = self.stem(image)
         for block in self.down:
             x = block(x)
             skips.append(x)
-        for block, skip in zip(self.up, reversed(skips[:-1]), strict=True):
+        ups = [*zip(self.up, reversed(skips[:-1]), strict=True)]
+        if self.stem_up is not None:
+            ups.append((self.stem_up, stem))
+        for block, skip in ups:
             x = F.interpolate(x, size=skip.shape[-2:], mode="bilinear", align_corners=False)
             x = block(torch.cat([x, skip], dim=1))
         return self.features(x)

@@ -6,9 +6,17 @@ import logging
 
 import numpy as np
 import pytest
+from scipy import ndimage
 
 from progport.backends.action import ActionRequest, create_action
-from progport.backends.action.heuristic import fit_place, footprint
+from progport.backends.action.heuristic import (
+    aligning_yaws,
+    edge_angle,
+    fit_place,
+    footprint,
+    snug_place,
+    turned_kernel,
+)
 from progport.backends.grounding import create_grounding
 from progport.core import workspace as ws
 from progport.core.records import ObjectInfo, Observation, Privileged
@@ -87,7 +95,7 @@ def test_heuristic_picks_and_places_at_interior_points() -> None:
     obs = make_obs()
     pick = (obs.segm == 1).astype(np.float32)
     place = (obs.segm == 3).astype(np.float32)
-    result = create_action("heuristic").act(ActionRequest(obs.obs, pick, place, "pack", "in"))
+    result = create_action("heuristic").act(ActionRequest(obs.obs, pick, place, "put", "in"))
     u0, v0 = ws.xy_to_pix(result.action.pose0.x, result.action.pose0.y)
     u1, v1 = ws.xy_to_pix(result.action.pose1.x, result.action.pose1.y)
     assert obs.segm[u0, v0] == 1 and 45 <= u0 <= 55 and 35 <= v0 <= 45
@@ -173,3 +181,55 @@ def test_heuristic_picks_what_is_not_in_its_target_yet() -> None:
         create_action("heuristic").act(ActionRequest(state.obs, everything_placed, box, "pack", "in")).action
     )
     assert 225 <= ws.xy_to_pix(again.pose0.x, again.pose0.y)[0] < 255  # nothing left outside: it still acts
+
+
+def _rectangle(centre: tuple[float, float], half: tuple[float, float], angle: float) -> np.ndarray:
+    """A (H, W) mask of the rectangle of half sides ``half`` (rows, cols) turned by ``angle`` about ``centre``."""
+    rows, cols = np.mgrid[0 : ws.HEIGHT, 0 : ws.WIDTH].astype(np.float64)
+    dr, dc = rows - centre[0], cols - centre[1]
+    c, s = np.cos(angle), np.sin(angle)
+    along, across = c * dr + s * dc, -s * dr + c * dc
+    return (np.abs(along) <= half[0]) & (np.abs(across) <= half[1])
+
+
+def test_edge_angle_reads_a_rectangles_turn_and_aligning_yaws_undo_it() -> None:
+    box = _rectangle((150, 80), (20, 12), np.deg2rad(20))
+    block = _rectangle((40, 40), (8, 5), np.deg2rad(-7))
+    box_edges = np.rad2deg(edge_angle(np.argwhere(box)))
+    assert box_edges == pytest.approx(70, abs=3)  # its edges at 20 and 110 degrees, so 70 mod 90
+    offsets = footprint(block.astype(np.float32), (40, 40))
+    for yaw in aligning_yaws(offsets, box):
+        turned = np.rad2deg(edge_angle(np.argwhere(turned_kernel(offsets, yaw))))
+        assert min(abs(turned - box_edges), 90 - abs(turned - box_edges)) < 3
+
+
+def test_snug_packing_fills_a_box_with_the_blocks_cut_from_it() -> None:
+    # a box (interior 41x25 px, 2 px rim) turned by 20 degrees and the two blocks cut from its interior
+    # (2 px gaps at the walls and between them): the first block packed into a corner leaves room for
+    # the second; placed with the most clearance (in the middle), it does not
+    angle = np.deg2rad(20)
+    box = _rectangle((160, 80), (22.5, 14.5), angle)
+    blocks = [_rectangle((40, 40), (9, 10.5), 0.0), _rectangle((40, 120), (9, 10.5), 0.0)]
+    offsets = [footprint(b.astype(np.float32), (40, c)) for b, c in zip(blocks, (40, 120), strict=True)]
+
+    def pack(place: object) -> bool:
+        free = box.copy()
+        for offset in offsets:
+            yaws = (0.0, *aligning_yaws(offset, free))
+            fitted = place(offset, free, yaws)  # type: ignore[operator]
+            if fitted is None:
+                return False
+            (row, col), yaw, _ = fitted
+            c, s = np.cos(yaw), np.sin(yaw)
+            rows = np.rint(row + s * offset[:, 1] + c * offset[:, 0]).astype(int)
+            cols = np.rint(col + c * offset[:, 1] - s * offset[:, 0]).astype(int)
+            assert box[rows, cols].all()  # wholly inside the box
+            landed = np.zeros_like(free)
+            landed[rows, cols] = True
+            free &= ~ndimage.binary_closing(landed)  # a packed block hides the floor under it
+        return True
+
+    assert pack(snug_place)
+    assert not pack(
+        lambda offset, free, yaws: fit_place(offset, ndimage.binary_erosion(free, iterations=2), yaws)
+    )

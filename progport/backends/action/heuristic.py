@@ -2,14 +2,19 @@
 
 Pick at the most interior pixel of the pick mask's instances that are not in the place mask yet.
 Place where the picked instance's footprint fits inside the place mask: for each of ``FIT_YAWS``
-the footprint, turned about the pick point, is slid over the place mask (one FFT correlation), and
-the place is the position and yaw where it fits with the most clearance (``fit_place``); where it
-fits nowhere, the most interior pixel of the place mask at yaw 0. For pushes, start behind the
-chosen object on the line through the target's interior point and push through to that point.
-Instances are connected components of a mask's support (``progport.dsl.objects.support``).
+and the turns that align its edges with the target's, the footprint, turned about the pick point,
+is slid over the place mask (one FFT correlation). ``fit_place`` takes the position and yaw where it
+fits with the most clearance; where the objects still to place would cover more than half of the
+free target (boxes that fill their container), ``snug_place`` takes the one that touches the most
+wall and already-packed objects, inside the mask less its rim (if it fits there). Where it fits
+nowhere, the most interior pixel of the place mask at yaw 0. For pushes, start behind the chosen
+object on the line through the target's interior point and push through to that point. Instances
+are connected components of a mask's support (``progport.dsl.objects.support``).
 """
 
 from __future__ import annotations
+
+from collections.abc import Callable
 
 import numpy as np
 from scipy import ndimage
@@ -24,6 +29,9 @@ from progport.errors import ProgportError
 PUSH_ACTIONS = frozenset({"push"})
 PUSH_BACKOFF_M = 0.04  # how far behind the object the spatula starts
 FIT_YAWS = tuple(np.deg2rad(np.arange(0.0, 180.0, 15.0)))  # turns tried to fit a footprint into its target
+TIGHT_FILL = 0.5  # objects still to place covering more than this share of the free target: pack snugly
+RIM_PX = 2  # pixels of a container's mask left out when packing snugly (its walls: 5 mm, 1.6 px)
+CONTACT_PX = 2  # width of the ring around a footprint whose blocked pixels count as contact
 
 
 def interior_score(mask: np.ndarray) -> np.ndarray:
@@ -69,39 +77,102 @@ def footprint(mask: np.ndarray, pick: tuple[int, int]) -> np.ndarray:
     return np.stack([rows - pick[0], cols - pick[1]], axis=1)
 
 
-def fit_place(
-    offsets: np.ndarray, target: np.ndarray, yaws: tuple[float, ...] = FIT_YAWS
-) -> tuple[tuple[int, int], float, np.ndarray] | None:
-    """Where and at which yaw footprint ``offsets`` (about the pick point) lies wholly inside ``target``.
+def edge_angle(points: np.ndarray) -> float:
+    """The direction in [0, 90) degrees (in radians) of the edges of the minimum-area rectangle around
+    (N, 2) (row, col) pixels: how a box or block is turned, up to its 90-degree symmetry."""
+    from scipy.spatial import ConvexHull, QhullError
 
-    Returns the pick point's destination (row, col) with the most clearance (distance to where the
-    footprint stops fitting) over all yaws, that yaw and its clearance map; None if it fits nowhere.
-    """
+    xy = points[:, ::-1].astype(np.float64)  # (col, row)
+    try:
+        hull = xy[ConvexHull(xy).vertices]
+    except (QhullError, ValueError):  # fewer than 3 points, or all on a line
+        return 0.0
+    edges = np.diff(np.vstack([hull, hull[:1]]), axis=0)
+    best, smallest = 0.0, np.inf
+    for angle in np.unique(np.round(np.mod(np.arctan2(edges[:, 1], edges[:, 0]), np.pi / 2), 4)):
+        c, s = np.cos(angle), np.sin(angle)
+        area = np.ptp(xy @ np.array([c, s])) * np.ptp(xy @ np.array([-s, c]))
+        if area < smallest:
+            best, smallest = float(angle), area
+    return best
+
+
+def aligning_yaws(offsets: np.ndarray, target: np.ndarray) -> tuple[float, ...]:
+    """The two turns (mod 180 degrees) that make the footprint's edges parallel to the target's."""
+    delta = edge_angle(np.argwhere(target)) - edge_angle(offsets)
+    return tuple(float(np.mod(delta + k * np.pi / 2, np.pi)) for k in range(2))
+
+
+def turned_kernel(offsets: np.ndarray, yaw: float, pad: int = 0) -> np.ndarray:
+    """The footprint, turned by ``yaw`` about the pick point, as a square 0/1 kernel centred on it."""
+    c, s = np.cos(yaw), np.sin(yaw)  # a turn by +yaw about world z: (x, y) = (col, row) directions
+    rows = np.rint(s * offsets[:, 1] + c * offsets[:, 0]).astype(int)
+    cols = np.rint(c * offsets[:, 1] - s * offsets[:, 0]).astype(int)
+    reach = int(max(np.abs(rows).max(), np.abs(cols).max())) + pad
+    kernel = np.zeros((2 * reach + 1, 2 * reach + 1), dtype=np.float32)
+    kernel[reach + rows, reach + cols] = 1.0
+    return kernel
+
+
+def correlate(area: np.ndarray, kernel: np.ndarray) -> np.ndarray:
+    """``out[q] = sum_s area[q + s] kernel[s]`` (a convolution with the flipped kernel, by FFT)."""
     from scipy.signal import fftconvolve
 
-    best: tuple[float, tuple[int, int], float, np.ndarray] | None = None
-    area = target.astype(np.float32)
+    return fftconvolve(area, kernel[::-1, ::-1], mode="same")
+
+
+Fit = tuple[tuple[int, int], float, np.ndarray]  # the pick point's destination (row, col), yaw, score map
+
+
+def best_fit(
+    offsets: np.ndarray,
+    area: np.ndarray,
+    yaws: tuple[float, ...],
+    score: Callable[[np.ndarray, np.ndarray], np.ndarray],
+    pad: int = 0,
+) -> Fit | None:
+    """The yaw and position with the highest ``score(fits, kernel)`` among those where the footprint,
+    turned by one of ``yaws``, lies wholly inside ``area``; None if it fits nowhere."""
+    best: tuple[float, Fit] | None = None
     for yaw in yaws:
-        c, s = np.cos(yaw), np.sin(yaw)  # a turn by +yaw about world z: (x, y) = (col, row) directions
-        rows = np.rint(s * offsets[:, 1] + c * offsets[:, 0]).astype(int)
-        cols = np.rint(c * offsets[:, 1] - s * offsets[:, 0]).astype(int)
-        reach = int(max(np.abs(rows).max(), np.abs(cols).max()))
-        kernel = np.zeros((2 * reach + 1, 2 * reach + 1), dtype=np.float32)
-        kernel[reach + rows, reach + cols] = 1.0
-        # inside[q] = sum_s target[q + s]: a correlation, i.e. a convolution with the flipped kernel
-        inside = fftconvolve(area, kernel[::-1, ::-1], mode="same")
-        fits = inside >= kernel.sum() - 0.5
+        kernel = turned_kernel(offsets, yaw, pad)
+        fits = correlate(area.astype(np.float32), kernel) >= kernel.sum() - 0.5
         if not fits.any():
             continue
-        clearance = ndimage.distance_transform_edt(fits).astype(np.float32)
-        depth = float(clearance.max())
-        if best is None or depth > best[0] + 1e-6:
-            u, v = np.unravel_index(int(np.argmax(clearance)), clearance.shape)
-            best = (depth, (int(u), int(v)), float(yaw), clearance)
-    if best is None:
-        return None
-    _, pixel, yaw, clearance = best
-    return pixel, yaw, clearance
+        scores = score(fits, kernel)
+        top = float(scores.max())
+        if best is None or top > best[0] + 1e-6:
+            u, v = np.unravel_index(int(np.argmax(scores)), scores.shape)
+            best = (top, ((int(u), int(v)), float(yaw), scores))
+    return None if best is None else best[1]
+
+
+def clearance(fits: np.ndarray) -> np.ndarray:
+    """Distance of each position to where the footprint stops fitting."""
+    return ndimage.distance_transform_edt(fits).astype(np.float32)
+
+
+def fit_place(offsets: np.ndarray, target: np.ndarray, yaws: tuple[float, ...] = FIT_YAWS) -> Fit | None:
+    """Where and at which yaw footprint ``offsets`` (about the pick point) lies wholly inside ``target``,
+    with the most clearance over all yaws (the clearance map is the score); None if it fits nowhere."""
+    return best_fit(offsets, target, yaws, lambda fits, _kernel: clearance(fits))
+
+
+def snug_place(offsets: np.ndarray, target: np.ndarray, yaws: tuple[float, ...] = FIT_YAWS) -> Fit | None:
+    """Like ``fit_place``, inside ``target`` less its rim, but where the footprint touches the most
+    blocked pixels (walls, packed objects) in a ring around it: a first-fit packing that leaves the
+    free space in one piece for the objects still to come (clearance breaks ties)."""
+    inner = ndimage.binary_erosion(target, iterations=RIM_PX)
+    blocked = (~inner).astype(np.float32)
+
+    def contact(fits: np.ndarray, kernel: np.ndarray) -> np.ndarray:
+        ring = ndimage.binary_dilation(kernel > 0, iterations=CONTACT_PX) & ~ndimage.binary_closing(
+            kernel > 0
+        )
+        touching = correlate(blocked, ring.astype(np.float32)) / max(float(ring.sum()), 1.0)
+        return np.where(fits, touching + 1e-3 * clearance(fits), 0.0).astype(np.float32)
+
+    return best_fit(offsets, inner, yaws, contact, pad=CONTACT_PX)
 
 
 def pixel_pose(u: int, v: int, yaw: float = 0.0) -> SE2Pose:
@@ -135,11 +206,17 @@ class HeuristicAction(ActionBackend):
         place_u, place_v = most_interior(request.place_mask, "place")
         if request.action in PUSH_ACTIONS:
             return self._push(request, place_scores, (place_u, place_v))
-        pick_scores = interior_score(outside(request.pick_mask, request.place_mask))
+        remaining = outside(request.pick_mask, request.place_mask)
+        pick_scores = interior_score(remaining)
         if pick_scores.max() <= 0:  # everything is in place already: the executor still asks for a move
             pick_scores = interior_score(request.pick_mask)
         pick_u, pick_v = most_interior(pick_scores, "pick")
-        fitted = fit_place(footprint(request.pick_mask, (pick_u, pick_v)), support(request.place_mask))
+        offsets, target = footprint(request.pick_mask, (pick_u, pick_v)), support(request.place_mask)
+        yaws = FIT_YAWS + aligning_yaws(offsets, target)
+        tight = support(remaining).sum() > TIGHT_FILL * target.sum()  # the objects will fill the target
+        fitted = snug_place(offsets, target, yaws) if tight else None
+        if fitted is None:  # room to spare, or a hole of the object's own shape (no rim to leave out)
+            fitted = fit_place(offsets, target, yaws)
         if fitted is not None:
             (place_u, place_v), yaw, place_scores = fitted
         else:

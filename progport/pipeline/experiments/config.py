@@ -35,9 +35,8 @@ class ExperimentConfig(Section):
     parser: ParserSection = ParserSection()
     profile: str = "cpu-small"
     iterations: int | None = Field(default=None, ge=1)  # None: the profile's
-    cooldown: int | None = Field(
-        default=None, ge=0
-    )  # final iterations of learning-rate decay (None: the profile's)
+    # final iterations of learning-rate decay (None: the profile's)
+    cooldown: int | None = Field(default=None, ge=0)
     batch_size: int | None = Field(default=None, ge=1)  # None: the profile's
     sampling: Sampling = "per-task"  # how multi-task trainings draw their tasks (part of a model's key)
     overrides: dict[str, Any] = Field(default_factory=dict)  # ``--model FIELD=VALUE`` of every training

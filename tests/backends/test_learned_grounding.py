@@ -16,6 +16,7 @@ from progport.backends.grounding.learned.config import NetConfig, TrainConfig
 from progport.backends.grounding.learned.model import GroundingNet
 from progport.backends.grounding.learned.samples import SampleSet, concept_masks, make_sample, pool
 from progport.backends.grounding.learned.trainer import STATE_FILE, GroundingTrainer, draw_batch
+from progport.backends.grounding.segments import rgbd_segments, snap
 from progport.backends.text.concepts import ConceptEmbedder, prompt_embeddings
 from progport.backends.text.minilm import DIMENSION, MiniLMEncoder, verify_weights
 from progport.core.records import Observation, Privileged
@@ -205,6 +206,9 @@ def test_backend_is_registered_vision_only_and_grounds_pixels(
     assert mask.shape == obs.height.shape and mask.dtype == np.float32
     assert mask.min() >= 0.0 and mask.max() <= 1.0
     assert np.array_equal(mask, create_grounding("learned", {"checkpoint": model}).ground(obs, "square"))  # type: ignore[call-arg]
+    raw = create_grounding("learned", {"checkpoint": model, "snap": False}).ground(obs, "square")  # type: ignore[call-arg]
+    labels = rgbd_segments(obs)
+    assert not np.array_equal(raw, mask) and np.array_equal(snap(raw[None], labels)[0], mask)
     with pytest.raises(ConfigError, match="scene_map"):
         create_grounding("learned", {"scene_map": "nowhere"})
 

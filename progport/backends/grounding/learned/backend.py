@@ -22,7 +22,8 @@ if TYPE_CHECKING:
 
 
 class LearnedOptions(BaseModel):
-    """``checkpoint`` (file or run folder; None: the shipped model), ``device``, ``scene_map``, cache size."""
+    """``checkpoint`` (file or run folder; None: the shipped model), ``device``, ``scene_map``, cache size,
+    and ``snap``: average each mask over the observation's RGB-D segments (``grounding.segments``)."""
 
     model_config = ConfigDict(frozen=True, extra="forbid")
 
@@ -30,6 +31,7 @@ class LearnedOptions(BaseModel):
     device: str = "cpu"
     scene_map: str = "uniform"
     image_cache_size: int = Field(default=8, ge=0)
+    snap: bool = True
 
     @field_validator("scene_map")
     @classmethod

@@ -17,6 +17,7 @@ from progport.backends.grounding.learned import checkpoint
 from progport.backends.grounding.learned.backend import LearnedOptions
 from progport.backends.grounding.learned.model import GroundingNet
 from progport.backends.grounding.learned.samples import network_input
+from progport.backends.grounding.segments import rgbd_segments, snap
 from progport.backends.lru import LRUCache
 from progport.backends.text.concepts import ConceptEmbedder
 from progport.backends.text.minilm import MiniLMEncoder, model_folder
@@ -42,9 +43,11 @@ class LearnedGrounder:
     image_cache_size: int = 8
     metadata: dict[str, Any] = field(default_factory=dict)
     path: Path | None = None
+    snap: bool = True  # masks averaged over the observation's RGB-D segments
 
     def __post_init__(self) -> None:
         self._features: LRUCache[str, torch.Tensor] = LRUCache(self.image_cache_size)
+        self._segments: LRUCache[str, np.ndarray] = LRUCache(self.image_cache_size)
 
     @classmethod
     def from_options(cls, options: LearnedOptions) -> LearnedGrounder:
@@ -57,7 +60,9 @@ class LearnedGrounder:
             lambda: MiniLMEncoder.load(str(device), folder).encode,
             loaded.embeddings,
         )
-        return cls(loaded.net, embedder, device, options.image_cache_size, loaded.metadata, loaded.path)
+        return cls(
+            loaded.net, embedder, device, options.image_cache_size, loaded.metadata, loaded.path, options.snap
+        )
 
     def features(self, obs: Observation) -> torch.Tensor:
         """(1, D, h, w) image features of ``obs`` (cached by its pixels)."""
@@ -80,7 +85,17 @@ class LearnedGrounder:
         with torch.inference_mode():
             logits = self.net.score(self.features(obs), text)
             full = F.interpolate(logits, size=obs.height.shape, mode="bilinear", align_corners=False)
-            return torch.sigmoid(full)[0].float().cpu().numpy()
+            masks: np.ndarray = torch.sigmoid(full)[0].float().cpu().numpy()
+        return snap(masks, self.segments(obs)) if self.snap else masks
+
+    def segments(self, obs: Observation) -> np.ndarray:
+        """(H, W) RGB-D segment labels of ``obs`` (cached by its pixels)."""
+        key = observation_key(obs)
+        labels = self._segments.get(key)
+        if labels is None:
+            labels = rgbd_segments(obs)
+            self._segments.put(key, labels)
+        return labels
 
     def ground(self, obs: Observation, concept: str) -> np.ndarray:
         """(H, W) float32 mask in [0, 1] of ``concept``."""

@@ -37,6 +37,7 @@ import os
 import re
 import signal
 import socket
+import threading
 from collections.abc import Callable, Generator, Iterable
 from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass, replace
@@ -314,6 +315,26 @@ def _call(fn: Callable[[Any], Any], unit: Any) -> Any:
     return fn(unit)
 
 
+STOP_GRACE_S = 120.0  # how long a stopped map waits for its cancelled Ray tasks to finish
+
+
+def keep_signal_handlers() -> Callable[[], None]:
+    """A function that puts back this process's SIGINT and SIGTERM handlers as they are now.
+
+    ``ray.init`` replaces them: SIGTERM goes to abseil's failure handler, which aborts the process
+    (SIGABRT) 3 seconds later unless it has exited, so a driver stopping its workers cleanly died with
+    status -6 instead of 143. Main thread only (elsewhere nothing is changed)."""
+    if threading.current_thread() is not threading.main_thread():
+        return lambda: None
+    previous = {signum: signal.getsignal(signum) for signum in (signal.SIGINT, signal.SIGTERM)}
+
+    def restore() -> None:
+        for signum, handler in previous.items():
+            signal.signal(signum, handler if handler is not None else signal.SIG_DFL)
+
+    return restore
+
+
 class RayExecutor(Executor[U, R]):
     """Ray tasks on a joined cluster or on a local instance started (and shut down) here."""
 
@@ -328,6 +349,7 @@ class RayExecutor(Executor[U, R]):
         self._owned = False
         if not ray.is_initialized():
             address = config.ray_address
+            kept = keep_signal_handlers()
             try:  # workers' stdout stays in Ray's logs: this process's stdout ends with its JSON line
                 if address is not None:
                     ray.init(address=address, log_to_driver=False, logging_level=logging.WARNING)
@@ -342,6 +364,8 @@ class RayExecutor(Executor[U, R]):
                 where = f"the Ray cluster at {address}" if address else "a local Ray instance"
                 message = " ".join(str(err).split())[:300]
                 raise ConfigError(f"cannot start or join {where}: {message}") from None
+            finally:
+                kept()
             self._owned = True
         self._workers = config.workers or max(1, int(ray.cluster_resources().get("CPU", 1)))
         self._task = ray.remote(_call)
@@ -402,7 +426,10 @@ class RayExecutor(Executor[U, R]):
         finally:
             for ref in pending:
                 with contextlib.suppress(Exception):  # already finished, or gone with its worker
-                    ray.cancel(ref)
+                    ray.cancel(ref)  # a KeyboardInterrupt in the task: a trainer checkpoints, then stops
+            if pending:  # let them stop cleanly before close() shuts Ray down (a second signal: at once)
+                with contextlib.suppress(Exception):
+                    ray.wait(list(pending), num_returns=len(pending), timeout=STOP_GRACE_S)
 
     def close(self) -> None:
         if self._owned and self._ray.is_initialized():

@@ -104,3 +104,56 @@ def test_experiment_bad_ray_address_is_one_line_before_any_work(tmp_path: Path) 
     assert not out.exists()
     local = _progport(*ARGS, "--out", str(out), "--ray-address", "127.0.0.1:1", cache=tmp_path / "c")
     assert local.returncode == 2 and "--ray-address needs --executor ray" in local.stderr
+
+
+@pytest.mark.slow
+def test_experiment_on_ray_killed_mid_training_resumes_to_the_uninterrupted_models(tmp_path: Path) -> None:
+    """SIGTERM to the driver while two Ray workers train: status 143, the models' states on disk and no
+    worker left; the same command then continues both and ends with the weights of a run never stopped."""
+    import signal
+    import time
+
+    pytest.importorskip("ray")
+    from progport.backends.action.transporter.train_state import STATE_FILE
+
+    longer = [*ARGS, "--iters", "40"]  # the later --iters wins: long enough to be stopped mid-way
+    cache = tmp_path / "cache"
+    env = {"PROGPORT_CACHE": str(cache), "PATH": "/usr/bin:/bin", "OMP_NUM_THREADS": "1"}
+    env |= {"HOME": os.environ["HOME"]} if "HOME" in os.environ else {}
+    out = tmp_path / "exp"
+    command = [
+        sys.executable,
+        "-m",
+        "progport.cli",
+        *longer,
+        "--out",
+        str(out),
+        "--executor",
+        "ray",
+        "--workers",
+        "2",
+    ]
+    driver = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env)
+    metrics = out / "models"
+    deadline = time.monotonic() + 240
+    while time.monotonic() < deadline and len(list(metrics.glob("*/metrics.csv"))) < 2:
+        time.sleep(0.5)  # a model folder gets its metrics.csv when its training starts
+    assert driver.poll() is None, driver.communicate()[1].decode()[-2000:]
+    driver.send_signal(signal.SIGTERM)
+    _, err = driver.communicate(timeout=120)
+    assert driver.returncode == 143, err.decode()[-2000:]
+    stopped = sorted(metrics.iterdir())
+    assert len(stopped) == 2 and all((m / STATE_FILE).is_file() for m in stopped)
+    assert not list(out.rglob("*.tmp*"))  # no partial file
+
+    resumed = _progport(*longer, "--out", str(out), "--executor", "ray", "--workers", "2", cache=cache)
+    assert resumed.returncode == 0, resumed.stderr
+    assert resumed.stderr.count("continuing progport-") == 2
+    reference = tmp_path / "reference"
+    whole = _progport(*longer, "--out", str(reference), cache=cache)
+    assert whole.returncode == 0, whole.stderr
+    for name in (p.name for p in stopped):
+        assert (
+            _model(out / "models" / name / "model.safetensors")[0]
+            == _model(reference / "models" / name / "model.safetensors")[0]
+        )

@@ -108,8 +108,8 @@ def test_experiment_bad_ray_address_is_one_line_before_any_work(tmp_path: Path) 
 
 @pytest.mark.slow
 def test_experiment_on_ray_killed_mid_training_resumes_to_the_uninterrupted_models(tmp_path: Path) -> None:
-    """SIGTERM to the driver while two Ray workers train: status 143, the models' states on disk and no
-    worker left; the same command then continues both and ends with the weights of a run never stopped."""
+    """SIGTERM to the driver while two Ray workers train: status 143 and both models' states on disk; the
+    same command then continues both and ends with the weights of a run never stopped."""
     import signal
     import time
 

@@ -37,7 +37,6 @@ import os
 import re
 import signal
 import socket
-import threading
 from collections.abc import Callable, Generator, Iterable
 from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass, replace
@@ -45,6 +44,7 @@ from types import TracebackType
 from typing import Any, Generic, TypeVar
 
 from progport.errors import ConfigError, ProgportError
+from progport.signals import kept_handlers
 
 KINDS = ("local", "ray")
 ADDRESS_ENV = "RAY_ADDRESS"
@@ -318,23 +318,6 @@ def _call(fn: Callable[[Any], Any], unit: Any) -> Any:
 STOP_GRACE_S = 120.0  # how long a stopped map waits for its cancelled Ray tasks to finish
 
 
-def keep_signal_handlers() -> Callable[[], None]:
-    """A function that puts back this process's SIGINT and SIGTERM handlers as they are now.
-
-    ``ray.init`` replaces them: SIGTERM goes to abseil's failure handler, which aborts the process
-    (SIGABRT) 3 seconds later unless it has exited, so a driver stopping its workers cleanly died with
-    status -6 instead of 143. Main thread only (elsewhere nothing is changed)."""
-    if threading.current_thread() is not threading.main_thread():
-        return lambda: None
-    previous = {signum: signal.getsignal(signum) for signum in (signal.SIGINT, signal.SIGTERM)}
-
-    def restore() -> None:
-        for signum, handler in previous.items():
-            signal.signal(signum, handler if handler is not None else signal.SIG_DFL)
-
-    return restore
-
-
 class RayExecutor(Executor[U, R]):
     """Ray tasks on a joined cluster or on a local instance started (and shut down) here."""
 
@@ -349,7 +332,7 @@ class RayExecutor(Executor[U, R]):
         self._owned = False
         if not ray.is_initialized():
             address = config.ray_address
-            kept = keep_signal_handlers()
+            kept = kept_handlers()  # ray.init replaces them (abseil's handler aborts 3 s after a SIGTERM)
             try:  # workers' stdout stays in Ray's logs: this process's stdout ends with its JSON line
                 if address is not None:
                     ray.init(address=address, log_to_driver=False, logging_level=logging.WARNING)

@@ -79,6 +79,21 @@ def _installed(handler: Callable[[int, FrameType | None], Any]) -> Iterator[None
                 signal.signal(signum, old if old is not None else signal.SIG_DFL)
 
 
+def kept_handlers() -> Callable[[], None]:
+    """A function that puts back this process's SIGINT and SIGTERM handlers as they are now (main
+    thread only). ``ray.init`` replaces SIGTERM's with abseil's failure handler, which aborts the
+    process (SIGABRT) 3 seconds later, so a driver stopping its workers cleanly died with -6, not 143."""
+    if threading.current_thread() is not threading.main_thread():
+        return lambda: None
+    previous = {signum: signal.getsignal(signum) for signum in SIGNALS}
+
+    def restore() -> None:
+        for signum, handler in previous.items():
+            signal.signal(signum, handler if handler is not None else signal.SIG_DFL)
+
+    return restore
+
+
 def _raise_now(signum: int, frame: FrameType | None) -> None:
     _record(signum)
     raise interrupt(signum)

@@ -6,6 +6,7 @@ import json
 from collections.abc import Callable
 from pathlib import Path
 from subprocess import CompletedProcess
+from typing import Any
 
 import pytest
 
@@ -208,19 +209,25 @@ def test_bad_options_are_one_line_before_any_work(
     assert not (tmp_path / "O").exists()
 
 
-def test_sampling_reaches_every_training_and_keys_its_model(tmp_path: Path) -> None:
+def _zero_shot(tmp_path: Path, **changes: Any) -> Any:
+    """A packing-shapes zero-shot ExperimentConfig with oracle grounding and ``changes``."""
     from progport.pipeline.experiments.config import ExperimentConfig
+
+    return ExperimentConfig.build(
+        table="zero-shot",
+        out=tmp_path,
+        tasks=("packing-shapes",),
+        groundings=({"name": "oracle"},),
+        **changes,
+    )
+
+
+def test_sampling_reaches_every_training_and_keys_its_model(tmp_path: Path) -> None:
     from progport.pipeline.experiments.plan import plan
     from progport.pipeline.experiments.tables import TABLES
 
     spec = TABLES.get("zero-shot")
-    common = {
-        "table": "zero-shot",
-        "out": tmp_path,
-        "tasks": ("packing-shapes",),
-        "groundings": ({"name": "oracle"},),
-    }
-    default, sqrt = ExperimentConfig.build(**common), ExperimentConfig.build(**common, sampling="sqrt")
+    default, sqrt = _zero_shot(tmp_path), _zero_shot(tmp_path, sampling="sqrt")
     first, other = plan(default, spec)[0].training, plan(sqrt, spec)[0].training
     assert first.run_config(default, tmp_path).sampling == "per-task"
     assert other.run_config(sqrt, tmp_path).sampling == "sqrt"
@@ -230,20 +237,13 @@ def test_sampling_reaches_every_training_and_keys_its_model(tmp_path: Path) -> N
 
 
 def test_cooldown_and_model_settings_reach_every_training_and_key_its_model(tmp_path: Path) -> None:
-    from progport.pipeline.experiments.config import ExperimentConfig
     from progport.pipeline.experiments.plan import plan
     from progport.pipeline.experiments.tables import TABLES
 
     spec = TABLES.get("zero-shot")
-    common = {
-        "table": "zero-shot",
-        "out": tmp_path,
-        "tasks": ("packing-shapes",),
-        "groundings": ({"name": "oracle"},),
-    }
-    default = ExperimentConfig.build(**common)
-    cooled = ExperimentConfig.build(**common, cooldown=50)
-    paper = ExperimentConfig.build(**common, overrides={"place_gate": "suction"})
+    default = _zero_shot(tmp_path)
+    cooled = _zero_shot(tmp_path, cooldown=50)
+    paper = _zero_shot(tmp_path, overrides={"place_gate": "suction"})
     configs = (default, cooled, paper)
     trainings = [plan(config, spec) for config in configs]
     assert {cell.training.run_config(cooled, tmp_path).cooldown for cell in trainings[1]} == {50}

@@ -13,6 +13,7 @@ from progport.ccg import Parser
 from progport.core import workspace
 from progport.dsl.executor import ProgramExecutor
 from progport.tasks.env import TabletopEnv
+from progport.tasks.registry import BASIC_TASKS
 
 pytestmark = pytest.mark.skipif(default_checkpoint() is None, reason="this install ships no checkpoint")
 
@@ -20,8 +21,12 @@ pytestmark = pytest.mark.skipif(default_checkpoint() is None, reason="this insta
 def test_shipped_checkpoint_records_how_it_was_trained() -> None:
     path = default_checkpoint()
     assert path is not None and path.stat().st_size < 8_000_000
-    _, metadata = load_model(path)
-    assert metadata["grounding"] == "oracle" and len(metadata["tasks"]) > 1 and metadata["demos"] >= 1
+    model, metadata = load_model(path)
+    assert metadata["grounding"] == "oracle" and metadata["demos"] == 100
+    assert sorted(metadata["tasks"]) == sorted(BASIC_TASKS)  # the compositional tasks are only evaluated
+    # the cost that docs/transporter.md states: under issue 13's 3 CPU-hour budget on one thread
+    assert metadata["torch_threads"] == 1 and float(metadata["train_seconds"]) < 3 * 3600
+    assert model.config.place_gate == "object" and model.config.place_sees_pick
 
 
 def test_shipped_checkpoint_acts_on_a_simulated_observation(tmp_path: Path) -> None:

@@ -20,6 +20,7 @@ import numpy as np
 from scipy import ndimage
 
 from progport.backends.action.base import ACTION, ActionBackend, ActionRequest, ActionResult
+from progport.backends.action.footprint import min_area_rectangle
 from progport.backends.options import NoOptions
 from progport.core import workspace
 from progport.core.records import Action, SE2Pose
@@ -80,21 +81,7 @@ def footprint(mask: np.ndarray, pick: tuple[int, int]) -> np.ndarray:
 def edge_angle(points: np.ndarray) -> float:
     """The direction in [0, 90) degrees (in radians) of the edges of the minimum-area rectangle around
     (N, 2) (row, col) pixels: how a box or block is turned, up to its 90-degree symmetry."""
-    from scipy.spatial import ConvexHull, QhullError
-
-    xy = points[:, ::-1].astype(np.float64)  # (col, row)
-    try:
-        hull = xy[ConvexHull(xy).vertices]
-    except (QhullError, ValueError):  # fewer than 3 points, or all on a line
-        return 0.0
-    edges = np.diff(np.vstack([hull, hull[:1]]), axis=0)
-    best, smallest = 0.0, np.inf
-    for angle in np.unique(np.round(np.mod(np.arctan2(edges[:, 1], edges[:, 0]), np.pi / 2), 4)):
-        c, s = np.cos(angle), np.sin(angle)
-        area = np.ptp(xy @ np.array([c, s])) * np.ptp(xy @ np.array([-s, c]))
-        if area < smallest:
-            best, smallest = float(angle), area
-    return best
+    return min_area_rectangle(points)[0]
 
 
 def aligning_yaws(offsets: np.ndarray, target: np.ndarray) -> tuple[float, ...]:

@@ -32,8 +32,9 @@ def log_name(grounding: str, split: str) -> str:
 
 
 # raised when a default changes what a policy does with the same checkpoint and options, so that an
-# evaluation never continues a log its episodes would not reproduce (2: sub-pixel place decoding)
-POLICY_REVISION = 2
+# evaluation never continues a log its episodes would not reproduce (2: sub-pixel place decoding;
+# 3: the transporter's footprint fit for "pack")
+POLICY_REVISION = 3
 
 
 def fingerprint(config: RunConfig, checkpoint: Path | None) -> str:

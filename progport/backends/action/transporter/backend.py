@@ -7,6 +7,7 @@ pick is the argmax of fused Q_pick, the place the argmax of fused Q_place over r
 
 from __future__ import annotations
 
+import math
 from importlib import resources
 from pathlib import Path
 
@@ -16,6 +17,7 @@ import torch.nn.functional as F
 from pydantic import BaseModel, ConfigDict, Field
 
 from progport.backends.action.base import ACTION, ActionBackend, ActionRequest, ActionResult
+from progport.backends.action.footprint import corner_margin
 from progport.backends.action.transporter.inference import Inference, infer, to_action
 from progport.backends.action.transporter.model import TransporterNet
 from progport.backends.action.transporter.model_io import load_model
@@ -49,6 +51,11 @@ class TransporterOptions(BaseModel):
         default=True,
         description="Refine the place pose and its yaw around the maximum (False: the argmax pixel and bin).",
     )
+    fit_actions: tuple[str, ...] = Field(
+        default=("pack",),
+        description="Action constants whose place must hold the picked instance's whole footprint inside "
+        "the place map, where any place does (() = the model's own argmax).",
+    )
 
 
 @ACTION.register("transporter")
@@ -75,6 +82,7 @@ class TransporterAction(ActionBackend):
         self.config = self.model.config
         self.checkpoint = path
         self.subpixel = options.subpixel
+        self.fit_actions = options.fit_actions
         if self.config.conditioning != self.conditioning:
             owner = action_for(self.config.conditioning)
             raise ConfigError(
@@ -108,7 +116,9 @@ class TransporterAction(ActionBackend):
         action_id = torch.tensor([cfg.action_id(r.action) for r in requests], device=dev)
         relation_id = torch.tensor([cfg.relation_id(r.relation) for r in requests], device=dev)
         text = self.sentence_embeddings(requests)
-        result = infer(self.model, image, pick_map, place_map, action_id, relation_id, text)
+        margins = [corner_margin(r.pick_mask) if r.action in self.fit_actions else math.nan for r in requests]
+        fit_margin = torch.tensor(margins, dtype=torch.float32, device=dev)
+        result = infer(self.model, image, pick_map, place_map, action_id, relation_id, text, fit_margin)
         return [self._result(result, i, r) for i, r in enumerate(requests)]
 
     def sentence_embeddings(self, requests: list[ActionRequest]) -> torch.Tensor | None:

@@ -107,23 +107,32 @@ def rotated_crops(stack: Tensor, pick_pixel: Tensor, n_rotations: int, size: int
     return crops.reshape(b * n_rotations, channels, size, size)
 
 
-def instance_offset(pick_map: Tensor, pick_pixel: Tensor, reach: int) -> Tensor:
-    """(B, 1, H, W) pick maps and (B, 2) pick pixels -> (B, 2) (row, col) offsets to the centroid of the
-    map's instance under each pixel: the map (> 0.5) grown from the pixel for ``reach`` steps; 0 if off it."""
+def instance_region(pick_map: Tensor, pick_pixel: Tensor, reach: int) -> Tensor:
+    """(B, 1, H, W) pick maps and (B, 2) pick pixels -> (B, 1, H, W) 0/1 masks of the instance under each
+    pixel: the map (> 0.5) grown from the pixel for ``reach`` steps; all 0 if the pixel is off the map."""
     mask = (pick_map > 0.5).to(pick_map.dtype)
-    b, _, h, w = mask.shape
+    b = mask.shape[0]
     rows, cols = pick_pixel[:, 0].long(), pick_pixel[:, 1].long()
     region = torch.zeros_like(mask)
     index = torch.arange(b, device=mask.device)
     region[index, 0, rows, cols] = mask[index, 0, rows, cols]
     for _ in range(reach):  # a flood fill through the mask, one pixel ring per step
         region = F.max_pool2d(region, 3, stride=1, padding=1) * mask
+    return region
+
+
+def instance_offset(pick_map: Tensor, pick_pixel: Tensor, reach: int) -> Tensor:
+    """(B, 1, H, W) pick maps and (B, 2) pick pixels -> (B, 2) (row, col) offsets to the centroid of the
+    map's instance under each pixel (``instance_region``); 0 if the pixel is off the map."""
+    region = instance_region(pick_map, pick_pixel, reach)
+    h, w = region.shape[-2:]
+    rows, cols = pick_pixel[:, 0].long(), pick_pixel[:, 1].long()
     mass = region.sum(dim=(1, 2, 3))
-    grid_r = torch.arange(h, device=mask.device, dtype=mask.dtype)[:, None]
-    grid_c = torch.arange(w, device=mask.device, dtype=mask.dtype)[None, :]
+    grid_r = torch.arange(h, device=region.device, dtype=region.dtype)[:, None]
+    grid_c = torch.arange(w, device=region.device, dtype=region.dtype)[None, :]
     centre_r = (region[:, 0] * grid_r).sum(dim=(1, 2)) / mass.clamp(min=1.0)
     centre_c = (region[:, 0] * grid_c).sum(dim=(1, 2)) / mass.clamp(min=1.0)
-    offset = torch.stack([centre_r - rows.to(mask.dtype), centre_c - cols.to(mask.dtype)], dim=1)
+    offset = torch.stack([centre_r - rows.to(region.dtype), centre_c - cols.to(region.dtype)], dim=1)
     return torch.where(mass[:, None] > 0, offset, torch.zeros_like(offset))
 
 

@@ -59,12 +59,13 @@ def test_a_round_footprint_keeps_a_margin_from_the_rim_where_the_box_leaves_room
     # radius 4 plus the 0.41 x radius margin (2 px): centres at least 6 px in from the rim
     assert int(rows.min()) >= 10 + 6 and int(rows.max()) <= 33 - 6
     assert int(cols.min()) >= 10 + 6 and int(cols.max()) <= 33 - 6
-    # without a margin the disc may touch the rim
+    # without a margin the disc may touch the rim, and its one-pixel tip (within the slack) lie over it
     bare = torch.nonzero(fitting_places(hat, roomy, pick, torch.zeros(1), CONFIG)[0, 0], as_tuple=True)
-    assert int(bare[0].min()) == 10 + 4
+    assert int(bare[0].min()) == 10 + 4 - 1
     # in a box no larger than the disc's square no margin fits: the bare footprint is asked for
     fits_tight = fitting_places(hat, tight, pick, margin, CONFIG)[0, 0]
-    assert torch.nonzero(fits_tight).tolist() == [[14, 14]]
+    # (the centre, or a pixel off it with the disc's one-pixel tip over the rim, within the slack)
+    assert torch.nonzero(fits_tight).tolist() == [[13, 14], [14, 13], [14, 14], [14, 15], [15, 14]]
     # where nothing fits at all, nothing is marked
     assert not fitting_places(hat, _rectangle(10, 10, 5, 5), pick, margin, CONFIG).any()
 

@@ -31,8 +31,8 @@ def min_area_rectangle(points: np.ndarray) -> tuple[float, float, float]:
 
 
 def rectangle_fill(mask: np.ndarray) -> float:
-    """Share of its minimum-area rectangle that a 0/1 footprint covers: about 1 for a rectangle at any
-    turn, pi/4 for a disc (0 for an empty mask). The rectangle's pixel count is its area around the
+    """Share of its minimum-area rectangle that a 0/1 footprint covers: 0.83-1 for a rectangle at any
+    turn, about pi/4 for a disc (0 for an empty mask). The rectangle's pixel count is its area around the
     pixel centres plus half its perimeter plus 1 (Pick's theorem), so that staircase edges count as full."""
     cells = np.argwhere(mask > 0.5)
     if len(cells) == 0:
@@ -47,7 +47,8 @@ def corner_margin(mask: np.ndarray) -> float:
     from scipy import ndimage
 
     labels, count = ndimage.label(mask > 0.5)
-    fills = [rectangle_fill(labels == k) for k in range(1, count + 1) if np.count_nonzero(labels == k) >= 3]
+    sizes = np.bincount(labels.ravel(), minlength=count + 1)
+    fills = [rectangle_fill(labels == k) for k in range(1, count + 1) if sizes[k] >= 3]
     if not fills:
         return 0.0
     roundness = (SQUARE_FILL - float(np.mean(fills))) / (SQUARE_FILL - ROUND_FILL)

@@ -44,13 +44,15 @@ def fitting_places(
 ) -> Tensor:
     """(B, R, H, W) bool: places where the picked instance, grown by the largest share (``STEPS``) of its
     sample's ``margin`` (B,) (x its radius) that leaves any such place, lies inside the place map; all
-    False where none does."""
+    False where none does, and for the samples whose margin is NaN (no fit asked for)."""
     region = instance_region(pick_map, pick_pixel, config.crop_size // 2)
     radius = torch.sqrt(region.sum(dim=(1, 2, 3)) / math.pi)  # (B,) of the disc of the same area
     fits = torch.zeros(
         (region.shape[0], config.n_rotations, *region.shape[-2:]), dtype=torch.bool, device=region.device
     )
     for b in range(region.shape[0]):
+        if math.isnan(float(margin[b])):
+            continue
         grown_by = sorted({math.ceil(step * float(margin[b] * radius[b])) for step in STEPS}, reverse=True)
         for pixels in grown_by:
             footprint = grown(region[b : b + 1], pixels)
@@ -73,9 +75,8 @@ def fit_logits(
 ) -> Tensor:
     """(B, R, H, W) place logits in which, for the samples with a ``margin`` (B,) (NaN: no fit) and a
     place that fits, every place that does not is lowered below the lowest that does."""
-    wanted = ~torch.isnan(margin)
-    fits = fitting_places(pick_map, place_map, pick_pixel, torch.nan_to_num(margin), config)
-    applied = wanted & fits.flatten(1).any(dim=1)
+    fits = fitting_places(pick_map, place_map, pick_pixel, margin, config)
+    applied = fits.flatten(1).any(dim=1)
     flat = logits.flatten(1)
     span = (flat.amax(dim=1) - flat.amin(dim=1) + 1.0)[:, None, None, None]
     lowered = torch.where(fits, logits, logits - span)

@@ -90,6 +90,20 @@ def test_train_run_eval_a_cliport_baseline(progport: Runner, tmp_path: Path) -> 
             ],
             "--grounding does not apply",
         ),
+        (
+            [
+                "train",
+                "--action",
+                "cliport",
+                "--tasks",
+                "packing-shapes",
+                "--model",
+                "place_gate=object",
+                "--out",
+                "R",
+            ],
+            "--model place_gate=object: --action cliport sets",
+        ),
     ],
 )
 def test_cliport_option_errors_are_one_line(

@@ -31,19 +31,23 @@ PROTOTYPES_KEY: Final = "primitive_prototypes"  # checkpoint metadata: training 
 LABEL: Final = "cliport-minilm"  # how results tables name this baseline (its language stream is MiniLM)
 
 
+# what the baseline sets over a profile's model: it has no parser, program or grounding maps
+BASELINE_SETTINGS: Final[dict[str, Any]] = {
+    "mask_as_input": False,  # no grounding map to feed
+    "pick_sees_goal": False,  # no place map to locate the goal from
+    "fuse_query": False,
+    "push_reach": 0.0,
+    "place_sees_pick": False,  # CLIPort's key reads the image alone
+    "place_gate": "suction",  # no pick mask to find the picked instance in
+}
+
+
 def cliport_model_config(base: TransporterConfig) -> TransporterConfig:
     """``base`` (a profile's transporter config) turned into the baseline: sentence FiLM, no grounding inputs."""
     from progport.backends.text.minilm import DIMENSION
 
     config: TransporterConfig = base.replace(
-        conditioning="sentence",
-        sentence_dim=DIMENSION,
-        mask_as_input=False,  # no grounding map to feed
-        pick_sees_goal=False,  # no place map to locate the goal from
-        fuse_query=False,
-        push_reach=0.0,
-        place_sees_pick=False,  # CLIPort's key reads the image alone
-        place_gate="suction",  # no pick mask to find the picked instance in
+        conditioning="sentence", sentence_dim=DIMENSION, **BASELINE_SETTINGS
     )
     return config
 
@@ -116,6 +120,8 @@ class CliportAction(TransporterAction):
     Options = CliportOptions
     conditioning = "sentence"
     reads_instruction = True
+    # model fields the baseline sets itself: ``--model`` may not change them
+    fixed_settings: tuple[str, ...] = ("conditioning", "sentence_dim", *BASELINE_SETTINGS)
 
     def __init__(self, options: CliportOptions | None = None) -> None:
         options = options or self.Options()

@@ -200,6 +200,8 @@ class CliportClipAction(CliportAction):
     label = LABEL
     Options = CliportClipOptions
     conditioning = "clip-sentence"
+    # push_reach follows the profile's (and ``--model``), as ``cliport_clip_model_config`` says
+    fixed_settings = tuple(name for name in CliportAction.fixed_settings if name != "push_reach")
 
     def load_encoder(self, options: CliportOptions) -> None:
         """Load the CLIP weights the checkpoint records (same SHA-256) with its recorded map settings."""

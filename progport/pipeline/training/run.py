@@ -285,6 +285,7 @@ def train_run(config: TrainRunConfig, log: Log, pool: Executor[Any, Any] | None 
     rank, size = world()
     train_config, base = config.settings()  # a bad setting is refused before any work
     check_grounding_section(config.action, config.grounding)
+    check_fixed_settings(config)
     started = time.perf_counter()
     if rank == 0:
         folders = ensure_all_demos(config, log, pool)
@@ -340,6 +341,19 @@ def train_run(config: TrainRunConfig, log: Log, pool: Executor[Any, Any] | None 
     )
     summary = {key: value for key, value in metadata.items() if key not in ("run_config", *extra)}
     return {"run": str(config.out), **summary, **_result_json(result)}
+
+
+def check_fixed_settings(config: TrainRunConfig) -> None:
+    """Refuse a ``--model`` setting that the run's action sets itself (the baseline's sentence-only model)."""
+    from progport.backends.action.base import ACTION
+
+    fixed = getattr(ACTION.get(config.action), "fixed_settings", ())
+    clash = [name for name in config.overrides if name in fixed]
+    if clash:
+        raise ConfigError(
+            f"--model {clash[0]}={config.overrides[clash[0]]}: --action {config.action} sets "
+            f"{', '.join(fixed)} itself (it reads no grounding maps); drop it"
+        )
 
 
 def samples_for(

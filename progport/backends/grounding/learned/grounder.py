@@ -64,9 +64,9 @@ class LearnedGrounder:
             loaded.net, embedder, device, options.image_cache_size, loaded.metadata, loaded.path, options.snap
         )
 
-    def features(self, obs: Observation) -> torch.Tensor:
-        """(1, D, h, w) image features of ``obs`` (cached by its pixels)."""
-        key = observation_key(obs)
+    def features(self, obs: Observation, key: str | None = None) -> torch.Tensor:
+        """(1, D, h, w) image features of ``obs`` (cached by its pixels; ``key``: their hash, if known)."""
+        key = key or observation_key(obs)
         cached = self._features.get(key)
         if cached is None:
             rgb, height = network_input(obs, self.net.config.input_scale)
@@ -81,16 +81,17 @@ class LearnedGrounder:
 
     def ground_many(self, obs: Observation, concepts: Sequence[str]) -> np.ndarray:
         """(K, H, W) float32 masks in [0, 1] of ``concepts`` on one observation."""
+        key = observation_key(obs)  # hashed once for both caches
         text = torch.from_numpy(self.embedder(concepts)).to(self.device)[None]
         with torch.inference_mode():
-            logits = self.net.score(self.features(obs), text)
+            logits = self.net.score(self.features(obs, key), text)
             full = F.interpolate(logits, size=obs.height.shape, mode="bilinear", align_corners=False)
             masks: np.ndarray = torch.sigmoid(full)[0].float().cpu().numpy()
-        return snap(masks, self.segments(obs)) if self.snap else masks
+        return snap(masks, self.segments(obs, key)) if self.snap else masks
 
-    def segments(self, obs: Observation) -> np.ndarray:
-        """(H, W) RGB-D segment labels of ``obs`` (cached by its pixels)."""
-        key = observation_key(obs)
+    def segments(self, obs: Observation, key: str | None = None) -> np.ndarray:
+        """(H, W) RGB-D segment labels of ``obs`` (cached by its pixels; ``key``: their hash, if known)."""
+        key = key or observation_key(obs)
         labels = self._segments.get(key)
         if labels is None:
             labels = rgbd_segments(obs)

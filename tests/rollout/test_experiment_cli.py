@@ -247,8 +247,24 @@ def test_cooldown_and_model_settings_reach_every_training_and_key_its_model(tmp_
     configs = (default, cooled, paper)
     trainings = [plan(config, spec) for config in configs]
     assert {cell.training.run_config(cooled, tmp_path).cooldown for cell in trainings[1]} == {50}
-    assert {cell.training.run_config(paper, tmp_path).settings()[1].place_gate for cell in trainings[2]} == {
-        "suction"
+    gates = {
+        cell.training.run_config(paper, tmp_path).settings()[1].place_gate
+        for cell in trainings[2]
+        if cell.training.method == "progport"  # a baseline sets its own (the test below)
     }
+    assert gates == {"suction"}
     folders = [cells[0].training.folder(config) for cells, config in zip(trainings, configs, strict=True)]
     assert len(set(folders)) == 3  # a model trained with another schedule or setting is not reused
+
+
+def test_model_settings_a_baseline_fixes_reach_only_progports_models(tmp_path: Path) -> None:
+    from progport.pipeline.experiments.plan import plan
+    from progport.pipeline.experiments.tables import TABLES
+
+    config = _zero_shot(tmp_path, overrides={"place_gate": "suction", "crop_size": 48})
+    runs = {
+        cell.training.method: cell.training.run_config(config, tmp_path)
+        for cell in plan(config, TABLES.get("zero-shot"))
+    }
+    assert runs["progport"].overrides == {"place_gate": "suction", "crop_size": 48}
+    assert runs["cliport"].overrides == {"crop_size": 48}  # the baseline sets its own place gate

@@ -15,7 +15,7 @@ from progport.io.atomic import sha256_bytes
 from progport.pipeline.config import BackendSection
 from progport.pipeline.experiments.config import ExperimentConfig
 from progport.pipeline.experiments.tables import TableSpec
-from progport.pipeline.training.run import TrainRunConfig
+from progport.pipeline.training.run import TrainRunConfig, fixed_settings
 
 CLIP_VARIANT = "cliport-clip"  # the cliport method's rows with CLIP towers (only with CLIP weights)
 # a row's method -> the action backend it trains ("cliport" rows are the MiniLM variant, cliport-minilm)
@@ -46,6 +46,8 @@ class Training:
     def run_config(self, config: ExperimentConfig, folder: Path, resume: bool = False) -> TrainRunConfig:
         """The ``progport train`` configuration of this model inside the experiment folder."""
         clip = None
+        action = ACTIONS[self.method]
+        fixed = fixed_settings(action)  # --model is for progport's models; a baseline keeps its own
         if self.method == CLIP_VARIANT:
             clip = {"checkpoint": str(config.clip_checkpoint)} if config.clip_checkpoint else {}
         return TrainRunConfig.build(
@@ -54,7 +56,7 @@ class Training:
             demos=self.demos,
             data=config.data_dir,
             workers=1,  # where its demos are generated is the experiment's executor, not the model's
-            action=ACTIONS[self.method],
+            action=action,
             grounding=self.grounding,
             clip=clip,
             parser=config.parser,
@@ -63,7 +65,7 @@ class Training:
             cooldown=config.cooldown,
             batch_size=config.batch_size,
             sampling=config.sampling,
-            overrides=config.overrides,
+            overrides={name: value for name, value in config.overrides.items() if name not in fixed},
             seed=config.seed,
             device=config.device,
             resume=resume,

@@ -343,11 +343,17 @@ def train_run(config: TrainRunConfig, log: Log, pool: Executor[Any, Any] | None 
     return {"run": str(config.out), **summary, **_result_json(result)}
 
 
-def check_fixed_settings(config: TrainRunConfig) -> None:
-    """Refuse a ``--model`` setting that the run's action sets itself (the baseline's sentence-only model)."""
+def fixed_settings(action: str) -> tuple[str, ...]:
+    """The model fields ``action`` sets itself, which ``--model`` may not change (the baselines' sentence model)."""
     from progport.backends.action.base import ACTION
 
-    fixed = getattr(ACTION.get(config.action), "fixed_settings", ())
+    fixed: tuple[str, ...] = getattr(ACTION.get(action), "fixed_settings", ())
+    return fixed
+
+
+def check_fixed_settings(config: TrainRunConfig) -> None:
+    """Refuse a ``--model`` setting that the run's action sets itself."""
+    fixed = fixed_settings(config.action)
     clash = [name for name in config.overrides if name in fixed]
     if clash:
         raise ConfigError(

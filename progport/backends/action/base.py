@@ -60,6 +60,8 @@ class ActionBackend(ABC):
     # nor grounds (``progport.pipeline.rollout.policy.SentencePolicy``) and no grounding is configured.
     reads_instruction: ClassVar[bool] = False
     label: ClassVar[str] = ""  # how results tables name the method this backend stands for
+    # model fields the backend sets itself, which ``progport train --model`` may not change
+    fixed_settings: ClassVar[tuple[str, ...]] = ()
 
     @abstractmethod
     def act(self, request: ActionRequest) -> ActionResult:

@@ -120,8 +120,7 @@ class CliportAction(TransporterAction):
     Options = CliportOptions
     conditioning = "sentence"
     reads_instruction = True
-    # model fields the baseline sets itself: ``--model`` may not change them
-    fixed_settings: tuple[str, ...] = ("conditioning", "sentence_dim", *BASELINE_SETTINGS)
+    fixed_settings = ("conditioning", "sentence_dim", *BASELINE_SETTINGS)
 
     def __init__(self, options: CliportOptions | None = None) -> None:
         options = options or self.Options()

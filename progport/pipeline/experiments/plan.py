@@ -47,7 +47,8 @@ class Training:
         """The ``progport train`` configuration of this model inside the experiment folder."""
         clip = None
         action = ACTIONS[self.method]
-        fixed = fixed_settings(action)  # --model is for progport's models; a baseline keeps its own
+        # --model is for progport's models, a baseline keeps its own (looked up only when given: it imports torch)
+        fixed = fixed_settings(action) if config.overrides else ()
         if self.method == CLIP_VARIANT:
             clip = {"checkpoint": str(config.clip_checkpoint)} if config.clip_checkpoint else {}
         return TrainRunConfig.build(

@@ -347,8 +347,7 @@ def fixed_settings(action: str) -> tuple[str, ...]:
     """The model fields ``action`` sets itself, which ``--model`` may not change (the baselines' sentence model)."""
     from progport.backends.action.base import ACTION
 
-    fixed: tuple[str, ...] = getattr(ACTION.get(action), "fixed_settings", ())
-    return fixed
+    return ACTION.get(action).fixed_settings
 
 
 def check_fixed_settings(config: TrainRunConfig) -> None:
@@ -358,7 +357,7 @@ def check_fixed_settings(config: TrainRunConfig) -> None:
     if clash:
         raise ConfigError(
             f"--model {clash[0]}={config.overrides[clash[0]]}: --action {config.action} sets "
-            f"{', '.join(fixed)} itself (it reads no grounding maps); drop it"
+            f"{', '.join(fixed)} itself; drop it"
         )
 
 

@@ -163,6 +163,13 @@ def net_settings(pairs: list[str] | None) -> dict[str, Any]:
     return field_settings(pairs, "--net", "network", NetConfig.model_fields, "stem_depth=2")
 
 
+def training_settings(pairs: list[str] | None) -> dict[str, Any]:
+    """``--training FIELD=VALUE`` pairs -> {field: value} of the learned grounding's TrainConfig fields."""
+    from progport.backends.grounding.learned.config import TrainConfig
+
+    return field_settings(pairs, "--training", "training", TrainConfig.model_fields, "negatives=3")
+
+
 def field_settings(
     pairs: list[str] | None, flag: str, what: str, fields: Iterable[str], example: str
 ) -> dict[str, Any]:

@@ -33,6 +33,18 @@ def register(app: typer.Typer) -> None:
         workers: int = typer.Option(1, "--workers", min=1, help="Processes for generating missing demos."),
         resume: bool = typer.Option(False, "--resume", help="Continue the run in --out."),
         net: list[str] | None = opt.net_settings_option(),
+        training: list[str] | None = typer.Option(
+            None,
+            "--training",
+            help="A training setting FIELD=VALUE (repeatable), e.g. --training negative_temperature=0.1 "
+            "--training learning_rate=0.001. docs/learned-grounding.md lists them.",
+        ),
+        init: Path | None = typer.Option(
+            None,
+            "--init",
+            help="Start from this learned-grounding checkpoint's weights (run folder or file; same --net), "
+            "with a fresh optimiser and schedule: fine-tuning.",
+        ),
     ) -> None:
         """Learn (RGB-D heightmap, concept word) -> mask from train-split demos; prints one JSON line."""
         from progport.pipeline.grounding.train import GroundingTrainRunConfig, check_grounding_run_folder
@@ -44,7 +56,7 @@ def register(app: typer.Typer) -> None:
         config = GroundingTrainRunConfig.build(
             tasks=tuple(split_tasks(tasks)), out=out, demos=demos, data=data, workers=workers,
             iterations=iters, batch_size=batch, seed=seed, device=device, resume=resume,
-            net=opt.net_settings(net),
+            net=opt.net_settings(net), training=opt.training_settings(training), init=init,
         )  # fmt: skip
         check_grounding_run_folder(config)
         from progport.backends.device import resolve_device

@@ -3,6 +3,7 @@ sealed checkpoints, the frozen MiniLM encoder and the registered vision-only bac
 
 from __future__ import annotations
 
+import dataclasses
 import signal
 from pathlib import Path
 
@@ -15,7 +16,13 @@ from progport.backends.grounding.learned import checkpoint
 from progport.backends.grounding.learned.config import NetConfig, TrainConfig
 from progport.backends.grounding.learned.model import GroundingNet
 from progport.backends.grounding.learned.samples import SampleSet, concept_masks, make_sample, pool
-from progport.backends.grounding.learned.trainer import STATE_FILE, GroundingTrainer, draw_batch
+from progport.backends.grounding.learned.trainer import (
+    STATE_FILE,
+    GroundingTrainer,
+    choose_concepts,
+    draw_batch,
+    negative_affinity,
+)
 from progport.backends.grounding.segments import rgbd_segments, snap
 from progport.backends.text.concepts import ConceptEmbedder, prompt_embeddings
 from progport.backends.text.minilm import DIMENSION, MiniLMEncoder, verify_weights
@@ -54,9 +61,11 @@ def samples(states: list[tuple[Observation, Privileged]]) -> SampleSet:
     )
 
 
-def trainer(samples: SampleSet, encoder: MiniLMEncoder, out: Path, iterations: int) -> GroundingTrainer:
+def trainer(
+    samples: SampleSet, encoder: MiniLMEncoder, out: Path, iterations: int, **settings: float
+) -> GroundingTrainer:
     config = TrainConfig(iterations=iterations, batch_size=2, concepts_per_image=4, learning_rate=1e-2,
-                         save_every=3)  # fmt: skip
+                         save_every=3, **settings)  # fmt: skip
     embed = lambda words: prompt_embeddings(encoder.encode, words, TINY.templates)  # noqa: E731
     return GroundingTrainer(samples, embed, TINY, config, out, progress=False)
 
@@ -112,6 +121,50 @@ def test_batches_depend_on_seed_and_iteration_only(samples: SampleSet) -> None:
     assert float(first.target.max()) <= 1.0 and (first.target.sum(dim=(-2, -1)) > 0).any()
 
 
+def test_absent_negatives_follow_text_similarity(samples: SampleSet) -> None:
+    vocabulary = samples.vocabulary
+    present = sorted(samples.targets[2])  # a put-blocks-in-bowls scene
+    absent = [w for w in vocabulary if w not in present]
+    anchor, twin = present[0], absent[-1]
+    table = np.eye(len(vocabulary), DIMENSION, dtype=np.float32)
+    table[vocabulary.index(twin)] = table[vocabulary.index(anchor)] + 0.01  # its nearest word by far
+    assert negative_affinity(table, 0.0) is None
+    near = negative_affinity(table, 0.02)
+    assert near is not None and near.shape == (len(vocabulary),) * 2
+    config = TrainConfig(concepts_per_image=len(present) + 3, negatives=3)
+    rng = np.random.default_rng(0)
+    closeness = near[vocabulary.index(anchor)]
+    drawn = [choose_concepts(rng, anchor, present, samples, config, closeness) for _ in range(10)]
+    assert all(words[0] == anchor and twin in words[-3:] for words in drawn)  # its neighbour, every time
+    sharp = negative_affinity(table, 1e-4)  # weights of the far words underflow to 0: still three draws
+    assert sharp is not None
+    assert (
+        choose_concepts(rng, anchor, present, samples, config, sharp[vocabulary.index(anchor)])[-3:]
+        == [twin] * 3
+    )
+    uniform = [w for _ in range(10) for w in choose_concepts(rng, anchor, present, samples, config)[-3:]]
+    assert uniform.count(twin) < 10 and set(uniform) <= set(absent)
+    hard = TrainConfig(batch_size=3, concepts_per_image=4, negative_temperature=0.05)
+    first = draw_batch(samples, table, hard, 7, negative_affinity(table, 0.05))
+    again = draw_batch(samples, table, hard, 7, negative_affinity(table, 0.05))
+    assert torch.equal(first.target, again.target) and torch.equal(first.text, again.text)
+
+
+def test_focus_draws_the_worst_grounded_words_as_anchors(
+    samples: SampleSet, encoder: MiniLMEncoder, tmp_path: Path
+) -> None:
+    table = np.eye(len(samples.vocabulary), DIMENSION, dtype=np.float32)
+    focus = np.full(len(samples.vocabulary), 1e-9)
+    focus[3] = 1.0
+    config = TrainConfig(batch_size=6, concepts_per_image=4)
+    assert draw_batch(samples, table, config, 0, focus=focus).anchors == (3,) * 6
+    assert len(set(draw_batch(samples, table, config, 0).anchors)) > 1
+    run = trainer(samples, encoder, tmp_path, 4, anchor_focus=1.0)
+    run.run()
+    drawn = run.word_loss != 1.0  # each drawn anchor's running loss moved from 1 toward its measured loss
+    assert 0 < drawn.sum() <= 8 and np.all(np.abs(run.word_loss[drawn] - 1.0) < 0.5)
+
+
 def test_training_lowers_the_loss(samples: SampleSet, encoder: MiniLMEncoder, tmp_path: Path) -> None:
     run = trainer(samples, encoder, tmp_path, 40)
     run.run()
@@ -119,18 +172,21 @@ def test_training_lowers_the_loss(samples: SampleSet, encoder: MiniLMEncoder, tm
     assert (tmp_path / "loss.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
+@pytest.mark.parametrize(
+    "settings", [{}, {"anchor_focus": 2.0, "negative_temperature": 0.1}], ids=["uniform", "focused"]
+)
 def test_resumed_training_equals_uninterrupted(
-    samples: SampleSet, encoder: MiniLMEncoder, tmp_path: Path
+    samples: SampleSet, encoder: MiniLMEncoder, tmp_path: Path, settings: dict[str, float]
 ) -> None:
-    whole = trainer(samples, encoder, tmp_path / "whole", 6)
+    whole = trainer(samples, encoder, tmp_path / "whole", 6, **settings)
     whole.run()
-    part = trainer(samples, encoder, tmp_path / "part", 6)
+    part = trainer(samples, encoder, tmp_path / "part", 6, **settings)
     part.run(until=3)  # stops as an interrupted run would (the learning-rate schedule spans all 6)
-    rest = trainer(samples, encoder, tmp_path / "part", 6)
+    rest = trainer(samples, encoder, tmp_path / "part", 6, **settings)
     rest.resume()
     assert rest.iteration == 3
     rest.run()
-    assert rest.losses == whole.losses
+    assert rest.losses == whole.losses and np.array_equal(rest.word_loss, whole.word_loss)
     for name, value in whole.net.state_dict().items():
         assert torch.equal(value, rest.net.state_dict()[name]), name
 
@@ -143,6 +199,26 @@ def test_resume_with_other_settings_is_refused(
                              TrainConfig(iterations=6, batch_size=4), tmp_path, progress=False)  # fmt: skip
     with pytest.raises(ConfigError, match="different train"):
         other.resume()
+
+
+def test_fine_tuning_starts_from_a_checkpoint_and_records_it(
+    samples: SampleSet, encoder: MiniLMEncoder, tmp_path: Path
+) -> None:
+    start = trainer(samples, encoder, tmp_path / "start", 3).run().model_path
+    config = TrainConfig(iterations=2, batch_size=2, concepts_per_image=4, negative_temperature=0.1)
+    embed = lambda words: prompt_embeddings(encoder.encode, words, TINY.templates)  # noqa: E731
+    tuned = GroundingTrainer(samples, embed, TINY, config, tmp_path / "tuned", progress=False, init=start)
+    for name, value in checkpoint.load(start).net.state_dict().items():
+        assert torch.equal(value, tuned.net.state_dict()[name]), name
+    result = tuned.run()
+    init = checkpoint.load(result.model_path).metadata["init"]
+    assert init["checkpoint"] == str(start) and len(init["sha256"]) == 64
+    fresh = GroundingTrainer(samples, embed, TINY, config, tmp_path / "tuned", progress=False)
+    with pytest.raises(ConfigError, match="different init"):
+        fresh.resume()  # the same folder, not started from that checkpoint
+    wider = TINY.model_copy(update={"feature_dim": 12})
+    with pytest.raises(ConfigError, match="network settings differ"):
+        GroundingTrainer(samples, embed, wider, config, tmp_path / "other", progress=False, init=start)
 
 
 def test_checkpoint_round_trip_and_damage(samples: SampleSet, encoder: MiniLMEncoder, tmp_path: Path) -> None:
@@ -211,6 +287,13 @@ def test_backend_is_registered_vision_only_and_grounds_pixels(
     assert not np.array_equal(raw, mask) and np.array_equal(snap(raw[None], labels)[0], mask)
     with pytest.raises(ConfigError, match="scene_map"):
         create_grounding("learned", {"scene_map": "nowhere"})
+    # averaged over the four training flips, the masks flip with the image (the bare network's do not)
+    mirrored = dataclasses.replace(obs, rgb=obs.rgb[::-1].copy(), height=obs.height[::-1].copy())
+    averaged = create_grounding("learned", {"checkpoint": model, "snap": False, "flip_average": True})
+    mean = averaged.ground(obs, "square")  # type: ignore[call-arg]
+    assert np.allclose(averaged.ground(mirrored, "square")[::-1], mean, atol=1e-5)  # type: ignore[call-arg]
+    bare = create_grounding("learned", {"checkpoint": model, "snap": False}).ground(mirrored, "square")  # type: ignore[call-arg]
+    assert not np.allclose(bare[::-1], raw, atol=1e-3) and not np.allclose(mean, raw, atol=1e-3)
 
 
 @pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM])

@@ -53,6 +53,20 @@ def test_train_resume_eval_and_run_with_a_learned_grounding(progport: Runner, tm
         "the run was trained with other --net ({'stem_depth': 1, 'decode_stem': True} -> {'stem_depth': 1})",
     )
     assert last_json(progport(*common, "--iters", "3", "--resume", cache=cache))["iterations"] == 3
+    tuned = [
+        *common[:-5],
+        str(tmp_path / "tuned"),
+        *common[-4:],
+        "--data",
+        str(run / "demos"),
+        "--iters",
+        "1",
+    ]
+    start = ["--init", str(run), "--training", "negative_temperature=0.1"]
+    assert last_json(progport(*tuned, *start, cache=cache))["iterations"] == 1
+    one_error_line(
+        progport(*tuned, *start[2:], "--resume", cache=cache), "the run was trained with other --init"
+    )
 
     scored = last_json(progport("grounding", "eval", str(run), "--split", "test", "--episodes", "1", "--json",
                                 cache=cache))  # fmt: skip
@@ -74,6 +88,18 @@ def test_checkpoint_flags_reach_their_own_backend_only(progport: Runner, tmp_pat
     train = ["grounding", "train", "--tasks", "packing-shapes", "--out", str(tmp_path / "g")]
     one_error_line(progport(*train, "--net", "stem=2", cache=cache), "'stem' is not a network setting")
     one_error_line(progport(*train, "--net", "stem_depth=-1", cache=cache), "net.stem_depth")
+    one_error_line(
+        progport(*train, "--training", "iterations=5", cache=cache), "set --iters with its own flag"
+    )
+    one_error_line(progport(*train, "--training", "negatives=-1", cache=cache), "training.negatives")
+    one_error_line(progport(*train, "--init", str(tmp_path / "none"), cache=cache), "checkpoint not found")
+    shipped = "progport/backends/grounding/learned/checkpoints/default.safetensors"
+    one_error_line(
+        progport(
+            *train, "--init", str(Path(__file__).parents[2] / shipped), "--net", "stem_depth=2", cache=cache
+        ),
+        "its network settings differ from this run's",
+    )
     assert not (tmp_path / "g").exists()
     one_error_line(
         progport(

@@ -17,10 +17,11 @@ from progport.errors import ConfigError, DataError
 from progport.pipeline.training.run import DemoRunConfig, check_state_file
 
 if TYPE_CHECKING:
-    from progport.backends.grounding.learned.config import NetConfig
+    from progport.backends.grounding.learned.config import NetConfig, TrainConfig
 
 Log = Callable[[str], None]
 CONFIG_FILE = "grounding-config.json"
+OWN_FLAGS = {"iterations": "--iters", "batch_size": "--batch", "seed": "--seed"}  # TrainConfig fields
 
 
 class GroundingTrainRunConfig(DemoRunConfig):
@@ -34,6 +35,9 @@ class GroundingTrainRunConfig(DemoRunConfig):
     resume: bool = False
     # NetConfig fields set over the defaults (``--net FIELD=VALUE``)
     net: dict[str, Any] = Field(default_factory=dict)
+    # TrainConfig fields set over the defaults (``--training FIELD=VALUE``), bar those with their own flag
+    training: dict[str, Any] = Field(default_factory=dict)
+    init: Path | None = None  # a learned-grounding checkpoint to start from (``--init``)
 
     @field_validator("net")
     @classmethod
@@ -43,6 +47,27 @@ class GroundingTrainRunConfig(DemoRunConfig):
         NetConfig(**value)  # a bad setting is a ConfigError naming it
         return value
 
+    @field_validator("training")
+    @classmethod
+    def _training_settings(cls, value: dict[str, Any]) -> dict[str, Any]:
+        from progport.backends.grounding.learned.config import TrainConfig
+
+        flagged = sorted(set(value) & set(OWN_FLAGS))
+        if flagged:
+            raise ValueError(
+                f"set {', '.join(OWN_FLAGS[f] for f in flagged)} with its own flag, not --training"
+            )
+        TrainConfig(**value)
+        return value
+
+    def train_config(self) -> TrainConfig:
+        """The optimisation of this run: its flags and ``--training`` settings over the defaults."""
+        from progport.backends.grounding.learned.config import TrainConfig
+
+        return TrainConfig(
+            iterations=self.iterations, batch_size=self.batch_size, seed=self.seed, **self.training
+        )
+
     def net_config(self) -> NetConfig:
         """The network of this run: the defaults with its ``--net`` settings."""
         from progport.backends.grounding.learned.config import NetConfig
@@ -51,24 +76,34 @@ class GroundingTrainRunConfig(DemoRunConfig):
 
 
 def check_grounding_run_folder(config: GroundingTrainRunConfig) -> None:
-    """Refuse, before any work, a new run into a folder that holds one, a resume of nothing, or a resume
-    with other ``--net`` settings than the run's."""
+    """Refuse, before any work, a new run into a folder that holds one, a resume of nothing, a resume
+    with other ``--net``, ``--training`` or ``--init`` than the run's, or an ``--init`` of another network."""
     import json
 
     from progport.backends.grounding.learned.trainer import STATE_FILE
 
     check_state_file(config.out / STATE_FILE, config.resume, "a grounding run")
+    if config.init is not None:
+        from progport.backends.grounding.learned.checkpoint import load_start
+
+        load_start(config.init, config.net_config())
     saved_file = config.out / CONFIG_FILE
     if not config.resume or not saved_file.is_file():
         return
     try:
-        saved = json.loads(saved_file.read_text()).get("net", {})
+        saved = json.loads(saved_file.read_text())
+        previous = {"--net": saved.get("net", {}), "--training": saved.get("training", {}),
+                    "--init": saved.get("init")}  # fmt: skip
     except (OSError, ValueError, AttributeError) as err:
         raise DataError(f"{saved_file}: not a readable grounding run configuration ({err})") from err
-    if saved != config.net:
-        raise ConfigError(
-            f"cannot resume {config.out}: the run was trained with other --net ({saved!r} -> {config.net!r})"
-        )
+    now = {"--net": config.net, "--training": config.training,
+           "--init": None if config.init is None else str(config.init)}  # fmt: skip
+    for flag, value in now.items():
+        if previous[flag] != value:
+            raise ConfigError(
+                f"cannot resume {config.out}: the run was trained with other {flag} "
+                f"({previous[flag]!r} -> {value!r})"
+            )
 
 
 def demo_observations(folders: list[Path], n: int) -> Iterator[Any]:
@@ -82,7 +117,6 @@ def demo_observations(folders: list[Path], n: int) -> Iterator[Any]:
 
 def grounding_train_run(config: GroundingTrainRunConfig, log: Log, progress: bool = True) -> dict[str, Any]:
     """Generate missing demos, build the concept-mask samples, train, and return the run summary."""
-    from progport.backends.grounding.learned.config import TrainConfig
     from progport.backends.grounding.learned.samples import SampleSet, make_sample
     from progport.backends.grounding.learned.trainer import GroundingTrainer
     from progport.backends.text.concepts import prompt_embeddings
@@ -99,7 +133,7 @@ def grounding_train_run(config: GroundingTrainRunConfig, log: Log, progress: boo
     log(f"samples: {len(samples)} observations, {len(samples.vocabulary)} concepts, in "
         f"{time.perf_counter() - started:.0f} s")  # fmt: skip
     encoder = MiniLMEncoder.load(config.device)
-    train = TrainConfig(iterations=config.iterations, batch_size=config.batch_size, seed=config.seed)
+    train = config.train_config()
     metadata = {"tasks": list(config.tasks), "demos": config.demos, "observations": len(samples)}
     config.out.mkdir(parents=True, exist_ok=True)
     atomic_write_text(config.out / CONFIG_FILE, config.model_dump_json(indent=2) + "\n")
@@ -112,6 +146,7 @@ def grounding_train_run(config: GroundingTrainRunConfig, log: Log, progress: boo
         device=config.device,
         metadata=metadata,
         progress=progress,
+        init=config.init,
     )
     if config.resume:
         trainer.resume()

@@ -23,7 +23,8 @@ if TYPE_CHECKING:
 
 class LearnedOptions(BaseModel):
     """``checkpoint`` (file or run folder; None: the shipped model), ``device``, ``scene_map``, cache size,
-    and ``snap``: average each mask over the observation's RGB-D segments (``grounding.segments``)."""
+    ``snap``: average each mask over the observation's RGB-D segments (``grounding.segments``), and
+    ``flip_average``: average the network's logits over the four flips it was trained with."""
 
     model_config = ConfigDict(frozen=True, extra="forbid")
 
@@ -32,6 +33,7 @@ class LearnedOptions(BaseModel):
     scene_map: str = "uniform"
     image_cache_size: int = Field(default=8, ge=0)
     snap: bool = True
+    flip_average: bool = False
 
     @field_validator("scene_map")
     @classmethod

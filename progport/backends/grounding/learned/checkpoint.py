@@ -78,3 +78,14 @@ def load(path: str | Path | None = None, device: str | torch.device = "cpu") -> 
     return LoadedGrounding(
         net.to(device).eval(), dict(zip(words, table, strict=True)), dict(metadata), target
     )
+
+
+def load_start(path: str | Path, config: NetConfig) -> LoadedGrounding:
+    """The checkpoint a fine-tuning run starts from (``--init``); another network than ``config`` is refused."""
+    loaded = load(path)
+    if loaded.net.config != config:
+        raise ConfigError(
+            f"--init {loaded.path}: its network settings differ from this run's (give the --net it was "
+            "trained with)"
+        )
+    return loaded

@@ -49,6 +49,13 @@ class TrainConfig(BaseModel):
     batch_size: int = Field(default=8, ge=1)  # observations per step
     concepts_per_image: int = Field(default=8, ge=1)  # present concepts first, then absent ones
     negatives: int = Field(default=2, ge=0)  # of those, how many absent train concepts at least
+    # absent words drawn with weight exp(cosine of their text embedding to the anchor's / T), so a shape
+    # meets other shapes and a colour other colours (0: uniform over the absent words)
+    negative_temperature: float = Field(default=0.0, ge=0)
+    # anchor words drawn with weight (running loss of the word)^focus, so the words the network grounds
+    # worst get more of the batches (0: uniformly); ``focus_decay`` is the running mean's per-draw decay
+    anchor_focus: float = Field(default=0.0, ge=0)
+    focus_decay: float = Field(default=0.9, ge=0, lt=1)
     learning_rate: float = Field(default=2e-3, gt=0)
     weight_decay: float = Field(default=1e-4, ge=0)
     dice_weight: float = Field(default=1.0, ge=0)

@@ -23,6 +23,8 @@ from progport.backends.text.concepts import ConceptEmbedder
 from progport.backends.text.minilm import MiniLMEncoder, model_folder
 from progport.core.records import Observation
 
+FLIPS: tuple[tuple[int, ...], ...] = ((), (-2,), (-1,), (-2, -1))  # dims of a (.., h, w) tensor
+
 
 def observation_key(obs: Observation) -> str:
     """Cache key: sha256 of the colour and height bytes (the only inputs the network reads)."""
@@ -44,6 +46,7 @@ class LearnedGrounder:
     metadata: dict[str, Any] = field(default_factory=dict)
     path: Path | None = None
     snap: bool = True  # masks averaged over the observation's RGB-D segments
+    flip_average: bool = False  # logits averaged over the image and its three flips
 
     def __post_init__(self) -> None:
         self._features: LRUCache[str, torch.Tensor] = LRUCache(self.image_cache_size)
@@ -61,11 +64,13 @@ class LearnedGrounder:
             loaded.embeddings,
         )
         return cls(
-            loaded.net, embedder, device, options.image_cache_size, loaded.metadata, loaded.path, options.snap
-        )
+            loaded.net, embedder, device, options.image_cache_size, loaded.metadata, loaded.path, options.snap,
+            options.flip_average,
+        )  # fmt: skip
 
     def features(self, obs: Observation, key: str | None = None) -> torch.Tensor:
-        """(1, D, h, w) image features of ``obs`` (cached by its pixels; ``key``: their hash, if known)."""
+        """(F, D, h, w) image features of ``obs``, F = 1 (or 4: the image flipped as ``FLIPS`` says, with
+        ``flip_average``), cached by its pixels (``key``: their hash, if known)."""
         key = key or observation_key(obs)
         cached = self._features.get(key)
         if cached is None:
@@ -75,6 +80,8 @@ class LearnedGrounder:
                     torch.from_numpy(rgb)[None].to(self.device),
                     torch.from_numpy(height.astype(np.float32))[None].to(self.device),
                 )
+                if self.flip_average:
+                    image = torch.cat([image.flip(dims) if dims else image for dims in FLIPS])
                 cached = self.net.image_features(image)
             self._features.put(key, cached)
         return cached
@@ -84,7 +91,11 @@ class LearnedGrounder:
         key = observation_key(obs)  # hashed once for both caches
         text = torch.from_numpy(self.embedder(concepts)).to(self.device)[None]
         with torch.inference_mode():
-            logits = self.net.score(self.features(obs, key), text)
+            features = self.features(obs, key)
+            logits = self.net.score(features, text.expand(len(features), -1, -1))
+            if self.flip_average:  # each flip's logits back to the image's frame, averaged
+                logits = torch.stack([v.flip(d) if d else v for v, d in zip(logits, FLIPS, strict=True)])
+                logits = logits.mean(dim=0, keepdim=True)
             full = F.interpolate(logits, size=obs.height.shape, mode="bilinear", align_corners=False)
             masks: np.ndarray = torch.sigmoid(full)[0].float().cpu().numpy()
         return snap(masks, self.segments(obs, key)) if self.snap else masks

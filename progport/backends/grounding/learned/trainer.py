@@ -7,6 +7,7 @@ uninterrupted one would; the state file (weights, AdamW, counters, loss history)
 
 from __future__ import annotations
 
+import hashlib
 import io
 import math
 import time
@@ -18,6 +19,7 @@ from typing import Any, Final
 import numpy as np
 import torch
 import torch.nn.functional as F
+from pydantic import ValidationError
 
 from progport.backends import sealed
 from progport.backends.device import resolve_device
@@ -54,12 +56,29 @@ class Batch:
     height: torch.Tensor  # (B, h, w)
     text: torch.Tensor  # (B, K, E)
     target: torch.Tensor  # (B, K, h/2, w/2) in [0, 1]
+    anchors: tuple[int, ...]  # vocabulary index of each image's first concept
+
+
+def negative_affinity(table: np.ndarray, temperature: float) -> np.ndarray | None:
+    """(V, V) exp(cosine / ``temperature``) of the concept embeddings: how likely word j is drawn as an
+    absent negative for anchor i (None at temperature 0: uniformly)."""
+    if temperature == 0:
+        return None
+    unit = table.astype(np.float64) / np.maximum(np.linalg.norm(table, axis=1, keepdims=True), 1e-12)
+    cosine = unit @ unit.T
+    return np.exp((cosine - cosine.max(axis=1, keepdims=True)) / temperature)
 
 
 def choose_concepts(
-    rng: np.random.Generator, anchor: str, present: list[str], samples: SampleSet, config: TrainConfig
+    rng: np.random.Generator,
+    anchor: str,
+    present: list[str],
+    samples: SampleSet,
+    config: TrainConfig,
+    closeness: np.ndarray | None = None,
 ) -> list[str]:
-    """``concepts_per_image`` words: ``anchor``, other present ones (rarer ones likelier), then absent ones."""
+    """``concepts_per_image`` words: ``anchor``, other present ones (rarer ones likelier), then absent ones
+    (uniformly, or weighted by ``closeness``: the anchor's row of ``negative_affinity``)."""
     k = config.concepts_per_image
     here = set(present)
     absent = [w for w in samples.vocabulary if w not in here]
@@ -68,28 +87,45 @@ def choose_concepts(
     weights = np.asarray([samples.rarity[w] for w in others])
     chosen = list(rng.choice(others, size=take, replace=False, p=weights / weights.sum())) if take > 0 else []
     needed = k - 1 - len(chosen)
-    negatives = (
-        list(rng.choice(absent, size=needed, replace=len(absent) < needed)) if absent and needed else []
-    )
+    negatives: list[str] = []
+    if absent and needed:
+        if closeness is None:
+            negatives = list(rng.choice(absent, size=needed, replace=len(absent) < needed))
+        else:
+            index = {word: i for i, word in enumerate(samples.vocabulary)}
+            near = closeness[[index[w] for w in absent]]
+            few = bool(np.count_nonzero(near) < needed)  # underflowed weights: draw the near ones again
+            negatives = list(rng.choice(absent, size=needed, replace=few, p=near / near.sum()))
     words = [anchor, *(str(w) for w in chosen + negatives)]
     while len(words) < k:  # a scene holding every train concept: repeat present ones
         words.append(present[int(rng.integers(len(present)))])
     return words
 
 
-def draw_batch(samples: SampleSet, table: np.ndarray, config: TrainConfig, iteration: int) -> Batch:
-    """The batch of ``iteration`` (seed and iteration alone decide it): a concept drawn uniformly, an image
-    holding it, more concepts of that image and absent ones, random flips."""
+def draw_batch(
+    samples: SampleSet,
+    table: np.ndarray,
+    config: TrainConfig,
+    iteration: int,
+    affinity: np.ndarray | None = None,
+    focus: np.ndarray | None = None,
+) -> Batch:
+    """The batch of ``iteration`` (seed, iteration and ``focus`` decide it): a concept drawn uniformly (or
+    with weights ``focus``), an image holding it, more concepts of that image and absent ones (by
+    ``affinity``), random flips."""
     rng = np.random.default_rng([config.seed, iteration])
     index = {word: i for i, word in enumerate(samples.vocabulary)}
     blank = np.zeros(samples.target_shape, np.uint8)
     rgbs, heights, texts, targets = [], [], [], []
-    for anchor in rng.choice(len(samples.vocabulary), size=config.batch_size):  # every concept alike
+    chance = None if focus is None else focus / focus.sum()
+    anchors = rng.choice(len(samples.vocabulary), size=config.batch_size, p=chance)
+    for anchor in anchors:
         word = samples.vocabulary[int(anchor)]
         holders = samples.containing[word]
         i = holders[int(rng.integers(len(holders)))]
         masks = samples.targets[i]
-        words = choose_concepts(rng, word, sorted(masks), samples, config)
+        near = affinity[int(anchor)] if affinity is not None else None
+        words = choose_concepts(rng, word, sorted(masks), samples, config, near)
         rgb, height = samples.rgb[i], samples.height[i]
         target = np.stack([masks.get(w, blank) for w in words])
         for axis, flip in enumerate(rng.integers(0, 2, size=2)):
@@ -104,7 +140,20 @@ def draw_batch(samples: SampleSet, table: np.ndarray, config: TrainConfig, itera
         torch.from_numpy(np.stack(heights).astype(np.float32)),
         torch.from_numpy(np.stack(texts)),
         torch.from_numpy(np.stack(targets).astype(np.float32) / 255.0),
+        tuple(int(a) for a in anchors),
     )
+
+
+def comparable_train_settings(saved: Any) -> Any:
+    """A saved ``TrainConfig`` dump with newer fields at their defaults and without ``iterations`` (a
+    resumed run may go on for more or fewer): what a resume must match."""
+    if not isinstance(saved, dict):
+        return saved
+    try:
+        filled = TrainConfig(**saved).model_dump(mode="json")
+    except ValidationError:
+        return saved
+    return {k: v for k, v in filled.items() if k != "iterations"}
 
 
 def learning_rate(config: TrainConfig, iteration: int) -> float:
@@ -113,17 +162,18 @@ def learning_rate(config: TrainConfig, iteration: int) -> float:
     return config.learning_rate * (0.05 + 0.95 * 0.5 * (1.0 + math.cos(math.pi * progress)))
 
 
-def grounding_loss(
+def concept_losses(
     logits: torch.Tensor, target: torch.Tensor, dice_weight: float, positive_weight: float = 1.0
 ) -> torch.Tensor:
-    """Per-pixel BCE (object pixels weighted ``positive_weight``) plus ``dice_weight`` x the soft Dice loss."""
+    """(B, K) loss of every concept of every image: its pixels' mean BCE (object pixels weighted
+    ``positive_weight``) plus ``dice_weight`` x its soft Dice loss; the training loss is their mean."""
     weight = torch.tensor(positive_weight, device=logits.device)
-    bce = F.binary_cross_entropy_with_logits(logits, target, pos_weight=weight)
+    bce = F.binary_cross_entropy_with_logits(logits, target, pos_weight=weight, reduction="none")
     probability = torch.sigmoid(logits)
     overlap = (probability * target).sum(dim=(-2, -1))
     total = probability.sum(dim=(-2, -1)) + target.sum(dim=(-2, -1))
     dice = 1.0 - (2.0 * overlap + 1.0) / (total + 1.0)
-    return bce + dice_weight * dice.mean()
+    return bce.mean(dim=(-2, -1)) + dice_weight * dice
 
 
 def loss_curve_png(losses: Sequence[float], every: int = 25) -> bytes:
@@ -163,7 +213,10 @@ class GroundingTrainer:
         device: str = "cpu",
         metadata: dict[str, Any] | None = None,
         progress: bool = True,
+        init: Path | None = None,
     ) -> None:
+        """``init``: a learned-grounding checkpoint whose weights the network starts from (fine-tuning;
+        its network settings must equal ``net_config``), with a fresh optimiser and schedule."""
         self.samples, self.config, self.out, self.progress = samples, config, out, progress
         self.device = resolve_device(device)
         self.table = np.asarray(embed(samples.vocabulary), dtype=np.float32)
@@ -172,24 +225,36 @@ class GroundingTrainer:
         with torch.random.fork_rng(devices=[]):
             torch.manual_seed(config.seed)
             self.net = GroundingNet(net_config).to(self.device)
+        start = None if init is None else self._start_from(init, net_config)
+        self.affinity = negative_affinity(self.table, config.negative_temperature)
         self.optimizer = torch.optim.AdamW(
             self.net.parameters(), lr=config.learning_rate, weight_decay=config.weight_decay
         )
         self.iteration, self.elapsed_s = 0, 0.0
         self.losses: list[float] = []
+        self.word_loss = np.ones(len(samples.vocabulary))  # running loss per anchor word (anchor_focus)
         self.metadata = {**(metadata or {}), "net": net_config.model_dump(mode="json"),
-                         "train": config.model_dump(mode="json"), "vocabulary": list(samples.vocabulary)}  # fmt: skip
+                         "train": config.model_dump(mode="json"), "vocabulary": list(samples.vocabulary),
+                         "init": start}  # fmt: skip
         self.stop = GracefulStop()
+
+    def _start_from(self, init: Path, net_config: NetConfig) -> dict[str, str]:
+        """Load ``init``'s weights into the network; returns its file and SHA-256 (the run's provenance)."""
+        loaded = checkpoint.load_start(init, net_config)
+        self.net.load_state_dict(loaded.net.state_dict())
+        return {
+            "checkpoint": str(loaded.path),
+            "sha256": hashlib.sha256(loaded.path.read_bytes()).hexdigest(),
+        }
 
     def resume(self) -> None:
         """Continue from ``out/training-state.safetensors`` (its configs must equal this run's)."""
         path = self.out / STATE_FILE
         tensors, header = sealed.read_tensors(path, checkpoint.FORMAT, "training-state")
-        saved = {key: header.get("run", {}).get(key) for key in ("net", "train", "vocabulary")}
+        saved = {key: header.get("run", {}).get(key) for key in ("net", "train", "vocabulary", "init")}
         wanted = {key: self.metadata[key] for key in saved}
         for settings in (saved, wanted):  # a resumed run may go on for more (or fewer) iterations
-            if isinstance(settings["train"], dict):
-                settings["train"] = {k: v for k, v in settings["train"].items() if k != "iterations"}
+            settings["train"] = comparable_train_settings(settings["train"])
         if saved != wanted:
             changed = sorted(key for key in saved if saved[key] != wanted[key])
             raise ConfigError(
@@ -203,6 +268,7 @@ class GroundingTrainer:
             self.iteration = int(header["iteration"])
             self.elapsed_s = float(header["elapsed_s"])
             self.losses = [float(v) for v in header["losses"]]
+            self.word_loss = np.asarray(header.get("word_loss", self.word_loss), dtype=np.float64)
         except (KeyError, ValueError, TypeError, RuntimeError) as err:
             raise DataError(f"{path}: training state does not fit this run ({err})") from None
 
@@ -213,24 +279,30 @@ class GroundingTrainer:
             optim_tensors, optim_header = sealed.optimizer_parts(self.optimizer)
             tensors.update(optim_tensors)
             header = {"run": self.metadata, "optimizer": optim_header, "iteration": self.iteration,
-                      "elapsed_s": self.elapsed_s, "losses": self.losses}  # fmt: skip
+                      "elapsed_s": self.elapsed_s, "losses": self.losses,
+                      "word_loss": self.word_loss.tolist()}  # fmt: skip
             sealed.write_tensors(self.out / STATE_FILE, tensors, checkpoint.FORMAT, "training-state", header)
             atomic_write_bytes(self.out / CURVE_FILE, loss_curve_png(self.losses))
 
     def step(self) -> float:
         """One optimisation step on the batch of the current iteration; returns its loss."""
-        batch = draw_batch(self.samples, self.table, self.config, self.iteration)
+        focus = self.word_loss**self.config.anchor_focus if self.config.anchor_focus else None
+        batch = draw_batch(self.samples, self.table, self.config, self.iteration, self.affinity, focus)
         for group in self.optimizer.param_groups:
             group["lr"] = learning_rate(self.config, self.iteration)
         self.net.train()
         image = self.net.inputs(batch.rgb.to(self.device), batch.height.to(self.device))
         logits = self.net(image, batch.text.to(self.device))
-        loss = grounding_loss(
+        losses = concept_losses(
             logits, batch.target.to(self.device), self.config.dice_weight, self.config.positive_weight
         )
+        loss = losses.mean()
         self.optimizer.zero_grad(set_to_none=True)
         loss.backward()
         self.optimizer.step()
+        decay = self.config.focus_decay
+        for word, value in zip(batch.anchors, losses[:, 0].detach().cpu().tolist(), strict=True):
+            self.word_loss[word] = decay * self.word_loss[word] + (1.0 - decay) * value
         return float(loss.detach())
 
     def run(self, until: int | None = None) -> GroundingTrainResult:

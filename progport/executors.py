@@ -296,12 +296,15 @@ class PoolExecutor(Executor[U, R]):
         if pool is None:
             return
         workers = dict(getattr(pool, "_processes", None) or {})  # pid -> Process (no public API)
+        manager = getattr(pool, "_executor_manager_thread", None)
         pool.shutdown(wait=False, cancel_futures=True)
         for process in workers.values():
             if process.is_alive():
                 process.terminate()
         for process in workers.values():
             process.join(timeout=10)
+        if manager is not None:  # let it close its wake-up pipe now: at interpreter exit (Python 3.11)
+            manager.join(timeout=10)  # the pool's atexit hook would race it, and print an EBADF traceback
 
     def close(self) -> None:
         self._terminate()

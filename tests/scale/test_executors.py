@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import subprocess
 import sys
+import threading
 from contextlib import closing
 from pathlib import Path
 
@@ -21,6 +22,14 @@ def test_serial_and_pool_give_every_result() -> None:
     with open_executor(ExecutorConfig(workers=2)) as pool:
         assert pool.kind == "local" and pool.slots == 2
         assert sorted(pool.map(square, range(7), in_flight=3)) == [(i, i * i) for i in range(7)]
+
+
+def test_a_closed_pool_leaves_no_thread_behind() -> None:
+    before = set(threading.enumerate())
+    with PoolExecutor(2) as pool, closing(pool.map(square, range(100), in_flight=2)) as results:
+        next(results)  # stopped early, as on Ctrl-C: workers busy, units queued
+    left = [thread for thread in set(threading.enumerate()) - before if thread.is_alive()]
+    assert not left, left  # the pool's manager thread would race the interpreter's exit
 
 
 def test_units_are_pulled_lazily_and_an_early_stop_cancels_the_rest() -> None:
@@ -88,6 +97,7 @@ def test_missing_ray_is_one_line_with_the_install_command(monkeypatch: pytest.Mo
 
 PROBE = """
 import sys
+import threading
 from progport.cli import build_app
 import progport.tasks.demos, progport.pipeline.rollout.units, progport.pipeline.evaluation.evaluate
 import progport.pipeline.training.run, progport.pipeline.training.ddp

@@ -84,6 +84,11 @@ class SampleSet:
         return tuple(self.targets[self.containing[first][0]][first].shape)
 
     @cached_property
+    def index(self) -> dict[str, int]:
+        """Each concept word's position in ``vocabulary`` (rows of the embedding table)."""
+        return {word: i for i, word in enumerate(self.vocabulary)}
+
+    @cached_property
     def containing(self) -> dict[str, list[int]]:
         """The observations holding each concept word."""
         found: dict[str, list[int]] = {}

@@ -92,8 +92,7 @@ def choose_concepts(
         if closeness is None:
             negatives = list(rng.choice(absent, size=needed, replace=len(absent) < needed))
         else:
-            index = {word: i for i, word in enumerate(samples.vocabulary)}
-            near = closeness[[index[w] for w in absent]]
+            near = closeness[[samples.index[w] for w in absent]]
             few = bool(np.count_nonzero(near) < needed)  # underflowed weights: draw the near ones again
             negatives = list(rng.choice(absent, size=needed, replace=few, p=near / near.sum()))
     words = [anchor, *(str(w) for w in chosen + negatives)]
@@ -114,7 +113,6 @@ def draw_batch(
     with weights ``focus``), an image holding it, more concepts of that image and absent ones (by
     ``affinity``), random flips."""
     rng = np.random.default_rng([config.seed, iteration])
-    index = {word: i for i, word in enumerate(samples.vocabulary)}
     blank = np.zeros(samples.target_shape, np.uint8)
     rgbs, heights, texts, targets = [], [], [], []
     chance = None if focus is None else focus / focus.sum()
@@ -133,7 +131,7 @@ def draw_batch(
                 rgb, height, target = np.flip(rgb, axis), np.flip(height, axis), np.flip(target, axis + 1)
         rgbs.append(rgb)
         heights.append(height)
-        texts.append(table[[index[w] for w in words]])
+        texts.append(table[[samples.index[w] for w in words]])
         targets.append(target)
     return Batch(
         torch.from_numpy(np.ascontiguousarray(np.stack(rgbs))),

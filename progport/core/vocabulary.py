@@ -80,3 +80,10 @@ def test_only_words() -> set[str]:
     seen = words(TRAIN_COLORS) | words(TRAIN_SHAPES) | words(TRAIN_OBJECTS)
     unseen = words(TEST_COLORS) | words(TEST_SHAPES) | words(TEST_OBJECTS)
     return unseen - seen
+
+
+def word_kinds() -> dict[str, str]:
+    """Kind of each colour and shape word ("color" or "shape"): words of one kind name rival properties
+    of an object (a thing is red or blue, a T or a V), which a grounding may score against each other."""
+    shape_words = words(SHAPES) - {"letter", "shape"}
+    return {**{color: "color" for color in COLORS}, **{word: "shape" for word in sorted(shape_words)}}

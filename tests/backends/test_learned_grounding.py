@@ -27,6 +27,7 @@ from progport.backends.grounding.segments import rgbd_segments, snap
 from progport.backends.text.concepts import ConceptEmbedder, prompt_embeddings
 from progport.backends.text.minilm import DIMENSION, MiniLMEncoder, verify_weights
 from progport.core.records import Observation, Privileged
+from progport.core.vocabulary import word_kinds
 from progport.errors import ConfigError, DataError
 from progport.tasks.env import TabletopEnv
 
@@ -289,11 +290,37 @@ def test_backend_is_registered_vision_only_and_grounds_pixels(
         create_grounding("learned", {"scene_map": "nowhere"})
     # averaged over the four training flips, the masks flip with the image (the bare network's do not)
     mirrored = dataclasses.replace(obs, rgb=obs.rgb[::-1].copy(), height=obs.height[::-1].copy())
+    unsnapped = create_grounding("learned", {"checkpoint": model, "snap": False})
+    raw = unsnapped.ground(obs, "block")  # type: ignore[call-arg]
     averaged = create_grounding("learned", {"checkpoint": model, "snap": False, "flip_average": True})
-    mean = averaged.ground(obs, "square")  # type: ignore[call-arg]
-    assert np.allclose(averaged.ground(mirrored, "square")[::-1], mean, atol=1e-5)  # type: ignore[call-arg]
-    bare = create_grounding("learned", {"checkpoint": model, "snap": False}).ground(mirrored, "square")  # type: ignore[call-arg]
+    mean = averaged.ground(obs, "block")  # type: ignore[call-arg]
+    assert np.allclose(averaged.ground(mirrored, "block")[::-1], mean, atol=1e-5)  # type: ignore[call-arg]
+    bare = unsnapped.ground(mirrored, "block")  # type: ignore[call-arg]
     assert not np.allclose(bare[::-1], raw, atol=1e-3) and not np.allclose(mean, raw, atol=1e-3)
+
+
+def test_contrast_scores_a_word_against_the_seen_words_of_its_kind(
+    samples: SampleSet, encoder: MiniLMEncoder, states: list[tuple[Observation, Privileged]], tmp_path: Path
+) -> None:
+    model = trainer(samples, encoder, tmp_path, 2).run().model_path
+    plain = create_grounding("learned", {"checkpoint": model, "snap": False, "contrast": []})
+    rival = create_grounding("learned", {"checkpoint": model, "snap": False})  # shapes contrast by default
+    seen = {w for w in samples.vocabulary if word_kinds().get(w) == "shape"}
+    assert len(seen) >= 3 and rival.grounder.rivals("square") == sorted(seen - {"square"})  # type: ignore[attr-defined]
+    assert rival.grounder.rivals("hexagon") == sorted(seen) and rival.grounder.rivals("block") == []  # type: ignore[attr-defined]
+    obs = states[0][0]
+    words = sorted(seen)
+    odds = [p / (1.0 - p) for p in (plain.ground(obs, w).astype(np.float64) for w in words)]  # type: ignore[call-arg]
+    contrasted = [rival.ground(obs, w) for w in words]  # type: ignore[call-arg]
+    # the softmax over the background and the seen shapes: each word's share of 1 + the sum of the odds
+    for own, mask in zip(odds, contrasted, strict=True):
+        assert np.allclose(mask, own / (1.0 + sum(odds)), atol=1e-5)
+    assert np.all(sum(contrasted) <= 1.0 + 1e-5) and np.any(sum(plain.ground(obs, w) for w in words) > 1.0)  # type: ignore[call-arg]
+    # words of no kind, or of a kind not contrasted, keep the plain mask bit for bit
+    for word in ("block", "red"):
+        assert np.array_equal(rival.ground(obs, word), plain.ground(obs, word))  # type: ignore[call-arg]
+    with pytest.raises(ConfigError, match="unknown word kind 'size'"):
+        create_grounding("learned", {"contrast": ["size"]})
 
 
 @pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM])

@@ -51,3 +51,18 @@ def test_snap_averages_a_blurred_mask_over_each_segment() -> None:
     assert np.array_equal(snap(table[None], rgbd_segments(obs))[0], table)
     everything = SegmentSettings(largest=1.0)
     assert snap(table[None], rgbd_segments(obs), everything)[0].max() < 0.01
+
+
+def test_snap_keeps_a_blurred_mask_off_the_table_around_an_object() -> None:
+    obs = boxed_blocks()
+    gray = np.zeros(obs.height.shape, np.float32)
+    gray[20:40, 20:40] = 1.0
+    blurred = ndimage.gaussian_filter(gray, 2.0)
+    assert blurred[19, 30] > 0.4 and blurred[17, 30] > 0.1  # the blur spills onto the table around it
+    labels = rgbd_segments(obs)
+    snapped = snap(blurred[None], labels)[0]
+    assert (snapped[20:40, 20:40] > 0.8).all() and snapped[18:20, 20:40].max() == 0.0  # its 2-pixel halo
+    assert snapped[17, 30] == blurred[17, 30]  # farther out the table keeps the raw values
+    assert np.array_equal(snapped > 0.4, gray > 0.5)  # the block's own edges, not a pixel more
+    kept = snap(blurred[None], labels, SegmentSettings(halo=0))[0]
+    assert kept[19, 30] == blurred[19, 30] and (kept > 0.4).sum() > (gray > 0.5).sum()

@@ -22,6 +22,7 @@ class SegmentSettings:
     height_step: float = 0.006  # metres: a jump above this separates (objects are 5 mm and more tall)
     colour_step: float = 60.0  # sum of |d R| + |d G| + |d B| (0-765) that separates
     largest: float = 0.25  # share of the image above which a segment (the table) keeps the raw mask
+    halo: int = 2  # pixels of such a segment this close to a smaller one take 0 (blur over an edge)
 
 
 def rgbd_segments(obs: Observation, settings: SegmentSettings = SegmentSettings()) -> np.ndarray:
@@ -48,15 +49,21 @@ def rgbd_segments(obs: Observation, settings: SegmentSettings = SegmentSettings(
 
 def snap(masks: np.ndarray, labels: np.ndarray, settings: SegmentSettings = SegmentSettings()) -> np.ndarray:
     """(K, H, W) soft masks averaged over each segment of ``labels``; segments larger than
-    ``settings.largest`` of the image keep the raw values (a thin object merged into the table is not lost)."""
+    ``settings.largest`` of the image keep the raw values (a thin object merged into the table is not lost)
+    except within ``settings.halo`` pixels of a smaller segment, which take 0: there the raw values are
+    the coarse mask's blur spilling over an object's edge, and would grow every object by a rim."""
+    from scipy import ndimage
+
     count = int(labels.max()) + 1
     sizes = np.bincount(labels.ravel(), minlength=count)
-    raw = (sizes > settings.largest * labels.size)[labels]
+    large = (sizes > settings.largest * labels.size)[labels]
+    halo = large & ndimage.binary_dilation(~large, iterations=settings.halo) if settings.halo else False
+    raw = large & ~halo
     flat = labels.ravel()
     snapped = np.empty_like(masks)
     for k, mask in enumerate(masks):
         means = (np.bincount(flat, weights=mask.ravel(), minlength=count) / np.maximum(sizes, 1)).astype(
             masks.dtype
         )
-        snapped[k] = np.where(raw, mask, means[labels])
+        snapped[k] = np.where(raw, mask, np.where(halo, 0.0, means[labels]))
     return snapped

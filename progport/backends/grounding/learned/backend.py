@@ -16,6 +16,7 @@ from pydantic import BaseModel, ConfigDict, Field, field_validator
 from progport.backends.grounding.base import GROUNDING, Grounding
 from progport.backends.grounding.objectness import SCENE_MAPS
 from progport.core.records import Observation
+from progport.core.vocabulary import word_kinds
 
 if TYPE_CHECKING:
     from progport.backends.grounding.learned.grounder import LearnedGrounder
@@ -23,8 +24,10 @@ if TYPE_CHECKING:
 
 class LearnedOptions(BaseModel):
     """``checkpoint`` (file or run folder; None: the shipped model), ``device``, ``scene_map``, cache size,
-    ``snap``: average each mask over the observation's RGB-D segments (``grounding.segments``), and
-    ``flip_average``: average the network's logits over the four flips it was trained with."""
+    ``snap``: average each mask over the observation's RGB-D segments (``grounding.segments``),
+    ``flip_average``: average the network's logits over the four flips it was trained with, and
+    ``contrast``: word kinds (``color``, ``shape``; shapes by default) whose words are scored against
+    the seen words of their kind (a softmax, not a sigmoid), so confusable shapes compete."""
 
     model_config = ConfigDict(frozen=True, extra="forbid")
 
@@ -34,6 +37,16 @@ class LearnedOptions(BaseModel):
     image_cache_size: int = Field(default=8, ge=0)
     snap: bool = True
     flip_average: bool = False
+    contrast: tuple[str, ...] = ("shape",)
+
+    @field_validator("contrast")
+    @classmethod
+    def _known_kinds(cls, value: tuple[str, ...]) -> tuple[str, ...]:
+        known = sorted(set(word_kinds().values()))
+        unknown = [kind for kind in value if kind not in known]
+        if unknown:
+            raise ValueError(f"unknown word kind {unknown[0]!r} (known: {', '.join(known)})")
+        return tuple(dict.fromkeys(value))
 
     @field_validator("scene_map")
     @classmethod

@@ -19,9 +19,10 @@ from progport.backends.grounding.learned.model import GroundingNet
 from progport.backends.grounding.learned.samples import network_input
 from progport.backends.grounding.segments import rgbd_segments, snap
 from progport.backends.lru import LRUCache
-from progport.backends.text.concepts import ConceptEmbedder
+from progport.backends.text.concepts import ConceptEmbedder, concept_phrase
 from progport.backends.text.minilm import MiniLMEncoder, model_folder
 from progport.core.records import Observation
+from progport.core.vocabulary import word_kinds
 
 FLIPS: tuple[tuple[int, ...], ...] = ((), (-2,), (-1,), (-2, -1))  # dims of a (.., h, w) tensor
 
@@ -47,10 +48,21 @@ class LearnedGrounder:
     path: Path | None = None
     snap: bool = True  # masks averaged over the observation's RGB-D segments
     flip_average: bool = False  # logits averaged over the image and its three flips
+    contrast: tuple[str, ...] = ()  # word kinds ("color", "shape") scored against their seen words
 
     def __post_init__(self) -> None:
         self._features: LRUCache[str, torch.Tensor] = LRUCache(self.image_cache_size)
         self._segments: LRUCache[str, np.ndarray] = LRUCache(self.image_cache_size)
+        kinds = word_kinds()
+        seen = {concept_phrase(w).lower() for w in self.metadata.get("vocabulary", ())}
+        self._kind = kinds
+        self._seen_of_kind = {k: sorted(w for w in seen if kinds.get(w) == k) for k in self.contrast}
+
+    def rivals(self, name: str) -> list[str]:
+        """The seen words ``name`` is scored against: those of its kind if ``contrast`` names the kind,
+        itself excluded; none for other words."""
+        kind = self._kind.get(name)
+        return [w for w in self._seen_of_kind[kind] if w != name] if kind in self.contrast else []
 
     @classmethod
     def from_options(cls, options: LearnedOptions) -> LearnedGrounder:
@@ -65,7 +77,7 @@ class LearnedGrounder:
         )
         return cls(
             loaded.net, embedder, device, options.image_cache_size, loaded.metadata, loaded.path, options.snap,
-            options.flip_average,
+            options.flip_average, options.contrast,
         )  # fmt: skip
 
     def features(self, obs: Observation, key: str | None = None) -> torch.Tensor:
@@ -87,17 +99,34 @@ class LearnedGrounder:
         return cached
 
     def ground_many(self, obs: Observation, concepts: Sequence[str]) -> np.ndarray:
-        """(K, H, W) float32 masks in [0, 1] of ``concepts`` on one observation."""
+        """(K, H, W) float32 masks in [0, 1] of ``concepts`` on one observation.
+
+        A mask is sigmoid(logit), i.e. the concept against the background (logit 0); for a word of a
+        ``contrast`` kind it is the softmax over the background, the word and its ``rivals`` (as MaskCLIP
+        scores a concept against others), so a T lit by both ``t`` and ``v`` goes to the likelier word.
+        """
         key = observation_key(obs)  # hashed once for both caches
-        text = torch.from_numpy(self.embedder(concepts)).to(self.device)[None]
+        names = [concept_phrase(c).lower() for c in concepts]
+        rivals = [self.rivals(name) for name in names]
+        words = list(dict.fromkeys([*names, *(w for each in rivals for w in each)]))
+        text = torch.from_numpy(self.embedder(words)).to(self.device)[None]
         with torch.inference_mode():
             features = self.features(obs, key)
             logits = self.net.score(features, text.expand(len(features), -1, -1))
             if self.flip_average:  # each flip's logits back to the image's frame, averaged
                 logits = torch.stack([v.flip(d) if d else v for v, d in zip(logits, FLIPS, strict=True)])
                 logits = logits.mean(dim=0, keepdim=True)
-            full = F.interpolate(logits, size=obs.height.shape, mode="bilinear", align_corners=False)
-            masks: np.ndarray = torch.sigmoid(full)[0].float().cpu().numpy()
+            full = F.interpolate(logits, size=obs.height.shape, mode="bilinear", align_corners=False)[0]
+            row = {word: i for i, word in enumerate(words)}
+            probabilities = []
+            for name, others in zip(names, rivals, strict=True):
+                own = full[row[name]]
+                if not others:
+                    probabilities.append(torch.sigmoid(own))
+                    continue
+                against = torch.stack([torch.zeros_like(own), own, *(full[row[w]] for w in others)])
+                probabilities.append((own - against.logsumexp(dim=0)).exp())
+            masks: np.ndarray = torch.stack(probabilities).float().cpu().numpy()
         return snap(masks, self.segments(obs, key)) if self.snap else masks
 
     def segments(self, obs: Observation, key: str | None = None) -> np.ndarray:

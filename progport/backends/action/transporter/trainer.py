@@ -343,7 +343,16 @@ class Trainer:
         return total_pick / self.world, total_place / self.world, stops > 0
 
     def run(self) -> TrainResult:
-        """Train up to ``config.iterations``; on Ctrl-C or SIGTERM checkpoint and raise KeyboardInterrupt."""
+        """Train up to ``config.iterations``; on Ctrl-C or SIGTERM checkpoint and raise KeyboardInterrupt.
+
+        The stop handler is installed before ``run.json`` is written: a stop that arrives once the run
+        folder exists still finishes the current iteration and checkpoints it.
+        """
+        with self.stop.installed():
+            return self._train()
+
+    def _train(self) -> TrainResult:
+        """The loop of ``run``, under its stop handler."""
         if self.writer:
             self.out_dir.mkdir(parents=True, exist_ok=True)
             atomic_write_text(self.out_dir / RUN_FILE, json.dumps(self._run_record(), indent=2) + "\n")
@@ -360,7 +369,7 @@ class Trainer:
                 pin=self.device.type == "cuda",
             )
         try:
-            with self.stop.installed(), progress_bar(self.progress) as bar:
+            with progress_bar(self.progress) as bar:
                 task = bar.add_task("training", total=total, completed=self.counters.iteration, loss="-")
                 while self.counters.iteration < total:
                     started = time.perf_counter()

@@ -57,7 +57,10 @@ def snap(masks: np.ndarray, labels: np.ndarray, settings: SegmentSettings = Segm
     count = int(labels.max()) + 1
     sizes = np.bincount(labels.ravel(), minlength=count)
     large = (sizes > settings.largest * labels.size)[labels]
-    halo = large & ndimage.binary_dilation(~large, iterations=settings.halo) if settings.halo else False
+    near = (
+        ndimage.binary_dilation(~large, iterations=settings.halo) if settings.halo else np.zeros_like(large)
+    )
+    halo = large & near  # (iterations=0 would dilate until nothing changes)
     raw = large & ~halo
     flat = labels.ravel()
     snapped = np.empty_like(masks)

@@ -6,6 +6,7 @@ backend whose ``Options`` has a ``device`` field, ``--checkpoint`` to the action
 grounding backend's ``checkpoint`` (``--clip-checkpoint`` goes to an action backend's own
 ``clip_checkpoint`` where it has one: ``cliport-clip``). A flag given for a backend that has no such
 option, or for another backend than its own, is an error, not silently dropped.
+``--grounding-option FIELD=VALUE`` sets any other field of the grounding backend's ``Options``.
 """
 
 from __future__ import annotations
@@ -94,6 +95,42 @@ def grounding_flags(
         ):  # no checkpoint at all: backend_options says so
             raise ConfigError(f"{flag} applies to --grounding {owner}, not --grounding {grounding}")
     return {flag: ("checkpoint", value) for flag, value in given.items()}
+
+
+def grounding_settings_option() -> Any:
+    return typer.Option(
+        None,
+        "--grounding-option",
+        help="A grounding backend option FIELD=VALUE (repeatable; VALUE is JSON or a word), e.g. "
+        "--grounding-option flip_average=true --grounding-option 'contrast=[]'. docs/backends.md lists them.",
+    )
+
+
+# Grounding options that have a flag of their own (``--grounding-option`` refuses them).
+OWN_FLAG_OPTIONS = {"checkpoint": "--grounding-checkpoint or --clip-checkpoint", "device": "--device"}
+
+
+def grounding_settings(grounding: str, pairs: list[str] | None) -> dict[str, Any]:
+    """``--grounding-option FIELD=VALUE`` pairs -> {field: value} of grounding backend ``grounding``'s
+    ``Options`` (values are checked with the whole configuration)."""
+    from progport.backends.grounding.base import GROUNDING
+    from progport.backends.options import NoOptions
+
+    if not pairs:
+        return {}
+    declared = getattr(GROUNDING.get(grounding), "Options", NoOptions).model_fields
+    fields = [name for name in declared if name not in OWN_FLAG_OPTIONS]
+    if not fields:
+        raise ConfigError(
+            f"--grounding-option does not apply to grounding backend {grounding!r} (its options: none)"
+        )
+    for pair in pairs:
+        field = pair.partition("=")[0].strip()
+        if field in OWN_FLAG_OPTIONS and field in declared:
+            raise ConfigError(
+                f"--grounding-option {pair!r}: {field} has its own flag, {OWN_FLAG_OPTIONS[field]}"
+            )
+    return field_settings(pairs, "--grounding-option", f"{grounding} grounding", fields, f"{fields[-1]}=...")
 
 
 def lexicon_option() -> Any:
@@ -248,8 +285,11 @@ def grounding_section(
     device: str,
     clip_checkpoint: Path | None,
     grounding_checkpoint: Path | None,
+    settings: list[str] | None = None,
 ) -> dict[str, Any] | None:
-    """The grounding section of a run's configuration; None for an action that reads the instruction."""
+    """The grounding section of a run's configuration; None for an action that reads the instruction.
+
+    ``settings``: the ``--grounding-option FIELD=VALUE`` pairs."""
     from progport.pipeline.config import check_grounding_section
 
     if grounding is None:
@@ -257,19 +297,18 @@ def grounding_section(
         for flag, value in (
             ("--clip-checkpoint", clip_checkpoint),
             ("--grounding-checkpoint", grounding_checkpoint),
+            ("--grounding-option", settings or None),
         ):
             if value is not None:
                 raise ConfigError(f"{flag} does not apply to --action {action}: it uses no grounding")
         return None
-    return {
-        "name": grounding,
-        "options": backend_options(
-            "grounding",
-            grounding,
-            {"device": device},
-            grounding_flags(grounding, clip_checkpoint, grounding_checkpoint),
-        ),
-    }
+    options = backend_options(
+        "grounding",
+        grounding,
+        {"device": device},
+        grounding_flags(grounding, clip_checkpoint, grounding_checkpoint),
+    )
+    return {"name": grounding, "options": {**options, **grounding_settings(grounding, settings)}}
 
 
 def run_config(
@@ -281,6 +320,7 @@ def run_config(
     clip_checkpoint: Path | None,
     lexicon: Path | None,
     grounding_checkpoint: Path | None = None,
+    grounding_options: list[str] | None = None,
     env: Mapping[str, Any] | None = None,
     episodes: Mapping[str, Any] | None = None,
 ) -> Any:
@@ -298,7 +338,9 @@ def run_config(
     config = RunConfig.build(
         env=dict(env) if env is not None else None,
         parser={"lexicon": lexicon},
-        grounding=grounding_section(grounding, action, device, clip_checkpoint, grounding_checkpoint),
+        grounding=grounding_section(
+            grounding, action, device, clip_checkpoint, grounding_checkpoint, grounding_options
+        ),
         action={"name": action, "options": backend_options("action", action, shared, flags)},
         episodes=dict(episodes or {}),
     )

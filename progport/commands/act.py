@@ -34,6 +34,7 @@ def register(app: typer.Typer) -> None:
         checkpoint: Path | None = opt.checkpoint_option(),
         clip_checkpoint: Path | None = opt.clip_checkpoint_option(),
         grounding_checkpoint: Path | None = opt.grounding_checkpoint_option(),
+        grounding_option: list[str] | None = opt.grounding_settings_option(),
         device: str = opt.device_option(),
         viz: Path | None = typer.Option(None, "--viz", help="Write the step picture to this PNG."),
         lexicon: Path | None = opt.lexicon_option(),
@@ -52,6 +53,7 @@ def register(app: typer.Typer) -> None:
             checkpoint=checkpoint,
             clip_checkpoint=clip_checkpoint,
             grounding_checkpoint=grounding_checkpoint,
+            grounding_options=grounding_option,
             lexicon=lexicon,
         )
         obs, privileged = load_heightmap_observation(rgb, depth, segm, instruction)

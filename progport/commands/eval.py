@@ -26,6 +26,7 @@ def register(app: typer.Typer) -> None:
         ),
         clip_checkpoint: Path | None = opt.clip_checkpoint_option(),
         grounding_checkpoint: Path | None = opt.grounding_checkpoint_option(),
+        grounding_option: list[str] | None = opt.grounding_settings_option(),
         out: Path | None = typer.Option(None, "--out", help="Where the tables go (default: RUN/eval)."),
         as_json: bool = typer.Option(False, "--json", help="Print one JSON summary line last on stdout."),
         lexicon: Path | None = opt.lexicon_option(),
@@ -70,6 +71,7 @@ def register(app: typer.Typer) -> None:
             checkpoint=run,
             clip_checkpoint=clip_checkpoint,
             grounding_checkpoint=grounding_checkpoint,
+            grounding_options=grounding_option,
             lexicon=lexicon,
             episodes={"count": episodes},
         )

@@ -85,6 +85,7 @@ def register(app: typer.Typer) -> None:
         ),
         clip_checkpoint: Path | None = opt.clip_checkpoint_option(),
         grounding_checkpoint: Path | None = opt.grounding_checkpoint_option(),
+        grounding_option: list[str] | None = opt.grounding_settings_option(),
         lexicon: Path | None = opt.lexicon_option(),
         as_json: bool = typer.Option(False, "--json", help="Print one JSON summary line last on stdout."),
     ) -> None:
@@ -127,6 +128,7 @@ def register(app: typer.Typer) -> None:
                 device,
                 clip_checkpoint if name == "maskclip" else None,
                 grounding_checkpoint if name == "learned" else None,
+                grounding_option,
             )
             for name in chosen
         ]

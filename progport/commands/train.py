@@ -45,6 +45,7 @@ def register(app: typer.Typer) -> None:
         resume: bool = typer.Option(False, "--resume", help="Continue the run in --out."),
         clip_checkpoint: Path | None = opt.clip_checkpoint_option(),
         grounding_checkpoint: Path | None = opt.grounding_checkpoint_option(),
+        grounding_option: list[str] | None = opt.grounding_settings_option(),
         seed: int = typer.Option(
             0, "--seed", min=0, help="Training seed (model init, sampling, augmentation)."
         ),
@@ -105,6 +106,7 @@ def register(app: typer.Typer) -> None:
                 device,
                 None if towers else clip_checkpoint,
                 grounding_checkpoint,
+                grounding_option,
             ),
             clip=({"checkpoint": str(clip_checkpoint)} if clip_checkpoint else {}) if towers else None,
             parser={"lexicon": lexicon},

@@ -83,10 +83,6 @@ class RunConfig(Section):
 
     def validate_names(self) -> None:
         """Check the task, split, renderer and backend names and options without building anything heavy."""
-        from progport.backends.action.base import ACTION
-        from progport.backends.grounding.base import GROUNDING
-        from progport.backends.options import validated_options
-
         if self.env is not None:
             from progport.tasks.env import EnvConfig
             from progport.tasks.render import renderer_class
@@ -94,14 +90,8 @@ class RunConfig(Section):
             renderer_class(self.env.renderer)
             EnvConfig(task=self.env.task, split=self.env.split, renderer=self.env.renderer)
         check_grounding_section(self.action.name, self.grounding)
-        for kind, registry, section in (
-            ("grounding", GROUNDING, self.grounding),
-            ("action", ACTION, self.action),
-        ):
-            if section is not None:
-                validated_options(
-                    registry.get(section.name), f"{kind} backend {section.name!r}", section.options
-                )
+        check_options("grounding", self.grounding)
+        check_options("action", self.action)
 
     def to_json(self) -> str:
         """The configuration as indented JSON (paths as strings)."""
@@ -112,6 +102,17 @@ class RunConfig(Section):
         path = folder / name
         atomic_write_bytes(path, self.to_json().encode())
         return path
+
+
+def check_options(kind: str, section: BackendSection | None) -> None:
+    """``section``'s options, validated by its ``kind`` (grounding or action) backend's ``Options``."""
+    from progport.backends.action.base import ACTION
+    from progport.backends.grounding.base import GROUNDING
+    from progport.backends.options import validated_options
+
+    if section is not None:
+        registry = GROUNDING if kind == "grounding" else ACTION
+        validated_options(registry.get(section.name), f"{kind} backend {section.name!r}", section.options)
 
 
 def check_grounding_section(action: str, grounding: BackendSection | None) -> None:

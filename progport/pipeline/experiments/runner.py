@@ -26,7 +26,7 @@ from typing import Any
 from progport.errors import ConfigError
 from progport.executors import Executor, Resources
 from progport.io.atomic import atomic_write_text
-from progport.pipeline.config import BackendSection, RunConfig
+from progport.pipeline.config import BackendSection, RunConfig, check_options
 from progport.pipeline.experiments.config import ExperimentConfig
 from progport.pipeline.experiments.paper import paper_numbers
 from progport.pipeline.experiments.plan import (
@@ -112,6 +112,8 @@ def run_experiment(
     """
     pool = executor if executor is not None else Executor()
     check_folder(config)
+    for section in (*config.groundings, config.gt):
+        check_options("grounding", section)
     cells = plan(config, spec)
     trainings = {cell.training.folder(config): cell.training for cell in cells}  # Training holds dicts
     for folder, training in trainings.items():

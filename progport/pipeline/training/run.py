@@ -24,6 +24,7 @@ from progport.pipeline.config import (
     Sampling,
     Section,
     check_grounding_section,
+    check_options,
 )
 
 if TYPE_CHECKING:
@@ -285,6 +286,7 @@ def train_run(config: TrainRunConfig, log: Log, pool: Executor[Any, Any] | None 
     rank, size = world()
     train_config, base = config.settings()  # a bad setting is refused before any work
     check_grounding_section(config.action, config.grounding)
+    check_options("grounding", config.grounding)
     check_fixed_settings(config)
     started = time.perf_counter()
     if rank == 0:

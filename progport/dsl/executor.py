@@ -168,9 +168,18 @@ def _segment(region: np.ndarray, points: np.ndarray) -> np.ndarray:
     return filled
 
 
-def outstanding(pick: ObjectSet, place: ObjectSet) -> ObjectSet:
-    """Instances of ``pick`` not yet inside ``place`` (inside = within the filled place footprint)."""
+def footprint_region(place: ObjectSet) -> np.ndarray:
+    """The pixels within ``place``: the filled convex hull of each of its instances. Objects packed
+    against a container's wall leave a gap in its rim, so filling its holes would miss them."""
     region = ndimage.binary_fill_holes(place.support)
+    for instance in place.instances:
+        region |= convex_hull(instance.mask)
+    return region
+
+
+def outstanding(pick: ObjectSet, place: ObjectSet) -> ObjectSet:
+    """Instances of ``pick`` not yet inside ``place`` (inside = within its instances' convex hulls)."""
+    region = footprint_region(place)
     remaining = [
         inst for inst in pick.instances if (inst.mask & region).sum() < INSIDE_FRACTION * inst.pixels
     ]

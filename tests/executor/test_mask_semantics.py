@@ -146,6 +146,17 @@ def test_outstanding_keeps_all_when_everything_is_inside() -> None:
     assert outstanding(ObjectSet(pick), ObjectSet(place)).mask.sum() == 100
 
 
+def test_outstanding_counts_blocks_across_a_narrow_box_as_inside() -> None:
+    place = np.zeros((H, W), np.float32)  # a narrow box's floor and left wall; its right wall is lost
+    place[100:200, 58:80] = 1
+    pick = np.zeros((H, W), np.float32)
+    pick[120:140, 60:82] = pick[160:180, 60:82] = 1  # two blocks across the box, over its right wall
+    pick[20:40, 20:40] = 1  # one still on the table
+    place[pick > 0] = 0  # the blocks hide the floor: holes open to the outside, none to fill
+    left = outstanding(ObjectSet(pick), ObjectSet(place)).mask
+    assert left[20:40, 20:40].all() and left.sum() == 400
+
+
 class FixedGrounding(Grounding):
     """Grounds every concept to a given mask (exercises the executor's composition only)."""
 

@@ -168,9 +168,9 @@ def _segment(region: np.ndarray, points: np.ndarray) -> np.ndarray:
     return filled
 
 
-def footprint_region(place: ObjectSet) -> np.ndarray:
-    """The pixels within ``place``: the filled convex hull of each of its instances. Objects packed
-    against a container's wall leave a gap in its rim, so filling its holes would miss them."""
+def inside_region(place: ObjectSet) -> np.ndarray:
+    """``place``'s support with its holes filled, and the convex hull of each of its instances: objects
+    packed against a container's wall hide it, so the holes they leave in its mask open outwards."""
     region = ndimage.binary_fill_holes(place.support)
     for instance in place.instances:
         region |= convex_hull(instance.mask)
@@ -178,8 +178,8 @@ def footprint_region(place: ObjectSet) -> np.ndarray:
 
 
 def outstanding(pick: ObjectSet, place: ObjectSet) -> ObjectSet:
-    """Instances of ``pick`` not yet inside ``place`` (inside = within its instances' convex hulls)."""
-    region = footprint_region(place)
+    """Instances of ``pick`` not yet inside ``place`` (``INSIDE_FRACTION`` of them in ``inside_region``)."""
+    region = inside_region(place)
     remaining = [
         inst for inst in pick.instances if (inst.mask & region).sum() < INSIDE_FRACTION * inst.pixels
     ]

@@ -79,15 +79,22 @@ def grounding_checkpoint_option() -> Any:
 GROUNDING_CHECKPOINT_FLAGS = {"--clip-checkpoint": "maskclip", "--grounding-checkpoint": "learned"}
 
 
+def option_fields(kind: str, name: str) -> Mapping[str, Any]:
+    """The fields of the ``Options`` that backend ``name`` of ``kind`` (grounding or action) declares."""
+    from progport.backends.action.base import ACTION
+    from progport.backends.grounding.base import GROUNDING
+    from progport.backends.options import NoOptions
+
+    registry = GROUNDING if kind == "grounding" else ACTION
+    return getattr(registry.get(name), "Options", NoOptions).model_fields
+
+
 def grounding_flags(
     grounding: str, clip_checkpoint: Path | None, grounding_checkpoint: Path | None
 ) -> dict[str, Any]:
     """The checkpoint flags of the grounding backend, checked: each applies to its own backend only."""
-    from progport.backends.grounding.base import GROUNDING
-    from progport.backends.options import NoOptions
-
     given = {"--clip-checkpoint": clip_checkpoint, "--grounding-checkpoint": grounding_checkpoint}
-    takes_one = "checkpoint" in getattr(GROUNDING.get(grounding), "Options", NoOptions).model_fields
+    takes_one = "checkpoint" in option_fields("grounding", grounding)
     for flag, value in given.items():
         owner = GROUNDING_CHECKPOINT_FLAGS[flag]
         if (
@@ -113,12 +120,9 @@ OWN_FLAG_OPTIONS = {"checkpoint": "--grounding-checkpoint or --clip-checkpoint",
 def grounding_settings(grounding: str, pairs: list[str] | None) -> dict[str, Any]:
     """``--grounding-option FIELD=VALUE`` pairs -> {field: value} of grounding backend ``grounding``'s
     ``Options`` (values are checked with the whole configuration)."""
-    from progport.backends.grounding.base import GROUNDING
-    from progport.backends.options import NoOptions
-
     if not pairs:
         return {}
-    declared = getattr(GROUNDING.get(grounding), "Options", NoOptions).model_fields
+    declared = option_fields("grounding", grounding)
     fields = [name for name in declared if name not in OWN_FLAG_OPTIONS]
     if not fields:
         raise ConfigError(
@@ -254,12 +258,7 @@ def backend_options(
 
     ``flags`` maps a CLI flag to (option name, value); None values were not given.
     """
-    from progport.backends.action.base import ACTION
-    from progport.backends.grounding.base import GROUNDING
-    from progport.backends.options import NoOptions
-
-    registry = GROUNDING if kind == "grounding" else ACTION
-    fields = getattr(registry.get(name), "Options", NoOptions).model_fields
+    fields = option_fields(kind, name)
     options = {key: value for key, value in shared.items() if key in fields}
     for flag, (field, value) in flags.items():
         if value is None:
@@ -273,10 +272,7 @@ def backend_options(
 
 def action_takes_clip(action: str) -> bool:
     """Whether ``--clip-checkpoint`` reaches the action backend (its ``clip_checkpoint``: cliport-clip)."""
-    from progport.backends.action.base import ACTION
-    from progport.backends.options import NoOptions
-
-    return "clip_checkpoint" in getattr(ACTION.get(action), "Options", NoOptions).model_fields
+    return "clip_checkpoint" in option_fields("action", action)
 
 
 def grounding_section(

@@ -15,7 +15,6 @@ from __future__ import annotations
 import json
 import os
 import re
-import tempfile
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, replace
 from pathlib import Path
@@ -24,6 +23,7 @@ from typing import Any
 from progport.ccg.lexicon import Lexicon, LexiconError, default_lexicon_path, lexicon_from_text
 from progport.ccg.results import ParseResult
 from progport.errors import DataError
+from progport.io.atomic import atomic_write_text
 
 FORMAT = "progport-learned-lexicon"
 VERSION = 1
@@ -120,19 +120,9 @@ def write_learned(path: str | Path, words: Sequence[LearnedWord]) -> None:
     body = {"format": FORMAT, "version": VERSION, "words": [w.to_json() for w in words]}
     text = json.dumps(body, ensure_ascii=False, indent=1) + "\n"
     try:
-        fd, tmp = tempfile.mkstemp(prefix=f".{file.name}.", dir=file.parent)
+        atomic_write_text(file, text)
     except OSError as err:
         raise DataError(f"cannot write learned lexicon {file}: {err}") from None
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as out:
-            out.write(text)
-        os.replace(tmp, file)
-    except OSError as err:
-        Path(tmp).unlink(missing_ok=True)
-        raise DataError(f"cannot write learned lexicon {file}: {err}") from None
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
 
 
 @dataclass(frozen=True)

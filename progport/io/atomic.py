@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import hashlib
 import os
-import tempfile
+import secrets
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
@@ -18,14 +18,16 @@ from progport.errors import ConfigError
 
 @contextmanager
 def atomic_open(path: str | os.PathLike[str]) -> Iterator[BinaryIO]:
-    """Open a temporary binary file beside ``path``; on success it replaces ``path`` atomically."""
+    """Open a temporary binary file beside ``path``; on success it replaces ``path`` atomically.
+
+    The temporary's name is drawn before it is created, inside the block that removes it: an interrupt
+    (a signal's KeyboardInterrupt) at any point leaves no temporary behind.
+    """
     target = Path(path)
     target.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp_name = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)
-    tmp = Path(tmp_name)
+    tmp = target.parent / f".{target.name}.{secrets.token_hex(8)}.tmp"  # 64 random bits: never taken
     try:
-        os.chmod(tmp, 0o666 & ~_umask())  # mkstemp makes 0600; finished files get the usual mode
-        with os.fdopen(fd, "wb") as handle:
+        with open(tmp, "xb") as handle:  # mode 0666 less the umask, as for any new file
             yield handle
             handle.flush()
             os.fsync(handle.fileno())
@@ -33,13 +35,6 @@ def atomic_open(path: str | os.PathLike[str]) -> Iterator[BinaryIO]:
     except BaseException:
         tmp.unlink(missing_ok=True)
         raise
-
-
-def _umask() -> int:
-    """The process umask (read by setting and restoring it)."""
-    mask = os.umask(0o022)
-    os.umask(mask)
-    return mask
 
 
 def atomic_write_bytes(path: str | os.PathLike[str], data: bytes) -> None:

@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
+import sys
+from collections.abc import Callable
 from pathlib import Path
+from types import FrameType
 
 import pytest
 
@@ -45,3 +48,42 @@ def test_written_files_get_the_usual_mode(tmp_path: Path) -> None:
     mask = os.umask(0o022)
     os.umask(mask)
     assert target.stat().st_mode & 0o777 == 0o666 & ~mask
+
+
+def _interrupt_at_line(n: int, work: Callable[[], None]) -> bool:
+    """Run ``work`` with a KeyboardInterrupt raised at its ``n``-th executed line (as a signal could); True if it fired."""
+    seen = 0
+    fired = False
+
+    def tracer(frame: FrameType, event: str, arg: object) -> Callable[..., object] | None:
+        nonlocal seen, fired
+        if event == "line" and not fired:
+            seen += 1
+            if seen == n:
+                fired = True
+                raise KeyboardInterrupt
+        return tracer
+
+    previous = sys.gettrace()
+    sys.settrace(tracer)
+    try:
+        work()
+    except KeyboardInterrupt:
+        pass
+    finally:
+        sys.settrace(previous)
+    return fired
+
+
+def test_an_interrupt_at_any_line_leaves_the_old_or_the_new_file_and_no_temporary(tmp_path: Path) -> None:
+    target = tmp_path / "f.bin"
+    n = 0
+    while True:
+        n += 1
+        atomic_write_bytes(target, b"old")
+        fired = _interrupt_at_line(n, lambda: atomic_write_bytes(target, b"new"))
+        assert target.read_bytes() in (b"old", b"new"), n
+        assert [p.name for p in tmp_path.iterdir()] == ["f.bin"], f"left by an interrupt at line event {n}"
+        if not fired:
+            break
+    assert n > 20  # the write really ran through many interruptible points

@@ -10,8 +10,8 @@ from __future__ import annotations
 import hashlib
 import json
 import os
+import secrets
 import shutil
-import tempfile
 from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any
@@ -50,8 +50,9 @@ class AssetCache:
         if marker.exists():
             return folder / marker.read_text().strip()
         folder.parent.mkdir(parents=True, exist_ok=True)
-        tmp = Path(tempfile.mkdtemp(prefix=f".{folder.name}.", dir=folder.parent))
+        tmp = folder.parent / f".{folder.name}.{secrets.token_hex(8)}"  # named first: see io.atomic
         try:
+            tmp.mkdir()
             main = build(tmp)
             (tmp / ".main").write_text(main)
             try:

@@ -16,20 +16,17 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-from scipy import ndimage
-from scipy.spatial import ConvexHull
 
 from progport.core.records import Observation, Privileged
 from progport.dsl import spatial
 from progport.dsl.grounding import AnyGrounding, PrivilegedGrounding
 from progport.dsl.interpreter import Execution, Interpreter, OpTable, Trace
-from progport.dsl.objects import ObjectSet
+from progport.dsl.objects import ObjectSet, convex_hull, outstanding
 from progport.dsl.printer import format_program
 from progport.dsl.program import Call
 from progport.errors import ProgportError
 
 IN_RELATIONS = frozenset({"in", "into"})
-INSIDE_FRACTION = 0.6
 
 
 class ExecutionError(ProgportError):
@@ -141,49 +138,6 @@ def _span(ctx: Context, a: ObjectSet, b: ObjectSet) -> ObjectSet:
     hull = convex_hull(a.support | b.support)
     level = min(float(a.mask.max()), float(b.mask.max()))
     return ObjectSet(np.maximum(np.maximum(a.mask, b.mask), hull.astype(np.float32) * level))
-
-
-def convex_hull(region: np.ndarray) -> np.ndarray:
-    """The filled convex hull (boolean, same shape) of a boolean image's pixel centres."""
-    points = np.argwhere(region).astype(np.float64)
-    if len(points) < 3 or np.linalg.matrix_rank(points - points[0]) < 2:
-        return _segment(region, points)  # collinear pixels: the hull is the segment between the extremes
-    hull = ConvexHull(points)
-    rows, cols = np.indices(region.shape)
-    grid = np.stack([rows.ravel(), cols.ravel()], axis=1).astype(np.float64)
-    inside = np.all(grid @ hull.equations[:, :2].T + hull.equations[:, 2] <= 1e-9, axis=1)
-    return inside.reshape(region.shape) | region
-
-
-def _segment(region: np.ndarray, points: np.ndarray) -> np.ndarray:
-    """``region`` and the pixels on the segment between its two extreme (collinear) pixels."""
-    filled = region.copy()
-    if len(points) < 2:
-        return filled
-    along = (points - points[0]) @ (points[-1] - points[0])
-    start, end = points[np.argmin(along)], points[np.argmax(along)]
-    steps = int(np.abs(end - start).max())
-    line = np.rint(start + np.linspace(0.0, 1.0, steps + 1)[:, None] * (end - start)).astype(np.int64)
-    filled[line[:, 0], line[:, 1]] = True
-    return filled
-
-
-def inside_region(place: ObjectSet) -> np.ndarray:
-    """``place``'s support with its holes filled, and the convex hull of each of its instances: objects
-    packed against a container's wall hide it, so the holes they leave in its mask open outwards."""
-    region = ndimage.binary_fill_holes(place.support)
-    for instance in place.instances:
-        region |= convex_hull(instance.mask)
-    return region
-
-
-def outstanding(pick: ObjectSet, place: ObjectSet) -> ObjectSet:
-    """Instances of ``pick`` not yet inside ``place`` (``INSIDE_FRACTION`` of them in ``inside_region``)."""
-    region = inside_region(place)
-    remaining = [
-        inst for inst in pick.instances if (inst.mask & region).sum() < INSIDE_FRACTION * inst.pixels
-    ]
-    return pick.keep(remaining) if remaining else pick
 
 
 def _goal(ctx: Context, pick: ObjectSet, place: ObjectSet, relation: str) -> GoalValue:

@@ -4,7 +4,8 @@ Soft maps are first-class. A map's *support* is every pixel at or above ``RELATI
 own peak: for binary privileged masks (peak 1) that is the usual 0.5 cut, and a weak map (a MaskCLIP
 map whose peak is 0.2) keeps its strongest region instead of vanishing. A map is empty only when its
 peak is below ``EMPTY_PEAK``. Instances are the connected components of the support (components
-smaller than ``MIN_PIXELS`` are noise); spatial filters, ``relate`` and ``goal`` work on them.
+smaller than ``MIN_PIXELS`` are noise); spatial filters, ``relate`` and ``goal`` work on them. An
+object is *inside* a target when ``INSIDE_FRACTION`` of it lies in the target's ``inside_region``.
 """
 
 from __future__ import annotations
@@ -14,12 +15,14 @@ from functools import cached_property
 
 import numpy as np
 from scipy import ndimage
+from scipy.spatial import ConvexHull
 
 from progport.core import workspace
 
 RELATIVE = 0.5
 EMPTY_PEAK = 1e-3
 MIN_PIXELS = 6
+INSIDE_FRACTION = 0.6  # share of an instance in a target's inside region that counts it as inside
 
 
 def support(mask: np.ndarray) -> np.ndarray:
@@ -85,3 +88,49 @@ class ObjectSet:
         u, v = ndimage.center_of_mass(np.clip(self.mask, 0.0, 1.0))
         x, y = workspace.pix_to_xy(u, v)
         return float(x), float(y)
+
+
+def convex_hull(region: np.ndarray) -> np.ndarray:
+    """The filled convex hull (boolean, same shape) of a boolean image's pixel centres."""
+    points = np.argwhere(region).astype(np.float64)
+    if len(points) < 3 or np.linalg.matrix_rank(points - points[0]) < 2:
+        return _segment(region, points)  # collinear pixels: the hull is the segment between the extremes
+    hull = ConvexHull(points)
+    rows, cols = np.indices(region.shape)
+    grid = np.stack([rows.ravel(), cols.ravel()], axis=1).astype(np.float64)
+    inside = np.all(grid @ hull.equations[:, :2].T + hull.equations[:, 2] <= 1e-9, axis=1)
+    return inside.reshape(region.shape) | region
+
+
+def _segment(region: np.ndarray, points: np.ndarray) -> np.ndarray:
+    """``region`` and the pixels on the segment between its two extreme (collinear) pixels."""
+    filled = region.copy()
+    if len(points) < 2:
+        return filled
+    along = (points - points[0]) @ (points[-1] - points[0])
+    start, end = points[np.argmin(along)], points[np.argmax(along)]
+    steps = int(np.abs(end - start).max())
+    line = np.rint(start + np.linspace(0.0, 1.0, steps + 1)[:, None] * (end - start)).astype(np.int64)
+    filled[line[:, 0], line[:, 1]] = True
+    return filled
+
+
+def inside_region(place: ObjectSet) -> np.ndarray:
+    """``place``'s support with its holes filled, and the convex hull of each of its instances: objects
+    packed against a container's wall hide it, so the holes they leave in its mask open outwards."""
+    region = ndimage.binary_fill_holes(place.support)
+    for instance in place.instances:
+        region |= convex_hull(instance.mask)
+    return region
+
+
+def is_inside(instance: Instance, region: np.ndarray) -> bool:
+    """Whether ``INSIDE_FRACTION`` of ``instance`` lies in ``region`` (a target's ``inside_region``)."""
+    return bool((instance.mask & region).sum() >= INSIDE_FRACTION * instance.pixels)
+
+
+def outstanding(pick: ObjectSet, place: ObjectSet) -> ObjectSet:
+    """Instances of ``pick`` not yet inside ``place`` (see ``is_inside``); all of ``pick`` if none."""
+    region = inside_region(place)
+    remaining = [inst for inst in pick.instances if not is_inside(inst, region)]
+    return pick.keep(remaining) if remaining else pick

@@ -9,17 +9,20 @@ import pytest
 from scipy import ndimage
 
 from progport.backends.action import ActionRequest, create_action
-from progport.backends.action.heuristic import (
+from progport.backends.action.heuristic import footprint
+from progport.backends.action.packing import (
+    FIT_YAWS,
     aligning_yaws,
     edge_angle,
     fit_place,
-    footprint,
+    landed,
+    plan_place,
     snug_place,
     turned_kernel,
 )
 from progport.backends.grounding import create_grounding
 from progport.core import workspace as ws
-from progport.core.records import ObjectInfo, Observation, Privileged
+from progport.core.records import Action, ObjectInfo, Observation, Privileged
 from progport.dsl.executor import ExecutionError, ProgramExecutor
 from progport.dsl.reader import parse_program
 from progport.errors import ConfigError, ProgportError
@@ -233,3 +236,105 @@ def test_snug_packing_fills_a_box_with_the_blocks_cut_from_it() -> None:
     assert not pack(
         lambda offset, free, yaws: fit_place(offset, ndimage.binary_erosion(free, iterations=2), yaws)
     )
+
+
+def _kd_cells(
+    rng: np.random.Generator, lower: tuple[int, int], upper: tuple[int, int]
+) -> list[tuple[int, int]]:
+    """Sides (rows, cols) of the cells of a random KD split of a box interior, 3-pixel gaps between them."""
+    size = (upper[0] - lower[0], upper[1] - lower[1])
+    can = [s > 2 * 12 for s in size]
+    if not any(can):
+        return [size]
+    axis = int(rng.choice([a for a in (0, 1) if can[a]]))
+    cut = lower[axis] + 12 + int(rng.integers(0, size[axis] - 2 * 12 + 1))
+    first_upper, second_lower = list(upper), list(lower)
+    first_upper[axis], second_lower[axis] = cut - 1, cut + 2
+    return _kd_cells(rng, lower, (first_upper[0], first_upper[1])) + _kd_cells(
+        rng, (second_lower[0], second_lower[1]), upper
+    )
+
+
+def _pack_layout(seed: int, place: object) -> bool:
+    """Pack the blocks of a random KD split (turned, scattered order) back into their turned box, thickest
+    first as the heuristic picks, each step ``place(offsets, others, free, box)``; True if all went in."""
+    rng = np.random.default_rng(seed)
+    interior = (int(rng.integers(26, 56)), int(rng.integers(26, 56)))
+    cells = _kd_cells(rng, (1, 1), (interior[0] - 1, interior[1] - 1))  # 1-pixel gaps at the walls
+    angle = float(rng.uniform(0, np.pi))
+    box = _rectangle((60, 60), (interior[0] / 2 + 2, interior[1] / 2 + 2), angle)[:120, :120]
+    footprints = [
+        footprint(
+            _rectangle((60, 60), (rows / 2 - 0.5, cols / 2 - 0.5), float(rng.uniform(0, np.pi))).astype(
+                np.float32
+            ),
+            (60, 60),
+        )
+        for rows, cols in cells
+    ]
+    free = box.copy()
+    waiting = sorted(footprints, key=lambda f: -min(np.ptp(f, axis=0)))
+    while waiting:
+        offsets, others = waiting[0], waiting[1:]
+        fitted = place(offsets, others, free, box)  # type: ignore[operator]
+        if fitted is None:
+            return False
+        at, yaw, _ = fitted
+        spot = landed(turned_kernel(offsets, yaw), at, free.shape)
+        assert (spot & box).sum() == spot.sum()  # wholly inside the box
+        free &= ~ndimage.binary_closing(spot)  # a packed block hides the floor under it
+        waiting = others
+    return True
+
+
+def test_planned_packing_leaves_room_for_the_blocks_still_to_come() -> None:
+    # 12 random boxes cut into 2-6 blocks (the packing-boxes-pairs layout at pixel scale): planning
+    # ahead packs them all; the greedy snug packing (most contact, no look-ahead) fails some
+    def yaws(offsets: np.ndarray, free: np.ndarray) -> tuple[float, ...]:
+        return (*FIT_YAWS, *aligning_yaws(offsets, free))
+
+    seeds = range(16, 28)
+    planned = [
+        _pack_layout(s, lambda o, rest, free, box: plan_place(o, rest, free, yaws(o, box), box))
+        for s in seeds
+    ]
+    greedy = [_pack_layout(s, lambda o, rest, free, box: snug_place(o, free, yaws(o, box))) for s in seeds]
+    assert all(planned), [s for s, ok in zip(seeds, planned, strict=True) if not ok]
+    assert not all(greedy)
+
+
+def _landed_pixels(action: Action, mask: np.ndarray) -> list[tuple[int, int]]:
+    """Where the instance of ``mask`` under the pick point lands: turned by the place yaw about the pick point."""
+    u0, v0 = (int(c) for c in ws.xy_to_pix(action.pose0.x, action.pose0.y))
+    u1, v1 = (int(c) for c in ws.xy_to_pix(action.pose1.x, action.pose1.y))
+    spot = landed(
+        turned_kernel(footprint(mask, (u0, v0)), action.pose1.yaw - action.pose0.yaw), (u1, v1), mask.shape
+    )
+    return [(int(u), int(v)) for u, v in np.argwhere(spot)]
+
+
+def test_heuristic_reseats_the_block_that_juts_out_once_all_are_inside() -> None:
+    state = make_obs()
+    box = state.segm == 3  # rows 200-279, cols 40-119
+    blocks = np.zeros(box.shape, np.float32)
+    blocks[210:230, 50:70] = 1.0  # wholly inside
+    blocks[250:270, 105:125] = 1.0  # three quarters inside: counted inside, but it juts out of the wall
+    place = (box & (blocks == 0)).astype(np.float32)
+    action = create_action("heuristic").act(ActionRequest(state.obs, blocks, place, "pack", "in")).action
+    u0, v0 = ws.xy_to_pix(action.pose0.x, action.pose0.y)
+    assert 250 <= u0 < 270 and 105 <= v0 < 125  # the one that juts out
+    assert all(box[u, v] for u, v in _landed_pixels(action, blocks))  # now wholly inside
+
+
+def test_heuristic_stacks_inside_when_no_room_is_left() -> None:
+    state = make_obs()
+    box = state.segm == 3
+    packed = np.zeros(box.shape, bool)
+    packed[202:278, 42:118] = True  # the box is full: only its walls show
+    block = (state.segm == 1).astype(np.float32)
+    place = (box & ~packed).astype(np.float32)
+    action = create_action("heuristic").act(ActionRequest(state.obs, block, place, "pack", "in")).action
+    landed_at = _landed_pixels(action, block)
+    assert all(box[u, v] for u, v in landed_at)  # on top of the packed blocks, within the box
+    u1, v1 = ws.xy_to_pix(action.pose1.x, action.pose1.y)
+    assert abs(u1 - 239.5) <= 2 and abs(v1 - 79.5) <= 2  # with the most clearance: the middle

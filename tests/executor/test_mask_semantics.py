@@ -20,10 +20,9 @@ from progport.dsl.executor import (
     ExecutionError,
     Plan,
     ProgramExecutor,
-    outstanding,
 )
 from progport.dsl.grounding import Grounding
-from progport.dsl.objects import ObjectSet
+from progport.dsl.objects import ObjectSet, outstanding
 from progport.testing.sim import SimState
 
 H, W = ws.HEIGHT, ws.WIDTH

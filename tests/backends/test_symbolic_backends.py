@@ -338,3 +338,16 @@ def test_heuristic_stacks_inside_when_no_room_is_left() -> None:
     assert all(box[u, v] for u, v in landed_at)  # on top of the packed blocks, within the box
     u1, v1 = ws.xy_to_pix(action.pose1.x, action.pose1.y)
     assert abs(u1 - 239.5) <= 2 and abs(v1 - 79.5) <= 2  # with the most clearance: the middle
+
+
+def test_heuristic_picks_an_object_grounded_only_in_specks() -> None:
+    state = make_obs()
+    specks = np.zeros(state.segm.shape, np.float32)
+    specks[50, 40:43] = 1.0  # three pixels of a thin object: below the executor's instance size
+    action = (
+        create_action("heuristic")
+        .act(ActionRequest(state.obs, specks, (state.segm == 3).astype(np.float32), "pack", "in"))
+        .action
+    )
+    u, v = ws.xy_to_pix(action.pose0.x, action.pose0.y)
+    assert u == 50 and 40 <= v <= 42

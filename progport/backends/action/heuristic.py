@@ -30,7 +30,7 @@ from progport.backends.action.packing import (
 from progport.backends.options import NoOptions
 from progport.core import workspace
 from progport.core.records import Action, SE2Pose
-from progport.dsl.objects import MIN_PIXELS, RELATIVE, Instance, ObjectSet, inside_region, is_inside, support
+from progport.dsl.objects import RELATIVE, Instance, ObjectSet, inside_region, is_inside, support
 from progport.errors import ProgportError
 
 PUSH_ACTIONS = frozenset({"push"})
@@ -104,11 +104,7 @@ class HeuristicAction(ActionBackend):
             return self._push(request, place_scores, (place_u, place_v))
         place = ObjectSet(request.place_mask)
         region = inside_region(place)
-        instances = ObjectSet(request.pick_mask).instances
-        if not instances:
-            raise ProgportError(
-                f"heuristic action: the pick mask is empty (no {MIN_PIXELS}-pixel instance reaches {RELATIVE} of a peak)"
-            )
+        instances = _instances(request.pick_mask)
         waiting = [inst for inst in instances if not is_inside(inst, region)]
         free = support(request.place_mask)
         reseat = not waiting
@@ -155,6 +151,21 @@ class HeuristicAction(ActionBackend):
         )
         pick_scores = binary.astype(np.float32)
         return ActionResult(action, pick_scores, place_scores)
+
+
+def _instances(mask: np.ndarray) -> list[Instance]:
+    """The mask's instances; its smaller components too when it has no other (a thin object grounded
+    weakly is still an object to pick). Raises if the mask is empty."""
+    found = list(ObjectSet(mask).instances)
+    if found:
+        return found
+    most_interior(mask, "pick")  # raises the empty-mask error
+    labels, count = ndimage.label(support(mask))
+    parts = []
+    for k in range(1, count + 1):
+        x, y = workspace.pix_to_xy(*ndimage.center_of_mass(labels == k))
+        parts.append(Instance(labels == k, float(x), float(y)))
+    return parts
 
 
 def _centred(instance: Instance) -> np.ndarray:

@@ -169,14 +169,14 @@ def plan_place(
     """The snug placement of ``offsets`` (inside ``target`` less its rim) after which a greedy snug
     packing of ``others``, aligned with ``frame`` (default ``target``: the container whose edges they
     follow), gets the most of them in; more contact breaks ties. None if it fits nowhere."""
+    if not others:
+        return snug_place(offsets, target, yaws)
     inner = inner_area(target)
     score = contact_score(inner)
     tried: list[tuple[float, tuple[int, int], float, np.ndarray, np.ndarray]] = []
     for yaw, kernel, scores in placements(offsets, inner, yaws, score, pad=CONTACT_PX):
         tried += [(float(scores[at]), at, yaw, kernel, scores) for at in local_maxima(scores, PER_YAW)]
     tried.sort(key=lambda t: -t[0])
-    if not tried or not others:
-        return None if not tried else (tried[0][1], tried[0][2], tried[0][4])
     frame = target if frame is None else frame
     everything = sum(len(o) for o in others)
     best: tuple[tuple[int, float], Fit] | None = None

@@ -64,17 +64,8 @@ class ObjectSet:
 
     @cached_property
     def instances(self) -> tuple[Instance, ...]:
-        """Connected components of the support, ordered by size (largest first)."""
-        labels, count = ndimage.label(self.support)
-        found = []
-        for index in range(1, count + 1):
-            component = labels == index
-            if component.sum() < MIN_PIXELS:
-                continue
-            u, v = ndimage.center_of_mass(component)
-            x, y = workspace.pix_to_xy(u, v)
-            found.append(Instance(component, float(x), float(y)))
-        return tuple(sorted(found, key=lambda inst: -inst.pixels))
+        """Connected components of the support of ``MIN_PIXELS`` or more, ordered by size (largest first)."""
+        return components(self.support)
 
     def keep(self, chosen: list[Instance] | tuple[Instance, ...]) -> ObjectSet:
         """The mask restricted to the given instances (soft values kept)."""
@@ -88,6 +79,20 @@ class ObjectSet:
         u, v = ndimage.center_of_mass(np.clip(self.mask, 0.0, 1.0))
         x, y = workspace.pix_to_xy(u, v)
         return float(x), float(y)
+
+
+def components(binary: np.ndarray, min_pixels: int = MIN_PIXELS) -> tuple[Instance, ...]:
+    """Connected components of a boolean image with at least ``min_pixels`` pixels, largest first."""
+    labels, count = ndimage.label(binary)
+    found = []
+    for index in range(1, count + 1):
+        component = labels == index
+        if component.sum() < min_pixels:
+            continue
+        u, v = ndimage.center_of_mass(component)
+        x, y = workspace.pix_to_xy(u, v)
+        found.append(Instance(component, float(x), float(y)))
+    return tuple(sorted(found, key=lambda inst: -inst.pixels))
 
 
 def convex_hull(region: np.ndarray) -> np.ndarray:

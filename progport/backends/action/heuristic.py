@@ -30,7 +30,15 @@ from progport.backends.action.packing import (
 from progport.backends.options import NoOptions
 from progport.core import workspace
 from progport.core.records import Action, SE2Pose
-from progport.dsl.objects import RELATIVE, Instance, ObjectSet, inside_region, is_inside, support
+from progport.dsl.objects import (
+    RELATIVE,
+    Instance,
+    ObjectSet,
+    components,
+    inside_region,
+    is_inside,
+    support,
+)
 from progport.errors import ProgportError
 
 PUSH_ACTIONS = frozenset({"push"})
@@ -156,16 +164,11 @@ class HeuristicAction(ActionBackend):
 def _instances(mask: np.ndarray) -> list[Instance]:
     """The mask's instances; its smaller components too when it has no other (a thin object grounded
     weakly is still an object to pick). Raises if the mask is empty."""
-    found = list(ObjectSet(mask).instances)
-    if found:
-        return found
+    objects = ObjectSet(mask)
+    if objects.instances:
+        return list(objects.instances)
     most_interior(mask, "pick")  # raises the empty-mask error
-    labels, count = ndimage.label(support(mask))
-    parts = []
-    for k in range(1, count + 1):
-        x, y = workspace.pix_to_xy(*ndimage.center_of_mass(labels == k))
-        parts.append(Instance(labels == k, float(x), float(y)))
-    return parts
+    return list(components(objects.support, min_pixels=1))
 
 
 def _centred(instance: Instance) -> np.ndarray:

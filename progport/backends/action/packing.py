@@ -70,11 +70,12 @@ def landed(kernel: np.ndarray, at: tuple[int, int], shape: tuple[int, ...]) -> n
 def placements(
     offsets: np.ndarray, area: np.ndarray, yaws: tuple[float, ...], score: Score, pad: int = 0
 ) -> Iterator[tuple[float, np.ndarray, np.ndarray]]:
-    """(yaw, kernel, score map, 0 where it does not fit) for each of ``yaws`` at which the footprint
-    lies wholly inside ``area`` somewhere."""
+    """(yaw, kernel, score map) for each of ``yaws`` at which the footprint lies wholly inside
+    ``area`` somewhere (the score map is 0 where it does not fit)."""
+    values = area.astype(np.float32)
     for yaw in yaws:
         kernel = turned_kernel(offsets, yaw, pad)
-        fits = correlate(area.astype(np.float32), kernel) >= kernel.sum() - 0.5
+        fits = correlate(values, kernel) >= kernel.sum() - 0.5
         if fits.any():
             yield float(yaw), kernel, score(fits, kernel)
 

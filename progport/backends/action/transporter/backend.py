@@ -18,6 +18,7 @@ from pydantic import BaseModel, ConfigDict, Field
 
 from progport.backends.action.base import ACTION, ActionBackend, ActionRequest, ActionResult
 from progport.backends.action.footprint import corner_margin
+from progport.backends.action.transporter.fit import FIT_SLACK_PX
 from progport.backends.action.transporter.inference import Inference, infer, to_action
 from progport.backends.action.transporter.model import TransporterNet
 from progport.backends.action.transporter.model_io import load_model
@@ -56,6 +57,13 @@ class TransporterOptions(BaseModel):
         description="Action constants whose place must hold the picked instance's whole footprint inside "
         "the place map, where any place does (() = the model's own argmax).",
     )
+    fit_slack: float = Field(
+        default=FIT_SLACK_PX,
+        ge=0.0,
+        le=64.0,
+        allow_inf_nan=False,
+        description="Model pixels of the footprint that may lie outside the place map in the fit (edge rounding).",
+    )
 
 
 @ACTION.register("transporter")
@@ -83,6 +91,7 @@ class TransporterAction(ActionBackend):
         self.checkpoint = path
         self.subpixel = options.subpixel
         self.fit_actions = options.fit_actions
+        self.fit_slack = options.fit_slack
         if self.config.conditioning != self.conditioning:
             owner = action_for(self.config.conditioning)
             raise ConfigError(
@@ -118,7 +127,9 @@ class TransporterAction(ActionBackend):
         text = self.sentence_embeddings(requests)
         margins = [corner_margin(r.pick_mask) if r.action in self.fit_actions else math.nan for r in requests]
         fit_margin = torch.tensor(margins, dtype=torch.float32, device=dev)
-        result = infer(self.model, image, pick_map, place_map, action_id, relation_id, text, fit_margin)
+        result = infer(
+            self.model, image, pick_map, place_map, action_id, relation_id, text, fit_margin, self.fit_slack
+        )
         return [self._result(result, i, r) for i, r in enumerate(requests)]
 
     def sentence_embeddings(self, requests: list[ActionRequest]) -> torch.Tensor | None:

@@ -40,11 +40,17 @@ def grown(region: Tensor, pixels: int) -> Tensor:
 
 
 def fitting_places(
-    pick_map: Tensor, place_map: Tensor, pick_pixel: Tensor, margin: Tensor, config: TransporterConfig
+    pick_map: Tensor,
+    place_map: Tensor,
+    pick_pixel: Tensor,
+    margin: Tensor,
+    config: TransporterConfig,
+    slack: float = FIT_SLACK_PX,
 ) -> Tensor:
     """(B, R, H, W) bool: places where the picked instance, grown by the largest share (``STEPS``) of its
-    sample's ``margin`` (B,) (x its radius) that leaves any such place, lies inside the place map; all
-    False where none does, and for the samples whose margin is NaN (no fit asked for)."""
+    sample's ``margin`` (B,) (x its radius) that leaves any such place, lies inside the place map (up to
+    ``slack`` model pixels outside); all False where none does, and for the samples whose margin is NaN
+    (no fit asked for)."""
     region = instance_region(pick_map, pick_pixel, config.crop_size // 2)
     radius = torch.sqrt(region.sum(dim=(1, 2, 3)) / math.pi)  # (B,) of the disc of the same area
     fits = torch.zeros(
@@ -57,7 +63,7 @@ def fitting_places(
         for pixels in grown_by:
             footprint = grown(region[b : b + 1], pixels)
             found = (
-                outside_area(footprint, place_map[b : b + 1], pick_pixel[b : b + 1], config) <= FIT_SLACK_PX
+                outside_area(footprint, place_map[b : b + 1], pick_pixel[b : b + 1], config) <= slack
             )
             if bool(found.any()):
                 fits[b] = found[0]
@@ -72,10 +78,11 @@ def fit_logits(
     pick_pixel: Tensor,
     margin: Tensor,
     config: TransporterConfig,
+    slack: float = FIT_SLACK_PX,
 ) -> Tensor:
     """(B, R, H, W) place logits in which, for the samples with a ``margin`` (B,) (NaN: no fit) and a
     place that fits, every place that does not is lowered below the lowest that does."""
-    fits = fitting_places(pick_map, place_map, pick_pixel, margin, config)
+    fits = fitting_places(pick_map, place_map, pick_pixel, margin, config, slack)
     applied = fits.flatten(1).any(dim=1)
     flat = logits.flatten(1)
     span = (flat.amax(dim=1) - flat.amin(dim=1) + 1.0)[:, None, None, None]

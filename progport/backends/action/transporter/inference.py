@@ -13,7 +13,7 @@ import torch
 from torch import Tensor
 
 from progport.backends.action.transporter.config import TransporterConfig
-from progport.backends.action.transporter.fit import fit_logits
+from progport.backends.action.transporter.fit import FIT_SLACK_PX, fit_logits
 from progport.backends.action.transporter.model import TransporterNet
 from progport.backends.action.transporter.preprocess import model_to_full_pixel
 from progport.core import workspace
@@ -56,18 +56,21 @@ def infer(
     relation_id: Tensor,
     text: Tensor | None = None,
     fit_margin: Tensor | None = None,
+    fit_slack: float = FIT_SLACK_PX,
 ) -> Inference:
     """Pick = argmax of Q_pick; place = argmax over rotations x pixels of Q_place at that pick pixel.
 
     ``fit_margin`` (B,): for the samples where it is not NaN the place is one where the picked
     instance's footprint, grown by up to that margin, lies in the place map, whenever there is one
-    (``fit_logits``).
+    (``fit_logits``, with up to ``fit_slack`` model pixels outside).
     """
     pick_logits = model.pick(image, pick_map, place_map, action_id, relation_id, text)
     pick_pixel = argmax_pixel(pick_logits)
     place_logits = model.place(image, pick_map, place_map, action_id, relation_id, pick_pixel, text)
     if fit_margin is not None and not bool(torch.isnan(fit_margin).all()):
-        place_logits = fit_logits(place_logits, pick_map, place_map, pick_pixel, fit_margin, model.config)
+        place_logits = fit_logits(
+            place_logits, pick_map, place_map, pick_pixel, fit_margin, model.config, fit_slack
+        )
     place_pixel, rotation = argmax_place(place_logits)
     return Inference(pick_logits, place_logits, pick_pixel, place_pixel, rotation)
 

@@ -47,7 +47,7 @@ from progport.backends.action.transporter.config import TrainConfig, Transporter
 from progport.backends.action.transporter.loader import BatchLoader
 from progport.backends.action.transporter.loss import transporter_loss
 from progport.backends.action.transporter.model import TransporterNet, build_model
-from progport.backends.action.transporter.model_io import MODEL_FILE, save_model
+from progport.backends.action.transporter.model_io import MODEL_FILE, read_tensors, save_model
 from progport.backends.action.transporter.train_state import (
     STATE_FILE,
     Counters,
@@ -265,16 +265,38 @@ class Trainer:
                 self.counters,
                 self._run_record(),
             )
-            meta = {
-                **self.metadata,
-                "iteration": self.counters.iteration,
-                "train_seconds": round(self.counters.elapsed_s, 3),
-                "last_loss": self.history[-1]["loss"] if self.history else None,
-                "train": self.config.model_dump(mode="json"),
-            }
-            save_model(self.out_dir / MODEL_FILE, self.model, meta)
+            save_model(self.out_dir / MODEL_FILE, self.model, self._model_metadata())
             self._write_curve()
         self._barrier()
+
+    def _model_metadata(self) -> dict[str, Any]:
+        """What ``model.safetensors`` records beside the weights: the run's metadata and where it stands."""
+        return {
+            **self.metadata,
+            "iteration": self.counters.iteration,
+            "train_seconds": round(self.counters.elapsed_s, 3),
+            "last_loss": self.history[-1]["loss"] if self.history else None,
+            "train": self.config.model_dump(mode="json"),
+        }
+
+    def _model_is_current(self) -> bool:
+        """Whether ``model.safetensors`` is readable and holds the weights of the checkpoint's iteration.
+
+        Not so after a kill or a full disk between the checkpoint's two writes (state first, then model).
+        """
+        try:
+            _, header = read_tensors(self.out_dir / MODEL_FILE, "model")
+        except DataError:
+            return False
+        metadata = header.get("metadata")
+        return isinstance(metadata, dict) and metadata.get("iteration") == self.counters.iteration
+
+    def _ensure_model(self) -> None:
+        """Write ``model.safetensors`` from the restored state where it is missing or stale (rank 0 only)."""
+        if self.writer and not self._model_is_current():
+            with self.stop.protect():
+                save_model(self.out_dir / MODEL_FILE, self.model, self._model_metadata())
+                self._write_curve()
 
     def _barrier(self) -> None:
         if self.world > 1:
@@ -359,6 +381,8 @@ class Trainer:
             if self.counters.iteration == 0:
                 self._write_metrics_file([])  # a fresh run (or one that never reached a checkpoint)
         total = self.config.iterations
+        if self.counters.iteration >= total:  # resumed at the end: nothing to train
+            self._ensure_model()
         if self.loader_workers > 0 and isinstance(self.source, IndexedSource):
             self.loader = BatchLoader(
                 self.source,

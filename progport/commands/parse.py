@@ -2,9 +2,11 @@
 
 Each TEXT argument is one instruction; ``--file PATH`` (``-`` = stdin) adds one per non-blank line.
 Sentences that fail to parse are reported (plain or JSON) and the command still exits 0. Bad input
-exits 2 with a one-line message before anything is parsed: a bad option, an unreadable file, text
-that is not valid UTF-8 (named by argument or line and byte offset), or an instruction over the
-parser's length limits. Output is always UTF-8, whatever the locale. ``--learn FILE`` keeps the
+exits 2 with a one-line message before anything is parsed: a bad option, an unreadable file, or a
+TEXT argument that is not valid UTF-8 or is over the parser's length limits. A ``--file`` line with
+such a problem is one failed sentence of the batch instead: its record (an ``error`` like any other
+failure, its message naming the line) comes in its place and the other lines still parse. Output
+is always UTF-8, whatever the locale. ``--learn FILE`` keeps the
 words bootstrapping inferred (word, category, meaning, how often seen) in a user lexicon that later
 ``--learn FILE`` runs load (docs/lexicon.md).
 """
@@ -14,7 +16,7 @@ from __future__ import annotations
 import json
 import re
 import sys
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Annotated
 
@@ -24,9 +26,9 @@ from progport.errors import ConfigError, DataError
 
 if TYPE_CHECKING:
     from progport.ccg.parser import ParserConfig
+    from progport.ccg.results import ParseResult
 
-_NEWLINE = re.compile(r"\r\n?|\n")  # universal newlines, as Python's text files read them
-_NEWLINE_BYTES = re.compile(rb"\r\n?|\n")
+_NEWLINE_BYTES = re.compile(rb"\r\n?|\n")  # universal newlines, as Python's text files read them
 
 
 @dataclass(frozen=True)
@@ -35,10 +37,11 @@ class Instruction:
 
     text: str
     origin: str
+    problem: str | None = None  # why it cannot be parsed (a --file line's input error), None: parse it
 
 
-def _argument_text(text: str, number: int) -> str:
-    """A TEXT argument checked to be valid Unicode from valid UTF-8.
+def argument_text(text: str, where: str) -> str:
+    """A command-line argument (``where``: ``argument 2``) checked to be valid Unicode from valid UTF-8.
 
     On POSIX, argv bytes that are not UTF-8 reach Python as lone surrogates (surrogateescape);
     printed back they would make the output invalid UTF-8, so they are an error naming the offset.
@@ -47,33 +50,41 @@ def _argument_text(text: str, number: int) -> str:
         raw = text.encode("utf-8", "surrogateescape")
     except UnicodeEncodeError as err:
         raise DataError(
-            f"argument {number}: unpaired surrogate U+{ord(text[err.start]):04X} at character {err.start}"
+            f"{where}: unpaired surrogate U+{ord(text[err.start]):04X} at character {err.start}"
         ) from None
     try:
         return raw.decode("utf-8")
     except UnicodeDecodeError as err:
         raise DataError(
-            f"argument {number} is not valid UTF-8: byte 0x{raw[err.start]:02x} at byte offset {err.start}"
+            f"{where} is not valid UTF-8: byte 0x{raw[err.start]:02x} at byte offset {err.start}"
         ) from None
 
 
-def decode_lines(data: bytes, name: str) -> list[tuple[int, str]]:
-    """(line number, stripped text) of the non-blank lines of ``data``, which must be UTF-8.
+def decode_lines(data: bytes, name: str) -> list[Instruction]:
+    """The non-blank lines of ``data`` (universal newlines), stripped, each decoded as UTF-8 on its own.
 
-    Invalid UTF-8 is a ``DataError`` naming the line and the byte offset (in the line and in the
-    input); a leading byte-order mark is dropped.
+    A line that is not valid UTF-8 keeps its text with the bad bytes escaped (``\\xff``) and a
+    ``problem`` naming the line and the first bad byte's offset (in the line and in the input), so
+    the other lines still parse; a leading byte-order mark is dropped.
     """
-    try:
-        text = data.decode("utf-8")
-    except UnicodeDecodeError as err:
-        breaks = list(_NEWLINE_BYTES.finditer(data, 0, err.start))
-        line_start = breaks[-1].end() if breaks else 0
-        raise DataError(
-            f"--file {name}: line {len(breaks) + 1} is not valid UTF-8: byte 0x{data[err.start]:02x} at "
-            f"byte offset {err.start - line_start} of the line ({err.start} of the input)"
-        ) from None
-    lines = _NEWLINE.split(text.removeprefix("\ufeff"))
-    return [(number, line.strip()) for number, line in enumerate(lines, 1) if line.strip()]
+    found: list[Instruction] = []
+    start = 0
+    for number, brk in enumerate([*_NEWLINE_BYTES.finditer(data), None], 1):
+        end = brk.start() if brk is not None else len(data)
+        raw, problem = data[start:end], None
+        try:
+            text = raw.decode("utf-8")
+        except UnicodeDecodeError as err:
+            text = raw.decode("utf-8", "backslashreplace")
+            problem = (
+                f"--file {name} line {number}: not valid UTF-8: byte 0x{raw[err.start]:02x} at byte "
+                f"offset {err.start} of the line ({start + err.start} of the input)"
+            )
+        text = (text.removeprefix("\ufeff") if number == 1 else text).strip()
+        if text:
+            found.append(Instruction(text, f"--file {name} line {number}", problem))
+        start = brk.end() if brk is not None else end
+    return found
 
 
 def _read_bytes(file: str) -> bytes:
@@ -97,24 +108,37 @@ def _read_bytes(file: str) -> bytes:
 
 def read_instructions(texts: list[str] | None, file: str | None) -> list[Instruction]:
     """Instructions from TEXT arguments, then from ``file`` (one per non-blank line; '-' reads
-    stdin), each valid Unicode and named by where it came from."""
-    found = [Instruction(_argument_text(t, i), f"argument {i}") for i, t in enumerate(texts or [], 1)]
+    stdin), named by where they came from; TEXT arguments must be valid UTF-8, a line that is not
+    carries its ``problem``."""
+    where = [f"argument {i}" for i in range(1, len(texts or []) + 1)]
+    found = [Instruction(argument_text(t, at), at) for t, at in zip(texts or [], where, strict=True)]
     if file is not None:
-        found.extend(
-            Instruction(line, f"--file {file} line {number}")
-            for number, line in decode_lines(_read_bytes(file), file)
-        )
+        found.extend(decode_lines(_read_bytes(file), file))
     if not found:
         raise ConfigError("nothing to parse: give instructions as TEXT arguments or with --file PATH")
     return found
 
 
-def check_lengths(instructions: list[Instruction], config: ParserConfig) -> None:
-    """Raise a ``ConfigError`` for the first instruction over the parser's length limits."""
+def check_lengths(instructions: list[Instruction], config: ParserConfig) -> list[Instruction]:
+    """``instructions`` with the parser's length limits checked: a TEXT argument over them is a
+    ``ConfigError`` (the first one), a ``--file`` line over them gets it as its ``problem``."""
+    checked = []
     for instruction in instructions:
-        problem = config.length_problem(instruction.text)
-        if problem is not None:
+        problem = None if instruction.problem else config.length_problem(instruction.text)
+        if problem is not None and instruction.origin.startswith("argument "):
             raise ConfigError(f"{instruction.origin}: {problem}")
+        if problem is not None:
+            instruction = replace(instruction, problem=f"{instruction.origin}: {problem}")
+        checked.append(instruction)
+    return checked
+
+
+def input_failure(instruction: Instruction) -> ParseResult:
+    """The failed result of a line that cannot be parsed: the shape of any other parse failure."""
+    from progport.ccg.results import ParseFailure, ParseResult
+
+    assert instruction.problem is not None
+    return ParseResult(instruction.text, (), failure=ParseFailure(instruction.problem))
 
 
 def register(app: typer.Typer) -> None:
@@ -166,7 +190,7 @@ def register(app: typer.Typer) -> None:
             raise ConfigError(f"--nbest must be at least 1, got {nbest}")
         config = ParserConfig()
         instructions = read_instructions(text, file)
-        check_lengths(instructions, config)  # all of them, before any work
+        instructions = check_lengths(instructions, config)  # all of them, before any work
         problem = writable_problem(learn) if learn is not None else None
         if problem is not None:
             raise ConfigError(f"--learn: {problem}")
@@ -175,8 +199,11 @@ def register(app: typer.Typer) -> None:
         base: list[Parser] = []  # without the learned words, for a sentence they make fail
         results = []
         for instruction in instructions:
-            result = parser.parse(instruction.text, nbest=nbest)
-            if learned is not None and not result.ok and learned.words:
+            if instruction.problem is not None:
+                result = input_failure(instruction)
+            else:
+                result = parser.parse(instruction.text, nbest=nbest)
+            if learned is not None and not result.ok and learned.words and instruction.problem is None:
                 if not base:
                     base.append(Parser(load_lexicon(lexicon), config))
                 retry = base[0].parse(instruction.text, nbest=nbest)

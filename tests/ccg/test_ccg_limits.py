@@ -1,9 +1,11 @@
 """The parser's deterministic limits and the CLI's input checks (regressions of a bug report).
 
 * a work budget counted in chart items replaces the wall-clock deadline;
-* instructions over ``max_chars`` / ``max_words`` are refused (``progport parse``: one line, exit 2);
+* instructions over ``max_chars`` / ``max_words`` are refused (``progport parse``: one line, exit 2,
+  for a TEXT argument; an error record of its own for a ``--file`` line, and the batch goes on);
 * long input stays fast (the fragment cover is linear in the chart's cells);
-* invalid UTF-8 on stdin or argv is an error naming where, and output is always UTF-8;
+* invalid UTF-8 in argv is an error naming where, on a line of stdin or a file that line's error
+  record, and output is always UTF-8;
 * lexicon terms nested too deeply are a located error, not a RecursionError;
 * every syntax error of a lexicon file is reported, one line each.
 """
@@ -33,7 +35,7 @@ from progport.ccg.results import Fragment
 from progport.ccg.syntax import MAX_NESTING, CcgSyntaxError, parse_text, read_category, read_term
 from progport.cli import build_app
 from progport.commands.parse import decode_lines
-from progport.errors import ConfigError, DataError
+from progport.errors import ConfigError
 from progport.testing.timing import cpu_seconds
 
 RUNNER = CliRunner()
@@ -219,11 +221,33 @@ def test_cli_refuses_too_many_words_with_one_line() -> None:
     assert line == "error: argument 2: instruction too long: 70 words (at most 60)"
 
 
-def test_cli_checks_every_line_before_parsing_any(tmp_path: Path) -> None:
+def json_records(proc: subprocess.CompletedProcess[bytes]) -> list[dict[str, object]]:
+    """The JSON lines of a ``parse --json`` batch that must have gone through (exit 0, no stderr)."""
+    assert proc.returncode == 0 and proc.stderr == b"", proc.stderr
+    return [json.loads(line) for line in proc.stdout.decode("utf-8").splitlines()]
+
+
+def input_error(message: str, text: str) -> dict[str, object]:
+    """The record of a line that cannot be parsed: the shape of every other failure's record."""
+    error = {"message": message, "unknown_words": [], "fragments": [], "failed_combination": None}
+    return {"text": text, "ok": False, "error": error}
+
+
+def test_an_over_long_line_is_an_error_record_and_the_batch_goes_on(tmp_path: Path) -> None:
+    # it stopped the whole batch: 0 JSON lines for 17 inputs and exit 2 (issue 27, item 16)
     file = tmp_path / "in.txt"
-    file.write_text("pack the flower in the brown box\n\n" + "red " * 20_000 + "\n", encoding="utf-8")
-    line = one_error_line(cli("parse", "--json", "--file", str(file)))
-    assert line == f"error: --file {file} line 3: instruction too long: 79999 characters (at most 1000)"
+    lines = ["pack the flower in the brown box"] * 8 + ["red " * 20_000, "a " * 70] + ["pack the wug"] * 7
+    file.write_text("\n".join(lines) + "\n", encoding="utf-8")
+    records = json_records(cli("parse", "--json", "--file", str(file)))
+    assert [r["text"] for r in records] == [line.strip() for line in lines]
+    assert records[8] == input_error(
+        f"--file {file} line 9: instruction too long: 79999 characters (at most 1000)", lines[8].strip()
+    )
+    assert records[9] == input_error(f"--file {file} line 10: instruction too long: 70 words (at most 60)",
+                                     lines[9].strip())  # fmt: skip
+    assert all(r["ok"] for r in records[:8]) and set(records[10]) == set(records[9])
+    plain = cli("parse", "--file", str(file))
+    assert plain.returncode == 0 and b"line 9: instruction too long" in plain.stdout, plain.stderr
 
 
 # --- 3. long input is fast ------------------------------------------------------------------------
@@ -279,21 +303,22 @@ def test_linear_fragment_cover_equals_the_quadratic_one(words: list[str], budget
 # --- 4. UTF-8 in, UTF-8 out -----------------------------------------------------------------------
 
 
-def test_invalid_utf8_on_stdin_names_line_and_byte_offset() -> None:
-    data = b"pack the flower in the brown box\npack the \xff box\n"
-    line = one_error_line(cli("parse", "--json", "--file", "-", stdin=data))
-    assert (
-        line
-        == "error: --file -: line 2 is not valid UTF-8: byte 0xff at byte offset 9 of the line (42 of the input)"
-    )
+def test_invalid_utf8_on_stdin_is_that_lines_record_naming_the_byte_offset() -> None:
+    data = b"pack the flower in the brown box\npack the \xff box\npack the flower in the brown box\n"
+    records = json_records(cli("parse", "--json", "--file", "-", stdin=data))
+    assert [r["ok"] for r in records] == [True, False, True]
+    message = "--file - line 2: not valid UTF-8: byte 0xff at byte offset 9 of the line (42 of the input)"
+    assert records[1] == input_error(message, "pack the \\xff box")
 
 
 def test_invalid_utf8_in_a_file_names_line_and_byte_offset(tmp_path: Path) -> None:
     file = tmp_path / "in.txt"
     file.write_bytes(b"pack the box\r\n\r\npush the caf\xc3 block\r\n")
-    line = one_error_line(cli("parse", "--file", str(file)))
-    assert line == (
-        f"error: --file {file}: line 3 is not valid UTF-8: byte 0xc3 at byte offset 12 of the line (28 of the input)"
+    proc = cli("parse", "--file", str(file))
+    assert proc.returncode == 0, proc.stderr
+    assert (
+        f"--file {file} line 3: not valid UTF-8: byte 0xc3 at byte offset 12 of the line (28 of the input)"
+        in proc.stdout.decode("utf-8")
     )
 
 
@@ -331,14 +356,15 @@ def _universal_lines(data: bytes, encoding: str = "utf-8-sig") -> list[str]:
     )
 )
 def test_decode_lines_accepts_utf8_and_locates_the_first_bad_byte(data: bytes) -> None:
+    decoded = decode_lines(data, "-")
     try:
         data.decode("utf-8")
     except UnicodeDecodeError as err:
-        with pytest.raises(DataError) as info:
-            decode_lines(data, "-")
-        message = str(info.value)
+        bad = [line for line in decoded if line.problem is not None]
+        message = bad[0].problem
+        assert message is not None
         found = re.fullmatch(
-            r"--file -: line (\d+) is not valid UTF-8: byte 0x([0-9a-f]{2}) at byte offset (\d+) of the "
+            r"--file - line (\d+): not valid UTF-8: byte 0x([0-9a-f]{2}) at byte offset (\d+) of the "
             r"line \((\d+) of the input\)",
             message,
         )
@@ -347,9 +373,16 @@ def test_decode_lines_accepts_utf8_and_locates_the_first_bad_byte(data: bytes) -
         assert offset == err.start and byte == data[offset]
         before = _universal_lines(data[:offset], "utf-8")  # offsets count a byte-order mark too
         assert line == len(before) and in_line == len(before[-1].encode("utf-8"))
+        assert bad[0].origin == f"--file - line {line}"
+        good = [(line.origin, line.text) for line in decoded if line.problem is None]
+        valid = [(i, raw.decode("utf-8", "replace")) for i, raw in enumerate(re.split(rb"\r\n?|\n", data), 1)]
+        assert all(text.strip() == dict(valid)[int(at.rsplit(" ", 1)[1])].removeprefix("\ufeff").strip()
+                   for at, text in good)  # fmt: skip
     else:
         lines = _universal_lines(data)
-        assert decode_lines(data, "-") == [(i, s.strip()) for i, s in enumerate(lines, 1) if s.strip()]
+        assert [(line.origin, line.text, line.problem) for line in decoded] == [
+            (f"--file - line {i}", s.strip(), None) for i, s in enumerate(lines, 1) if s.strip()
+        ]
 
 
 def test_parse_command_imports_no_torch_or_pybullet(tmp_path: Path) -> None:

@@ -48,22 +48,42 @@ TEST_OBJECTS: Final = (
     "ball puzzle", "pepsi max box", "white razer mouse",
 )  # fmt: skip
 
-SPLITS: Final = ("train", "val", "test")
+SPLITS: Final = ("train", "val", "test", "heldout")
+
+# Which vocabulary each split draws its words from. As in CLIPort (``TRAIN_COLORS if mode == 'train'
+# else EVAL_COLORS``), every split but train uses the unseen (test) words: val selects checkpoints and
+# options on unseen words, test reports them. ``heldout`` is progport's own seen-word split (train
+# words, seeds no demonstration uses) for the seen-vs-unseen comparisons.
+SPLIT_VOCABULARY: Final[dict[str, str]] = {"train": "train", "val": "test", "test": "test", "heldout": "train"}
+# The rule before CLIPort's was followed (episode files of format version 2 or older): val used the
+# train words.
+LEGACY_SPLIT_VOCABULARY: Final[dict[str, str]] = {"train": "train", "val": "train", "test": "test"}
+
+
+def vocabulary_of(split: str) -> str:
+    """``"train"`` (seen words) or ``"test"`` (unseen words): the vocabulary ``split`` draws from."""
+    return SPLIT_VOCABULARY.get(split, "train")
+
+
+def follows_new_rule(split: str) -> bool:
+    """Whether CLIPort's rule changed ``split``'s words or added the split (val, heldout): episode files,
+    demo folders and evaluation logs of such a split made under the old rule must not be continued."""
+    return LEGACY_SPLIT_VOCABULARY.get(split) != vocabulary_of(split)
 
 
 def colors_for(split: str) -> tuple[str, ...]:
-    """Colours used by ``split`` (val uses the train colours, as in CLIPort)."""
-    return TEST_COLORS if split == "test" else TRAIN_COLORS
+    """Colours used by ``split`` (val and test: the test colours, as in CLIPort; train and heldout: train)."""
+    return TEST_COLORS if vocabulary_of(split) == "test" else TRAIN_COLORS
 
 
 def shapes_for(split: str) -> tuple[str, ...]:
-    """Kitting shapes used by ``split``."""
-    return TEST_SHAPES if split == "test" else TRAIN_SHAPES
+    """Kitting shapes used by ``split`` (same rule as ``colors_for``)."""
+    return TEST_SHAPES if vocabulary_of(split) == "test" else TRAIN_SHAPES
 
 
 def objects_for(split: str) -> tuple[str, ...]:
-    """Household object names used by ``split``."""
-    return TEST_OBJECTS if split == "test" else TRAIN_OBJECTS
+    """Household object names used by ``split`` (same rule as ``colors_for``)."""
+    return TEST_OBJECTS if vocabulary_of(split) == "test" else TRAIN_OBJECTS
 
 
 def words(names: tuple[str, ...]) -> set[str]:

@@ -125,7 +125,7 @@ class Goal:
 class Task(ABC):
     """One benchmark task. Subclasses set ``id``/``max_steps`` (and maybe ``splits``/``primitive``) and ``build``.
 
-    ``splits``: the dataset splits the task offers (compositional tasks: ``("test",)``).
+    ``splits``: the dataset splits the task offers (compositional tasks: ``("test", "val")``, unseen words only).
     ``max_steps``: the step limit listed by ``progport tasks``; ``build`` may lower it per episode
     through ``scene.max_steps`` (e.g. n + 1 for n target objects).
     ``primitive``: "pick_place" (suction tool) or "push" (spatula tool).

@@ -10,6 +10,11 @@ Layout of ``episode-SSSSSS.npz`` (format version 2), T = number of steps:
   objects per observation, total reward, ``sha256`` over every array and over the rest of ``meta``;
   in version 1 files it covers the arrays only, and they are still read with that check).
 
+Format version 3 is version 2 under CLIPort's split rule (val draws the test words). It is written
+for the splits whose words that rule changed or added (val, heldout); train and test files keep
+writing version 2, so their bytes did not change. A val file of version 2 or older was made when
+val drew the train words: it loads with ``vocabulary == "train"`` (``Episode.vocabulary``).
+
 Files are written atomically with fixed zip timestamps, so the same episode gives the same bytes.
 The reader verifies each member's CRC-32 before parsing it, checks the layout, recomputes the
 checksum and raises ``DataError`` naming the file when anything is off: no damage to the bytes gives
@@ -33,11 +38,12 @@ from typing import Any
 import numpy as np
 
 from progport.core.records import Action, ObjectInfo, Observation, Privileged, SE2Pose
+from progport.core.vocabulary import LEGACY_SPLIT_VOCABULARY, vocabulary_of
 from progport.errors import DataError
 from progport.io.atomic import atomic_open
 
-FORMAT_VERSION = 2
-READABLE_VERSIONS = (1, 2)  # version 1: the checksum covers the arrays, not the metadata
+FORMAT_VERSION = 3
+READABLE_VERSIONS = (1, 2, 3)  # version 1: the checksum covers the arrays, not the metadata
 HEIGHT_SCALE = 1e-4  # metres per height unit (0.1 mm; the workspace is 0.28 m tall)
 ARRAYS = ("rgb", "height", "segm", "pick_target", "place_target", "actions", "rewards")
 ZIP_DATE = (1980, 1, 1, 0, 0, 0)
@@ -72,6 +78,11 @@ class Episode:
     instructions: tuple[str, ...]
     objects: tuple[Mapping[int, ObjectInfo], ...]
     extra: Mapping[str, Any] = field(default_factory=dict)
+    vocabulary: str = ""  # "train" or "test" words; "" = the split's under the current rule
+
+    def __post_init__(self) -> None:
+        if not self.vocabulary:
+            object.__setattr__(self, "vocabulary", vocabulary_of(self.split))
 
     @property
     def steps(self) -> int:
@@ -206,7 +217,7 @@ def encode(episode: Episode) -> bytes:
         "rewards": episode.rewards.astype(np.float64),
     }
     meta = {
-        "format_version": FORMAT_VERSION,
+        "format_version": written_version(episode.split, episode.vocabulary),
         "task": episode.task,
         "split": episode.split,
         "seed": episode.seed,
@@ -302,6 +313,23 @@ def _check_layout(arrays: Mapping[str, np.ndarray], meta: Mapping[str, Any]) -> 
     return None
 
 
+def written_version(split: str, vocabulary: str | None = None) -> int:
+    """The format version a file of ``split`` is written with: 3 where CLIPort's split rule changed the
+    split's words or added the split (val, heldout), else 2 (train and test keep their bytes; so does
+    an old val episode that drew the train words, whose version 2 says so)."""
+    current = vocabulary_of(split)
+    if vocabulary not in (None, current) or LEGACY_SPLIT_VOCABULARY.get(split) == current:
+        return 2
+    return FORMAT_VERSION
+
+
+def stored_vocabulary(split: str, version: int) -> str:
+    """The words a file of ``split`` and format ``version`` drew from (versions 1-2: the old rule)."""
+    if version < 3:
+        return LEGACY_SPLIT_VOCABULARY.get(split, vocabulary_of(split))
+    return vocabulary_of(split)
+
+
 def load_episode(path: str | os.PathLike[str]) -> Episode:
     """Read and verify an episode file; DataError (naming the file) if it is truncated, corrupt or too new."""
     where = os.fspath(path)
@@ -352,6 +380,7 @@ def load_episode(path: str | os.PathLike[str]) -> Episode:
             instructions=tuple(str(i) for i in meta["instructions"]),
             objects=objects,
             extra=extra,
+            vocabulary=stored_vocabulary(str(meta["split"]), int(version)),
         )
     except (KeyError, TypeError, ValueError, AttributeError) as err:
         raise DataError(f"{where}: malformed episode metadata ({type(err).__name__}: {err})") from None

@@ -11,39 +11,39 @@ where, so the saved files do not depend on the number of workers or on the execu
 
 One run at a time per folder: ``generate`` holds an exclusive ``flock`` on ``.demos.lock`` inside it
 (a second run fails at once naming the folder; the lock goes with the process, even on kill -9).
-``n`` is checked against the split's seed capacity before anything runs (val has 5000 seeds).
+``n`` is checked against the split's seed capacity before anything runs (val and test have 5000 seeds each).
 With ``gif`` a rerun also writes the GIFs missing for episodes already on disk.
 """
 
 from __future__ import annotations
 
-import errno
-import fcntl
 import functools
 import json
 import math
-import os
 import time
 from collections.abc import Callable, Iterator
-from contextlib import closing, contextmanager
+from contextlib import AbstractContextManager, closing
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from progport.core.vocabulary import vocabulary_of
 from progport.errors import ConfigError, DataError
 from progport.executors import Executor, ExecutorConfig, open_executor
+from progport.io import lock
 from progport.io.atomic import atomic_write_bytes, atomic_write_text
 from progport.tasks.dataset import (
-    FORMAT_VERSION,
     READABLE_VERSIONS,
     Episode,
     encode,
     episode_name,
     load_episode,
+    stored_vocabulary,
+    written_version,
 )
-from progport.tasks.seeds import SEED_START, VAL_LIMIT, split_seed
+from progport.tasks.seeds import SEED_START, split_capacity, split_seed
 
 PROGRESS = "progress.json"
 LOCK = ".demos.lock"
@@ -51,9 +51,7 @@ LOCK = ".demos.lock"
 
 def seed_capacity(split: str) -> int | None:
     """How many attempts ``split`` has seeds for (None: unbounded); see ``progport.tasks.seeds``."""
-    if split == "val":
-        return (VAL_LIMIT - SEED_START["val"] + 1) // 2
-    return None
+    return split_capacity(split)
 
 
 @dataclass(frozen=True)
@@ -206,8 +204,14 @@ class Progress:
         expected = {"task": self.config.task, "split": self.config.split}
         found = {k: data.get(k) for k in (*expected, "format_version")}
         if {k: found[k] for k in expected} != expected or found["format_version"] not in READABLE_VERSIONS:
-            wanted = {**expected, "format_version": FORMAT_VERSION}
+            wanted = {**expected, "format_version": written_version(self.config.split)}
             raise DataError(f"{self.path}: belongs to {found}, not {wanted}; use another --out folder")
+        if stored_vocabulary(self.config.split, found["format_version"]) != vocabulary_of(self.config.split):
+            raise DataError(
+                f"{self.path}: made when the {self.config.split} split drew the "
+                f"{stored_vocabulary(self.config.split, found['format_version'])} words (format version "
+                f"{found['format_version']}); new episodes would draw others: use another --out folder"
+            )
         attempts = data.get("attempts", {})
         if not isinstance(attempts, dict):
             raise DataError(
@@ -239,7 +243,7 @@ class Progress:
         data = {
             "task": self.config.task,
             "split": self.config.split,
-            "format_version": FORMAT_VERSION,
+            "format_version": written_version(self.config.split),
             "renderer": self.config.renderer,
             "attempts": {str(s): r for s, r in sorted(self.rewards.items())},
         }
@@ -260,46 +264,14 @@ class Progress:
         return successes, k, rewards
 
 
-_held: dict[Path, int] = {}  # folders this process has locked, and how deep
-
-
-@contextmanager
-def folder_lock(folder: Path) -> Iterator[None]:
-    """Create ``folder`` if needed and hold its exclusive lock for the block (ConfigError at once if taken).
+def folder_lock(folder: Path) -> AbstractContextManager[None]:
+    """Create ``folder`` if needed and hold its lock ``.demos.lock`` for the block (ConfigError at once if
+    taken; ``progport.io.lock.folder_lock``).
 
     Re-entrant within a process, so a caller (the CLI, before it draws a progress bar) can take it
     around ``generate``, which takes it again; another process holding it is the error.
     """
-    key = folder.resolve()
-    if key in _held:
-        _held[key] += 1
-        try:
-            yield
-        finally:
-            _held[key] -= 1
-        return
-    try:
-        folder.mkdir(parents=True, exist_ok=True)
-        fd = os.open(folder / LOCK, os.O_RDWR | os.O_CREAT, 0o666)
-    except OSError as err:
-        raise DataError(f"{folder}: cannot create its lock file {LOCK} ({err.strerror or err})") from None
-    try:
-        try:
-            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except OSError as err:
-            if err.errno in (errno.EWOULDBLOCK, errno.EAGAIN, errno.EACCES):
-                raise ConfigError(
-                    f"{folder} is in use by another `progport demos` run (it holds {LOCK}); "
-                    "wait for it to finish or use another --out"
-                ) from None
-            raise DataError(f"{folder}: cannot lock {LOCK} ({err.strerror or err})") from None
-        _held[key] = 1
-        try:
-            yield
-        finally:
-            del _held[key]
-    finally:
-        os.close(fd)  # releases the lock (pool workers are spawned: they never hold it)
+    return lock.folder_lock(folder, "demos", LOCK)
 
 
 def generate(

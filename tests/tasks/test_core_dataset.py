@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import os
 import subprocess
@@ -104,6 +105,32 @@ def test_newer_format_is_refused(episode: Episode, tmp_path: Path) -> None:
     np.savez_compressed(path, **arrays)
     with pytest.raises(DataError, match="format version 99 is not supported"):
         load_episode(path)
+
+
+def _format_version(path: Path) -> int:
+    with np.load(path) as data:
+        return int(json.loads(bytes(data["meta"]).decode())["format_version"])
+
+
+def test_val_files_record_the_split_rule(episode: Episode, tmp_path: Path) -> None:
+    """Val draws the test words now (format 3); a val file of format 2 drew the train words and still
+    loads as such; train and test files keep format 2, byte for byte (issue 28)."""
+    save_episode(tmp_path / "test.npz", episode)
+    assert _format_version(tmp_path / "test.npz") == 2 and episode.vocabulary == "test"
+    val = dataclasses.replace(episode, split="val", vocabulary="")
+    assert val.vocabulary == "test"
+    save_episode(tmp_path / "val.npz", val)
+    assert _format_version(tmp_path / "val.npz") == 3
+    assert (load_episode(tmp_path / "val.npz").split, load_episode(tmp_path / "val.npz").vocabulary) == (
+        "val",
+        "test",
+    )
+    old = dataclasses.replace(episode, split="val", vocabulary="train")  # as the old rule made it
+    save_episode(tmp_path / "old.npz", old)
+    assert _format_version(tmp_path / "old.npz") == 2
+    back = load_episode(tmp_path / "old.npz")
+    assert (back.split, back.vocabulary, back.seed) == ("val", "train", episode.seed)
+    assert encode(back) == (tmp_path / "old.npz").read_bytes()  # re-encoding keeps what it says
 
 
 @pytest.mark.slow

@@ -25,7 +25,7 @@ def test_library_is_discovered() -> None:
     names = task_names()
     for name in CORE_TASKS:
         assert name in names
-    assert get_task("separating-location-piles").splits == ("test",)
+    assert get_task("separating-location-piles").splits == ("test", "val")
 
 
 def test_unknown_task_suggests_a_name() -> None:

@@ -67,6 +67,25 @@ def test_version_1_progress_files_resume(tmp_path: Path) -> None:
     assert Progress(config).rewards == {0: 0.5}
 
 
+def test_val_progress_of_the_old_split_rule_is_not_resumed(tmp_path: Path) -> None:
+    """A val folder begun when val drew the train words (format 2) would mix two vocabularies (issue 28)."""
+    config = _config(tmp_path, split="val")
+    config.folder.mkdir(parents=True)
+    path = config.folder / "progress.json"
+    path.write_text(json.dumps({**GOOD, "split": "val", "attempts": {"1": 0.5}}))
+    with pytest.raises(DataError, match="made when the val split drew the train words") as err:
+        Progress(config)
+    assert "\n" not in str(err.value) and "another --out" in str(err.value)
+    path.write_text(json.dumps({**GOOD, "split": "val", "format_version": 3, "attempts": {"1": 0.5}}))
+    assert Progress(config).rewards == {1: 0.5}
+    Progress(config).save()
+    assert json.loads(path.read_text())["format_version"] == 3
+    train = _config(tmp_path)  # train keeps writing version 2: its files did not change
+    train.folder.mkdir(parents=True)
+    Progress(train).save()
+    assert json.loads((train.folder / "progress.json").read_text())["format_version"] == 2
+
+
 def _hold_lock(folder: Path) -> subprocess.Popen[str]:
     """Another process holding the folder's lock (as a running ``progport demos`` does) until stdin closes."""
     code = (
@@ -106,7 +125,8 @@ def test_a_second_run_on_a_locked_folder_fails_at_once(tmp_path: Path) -> None:
 
 
 def test_n_beyond_the_splits_seeds_fails_up_front(tmp_path: Path) -> None:
-    assert seed_capacity("val") == 5000 and seed_capacity("train") is None and seed_capacity("test") is None
+    assert seed_capacity("val") == seed_capacity("test") == 5000
+    assert seed_capacity("train") is None and seed_capacity("heldout") is None
     _config(tmp_path, split="val", n=5000)
     with pytest.raises(ConfigError, match="--n 6000 is more than the val split has seeds for: 5000"):
         _config(tmp_path, split="val", n=6000)
@@ -140,7 +160,7 @@ def test_running_out_of_val_seeds_is_a_clear_error(tmp_path: Path, workers: int)
     config = _config(tmp_path, split="val", n=2, workers=workers)
     config.folder.mkdir(parents=True)
     attempts = {str(seed): 0.0 for seed in range(1, 9999, 2)}
-    progress = {**GOOD, "split": "val", "attempts": attempts}
+    progress = {**GOOD, "split": "val", "format_version": 3, "attempts": attempts}
     (config.folder / "progress.json").write_text(json.dumps(progress))
     with pytest.raises(
         ConfigError, match=r"the val split ran out of seeds: .* from all 5000 attempts, 2 asked"

@@ -71,8 +71,8 @@ def make_folder(root: Path, names: tuple[str, ...] = ("hammer", "toy school bus"
 def test_names_and_clipport_splits(tmp_path: Path) -> None:
     folder = open_mesh_folder(make_folder(tmp_path / "google"))
     assert folder.names() == ("hammer", "toy school bus")
-    assert folder.names_for("test") == ("hammer",)
-    assert folder.names_for("train") == folder.names_for("val") == ("toy school bus",)
+    assert folder.names_for("test") == folder.names_for("val") == ("hammer",)  # val: CLIPort's eval objects
+    assert folder.names_for("train") == folder.names_for("heldout") == ("toy school bus",)
 
 
 def test_urdf_loads_scaled_and_textured(tmp_path: Path) -> None:

@@ -1,7 +1,7 @@
 """Checks run on every registered task (built-in or plugin): the registry drives the list.
 
-Per task: reset determinism, observation/metadata consistency, split vocabulary (train and val
-episodes never show test-only words), reward bounds and oracle success on two test-split seeds.
+Per task: reset determinism, observation/metadata consistency, split vocabulary (train and heldout
+episodes never show test-only words, val episodes never name train-only words), reward bounds and oracle success on two test-split seeds.
 """
 
 from __future__ import annotations
@@ -53,10 +53,10 @@ def test_observation_and_metadata_agree(task: str, make_env: MakeEnv) -> None:
     assert 1 <= info["max_steps"] <= get_task(task).max_steps
 
 
-@pytest.mark.parametrize("task", [t for t in TASKS if {"train", "val"} & set(get_task(t).splits)])
-@pytest.mark.parametrize("split", ["train", "val"])
+@pytest.mark.parametrize("task", [t for t in TASKS if {"train", "heldout"} & set(get_task(t).splits)])
+@pytest.mark.parametrize("split", ["train", "heldout"])
 def test_seen_splits_use_only_seen_vocabulary(task: str, split: str, make_env: MakeEnv) -> None:
-    """Train/val scenes hold no unseen colour, kitting shape or household object (CLIPort's splits)."""
+    """Train/heldout scenes hold no unseen colour, kitting shape or household object."""
     if split not in get_task(task).splits:
         pytest.skip(f"{task} has no {split} split")
     unseen_colors = set(vocabulary.TEST_COLORS) - set(vocabulary.TRAIN_COLORS)
@@ -78,6 +78,24 @@ def test_seen_splits_use_only_seen_vocabulary(task: str, split: str, make_env: M
             assert not meta.concepts & unseen_colors, (
                 f"{split} object {meta.name!r} has unseen colour concepts"
             )
+
+
+@pytest.mark.parametrize("task", [t for t in TASKS if "val" in get_task(t).splits])
+def test_val_uses_the_unseen_vocabulary(task: str, make_env: MakeEnv) -> None:
+    """Val scenes draw the test words, as in CLIPort (``TRAIN_COLORS if mode == 'train' else
+    EVAL_COLORS``): an instruction names no train-only colour, no train shape or object (issue 28)."""
+    train_only = set(vocabulary.TRAIN_COLORS) - set(vocabulary.TEST_COLORS)
+    env = make_env(task, "val")
+    for attempt in range(2):
+        obs, _ = reset_state(env, split_seed("val", attempt))
+        text = obs.instruction.lower()
+        for fixed in ("brown box", "brown side", *vocabulary.TEST_OBJECTS):  # containers, hanoi, names
+            text = text.replace(fixed, "")
+        assert not set(re.findall(r"[a-z]+", text)) & train_only, f"val instruction {text!r}"
+        assert not [name for name in vocabulary.TRAIN_OBJECTS if name in text], f"val instruction {text!r}"
+        for meta in obs.objects.values():
+            assert meta.shape not in vocabulary.TRAIN_SHAPES, f"val object {meta.name!r} is a seen shape"
+            assert meta.name not in vocabulary.TRAIN_OBJECTS, f"val scene holds seen object {meta.name!r}"
 
 
 @pytest.mark.slow

@@ -15,16 +15,17 @@ from progport.core.records import ObjectInfo, Observation
 from progport.tasks.env import TabletopEnv
 from progport.tasks.instructions import LOCATIONS, RELATIONS, TEMPLATES
 from progport.tasks.registry import get_task
+from progport.tasks.seeds import split_seed
 from progport.testing.sim import reset_state
 
 SHAPE_TASKS = {
-    "packing-shapes": ("train", "val", "test"),
-    "assembling-kits": ("train", "val", "test"),
-    "packing-prepositions": ("train", "val", "test"),
-    "packing-color-box": ("test",),
-    "packing-location-box": ("test",),
-    "packing-nested-prepositions": ("test",),
-    "pushing-shapes": ("test",),
+    "packing-shapes": ("train", "val", "test", "heldout"),
+    "assembling-kits": ("train", "val", "test", "heldout"),
+    "packing-prepositions": ("train", "val", "test", "heldout"),
+    "packing-color-box": ("test", "val"),
+    "packing-location-box": ("test", "val"),
+    "packing-nested-prepositions": ("test", "val"),
+    "pushing-shapes": ("test", "val"),
 }
 SEEDS = (10001, 10003, 10005)
 
@@ -125,13 +126,13 @@ def test_tasks_are_registered_with_their_splits() -> None:
 def test_split_vocabulary(task: str, envs: dict, cache_dir: str) -> None:
     for split in SHAPE_TASKS[task]:
         env = _env(envs, cache_dir, task, split)
-        obs, _ = reset_state(env, 10001 if split == "test" else 2)
+        obs, _ = reset_state(env, split_seed(split, 0))
         shapes_seen = {o.shape for o in obs.objects.values() if o.category == "shape"}
         colours = {o.color for o in obs.objects.values() if o.category == "shape"}
         assert shapes_seen <= set(vocabulary.shapes_for(split))
         assert colours <= set(vocabulary.colors_for(split))
         words = set(obs.instruction.split())
-        if split != "test":
+        if vocabulary.vocabulary_of(split) == "train":  # train and heldout; val draws the test words
             assert not words & vocabulary.test_only_words(), obs.instruction
 
 

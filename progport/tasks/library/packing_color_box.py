@@ -24,7 +24,7 @@ class PackingColorBox(kt.BoxPackingTask):
     """
 
     id = "packing-color-box"
-    splits = ("test",)
+    splits = ("test", "val")  # unseen words only: test to report, val to select on
     max_steps = 1
 
     def build(self, scene: Scene) -> None:

@@ -25,7 +25,7 @@ class PackingLocationBox(kt.BoxPackingTask):
     """
 
     id = "packing-location-box"
-    splits = ("test",)
+    splits = ("test", "val")  # unseen words only: test to report, val to select on
     max_steps = 1
 
     def build(self, scene: Scene) -> None:

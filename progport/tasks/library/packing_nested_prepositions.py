@@ -25,7 +25,7 @@ class PackingNestedPrepositions(kt.BoxPackingTask):
     """
 
     id = "packing-nested-prepositions"
-    splits = ("test",)
+    splits = ("test", "val")  # unseen words only: test to report, val to select on
     max_steps = 1
 
     def build(self, scene: Scene) -> None:

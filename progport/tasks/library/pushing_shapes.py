@@ -44,7 +44,7 @@ class PushingShapes(Task):
     """
 
     id = "pushing-shapes"
-    splits = ("test",)
+    splits = ("test", "val")  # unseen words only: test to report, val to select on
     max_steps = 6
     primitive = "push"
 

@@ -35,7 +35,7 @@ class SeparatingLocationPiles(PileTask):
     """
 
     id = "separating-location-piles"
-    splits = ("test",)
+    splits = ("test", "val")  # unseen words only: test to report, val to select on
 
     def layout(self, scene: Scene) -> PileLayout:
         block, zone = (str(c) for c in scene.rng.choice(colors_for(scene.split), 2, replace=False))

@@ -18,6 +18,7 @@ from typing import Final
 import numpy as np
 from PIL import Image
 
+from progport.core.vocabulary import vocabulary_of
 from progport.errors import DataError
 from progport.tasks.assets.cache import AssetCache
 from progport.tasks.assets.urdf import Contact, Link, Shape, link_urdf, write_mtl
@@ -65,8 +66,8 @@ class MeshFolder:
         return tuple(sorted(p.stem.replace("_", " ") for p in self.meshes.glob("*.obj")))
 
     def names_for(self, split: str) -> tuple[str, ...]:
-        """The folder's objects in CLIPort's list for ``split`` (val uses the train list, as in CLIPort)."""
-        wanted = CLIPORT_TEST_OBJECTS if split == "test" else CLIPORT_TRAIN_OBJECTS
+        """The folder's objects in CLIPort's list for ``split`` (val and test: the test list, as in CLIPort)."""
+        wanted = CLIPORT_TEST_OBJECTS if vocabulary_of(split) == "test" else CLIPORT_TRAIN_OBJECTS
         present = set(self.names())
         chosen = tuple(n for n in wanted if n in present)
         if not chosen:

@@ -1,4 +1,12 @@
-"""``progport act``: one action on a top-down RGB-D heightmap read from files (the real-robot entry point)."""
+"""``progport act``: one action on a top-down RGB-D heightmap read from files (the real-robot entry point).
+
+Everything is checked before the model is built: the instruction (valid UTF-8, within the parser's
+length limits: exit 2, as ``parse``), the image (rescaled by its bit depth: 16-bit grey divided by
+257, float in [0, 1] or [0, 255], alpha dropped; other modes refused, ``progport.io.images``), and
+the arrays, whose dtype and shape are read from the .npy header before their data. Heights are
+metres within ``MAX_HEIGHT_M`` of the table. A sentence that does not parse is a JSON record with
+``"ok": false`` and exit 1.
+"""
 
 from __future__ import annotations
 
@@ -9,7 +17,12 @@ from typing import Any
 import typer
 
 from progport.commands import _options as opt
-from progport.errors import DataError
+from progport.errors import ConfigError, DataError
+
+MAX_HEIGHT_M = 10.0
+"""Bound on ``--depth`` heights (metres above or below the table): a real heightmap of the
+workspace is well within it, and float16 copies of heights (the learned grounding's input)
+overflow only at 65504."""
 
 
 def register(app: typer.Typer) -> None:
@@ -24,7 +37,7 @@ def register(app: typer.Typer) -> None:
             ..., "--rgb", help="Top-down RGB heightmap image (320 rows along y x 160 cols)."
         ),
         depth: Path = typer.Option(
-            ..., "--depth", help="Heights above the table in metres, .npy of shape (320, 160)."
+            ..., "--depth", help="Heights above the table in metres (within +-10), .npy of shape (320, 160)."
         ),
         segm: Path | None = typer.Option(
             None, "--segm", help="Optional object-id map (.npy, int): privileged groundings' scene()."
@@ -43,6 +56,7 @@ def register(app: typer.Typer) -> None:
         from progport.pipeline.rollout.build import build_policy
         from progport.pipeline.rollout.policy import ParseFailure, ProgramPolicy
 
+        instruction = checked_instruction(instruction)
         if viz is not None:
             opt.check_output_file(viz, "--viz")
         grounding = opt.chosen_grounding(grounding, action, "maskclip")
@@ -73,6 +87,19 @@ def register(app: typer.Typer) -> None:
 
             write_step_figure(viz, obs, decision.program_text, decision.trace, decision.result)
         typer.echo(json.dumps(action_json(instruction, decision)))
+
+
+def checked_instruction(text: str) -> str:
+    """The instruction, refused (exit 2, one line) when it is not valid UTF-8 or is over the parser's
+    length limits: bad input, checked before any file is read or model built, as ``parse`` does."""
+    from progport.ccg.parser import ParserConfig
+    from progport.commands.parse import argument_text
+
+    text = argument_text(text, "the instruction")
+    problem = ParserConfig().length_problem(text)
+    if problem is not None:
+        raise ConfigError(f"the instruction: {problem}")
+    return text
 
 
 def action_json(instruction: str, decision: Any) -> dict[str, Any]:
@@ -106,20 +133,15 @@ def load_heightmap_observation(
 
     shape = (workspace.HEIGHT, workspace.WIDTH)
     image = _load_rgb(rgb, shape)
-    heights = _load_npy(depth, "depth")
-    if heights.dtype.kind not in "fiu" or heights.dtype.fields is not None:
-        raise DataError(f"--depth {depth}: heights must be real numbers, not dtype {heights.dtype}")
-    _check_shape("--depth", heights.shape, shape)
+    heights = _load_npy(depth, "depth", shape, "fiu", "heights must be real numbers")
     if not np.isfinite(heights).all():
         bad = int((~np.isfinite(heights)).sum())
         raise DataError(f"--depth {depth}: {bad} heights are NaN or infinite; fill them before acting")
+    _check_heights(depth, heights)
     obs = Observation(image, heights.astype(np.float32), instruction)
     if segm is None:
         return obs, None
-    ids = _load_npy(segm, "segm")
-    if ids.dtype.kind not in "iu" or ids.dtype.fields is not None:
-        raise DataError(f"--segm {segm}: object ids must be integers, not dtype {ids.dtype}")
-    _check_shape("--segm", ids.shape, shape)
+    ids = _load_npy(segm, "segm", shape, "iu", "object ids must be integers")
     if ids.size and (int(ids.min()) < 0 or int(ids.max()) > np.iinfo(np.int32).max):
         raise DataError(
             f"--segm {segm}: object ids must lie in [0, {np.iinfo(np.int32).max}], found [{ids.min()}, {ids.max()}]"
@@ -138,30 +160,41 @@ def _check_shape(flag: str, found: tuple[int, ...], shape: tuple[int, int]) -> N
 
 
 def _load_rgb(path: Path, shape: tuple[int, int]) -> Any:
-    """The image as (H, W, 3) uint8; its size is checked from the header, before any pixel is decoded."""
-    import numpy as np
-    from PIL import Image, UnidentifiedImageError
+    """The image as (H, W, 3) uint8, rescaled by its bit depth (``progport.io.images``)."""
+    from progport.io.images import read_rgb
 
-    try:
-        with Image.open(path) as image:
-            width, height = image.size
-            if (height, width) != shape:
-                raise DataError(
-                    f"--rgb {path}: image is {width}x{height} pixels; a heightmap image is "
-                    f"{shape[1]}x{shape[0]} (width x height)"
-                )
-            return np.asarray(image.convert("RGB"), dtype=np.uint8)
-    except (OSError, UnidentifiedImageError, Image.DecompressionBombError, ValueError) as err:
-        raise DataError(f"--rgb {path}: cannot read the RGB image ({err})") from None
+    return read_rgb(path, shape, "--rgb")
 
 
-def _load_npy(path: Path, what: str) -> Any:
+def _check_heights(path: Path, heights: Any) -> None:
+    """Refuse heights beyond ``MAX_HEIGHT_M`` (millimetres, or a sensor's no-data code, not metres)."""
     import numpy as np
 
+    if heights.size == 0:
+        return
+    low, high = float(np.min(heights)), float(np.max(heights))
+    if max(-low, high) > MAX_HEIGHT_M:
+        raise DataError(
+            f"--depth {path}: heights must be metres within +-{MAX_HEIGHT_M:g} m of the table, "
+            f"found [{low:g}, {high:g}] (millimetres? divide by 1000)"
+        )
+
+
+def _load_npy(path: Path, what: str, shape: tuple[int, int], kinds: str, must: str) -> Any:
+    """The array in ``path``, its dtype (kind among ``kinds``) and shape checked from the header
+    (a memory map) before its data is read, so a huge or wrong file is refused without loading it."""
+    import numpy as np
+
     try:
-        array = np.load(path, allow_pickle=False)
+        array = np.load(path, mmap_mode="r", allow_pickle=False)
     except (OSError, ValueError, EOFError) as err:
         raise DataError(f"--{what} {path}: cannot read the array ({err})") from None
     if not isinstance(array, np.ndarray):
         raise DataError(f"--{what} {path}: expected one .npy array, found an .npz archive")
-    return array
+    if array.dtype.kind not in kinds or array.dtype.fields is not None:
+        raise DataError(f"--{what} {path}: {must}, not dtype {array.dtype}")
+    _check_shape(f"--{what}", array.shape, shape)
+    try:
+        return np.array(array)
+    except (OSError, ValueError) as err:  # pragma: no cover - a file changed or unreadable mid-read
+        raise DataError(f"--{what} {path}: cannot read the array ({err})") from None

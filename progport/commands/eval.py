@@ -47,7 +47,7 @@ def register(app: typer.Typer) -> None:
         from progport.backends.action.transporter.model_io import resolve_checkpoint
         from progport.errors import ConfigError
         from progport.executors import open_executor
-        from progport.pipeline.evaluation.episode_log import EpisodeLog, fingerprint, log_name
+        from progport.pipeline.evaluation.episode_log import EpisodeLog, fingerprints, log_name
         from progport.pipeline.evaluation.evaluate import evaluate_tasks
         from progport.pipeline.evaluation.table import ResultRow, markdown, record
         from progport.pipeline.rollout.build import build_policy
@@ -83,7 +83,7 @@ def register(app: typer.Typer) -> None:
         policy = build_policy(config, action)
         folder.mkdir(parents=True, exist_ok=True)
         column = grounding or "none"  # the results key of a run that reads the instruction itself
-        log = EpisodeLog(folder / log_name(column, split), fingerprint(config, resolve_checkpoint(run)))
+        log = EpisodeLog(folder / log_name(column, split), *fingerprints(config, resolve_checkpoint(run)))
         console = Console(stderr=True)
         with open_executor(where) as pool, Progress(console=console, transient=as_json) as bar:
             jobs = {task: bar.add_task(task, total=episodes) for task in task_list}

@@ -5,8 +5,12 @@ is evaluated (the run configuration less its episode count, and the SHA-256 of t
 then one line per finished episode, appended as a whole line and fsynced as each episode finishes
 (on whichever worker it ran). A rerun with the same fingerprint takes the episodes recorded there
 instead of playing them again; a different fingerprint (another checkpoint, grounding, lexicon)
-starts the file over. A torn last line (a crash mid-append) is dropped; any other damage is a
-DataError naming the file and line.
+starts the file over. The fingerprint names no location: the configuration's paths (checkpoint
+folder, lexicon, CLIP weights) count by the SHA-256 of what they hold (``portable.py``), so a
+copied or moved output folder resumes; a log fingerprinted by absolute paths (before) is still
+taken where those paths are unchanged, and its header rewritten. A torn last line (a crash
+mid-append) is dropped; any other damage, a reward outside [0, 1] or a count below 0 included,
+is a DataError naming the file and line.
 """
 
 from __future__ import annotations
@@ -20,6 +24,7 @@ from typing import Any
 from progport.errors import DataError
 from progport.io.atomic import atomic_write_text, sha256_bytes, sha256_file
 from progport.pipeline.config import RunConfig
+from progport.pipeline.evaluation.portable import portable_paths
 from progport.pipeline.rollout.episode import EpisodeResult
 
 FORMAT = "progport-eval-episodes"
@@ -37,16 +42,25 @@ def log_name(grounding: str, split: str) -> str:
 POLICY_REVISION = 3
 
 
-def fingerprint(config: RunConfig, checkpoint: Path | None) -> str:
+def fingerprint(config: RunConfig, checkpoint: Path | None, portable: bool = True) -> str:
     """SHA-256 over the configuration (less the episode count and env), the checkpoint's bytes and
-    ``POLICY_REVISION``."""
+    ``POLICY_REVISION``. ``portable``: paths count by their contents, not their location (False:
+    the fingerprint of logs written before)."""
     what: dict[str, Any] = {
         k: v for k, v in config.model_dump(mode="json").items() if k not in ("episodes", "env")
     }
+    if portable:
+        what = portable_paths(what)
     what["policy_revision"] = POLICY_REVISION
     if checkpoint is not None:
         what["checkpoint_sha256"] = sha256_file(checkpoint) if checkpoint.is_file() else None
     return sha256_bytes(json.dumps(what, sort_keys=True).encode())
+
+
+def fingerprints(config: RunConfig, checkpoint: Path | None) -> tuple[str, str]:
+    """The log's mark of an evaluation and the one logs written before it carry: ``EpisodeLog(path,
+    *fingerprints(...))`` resumes both."""
+    return fingerprint(config, checkpoint), fingerprint(config, checkpoint, portable=False)
 
 
 def _record(result: EpisodeResult) -> dict[str, Any]:
@@ -62,12 +76,32 @@ def _record(result: EpisodeResult) -> dict[str, Any]:
     }
 
 
+REWARD_SLACK = 1e-6  # a total of partial rewards may exceed 1 by rounding
+
+
+def _count(row: dict[str, Any], key: str) -> int:
+    value = row[key]
+    if isinstance(value, bool) or not isinstance(value, int) or value < 0:
+        raise ValueError(f"{key} {value!r} is not a count (an integer >= 0)")
+    return value
+
+
 def _result(row: Any) -> EpisodeResult:
     if not isinstance(row, dict):
         raise ValueError("not a JSON object")
-    reward = float(row["reward"])
-    if not math.isfinite(reward):
-        raise ValueError(f"reward {reward} is not a number")
+    raw = row["reward"]
+    if isinstance(raw, bool) or not isinstance(raw, int | float):
+        raise ValueError(f"reward {raw!r} is not a number")
+    reward = float(raw)
+    if not math.isfinite(reward) or not -REWARD_SLACK <= reward <= 1 + REWARD_SLACK:
+        raise ValueError(f"reward {reward} is outside [0, 1]")
+    for key in ("task", "split"):
+        if not isinstance(row[key], str):
+            raise ValueError(f"{key} {row[key]!r} is not a string")
+    if not isinstance(row["errors"], list) or not all(isinstance(e, str) for e in row["errors"]):
+        raise ValueError("errors is not a list of strings")
+    for key in ("seed", "steps", "parse_failures", "execution_failures"):
+        _count(row, key)
     return EpisodeResult(
         task=str(row["task"]),
         split=str(row["split"]),
@@ -83,16 +117,18 @@ def _result(row: Any) -> EpisodeResult:
 class EpisodeLog:
     """The finished episodes of one evaluation (see the module docstring)."""
 
-    def __init__(self, path: Path, mark: str) -> None:
+    def __init__(self, path: Path, mark: str, legacy: str | None = None) -> None:
         self.path = path
         self.fingerprint = mark
         self.results: dict[tuple[str, int], EpisodeResult] = {}
         self.header = {"format": FORMAT, "version": VERSION, "fingerprint": mark}
-        if not self._load(self.header):
+        old = None if legacy is None else {**self.header, "fingerprint": legacy}
+        if not self._load(self.header, old):
             atomic_write_text(path, json.dumps(self.header) + "\n")
 
-    def _load(self, header: dict[str, Any]) -> bool:
-        """Read the recorded episodes; False when there is no file or it belongs to something else."""
+    def _load(self, header: dict[str, Any], legacy: dict[str, Any] | None = None) -> bool:
+        """Read the recorded episodes; False when there is no file or it belongs to something else
+        (``legacy``: the header of the same evaluation fingerprinted the old way, taken and rewritten)."""
         try:
             text = self.path.read_bytes().decode("utf-8")
         except FileNotFoundError:
@@ -105,7 +141,7 @@ class EpisodeLog:
             first = json.loads(lines[0]) if lines else None
         except ValueError:
             first = None
-        if first != header:
+        if first != header and (legacy is None or first != legacy):
             return False  # another model, grounding or lexicon (or a foreign file): start over
         for number, line in enumerate(lines[1:], start=2):
             try:
@@ -115,7 +151,7 @@ class EpisodeLog:
                     f"{self.path}:{number}: malformed episode record ({err}); delete the file to start over"
                 ) from None
             self.results[(result.task, result.seed)] = result
-        if not text.endswith("\n"):  # drop the torn line for good, so the next append starts a line
+        if not text.endswith("\n") or first != header:  # drop a torn line for good; the new header
             self._rewrite()
         return True
 

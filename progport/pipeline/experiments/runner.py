@@ -260,7 +260,7 @@ def evaluate_group(
     The episodes run on ``executor`` (default: this process), workers with ``threads`` torch threads.
     """
     from progport.backends.action.transporter.model_io import load_model, resolve_checkpoint
-    from progport.pipeline.evaluation.episode_log import EpisodeLog, fingerprint, log_name
+    from progport.pipeline.evaluation.episode_log import EpisodeLog, fingerprints, log_name
     from progport.pipeline.evaluation.evaluate import evaluate_tasks
     from progport.pipeline.rollout.build import build_policy
     from progport.tasks.seeds import split_seed
@@ -272,7 +272,7 @@ def evaluate_group(
     where.mkdir(parents=True, exist_ok=True)
     episodes_log = EpisodeLog(
         where / log_name(first.grounding_name, config.split),
-        fingerprint(run_config, resolve_checkpoint(folder)),
+        *fingerprints(run_config, resolve_checkpoint(folder)),
     )
     seconds = _Seconds(where / f"seconds-{first.grounding_name}-{config.split}.json")
     _, metadata = load_model(folder)

@@ -20,12 +20,18 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
-from progport.ccg.lexicon import Lexicon, LexiconError, default_lexicon_path, lexicon_from_text
+from progport.ccg.lexicon import (
+    LEARNED_FORMAT,
+    Lexicon,
+    LexiconError,
+    default_lexicon_path,
+    lexicon_from_text,
+)
 from progport.ccg.results import ParseResult
 from progport.errors import DataError
 from progport.io.atomic import atomic_write_text
 
-FORMAT = "progport-learned-lexicon"
+FORMAT = LEARNED_FORMAT
 VERSION = 1
 _LOCATED = re.compile(r"^.*?:(\d+):(\d+): (.*)$", re.S)
 _SOURCE_LINE = re.compile(r":(\d+):\d+$")

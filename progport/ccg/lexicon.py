@@ -182,8 +182,34 @@ def load_lexicon(path: str | Path | None = None) -> Lexicon:
     return lexicon_from_text(text, str(file))
 
 
+LEARNED_FORMAT = "progport-learned-lexicon"
+"""The ``format`` of a learned lexicon (``progport parse --learn``), a JSON file, not a ``.lex`` one."""
+_LEARNED_HEAD = re.compile(r'"format"\s*:\s*"' + LEARNED_FORMAT + '"')
+
+
+def json_problem(text: str, source: str) -> str | None:
+    """Why ``text`` is no ``.lex`` file but JSON (a learned lexicon, or any JSON), or None.
+
+    A ``.lex`` statement never starts with ``{`` or ``[``, so the first character decides; the learned
+    format is recognised by its ``format`` field near the start, without reading the JSON (a deeply
+    nested file must not exhaust the stack here).
+    """
+    if text.lstrip("\ufeff \t\r\n")[:1] not in ("{", "["):
+        return None
+    if _LEARNED_HEAD.search(text[:4096]):
+        return (
+            f"{source} is a learned lexicon (the words 'progport parse --learn' keeps), not a .lex lexicon: "
+            f"load it with --learn {source}"
+        )
+    return f"{source} is JSON, not a .lex lexicon file (docs/lexicon.md describes the format)"
+
+
 def lexicon_from_text(text: str, source: str = "<string>") -> Lexicon:
-    """Build a lexicon from the text of a ``.lex`` file; all problems raise one ``LexiconError``."""
+    """Build a lexicon from the text of a ``.lex`` file; all problems raise one ``LexiconError``
+    (JSON, such as a learned lexicon given where a ``.lex`` file belongs, a one-line ``DataError``)."""
+    problem = json_problem(text, source)
+    if problem is not None:
+        raise DataError(problem)
     try:
         statements = read_statements(text, source)
     except CcgSyntaxErrors as err:  # every syntax error; the other checks need a parsed file

@@ -428,6 +428,126 @@ REGRESSIONS: tuple[Paraphrase, ...] = (
         "Put the red block in the green bowl. After that, put the blue block in the yellow bowl.",
         _then(RED_IN_GREEN, BLUE_IN_YELLOW),
     ),
+    # issue 27: "on" a container is "in" it (the program "in" gives, which put-blocks-in-bowls trains)
+    Paraphrase("on a container", "put the red block on the green bowl", RED_IN_GREEN),
+    Paraphrase("on a container", "put the red block onto the green bowl", RED_IN_GREEN),
+    Paraphrase("on a container", "put the red block on top of the green bowl", RED_IN_GREEN),
+    Paraphrase("on a container", "put the red block inside the green bowl", RED_IN_GREEN),
+    Paraphrase("on a container", "put the red block inside of the green bowl", RED_IN_GREEN),
+    Paraphrase("on a container", "pick up the red block and put it on the green bowl", RED_IN_GREEN),
+    Paraphrase("on a container", "pack the star on the brown box", _do("pack", STAR, BROWN_BOX)),
+    Paraphrase(
+        "on a container",
+        "push the blue blocks onto the red square",
+        _do("push", filters("block", "blue"), filters("square", "red")),
+    ),
+    # issue 27: multi-word spatial phrases, as goals (the relation of goal) and as relatives (relate)
+    Paraphrase(
+        "spatial phrases",
+        "put the red block to the left of the green bowl",
+        _do("put", filters("block", "red"), filters("bowl", "green"), "left"),
+    ),
+    Paraphrase(
+        "spatial phrases",
+        "put the red block on the right of the green bowl",
+        _do("put", filters("block", "red"), filters("bowl", "green"), "right"),
+    ),
+    Paraphrase(
+        "spatial phrases",
+        "put the red block left of the green bowl",
+        _do("put", filters("block", "red"), filters("bowl", "green"), "left"),
+    ),
+    Paraphrase(
+        "spatial phrases",
+        "put the red block on the left of the green bowl",
+        _do("put", filters("block", "red"), filters("bowl", "green"), "left"),
+    ),
+    Paraphrase(
+        "spatial phrases",
+        "put the red block to the right of the green bowl",
+        _do("put", filters("block", "red"), filters("bowl", "green"), "right"),
+    ),
+    Paraphrase(
+        "spatial phrases",
+        "put the red block right of the green bowl",
+        _do("put", filters("block", "red"), filters("bowl", "green"), "right"),
+    ),
+    Paraphrase(
+        "spatial phrases",
+        "put the red block in front of the green bowl",
+        _do("put", filters("block", "red"), filters("bowl", "green"), "front"),
+    ),
+    Paraphrase(
+        "spatial phrases",
+        "put the red block behind the green bowl",
+        _do("put", filters("block", "red"), filters("bowl", "green"), "back"),
+    ),
+    Paraphrase(
+        "spatial phrases",
+        "put the red block in back of the green bowl",
+        _do("put", filters("block", "red"), filters("bowl", "green"), "back"),
+    ),
+    Paraphrase(
+        "spatial phrases",
+        "pack the star in the brown box in front of the circle",
+        _do("pack", STAR, Call("relate", (BROWN_BOX, filters("circle"), relation("front")))),
+    ),
+    Paraphrase(
+        "spatial phrases",
+        "pack the star in the brown box behind the circle",
+        _do("pack", STAR, Call("relate", (BROWN_BOX, filters("circle"), relation("back")))),
+    ),
+    Paraphrase(
+        "spatial phrases",
+        "pack the star in the brown box in back of the circle",
+        _do("pack", STAR, Call("relate", (BROWN_BOX, filters("circle"), relation("back")))),
+    ),
+    # issue 27: synonyms of the benchmark's nouns (and a spelling) carry the benchmark's concept
+    Paraphrase("noun synonyms", "put the red cube in the green bowl", RED_IN_GREEN),
+    Paraphrase("noun synonyms", "put the red cubes on the green bowl", RED_IN_GREEN),
+    Paraphrase(
+        "noun synonyms",
+        "put the grey block in the green bowl",
+        _do("put", filters("block", "gray"), filters("bowl", "green")),
+    ),
+    Paraphrase(
+        "noun synonyms",
+        "push the blue blocks into the red zone",
+        _do("push", filters("block", "blue"), filters("square", "red")),
+    ),
+    Paraphrase("noun synonyms", "pack the frying pan in the brown box", _do("pack", filters("frypan"), BROWN_BOX)),
+    Paraphrase(
+        "noun synonyms",
+        "pack the rhino figurine in the brown box",
+        _do("pack", filters("figure", "rhino"), BROWN_BOX),
+    ),
+    # issue 27: "that's", "all of"
+    Paraphrase("location phrases", "put the red block in the bowl that's green", RED_IN_GREEN),
+    Paraphrase("location phrases", "put the red block in the bowl which's green", RED_IN_GREEN),
+    Paraphrase("location phrases", "put the red blocks in the bowls that are green", RED_IN_GREEN),
+    Paraphrase("location phrases", "put the red block in the bowl which are green", RED_IN_GREEN),
+    Paraphrase(
+        "location phrases",
+        "pack the star in the box that's on the right",
+        _do("pack", STAR, filters("box", "right")),
+    ),
+    Paraphrase(
+        "location phrases",
+        "pack the star in the brown box which's left of the star",
+        _do("pack", STAR, _left_of_star(BROWN_BOX)),
+    ),
+    Paraphrase(
+        "location phrases",
+        "pack the star in the brown boxes that are left of the star",
+        _do("pack", STAR, _left_of_star(BROWN_BOX)),
+    ),
+    Paraphrase(
+        "location phrases",
+        "pack the star in the brown box which are left of the star",
+        _do("pack", STAR, _left_of_star(BROWN_BOX)),
+    ),
+    Paraphrase("determiners", "put all of the red blocks in the green bowl", RED_IN_GREEN),
+    Paraphrase("determiners", "put each of the red blocks in the green bowl", RED_IN_GREEN),
 )
 """The issue's failing examples (and close variants), each with its program."""
 
@@ -526,6 +646,35 @@ def _openers(text: str, rng: random.Random) -> str:
     return rng.choice(_OPENERS).format(text)
 
 
+_CONTAINERS = ("box", "bowl", "square")  # the benchmark's containers (holes and the stand are not)
+_ONTO = ("on", "onto", "on top of", "inside")
+
+
+def _on_container(text: str, rng: random.Random) -> str | None:
+    """The goal's "in"/"into" before a container said as "on" ("put X on the green bowl")."""
+    found = list(re.finditer(r" (?:in|into) (the|a) ", text))
+    if not found:
+        return None
+    last = found[-1]
+    tail = text[last.end() :].split()
+    if not (tail[-1] in _CONTAINERS or "box" in tail):  # "in the brown box left of the star"
+        return None
+    return f"{text[: last.start()]} {rng.choice(_ONTO)} {last.group(1)} {text[last.end() :]}"
+
+
+_NOUN_SYNONYMS = {"block": "cube", "blocks": "cubes", "gray": "grey", "frypan": "frying pan", "figure": "figurine"}
+
+
+def _noun_synonyms(text: str, rng: random.Random) -> str | None:
+    """Benchmark nouns said with their synonyms: cube(s), grey, frying pan, figurine, and a pushing
+    task's final "square" (a zone; in other tasks a square is a kitting shape) as "zone"."""
+    words = text.split()
+    out = [_NOUN_SYNONYMS.get(w, w) if rng.random() < 0.8 else w for w in words]
+    if words[0] == "push" and words[-1] == "square":
+        out[-1] = "zone"
+    return " ".join(out) if out != words else None
+
+
 FAMILIES: dict[str, Rewrite] = {
     "politeness": _politeness,
     "case and punctuation": _case_punctuation,
@@ -533,6 +682,8 @@ FAMILIES: dict[str, Rewrite] = {
     "verb synonyms": _synonyms,
     "location phrases": _location,
     "openers": _openers,
+    "on a container": _on_container,
+    "noun synonyms": _noun_synonyms,
 }
 
 
@@ -547,7 +698,8 @@ def _rename(node: Call, old: str, new: str) -> Call:
 
 _VERB2 = ("pack", "push", "put", "move")  # the verbs with a two-goal sense
 _BROWN_BOX_ENDS = (" into the brown box", " in the brown box")
-_NONCES = (("box", "crate"), ("bowl", "dish"), ("block", "cube"), ("square", "zone"), ("box", "container"))
+# nonce words no lexicon has ("cube" and "zone" became synonyms of block and square in issue 27)
+_NONCES = (("box", "crate"), ("bowl", "dish"), ("block", "brick"), ("square", "patch"), ("box", "container"))
 
 
 def _single_goal_by_verb(sentences: list[TemplateSentence]) -> dict[str, list[TemplateSentence]]:

@@ -35,7 +35,7 @@ def test_unknown_words_bootstrap_in_new_frames(parser: Parser) -> None:
 def test_unknown_words_bootstrap_in_everyday_frames(parser: Parser) -> None:
     cases = {
         "put the red block in the brown container": ("container", "N"),
-        "can you push the blue block into the green zone?": ("zone", "N"),
+        "can you push the blue block into the green patch?": ("patch", "N"),
         "please pack the rubber duck in the brown box": ("rubber", "N/N"),
     }
     for text, (word, category) in cases.items():

@@ -59,6 +59,15 @@ to := (PP\PPF)/N : lambda b. lambda a. lambda o. goal(o, obj_span(a, b), to)
 to := (PP\PPF)/NP : lambda b. lambda a. lambda o. goal(o, obj_span(a, b), to)
 in := prep
 into := prep(in)
+# "on" a container is "in" it (the paper's DSL has an On relation, but no benchmark goal and no
+# trained model uses one): "put the red block on the green bowl" = "... in the green bowl"
+on, onto, inside, "inside of", "on top of" := prep(in)
+# goal phrases of the spatial relations the executor computes (progport.dsl.spatial.RELATIONS):
+# "put the red block to the left of the green bowl" -> goal(<block>, <bowl>, left)
+"to the left of", "on the left of", "left of" := prep(left)
+"to the right of", "on the right of", "right of" := prep(right)
+"in front of" := prep(front)
+behind, "in back of" := prep(back)
 all, with, object := empty        # "all the ...", "spatula with red head", "dog statue objects"
 object, thing, item := N : scene() @ 0.5  # generic head nouns: "the blue objects", "every thing"
 everything := NP : scene()                # "pack everything in the brown box"
@@ -68,6 +77,7 @@ please, first, "can you", "could you", "would you" := empty   # politeness, "fir
 now, okay, ok, "go ahead and", "i want you to", "i would like you to", "let s", lets := empty
 then, "and after that", "after that" := conj : action_concat  # ", then" (the comma vanishes)
 "pile of" := empty
+"all of", "each of" := empty     # "put all of the red blocks in the green bowl"
 and := conj : obj_union
 and := conj : action_concat        # clauses: "put A in B and put C in D" (a sequence, like "and then")
 # lists: a comma between words is a token, a conjunction like "and" ("the heart, the star and the
@@ -84,8 +94,14 @@ and, "," := ((GOALS3\NP)\PP)/GOALS : lambda g. lambda p. lambda a. lambda k. g(l
 # --- location phrases after the noun: "the box on the right", "the box that is green",
 # --- "the box which is / to the left of the star" --------------------------------------------
 "on the", "to the", "that is", "which is" := (NR\N)/(N/N) : lambda a. lambda x. a(x)
+"that s", "which s", "that are", "which are" := (NR\N)/(N/N) : lambda a. lambda x. a(x)  # "that's green"
 "to the", "on the" := ((NR\N)/PPOF)/((NR\N)/PPOF) : lambda r. r
 "that is", "which is" := (NR\N)/(NR\N) : lambda r. r   # "that is on the right", "which is left of X"
+"that s", "which s", "that are", "which are" := (NR\N)/(NR\N) : lambda r. r
+# "the box in front of the star", "the box behind the star" (like "left of the star")
+"in front" := relational(front)
+behind := (NR\N)/NP : lambda r. lambda x. relate(x, r, back)
+"in back" := relational(back)
 
 # --- verbs ------------------------------------------------------------------------------------
 pack, push, put, move, align := verb
@@ -105,6 +121,7 @@ pick, "pick up" := (S/PLACE)/NP : lambda o. lambda k. k(o)
 # --- colours (train split) and other properties -----------------------------------------------
 blue, red, green, yellow, brown, gray, cyan := adj
 black, striped, lighter, darker := adj
+grey := adj(gray)                 # the British spelling
 
 # --- spatial words ----------------------------------------------------------------------------
 left, right, middle, front, back := adj
@@ -127,3 +144,9 @@ hard, spatula, rhino, bull, mario, nintendo, butterfinger, c := adj
 clock, bus, statue, frypan, cup, tape, glass, dipper, opener, tablet, drive, scissors := noun
 head, figure, fedora, sandal, towel, cartridge, chocolate, clamp, flashlight := noun
 toy := noun                       # head noun of the test-split "unicorn toy"
+
+# --- synonyms of the benchmark's nouns, only where the meaning is certain (docs/lexicon.md) --------
+cube := noun(block)               # every block of the benchmark is a cube
+zone := noun(square)              # the square zones of the pushing tasks
+figurine := noun(figure)
+"frying pan" := noun(frypan)

@@ -1,0 +1,158 @@
+"""Issue 27's first phrasings: "on" a container, multi-word spatial phrases, noun synonyms, colour
+compounds, and a learned lexicon given to ``--lexicon`` (exact programs; properties over the
+benchmark's words; the CLI as a subprocess)."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from progport.ccg import Parser
+from progport.core import vocabulary
+from progport.dsl.program import Call, action, filters, relation
+from progport.testing.templates import noun_phrase
+
+COLORS = st.sampled_from(vocabulary.TRAIN_COLORS)
+CONTAINERS = st.sampled_from(("bowl", "box", "square"))
+# one-word train shapes (the letters are "letter X shape", whose relative phrases need their own tests)
+SHAPES = st.sampled_from([s for s in vocabulary.TRAIN_SHAPES if " " not in s])
+VERBS = {"put": "put", "place": "put", "move": "move", "pack": "pack", "push": "push"}
+GOAL_PHRASES = {
+    "to the left of": "left",
+    "on the left of": "left",
+    "left of": "left",
+    "to the right of": "right",
+    "on the right of": "right",
+    "right of": "right",
+    "in front of": "front",
+    "behind": "back",
+    "in back of": "back",
+}
+RELATIVE_PHRASES = {
+    "left of": "left",
+    "to the left of": "left",
+    "on the left of": "left",
+    "right of": "right",
+    "to the right of": "right",
+    "in front of": "front",
+    "behind": "back",
+    "in back of": "back",
+}
+BOX = filters("box", "brown")
+
+
+def _do(verb: str, pick: Call, place: Call, rel: str) -> Call:
+    return Call("do", (Call("goal", (pick, place, relation(rel))), action(verb)))
+
+
+@settings(max_examples=60, deadline=None, derandomize=True)
+@given(COLORS, COLORS, CONTAINERS, st.sampled_from(("on", "onto", "on top of", "inside", "inside of")))
+def test_on_a_container_is_in_it(parser: Parser, pick: str, place: str, container: str, prep: str) -> None:
+    on = parser.parse(f"put the {pick} blocks {prep} the {place} {container}")
+    inside = parser.parse(f"put the {pick} blocks in the {place} {container}")
+    assert on.ok and on.program == inside.program == _do("put", filters("block", pick), filters(container, place), "in")
+    assert on.novel_words == ()
+
+
+def test_on_a_bowl_is_the_put_blocks_in_bowls_program(parser: Parser) -> None:
+    """The issue's sentence gives exactly the program of the task's own template sentence."""
+    on = parser.parse("put the red block on the green bowl", nbest=3)
+    template = parser.parse("put the red blocks in a green bowl")
+    assert on.program_text == (
+        "do(goal(filter(filter(scene(), block), red), filter(filter(scene(), bowl), green), in), put)"
+    )
+    assert on.program == template.program and len(on.readings) == 1
+
+
+@settings(max_examples=80, deadline=None, derandomize=True)
+@given(st.sampled_from(sorted(VERBS)), COLORS, COLORS, CONTAINERS, st.sampled_from(sorted(GOAL_PHRASES)))
+def test_spatial_goal_phrases_name_the_relation(
+    parser: Parser, verb: str, pick: str, place: str, container: str, phrase: str
+) -> None:
+    result = parser.parse(f"{verb} the {pick} block {phrase} the {place} {container}", nbest=3)
+    expected = _do(VERBS[verb], filters("block", pick), filters(container, place), GOAL_PHRASES[phrase])
+    assert result.ok and result.program == expected and len(result.readings) == 1, result.failure
+
+
+@settings(max_examples=60, deadline=None, derandomize=True)
+@given(SHAPES, SHAPES, st.sampled_from(sorted(RELATIVE_PHRASES)))
+def test_spatial_relative_phrases_relate_the_box(parser: Parser, shape: str, ref: str, phrase: str) -> None:
+    result = parser.parse(f"pack the {shape} in the brown box {phrase} the {ref}", nbest=3)
+    place = Call("relate", (BOX, noun_phrase(ref), relation(RELATIVE_PHRASES[phrase])))
+    assert result.ok and result.program == _do("pack", noun_phrase(shape), place, "in"), result.failure
+    assert len(result.readings) == 1
+
+
+def test_the_issue_left_of_sentence(parser: Parser) -> None:
+    result = parser.parse("put the red block to the left of the green bowl")
+    assert result.program_text == (
+        "do(goal(filter(filter(scene(), block), red), filter(filter(scene(), bowl), green), left), put)"
+    )
+
+
+SYNONYMS = {  # (a sentence with the synonym, the same with the benchmark's word)
+    "cube": ("put the red cube in the green bowl", "put the red block in the green bowl"),
+    "cubes": ("pack all the blue cubes into the brown box", "pack all the blue blocks into the brown box"),
+    "grey": ("put the grey block in the grey bowl", "put the gray block in the gray bowl"),
+    "zone": ("push the pile of red blocks into the green zone", "push the pile of red blocks into the green square"),
+    "figurine": ("pack the rhino figurine in the brown box", "pack the rhino figure in the brown box"),
+    "frying pan": ("pack the frying pan in the brown box", "pack the frypan in the brown box"),
+}
+
+
+@pytest.mark.parametrize("word", sorted(SYNONYMS))
+def test_noun_synonyms_are_the_benchmark_words(parser: Parser, word: str) -> None:
+    said, canonical = SYNONYMS[word]
+    result = parser.parse(said)
+    assert result.ok and result.novel_words == ()  # known, not bootstrapped as a new noun
+    assert result.program == parser.parse(canonical).program
+    assert not set(word.split()) & vocabulary.test_only_words()
+
+
+def test_colour_compounds_share_the_noun_like_the_household_names(parser: Parser) -> None:
+    """ "the black and white sneaker" is one noun phrase: the head noun is shared by both colours,
+    as in the train object "red and black flashlight" (the benchmark's convention, noun_phrase)."""
+    sneaker = parser.parse("pack the black and white sneaker in the brown box", nbest=3)
+    flashlight = parser.parse("pack the red and black flashlight in the brown box", nbest=3)
+    assert flashlight.program == _do("pack", noun_phrase("red and black flashlight"), BOX, "in")
+    assert sneaker.ok and len(sneaker.readings) == 1
+    assert sneaker.program == _do("pack", noun_phrase("black and white sneaker"), BOX, "in")
+
+
+def _parse_cli(*args: str, cwd: Path) -> subprocess.CompletedProcess[str]:
+    return subprocess.run(
+        [sys.executable, "-m", "progport.cli", "parse", *args],
+        capture_output=True,
+        text=True,
+        timeout=60,
+        check=False,
+        cwd=cwd,
+    )
+
+
+def test_a_learned_lexicon_given_as_lexicon_says_to_use_learn(tmp_path: Path) -> None:
+    made = _parse_cli("pack the daxy block in the brown box", "--learn", "me.json", cwd=tmp_path)
+    assert made.returncode == 0, made.stderr
+    for extra in ((), ("--learn", "other.json")):
+        proc = _parse_cli("pack the daxy block in the brown box", "--lexicon", "me.json", *extra, cwd=tmp_path)
+        assert proc.returncode == 2 and proc.stdout == ""
+        assert proc.stderr.splitlines() == [
+            "error: me.json is a learned lexicon (the words 'progport parse --learn' keeps), "
+            "not a .lex lexicon: load it with --learn me.json"
+        ]
+    assert not (tmp_path / "other.json").exists()
+
+
+@pytest.mark.parametrize("text", ['{"a": 1}\n', "[1, 2]", "\ufeff  {}", "[" * 50_000 + "]" * 50_000])
+def test_any_json_given_as_lexicon_is_one_error_line(tmp_path: Path, text: str) -> None:
+    (tmp_path / "x.json").write_text(text, encoding="utf-8")
+    proc = _parse_cli("pack the flower in the brown box", "--lexicon", "x.json", cwd=tmp_path)
+    assert proc.returncode == 2 and proc.stdout == "" and "Traceback" not in proc.stderr
+    assert proc.stderr.splitlines() == [
+        "error: x.json is JSON, not a .lex lexicon file (docs/lexicon.md describes the format)"
+    ]

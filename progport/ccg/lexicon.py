@@ -37,12 +37,19 @@ from progport.ccg.syntax import (
     resolve_term,
 )
 from progport.ccg.tokens import COMMA
+from progport.ccg.tokens import words as split_words
 from progport.dsl.signatures import SIGNATURES
 from progport.dsl.types import DslType
 from progport.errors import DataError, ProgportError
 
 START = "S"
 _WORD = re.compile(r"\w+")
+
+
+def _one_token(word: str) -> bool:
+    """True for a comma or one token as the tokeniser makes it (a symbol such as ``🟥``, a word with
+    combining marks), so that a word bootstrapping learned can be loaded back."""
+    return word == COMMA or split_words(word) == [word]
 
 
 class LexiconError(ProgportError, ValueError):
@@ -320,7 +327,7 @@ class _Loader:
             return
         for word, pos in st.words:
             phrase = tuple(word.split())
-            bad = [w for w in phrase if not (_WORD.fullmatch(w) or w == COMMA) or w != w.casefold()]
+            bad = [w for w in phrase if not (_WORD.fullmatch(w) or _one_token(w)) or w != w.casefold()]
             if not phrase or bad:
                 self.error(f"{word!r} is not a lower-case word or phrase of words (or a comma)", pos)
                 continue

@@ -1,5 +1,11 @@
 """Tokeniser and lemmatiser for instructions: NFKC, lower-case, words and inner commas, plurals to singular.
 
+Punctuation, white space and invisible controls separate words and vanish; nothing else does. A
+run of symbols (Unicode categories S* and private use: emoji, ``★``, ``+``; not the grave accent,
+which quotes) is a token of its own, an unknown word that the parser bootstraps or fails on, so
+"pack the 🟥 block" is never read as "pack the block". Combining marks (accents, Indic vowel
+signs, emoji variation selectors) and zero-width joiners stay inside the token they follow.
+
 The lemmatiser is driven by the lexicon: a word the lexicon knows is kept (``glass``, ``scissors``);
 otherwise suffix rules propose singulars and the first one the lexicon knows wins; an unknown
 word loses a plain plural ``-s`` (``hammers`` -> ``hammer``) but never ``-ss``/``-us``/``-is``.
@@ -13,9 +19,11 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from types import MappingProxyType
 
-_TOKEN = re.compile(r"[^\W_]+")
+_SYMBOLS = r"$+<=>^|~"  # ASCII symbols (category S*); the grave accent quotes, as punctuation does
+_TOKEN = re.compile(rf"[^\W_]+|[{re.escape(_SYMBOLS)}]+")
 COMMA = ","
-_TOKEN_OR_COMMA = re.compile(r"[^\W_]+|,")
+_TOKEN_OR_COMMA = re.compile(rf"[^\W_]+|[{re.escape(_SYMBOLS)}]+|,")
+_JOINERS = frozenset("\u200c\u200d")  # zero-width (non-)joiners: inside a token, as marks are
 MAX_WORD_CHARS = 64
 
 IRREGULAR: Mapping[str, str] = MappingProxyType(
@@ -71,15 +79,51 @@ def normalize_text(text: str) -> str:
 
 def words(text: str) -> list[str]:
     """The words of ``text`` after normalisation; a comma between two words is a token of its own
-    (lists: "the heart, the star and the flower"), other punctuation and symbols are dropped."""
+    (lists: "the heart, the star and the flower"), so is a run of symbols; other punctuation is
+    dropped."""
     text = normalize_text(text)
     found = text.split()
     # plain ASCII words between whitespace (the usual instruction) split as the pattern would
     if not (text.isascii() and "".join(found).isalnum()):
-        found = _TOKEN.findall(text) if "," not in text else _commas(_TOKEN_OR_COMMA.findall(text))
+        if not text.isascii():
+            found = _scan(text)
+        elif "," not in text:
+            found = _TOKEN.findall(text)
+        else:
+            found = _TOKEN_OR_COMMA.findall(text)
+        found = _commas(found) if "," in text else found
     if len(text) <= MAX_WORD_CHARS:  # no word can be too long
         return found
     return [w if w == COMMA else w[:MAX_WORD_CHARS] for w in found]
+
+
+def _scan(text: str) -> list[str]:
+    """Words, symbol runs and commas of non-ASCII ``text`` (see the module docstring), one character
+    at a time: Python's ``re`` has no class for marks or symbols."""
+    found: list[str] = []
+    current: list[str] = []
+    kind = ""  # what ``current`` holds: "w" letters and digits, "s" symbols
+    for char in text:
+        if char.isalnum():
+            new = "w"
+        else:
+            category = unicodedata.category(char)
+            if category[0] == "M" or char in _JOINERS:
+                if current:  # a mark or joiner belongs to the token it follows; alone it is nothing
+                    current.append(char)
+                continue
+            new = "s" if (category[0] == "S" and char != "`") or category == "Co" else ""
+        if new != kind and current:
+            found.append("".join(current))
+            current = []
+        kind = new
+        if new:
+            current.append(char)
+        elif char == COMMA:
+            found.append(COMMA)
+    if current:
+        found.append("".join(current))
+    return found
 
 
 def _commas(found: list[str]) -> list[str]:

@@ -548,6 +548,15 @@ REGRESSIONS: tuple[Paraphrase, ...] = (
     ),
     Paraphrase("determiners", "put all of the red blocks in the green bowl", RED_IN_GREEN),
     Paraphrase("determiners", "put each of the red blocks in the green bowl", RED_IN_GREEN),
+    Paraphrase("determiners", "put one red block in the green bowl", RED_IN_GREEN),
+    Paraphrase(  # "one" as a pronoun is a generic head noun, like "thing" (it was bootstrapped as a noun)
+        "generic nouns",
+        "put the red block in the green bowl and the blue one in the yellow bowl",
+        _do_goals("put", RED_IN_GREEN, _do("put", filters("blue", base=SCENE), filters("bowl", "yellow"))),
+    ),
+    Paraphrase(
+        "generic nouns", "pack the blue ones in the brown box", _do("pack", filters("blue", base=SCENE), BROWN_BOX)
+    ),
 )
 """The issue's failing examples (and close variants), each with its program."""
 

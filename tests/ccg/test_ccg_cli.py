@@ -132,7 +132,7 @@ def test_console_script_batch_with_failures_exits_0(tmp_path: Path) -> None:
 def test_lexicon_check_valid_and_invalid(tmp_path: Path) -> None:
     ok = RUNNER.invoke(APP, ["lexicon", "check", str(default_lexicon_path())])
     assert ok.exit_code == 0
-    assert "ok: 221 entries" in ok.stdout
+    assert "ok: 223 entries" in ok.stdout
     bad = tmp_path / "bad.lex"
     bad.write_text(
         "category S : Plan\ncategory N : Object\nred := N/Q : lambda x. x\nblue := adjective\n",

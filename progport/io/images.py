@@ -10,6 +10,9 @@ values mean or refused with a message naming the file and the mode:
 - float greyscale (``F``) must be finite and lie in [0, 1] (scaled by 255) or, when its maximum is
   over 1, in [0, 255] (rounded); anything else is refused, saying the range found.
 - 32-bit integer greyscale (``I``) is refused: its bit depth is not known.
+
+An image with several frames (an animation), or whose EXIF orientation turns or mirrors it when
+displayed, is refused too: which picture, which way up, would be a guess.
 """
 
 from __future__ import annotations
@@ -21,6 +24,7 @@ from progport.errors import DataError
 
 _EIGHT_BIT = frozenset({"1", "L", "P", "RGB", "RGBA", "LA", "PA", "La", "RGBa", "RGBX", "CMYK", "YCbCr"})
 _SIXTEEN_BIT = frozenset({"I;16", "I;16L", "I;16B", "I;16N"})
+_ORIENTATION = 0x0112  # the EXIF tag; 1: stored as shown
 
 
 def read_rgb(path: Path, shape: tuple[int, int], flag: str = "--rgb") -> Any:
@@ -40,6 +44,12 @@ def read_rgb(path: Path, shape: tuple[int, int], flag: str = "--rgb") -> Any:
             frames = getattr(image, "n_frames", 1)
             if frames != 1:
                 raise DataError(f"{flag} {path}: the image has {frames} frames; give one still image")
+            turned = image.getexif().get(_ORIENTATION, 1)
+            if turned != 1:
+                raise DataError(
+                    f"{flag} {path}: EXIF orientation {turned} turns or mirrors the image when shown; "
+                    "save the pixels the right way up without it"
+                )
             return _as_rgb8(image, f"{flag} {path}")
     except (OSError, UnidentifiedImageError, Image.DecompressionBombError, ValueError) as err:
         raise DataError(f"{flag} {path}: cannot read the RGB image ({err})") from None

@@ -99,6 +99,18 @@ def test_an_animated_image_is_refused(tmp_path: Path) -> None:
         read_rgb(tmp_path / "anim.gif", SHAPE)
 
 
+def test_an_image_turned_by_its_exif_orientation_is_refused(tmp_path: Path) -> None:
+    image = Image.fromarray(np.zeros((*SHAPE, 3), np.uint8))
+    exif = image.getexif()
+    exif[0x0112] = 6  # shown turned by 90 degrees: rows would not run along y as stored
+    image.save(tmp_path / "turned.jpg", exif=exif)
+    with pytest.raises(DataError, match=r"turned\.jpg: EXIF orientation 6 turns or mirrors"):
+        read_rgb(tmp_path / "turned.jpg", SHAPE)
+    exif[0x0112] = 1
+    image.save(tmp_path / "upright.jpg", exif=exif)
+    assert read_rgb(tmp_path / "upright.jpg", SHAPE).shape == (*SHAPE, 3)
+
+
 @pytest.mark.parametrize(
     ("heights", "message"),
     [

@@ -49,13 +49,14 @@ def register(app: typer.Typer) -> None:
         from progport.executors import open_executor
         from progport.pipeline.evaluation.episode_log import EpisodeLog, fingerprints, log_name
         from progport.pipeline.evaluation.evaluate import evaluate_tasks
-        from progport.pipeline.evaluation.table import ResultRow, markdown, record
+        from progport.pipeline.evaluation.table import ResultRow, load_rows, markdown, record
         from progport.pipeline.rollout.build import build_policy
         from progport.pipeline.rollout.episode import EpisodeResult
         from progport.pipeline.training.run import set_threads, split_tasks
 
         folder = out if out is not None else (run if run.is_dir() else run.parent) / "eval"
         opt.check_output_folder(folder, "--out")
+        load_rows(folder)  # a damaged results.json: refused before any episode, not after them all
         opt.check_cache_dir()
         if not run.exists():
             raise ConfigError(f"run {run}: no such run folder or checkpoint")

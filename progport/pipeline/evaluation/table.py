@@ -43,9 +43,27 @@ def load_rows(folder: Path) -> list[ResultRow]:
         return []
     try:
         data = json.loads(path.read_text())
-        return [ResultRow(**row) for row in data["rows"]]
+        return [_checked(ResultRow(**row)) for row in data["rows"]]
     except (ValueError, KeyError, TypeError) as err:
         raise DataError(f"{path}: not a progport results file ({err})") from None
+
+
+def _checked(row: ResultRow) -> ResultRow:
+    """``row`` read back, its fields of the types written and scores finite in [0, 100] (a hand-edited
+    ``"scores": "abc"`` was a TypeError traceback after a whole evaluation, NaN written back as NaN)."""
+    for name in ("method", "grounding", "split"):
+        if not isinstance(getattr(row, name), str):
+            raise ValueError(f"row {row.key!r}: {name} is not a string")
+    for name in ("demos", "episodes"):
+        value = getattr(row, name)
+        if isinstance(value, bool) or not isinstance(value, int) or value < 0:
+            raise ValueError(f"row {row.key!r}: {name} {value!r} is not a count")
+    if not isinstance(row.scores, dict) or not all(isinstance(task, str) for task in row.scores):
+        raise ValueError(f"row {row.key!r}: scores is not an object of task scores")
+    for task, score in row.scores.items():
+        if isinstance(score, bool) or not isinstance(score, int | float) or not 0 <= score <= 100:
+            raise ValueError(f"row {row.key!r}: score {score!r} of {task} is not a number in [0, 100]")
+    return row
 
 
 def markdown(rows: list[ResultRow]) -> str:

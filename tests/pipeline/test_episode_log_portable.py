@@ -83,6 +83,8 @@ def test_a_copied_out_folder_has_the_same_fingerprint(tmp_path: Path) -> None:
     copied = tmp_path / "copy" / "runs" / "transporter-1"
     mark = fingerprint(_config(run, lexicon), run / "model.safetensors")
     assert fingerprint(_config(copied, tmp_path / "copy" / "me.lex"), copied / "model.safetensors") == mark
+    old = fingerprint(_config(run, lexicon), run / "model.safetensors", portable=False)  # by location
+    assert fingerprint(_config(copied, tmp_path / "copy" / "me.lex"), copied / "model.safetensors", portable=False) != old
     # what the paths hold still counts: other weights, lexicon or grounding give another mark
     for changed in (copied / "model.safetensors", tmp_path / "copy" / "me.lex", copied / "grounding.safetensors"):
         before = changed.read_bytes()

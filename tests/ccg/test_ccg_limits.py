@@ -229,7 +229,7 @@ def json_records(proc: subprocess.CompletedProcess[bytes]) -> list[dict[str, obj
 
 def input_error(message: str, text: str) -> dict[str, object]:
     """The record of a line that cannot be parsed: the shape of every other failure's record."""
-    error = {"message": message, "unknown_words": [], "fragments": [], "failed_combination": None}
+    error: dict[str, object] = {"message": message, "unknown_words": [], "fragments": [], "failed_combination": None}
     return {"text": text, "ok": False, "error": error}
 
 

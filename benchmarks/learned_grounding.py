@@ -1,9 +1,10 @@
 """Scores of ``--grounding learned`` through the real CLI, per task and split, as a Markdown table.
 
 Run: ``.venv/bin/python benchmarks/learned_grounding.py [--checkpoint RUN] [--episodes 20]
-[--splits train,val,test] [--action heuristic] [--tasks a,b] [--seed-offset 0]``.
-``--split train`` seeds start at 0, the seeds of the first training demonstrations; ``val`` uses the
-train vocabulary on seeds no demonstration used; ``test`` has the unseen colours, shapes and objects.
+[--splits train,heldout,test] [--action heuristic] [--tasks a,b] [--seed-offset 0]``.
+``--split train`` seeds start at 0, the seeds of the first training demonstrations; ``heldout`` uses
+the train vocabulary on seeds no demonstration used; ``val`` and ``test`` have the unseen colours,
+shapes and objects (val to select on, test to report: docs/benchmark.md).
 """
 
 from __future__ import annotations
@@ -34,7 +35,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--checkpoint", default=None, help="run folder or file (default: the shipped model)")
     parser.add_argument("--episodes", type=int, default=20)
-    parser.add_argument("--splits", default="train,val,test")
+    parser.add_argument("--splits", default="train,heldout,test")
     parser.add_argument("--action", default="heuristic")
     parser.add_argument("--tasks", default=TASKS)
     args = parser.parse_args()

@@ -111,7 +111,7 @@ def main(argv: list[str] | None = None) -> int:
     """Measure the chosen tasks and print (and optionally save) the table."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--tasks", nargs="*", help="task ids (default: every registered task)")
-    parser.add_argument("--split", default="test", choices=["train", "val", "test"])
+    parser.add_argument("--split", default="test", choices=["train", "val", "test", "heldout"])
     parser.add_argument("--episodes", type=int, default=5)
     parser.add_argument("--one-core", action="store_true", help="pin this process to one CPU core")
     parser.add_argument("--cache-dir", default=None, help="asset cache folder (default: $PROGPORT_CACHE)")

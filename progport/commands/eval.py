@@ -19,6 +19,12 @@ def register(app: typer.Typer) -> None:
         tasks: str | None = typer.Option(None, "--tasks", help="Tasks (default: the run's training tasks)."),
         split: str = typer.Option("test", "--split", help="Split to evaluate on."),
         episodes: int = typer.Option(100, "--episodes", min=1, help="Episodes per task."),
+        seed: int | None = typer.Option(
+            None,
+            "--seed",
+            min=0,
+            help="First episode seed, a seed of --split (default: the split's first); episodes are 2 apart.",
+        ),
         grounding: str | None = opt.grounding_option("gt"),
         device: str = opt.device_option(),
         threads: int | None = typer.Option(
@@ -48,11 +54,13 @@ def register(app: typer.Typer) -> None:
         from progport.errors import ConfigError
         from progport.executors import open_executor
         from progport.pipeline.evaluation.episode_log import EpisodeLog, fingerprints, log_name
-        from progport.pipeline.evaluation.evaluate import evaluate_tasks
+        from progport.pipeline.evaluation.evaluate import evaluate_episodes
+        from progport.pipeline.evaluation.stats import summarize
         from progport.pipeline.evaluation.table import ResultRow, load_rows, markdown, record
         from progport.pipeline.rollout.build import build_policy
-        from progport.pipeline.rollout.episode import EpisodeResult
+        from progport.pipeline.rollout.episode import EpisodeResult, score
         from progport.pipeline.training.run import set_threads, split_tasks
+        from progport.tasks.seeds import episode_seeds, seed_span
 
         folder = out if out is not None else (run if run.is_dir() else run.parent) / "eval"
         opt.check_output_folder(folder, "--out")
@@ -61,6 +69,7 @@ def register(app: typer.Typer) -> None:
         if not run.exists():
             raise ConfigError(f"run {run}: no such run folder or checkpoint")
         requested = split_tasks(tasks) if tasks else None
+        seeds = episode_seeds(split, episodes, seed)  # a seed of another split is refused up front
         where = opt.executor_config(executor, workers, ray_address)
         set_threads(threads)
         action_name = checkpoint_action(run)
@@ -84,7 +93,7 @@ def register(app: typer.Typer) -> None:
         policy = build_policy(config, action)
         folder.mkdir(parents=True, exist_ok=True)
         column = grounding or "none"  # the results key of a run that reads the instruction itself
-        log = EpisodeLog(folder / log_name(column, split), *fingerprints(config, resolve_checkpoint(run)))
+        log = EpisodeLog(folder / log_name(column, split), *fingerprints(config, resolve_checkpoint(run), split))
         console = Console(stderr=True)
         with open_executor(where) as pool, Progress(console=console, transient=as_json) as bar:
             jobs = {task: bar.add_task(task, total=episodes) for task in task_list}
@@ -92,11 +101,23 @@ def register(app: typer.Typer) -> None:
             def advance(task: str, _result: EpisodeResult) -> None:
                 bar.advance(jobs[task])
 
-            scores = evaluate_tasks(
-                policy, config, task_list, split, episodes, advance, executor=pool, log=log, threads=threads
+            played = evaluate_episodes(
+                policy,
+                config,
+                task_list,
+                split,
+                episodes,
+                advance,
+                executor=pool,
+                log=log,
+                threads=threads,
+                first_seed=seed,
             )
+            scores = {task: round(score(results), 2) for task, results in played.items()}
+            summaries = {task: summarize(results) for task, results in played.items()}
             for task, value in scores.items():
-                console.print(f"{task}: {value:.1f}", highlight=False)
+                console.print(f"{task}: {value:.1f} ({summaries[task].interval.text()})", highlight=False)
+        intervals = {task: summary.as_json() for task, summary in summaries.items()}
         mode = "multi" if len(trained) > 1 else "single"
         row = ResultRow(
             method=f"{action.label} ({mode})",
@@ -105,6 +126,8 @@ def register(app: typer.Typer) -> None:
             demos=int(getattr(action, "metadata", {}).get("demos", 0)),
             episodes=episodes,
             scores=scores,
+            intervals=intervals,
+            seeds=seed_span(seeds),
         )
         rows = record(folder, row)
         config.save(folder, f"run-config-{column}-{split}.json")
@@ -117,6 +140,8 @@ def register(app: typer.Typer) -> None:
                         "split": split,
                         "episodes": episodes,
                         "scores": scores,
+                        "seeds": seed_span(seeds),
+                        "intervals": intervals,
                     }
                 )
             )

@@ -68,7 +68,17 @@ def register(app: typer.Typer) -> None:
         batch: int | None = typer.Option(None, "--batch", min=1, help="Batch size (default: the profile's)."),
         sampling: str = opt.sampling_option(),
         model: list[str] | None = opt.model_settings_option(),
-        episodes: int = typer.Option(100, "--episodes", min=1, help="Test episodes per task and row."),
+        episodes: int = typer.Option(100, "--episodes", min=1, help="Evaluation episodes per task and row."),
+        split: str = typer.Option(
+            "test", "--split", help="Evaluation split: val to select on, test to report (docs/benchmark.md)."
+        ),
+        eval_seed: int | None = typer.Option(
+            None,
+            "--eval-seed",
+            min=0,
+            help="First evaluation episode seed, a seed of --split (default: the split's first); "
+            "--seed is the models' training seed.",
+        ),
         seed: int = typer.Option(0, "--seed", min=0, help="Training seed of every model."),
         device: str = opt.device_option(),
         threads: int | None = typer.Option(None, "--threads", min=1, help="CPU threads for torch."),
@@ -105,6 +115,7 @@ def register(app: typer.Typer) -> None:
         from progport.pipeline.experiments.runner import check_folder, run_experiment
         from progport.pipeline.experiments.tables import TABLES
         from progport.pipeline.training.run import set_threads
+        from progport.tasks.seeds import episode_seeds
 
         spec = TABLES.get(table)
         opt.check_output_folder(out, "--out")
@@ -153,6 +164,8 @@ def register(app: typer.Typer) -> None:
             sampling=sampling,
             overrides=opt.model_settings(model),
             episodes=episodes,
+            split=split,
+            first_seed=eval_seed,
             seed=seed,
             device=device,
             workers=workers or 1,
@@ -160,6 +173,7 @@ def register(app: typer.Typer) -> None:
             models=models,
         )
         config.check()
+        episode_seeds(split, episodes, eval_seed, flag="--eval-seed")  # refused before any work
         check_folder(config)
         where = opt.executor_config(executor, workers, ray_address)
         set_threads(threads)

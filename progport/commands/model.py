@@ -35,15 +35,20 @@ def register(app: typer.Typer) -> None:
         if run is not None and checkpoint is not None and run != checkpoint:
             raise ConfigError(f"give the run once: {run} as argument or --checkpoint {checkpoint}, not both")
         checkpoint = checkpoint if checkpoint is not None else run
+        provenance: dict[str, object] = {}
         if checkpoint is not None:
-            model, _ = load_model(checkpoint)
+            model, metadata = load_model(checkpoint)
             source = str(checkpoint)
+            # what trained it (split, seeds) and what selected it (``progport select``), where recorded
+            provenance = {k: metadata[k] for k in ("trained_on", "selected_by") if k in metadata}
         else:
             model = build_model(get_profile(profile).model)
             source = f"profile {profile}"
         summary = summarize(model)
         if as_json:
-            typer.echo(json.dumps({"source": source, **summary.as_dict()}))
+            typer.echo(json.dumps({"source": source, **summary.as_dict(), **provenance}))
         else:
             typer.echo(f"{source}:")
             typer.echo(summary.as_text())
+            for key, value in provenance.items():
+                typer.echo(f"{key.replace('_', ' ')}: {json.dumps(value)}")

@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import time
 from pathlib import Path
+from typing import Any
 
 import typer
 
@@ -22,7 +23,10 @@ def register(app: typer.Typer) -> None:
         split: str = typer.Option("test", "--split", help="Dataset split whose seeds and vocabulary to use."),
         episodes: int = typer.Option(10, "--episodes", min=1, help="Number of episodes."),
         seed: int | None = typer.Option(
-            None, "--seed", min=0, help="First episode seed (default: the split's first)."
+            None,
+            "--seed",
+            min=0,
+            help="First episode seed, a seed of --split (default: the split's first); episodes are 2 apart.",
         ),
         viz: Path | None = typer.Option(
             None, "--viz", help="Write a PNG per step (masks, pick, place) and run-config.json here."
@@ -44,13 +48,15 @@ def register(app: typer.Typer) -> None:
         from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
         from progport.executors import open_executor
+        from progport.pipeline.evaluation.stats import summarize
         from progport.pipeline.rollout.build import build_policy
         from progport.pipeline.rollout.episode import EpisodeResult, score
         from progport.pipeline.rollout.units import EpisodeJob, adopt, play_episodes, release
-        from progport.tasks.seeds import split_seed
+        from progport.tasks.seeds import episode_seeds, seed_span
 
         opt.check_output_folder(viz, "--viz")
         opt.check_cache_dir()
+        seeds = episode_seeds(split, episodes, seed)  # a seed of another split is refused up front
         where = opt.executor_config(executor, workers, ray_address)
         grounding = opt.chosen_grounding(grounding, action, "oracle")
         config = opt.run_config(
@@ -66,7 +72,6 @@ def register(app: typer.Typer) -> None:
             episodes={"count": episodes, "first_seed": seed},
         )
         policy = build_policy(config)  # here too: a bad checkpoint or lexicon fails before any work
-        seeds = [split_seed(split, i) if seed is None else seed + 2 * i for i in range(episodes)]
         if viz is not None:
             config.save(viz)
         results: list[EpisodeResult] = []
@@ -102,7 +107,7 @@ def register(app: typer.Typer) -> None:
             pool.close()
             release()
         mean = score(results)
-        summary = {
+        summary: dict[str, Any] = {
             "task": task,
             "grounding": grounding,
             "action": action,
@@ -110,6 +115,8 @@ def register(app: typer.Typer) -> None:
             "score": round(mean, 2),
             "parse_failures": sum(r.parse_failures for r in results),
         }
+        summarized = summarize(results)
+        summary.update(split=split, seeds=seed_span(seeds), **summarized.as_json(per_episode=True))
         elapsed = time.perf_counter() - started
         if as_json:
             typer.echo(json.dumps(summary))
@@ -117,5 +124,6 @@ def register(app: typer.Typer) -> None:
             typer.echo(
                 f"{task} [{split}] grounding={grounding} action={action}: score {mean:.1f} over "
                 f"{len(results)} episodes ({elapsed / len(results):.2f} s/episode, "
-                f"{summary['parse_failures']} parse failures)"
+                f"{summary['parse_failures']} parse failures); 95% interval "
+                f"{summarized.interval.low:.1f}-{summarized.interval.high:.1f}"
             )

@@ -106,7 +106,7 @@ def seed_split(seed: int) -> str:
     raise AssertionError(f"seed {seed} is in no split")  # the ranges cover every seed >= 0
 
 
-def episode_seeds(split: str, count: int, first: int | None = None) -> list[int]:
+def episode_seeds(split: str, count: int, first: int | None = None, flag: str = "--seed") -> list[int]:
     """The seeds of a run of ``count`` episodes on ``split``: from ``first`` (a seed of that split) on,
     2 apart, else the split's first ``count`` seeds; every one must be a seed of ``split``."""
     seeds = _range(split)
@@ -114,13 +114,13 @@ def episode_seeds(split: str, count: int, first: int | None = None) -> list[int]
         return [split_seed(split, i) for i in range(count)]
     if first not in seeds:
         raise ConfigError(
-            f"--seed {first} is not a {split} seed ({split} seeds: {seeds.describe()}; "
+            f"{flag} {first} is not a {split} seed ({split} seeds: {seeds.describe()}; "
             f"{first} is a {seed_split(first) if first >= 0 else 'negative'} seed)"
         )
     last = first + 2 * (count - 1)
     if last not in seeds:
         raise ConfigError(
-            f"--seed {first} with {count} episodes reaches seed {last}, past the {split} seeds "
+            f"{flag} {first} with {count} episodes reaches seed {last}, past the {split} seeds "
             f"({seeds.describe()})"
         )
     return [first + 2 * i for i in range(count)]

@@ -48,6 +48,9 @@ def test_zero_shot_tiny_then_resumed(progport: Runner, tmp_path: Path) -> None:
     }
     row = results["rows"][0]
     assert row["profile"] == "cpu-small" and row["iterations"] == 2 and row["train_seconds"] > 0
+    assert row["split"] == "test" and row["first_seed"] == 10001 and row["episodes"] == 2  # issue 28
+    assert row["ci95"][0] <= row["score"] <= row["ci95"][1] and "failed" in row and "stderr" in row
+    assert "(seeds 10001-10003, 2 apart; ± half its 95% interval" in (out / "results.md").read_text()
 
     again = _summary(progport(*args, cache=cache))
     assert again["trained"] == 0 and again["reused"] == 2 and again["rows"] == first["rows"]
@@ -63,6 +66,16 @@ def test_zero_shot_tiny_then_resumed(progport: Runner, tmp_path: Path) -> None:
 
     other = progport("experiment", "compositional", "--out", str(out), *TINY, cache=cache)
     assert other.returncode == 2 and "holds the zero-shot experiment" in other.stderr
+
+
+def test_eval_seed_must_belong_to_the_split(progport: Runner, tmp_path: Path) -> None:
+    """--eval-seed (the first evaluation seed; --seed is the training seed) is checked before any work."""
+    out = tmp_path / "zs"
+    args = ["experiment", "zero-shot", "--out", str(out), "--tasks", "packing-shapes", *TINY]
+    done = progport(*args, "--split", "val", "--eval-seed", "10001", cache=tmp_path / "cache")
+    assert done.returncode == 2 and done.stderr.count("\n") == 1
+    assert done.stderr.startswith("error: --eval-seed 10001 is not a val seed")
+    assert not (out / "demos").exists()
 
 
 @pytest.mark.slow

@@ -47,6 +47,10 @@ def test_train_resume_eval_and_run_with_a_learned_grounding(progport: Runner, tm
     summary = last_json(progport(*common, "--iters", "2", cache=cache))
     assert summary["iterations"] == 2 and summary["observations"] == 2 and summary["concepts"] > 5
     assert (run / "loss.png").stat().st_size > 1000 and (run / "model.safetensors").is_file()
+    from progport.backends.grounding.learned.checkpoint import load as load_grounding
+
+    trained_on = load_grounding(run / "model.safetensors").metadata["trained_on"]  # provenance (issue 28)
+    assert trained_on["split"] == "train" and trained_on["seeds"]["packing-shapes"]["split"] == "train"
     one_error_line(progport(*common, "--iters", "2", cache=cache), "--resume")
     one_error_line(
         progport(*common[:-2], "--iters", "3", "--resume", cache=cache),

@@ -24,9 +24,14 @@ def test_run_json_contract_and_viz(progport: Runner, tmp_path: Path) -> None:
     )  # fmt: skip
     assert done.returncode == 0, done.stderr
     summary = json.loads(done.stdout.strip().splitlines()[-1])
-    assert set(summary) == {"task", "grounding", "action", "episodes", "score", "parse_failures"}
+    old = {"task", "grounding", "action", "episodes", "score", "parse_failures"}  # scripts read these
+    assert old <= set(summary)
+    assert set(summary) - old == {"split", "seeds", "stderr", "ci95", "failed", "failures", "per_episode"}
     assert summary["task"] == "packing-shapes" and summary["episodes"] == 2
     assert summary["score"] == 100.0 and summary["parse_failures"] == 0
+    assert summary["seeds"] == {"split": "test", "first": 10001, "last": 10003, "count": 2}
+    assert summary["stderr"] == 0.0 and summary["ci95"] == [100.0, 100.0] and summary["failed"] == 0
+    assert [e["seed"] for e in summary["per_episode"]] == [10001, 10003]
     pictures = sorted(viz.glob("*.png"))
     assert len(pictures) == 2
     assert Image.open(pictures[0]).size[0] > 600
@@ -46,7 +51,19 @@ def test_viz_pictures_the_step_that_failed(progport: Runner, tmp_path: Path) -> 
     assert done.returncode == 0, done.stderr
     summary = json.loads(done.stdout.strip().splitlines()[-1])
     assert summary["score"] == 0.0 and summary["parse_failures"] == 1
+    assert summary["failed"] == 1 and summary["failures"]["parse"] == 1  # why it failed (issue 28)
+    assert summary["per_episode"] == [{"seed": 10001, "score": 0.0, "steps": 0, "failure": "parse"}]
+    assert summary["stderr"] is None and summary["ci95"] == [0.0, 0.0]  # one episode: no standard error
     assert [p.name for p in viz.glob("*.png")] == ["packing-shapes-seed10001-step00.png"]
+
+
+def test_run_seed_must_belong_to_the_split(progport: Runner, tmp_path: Path) -> None:
+    """--seed is the first episode seed and must be one of --split's (a val seed is not a test one)."""
+    done = progport("run", "packing-shapes", "--seed", "5", "--episodes", "1", cache=tmp_path)
+    assert done.returncode == 2 and done.stderr.count("\n") == 1
+    assert done.stderr.startswith("error: --seed 5 is not a test seed (test seeds: odd 10001..19999; 5 is a val seed)")
+    done = progport("run", "packing-shapes", "--split", "val", "--seed", "9999", "--episodes", "2", cache=tmp_path)
+    assert done.returncode == 2 and "reaches seed 10001, past the val seeds" in done.stderr
 
 
 def test_run_unknown_task_is_one_line(progport: Runner, tmp_path: Path) -> None:

@@ -61,9 +61,22 @@ def test_train_resume_eval_model_info(progport: Runner, tmp_path: Path) -> None:
     assert 0.0 <= result["scores"]["packing-shapes"] <= 100.0
     table = (run / "eval" / "results.md").read_text()
     assert "packing-shapes" in table and "| gt | test | 2 | 1 |" in table
+    assert result["seeds"] == {"split": "test", "first": 10001, "last": 10001, "count": 1}
+    assert set(result["intervals"]["packing-shapes"]) == {"episodes", "stderr", "ci95", "failed", "failures"}
+    # --seed: the first episode seed, one of --split's (issue 28); a test seed on val is refused
+    on_val = progport("eval", str(run), "--episodes", "1", "--split", "val", "--seed", "101", "--json", cache=cache)
+    assert on_val.returncode == 0, on_val.stderr
+    assert json.loads(on_val.stdout.strip().splitlines()[-1])["seeds"]["first"] == 101
+    rows = json.loads((run / "eval" / "results.json").read_text())["rows"]
+    assert [(r["split"], r["seeds"]["first"]) for r in rows] == [("test", 10001), ("val", 101)]
+    wrong = progport("eval", str(run), "--episodes", "1", "--split", "val", "--seed", "10001", cache=cache)
+    assert wrong.returncode == 2 and wrong.stderr.startswith("error: --seed 10001 is not a val seed")
 
     info = progport("model", "info", "--checkpoint", str(run), "--json", cache=cache)
     assert info.returncode == 0 and json.loads(info.stdout)["parameters"] > 0
+    trained_on = json.loads(info.stdout)["trained_on"]  # provenance: the split and seeds it trained on
+    assert trained_on["split"] == "train" and trained_on["vocabulary"] == "train"
+    assert trained_on["seeds"]["packing-shapes"]["split"] == "train"
 
 
 def test_a_cooldown_longer_than_the_run_is_refused_before_work(progport: Runner, tmp_path: Path) -> None:

@@ -21,6 +21,7 @@ import os
 from pathlib import Path
 from typing import Any
 
+from progport.core.vocabulary import follows_new_rule
 from progport.errors import DataError
 from progport.io.atomic import atomic_write_text, sha256_bytes, sha256_file
 from progport.pipeline.config import RunConfig
@@ -42,25 +43,30 @@ def log_name(grounding: str, split: str) -> str:
 POLICY_REVISION = 3
 
 
-def fingerprint(config: RunConfig, checkpoint: Path | None, portable: bool = True) -> str:
+def fingerprint(
+    config: RunConfig, checkpoint: Path | None, split: str | None = None, portable: bool = True
+) -> str:
     """SHA-256 over the configuration (less the episode count and env), the checkpoint's bytes and
-    ``POLICY_REVISION``. ``portable``: paths count by their contents, not their location (False:
-    the fingerprint of logs written before)."""
+    ``POLICY_REVISION``; for a split whose words CLIPort's rule changed (val) or added (heldout), the
+    rule too, so that a log of the old val split (train words) starts over. ``portable``: paths
+    count by their contents, not their location (False: the fingerprint of logs written before)."""
     what: dict[str, Any] = {
         k: v for k, v in config.model_dump(mode="json").items() if k not in ("episodes", "env")
     }
     if portable:
         what = portable_paths(what)
     what["policy_revision"] = POLICY_REVISION
+    if split is not None and follows_new_rule(split):
+        what["split_rule"] = "cliport"
     if checkpoint is not None:
         what["checkpoint_sha256"] = sha256_file(checkpoint) if checkpoint.is_file() else None
     return sha256_bytes(json.dumps(what, sort_keys=True).encode())
 
 
-def fingerprints(config: RunConfig, checkpoint: Path | None) -> tuple[str, str]:
+def fingerprints(config: RunConfig, checkpoint: Path | None, split: str | None = None) -> tuple[str, str]:
     """The log's mark of an evaluation and the one logs written before it carry: ``EpisodeLog(path,
     *fingerprints(...))`` resumes both."""
-    return fingerprint(config, checkpoint), fingerprint(config, checkpoint, portable=False)
+    return fingerprint(config, checkpoint, split), fingerprint(config, checkpoint, split, portable=False)
 
 
 def _record(result: EpisodeResult) -> dict[str, Any]:
@@ -72,6 +78,7 @@ def _record(result: EpisodeResult) -> dict[str, Any]:
         "steps": result.steps,
         "parse_failures": result.parse_failures,
         "execution_failures": result.execution_failures,
+        "action_failures": result.action_failures,
         "errors": list(result.errors),
     }
 
@@ -110,6 +117,7 @@ def _result(row: Any) -> EpisodeResult:
         steps=int(row["steps"]),
         parse_failures=int(row["parse_failures"]),
         execution_failures=int(row["execution_failures"]),
+        action_failures=int(row.get("action_failures", 0)),
         errors=tuple(str(e) for e in row["errors"]),
     )
 

@@ -1,4 +1,4 @@
-"""Evaluate a policy on test episodes of several tasks: the loop behind ``progport eval``.
+"""Evaluate a policy on the episodes of one split for several tasks: the loop behind ``progport eval``.
 
 Every (task, seed) episode is a unit of work (``progport.pipeline.rollout.units``) run on the given
 executor (default: this process, one after the other), so the episodes of all tasks share the
@@ -18,7 +18,7 @@ from progport.pipeline.evaluation.episode_log import EpisodeLog
 from progport.pipeline.rollout.episode import EpisodeResult, score
 from progport.pipeline.rollout.policy import Policy
 from progport.pipeline.rollout.units import EpisodeJob, adopt, play_episodes, release
-from progport.tasks.seeds import split_seed
+from progport.tasks.seeds import episode_seeds
 
 EpisodeHook = Callable[[str, EpisodeResult], None]
 
@@ -34,13 +34,43 @@ def evaluate_tasks(
     executor: Executor[Any, Any] | None = None,
     log: EpisodeLog | None = None,
     threads: int | None = None,
+    first_seed: int | None = None,
 ) -> dict[str, float]:
-    """Score (mean reward x100, 2 decimals) per task over the split's first ``episodes`` seeds.
+    """Score (mean reward x100, 2 decimals) per task over ``episode_seeds(split, episodes, first_seed)``.
 
     ``policy`` plays the episodes run in this process; workers of a parallel ``executor`` build
     their own from ``config`` (with ``threads`` torch threads each, default 1).
     """
-    seeds = [split_seed(split, i) for i in range(episodes)]
+    played = evaluate_episodes(
+        policy,
+        config,
+        tasks,
+        split,
+        episodes,
+        on_episode,
+        executor=executor,
+        log=log,
+        threads=threads,
+        first_seed=first_seed,
+    )
+    return {task: round(score(results), 2) for task, results in played.items()}
+
+
+def evaluate_episodes(
+    policy: Policy,
+    config: RunConfig,
+    tasks: Sequence[str],
+    split: str,
+    episodes: int,
+    on_episode: EpisodeHook | None = None,
+    *,
+    executor: Executor[Any, Any] | None = None,
+    log: EpisodeLog | None = None,
+    threads: int | None = None,
+    first_seed: int | None = None,
+) -> dict[str, list[EpisodeResult]]:
+    """Every task's episode results in seed order (``evaluate_tasks`` without the averaging)."""
+    seeds = episode_seeds(split, episodes, first_seed)
     renderer = config.env.renderer if config.env is not None else "fast"
     pool = executor if executor is not None else Executor()
     parallel = pool.kind != "serial"
@@ -76,4 +106,4 @@ def evaluate_tasks(
     for job, result in zip(jobs, played, strict=True):
         assert job.config.env is not None
         known[(job.config.env.task, job.seed)] = result
-    return {task: round(score([known[(task, seed)] for seed in seeds]), 2) for task in tasks}
+    return {task: [known[(task, seed)] for seed in seeds] for task in tasks}

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import json
 from collections.abc import Mapping
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -30,6 +30,10 @@ class ResultRow:
     demos: int
     episodes: int
     scores: Mapping[str, float]
+    # per task: stderr, ci95 [low, high], failed, failures (``stats.EpisodeSummary.as_json``); rows
+    # written before intervals were recorded have none
+    intervals: Mapping[str, Mapping[str, Any]] = field(default_factory=dict)
+    seeds: Mapping[str, Any] = field(default_factory=dict)  # split, first, last, count (``seed_span``)
 
     @property
     def key(self) -> str:
@@ -67,12 +71,13 @@ def _checked(row: ResultRow) -> ResultRow:
 
 
 def markdown(rows: list[ResultRow]) -> str:
-    """The table: one column per task, one row per (method, grounding, split)."""
+    """The table: one column per task, one row per (method, grounding, split); each cell the score and
+    its 95% interval (mean +- 1.96 standard errors, ``progport.pipeline.evaluation.stats``)."""
     tasks = sorted({task for row in rows for task in row.scores})
     header = ["Method", "Grounding", "Split", "# demos", "Episodes", *tasks, "Mean"]
     lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
     for row in rows:
-        cells = [f"{row.scores[t]:.1f}" if t in row.scores else "-" for t in tasks]
+        cells = [_cell(row, t) for t in tasks]
         mean = sum(row.scores.values()) / len(row.scores) if row.scores else 0.0
         lines.append(
             "| "
@@ -92,10 +97,29 @@ def markdown(rows: list[ResultRow]) -> str:
     return "\n".join(lines) + "\n"
 
 
+def _cell(row: ResultRow, task: str) -> str:
+    """``42.0 [32.3, 51.7]``: the score and its 95% interval (the score alone in older rows)."""
+    if task not in row.scores:
+        return "-"
+    low_high = row.intervals.get(task, {}).get("ci95")
+    if not low_high:
+        return f"{row.scores[task]:.1f}"
+    return f"{row.scores[task]:.1f} [{low_high[0]:.1f}, {low_high[1]:.1f}]"
+
+
 def record(folder: Path, row: ResultRow) -> list[ResultRow]:
     """Add ``row`` (replacing the row with the same key), rewrite JSON and Markdown atomically."""
     rows = [r for r in load_rows(folder) if r.key != row.key] + [row]
-    payload: dict[str, Any] = {"rows": [asdict(r) | {"scores": dict(r.scores)} for r in rows]}
+    payload: dict[str, Any] = {
+        "rows": [
+            asdict(r) | {"scores": dict(r.scores), "intervals": _plain(r.intervals), "seeds": dict(r.seeds)}
+            for r in rows
+        ]
+    }
     atomic_write_text(folder / RESULTS_JSON, json.dumps(payload, indent=2, sort_keys=True))
     atomic_write_text(folder / RESULTS_MD, markdown(rows))
     return rows
+
+
+def _plain(intervals: Mapping[str, Mapping[str, Any]]) -> dict[str, dict[str, Any]]:
+    return {task: dict(values) for task, values in intervals.items()}

@@ -41,7 +41,8 @@ class ExperimentConfig(Section):
     sampling: Sampling = "per-task"  # how multi-task trainings draw their tasks (part of a model's key)
     overrides: dict[str, Any] = Field(default_factory=dict)  # ``--model FIELD=VALUE`` of every training
     episodes: int = Field(default=100, ge=1)
-    split: str = "test"
+    split: str = "test"  # evaluation split (val to select on, test to report; docs/benchmark.md)
+    first_seed: int | None = Field(default=None, ge=0)  # first evaluation episode seed (None: the split's)
     seed: int = Field(default=0, ge=0)
     device: str = "cpu"
     workers: int = Field(default=1, ge=1)

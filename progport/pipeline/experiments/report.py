@@ -44,6 +44,11 @@ class ResultRow:
     model: str  # the model folder (relative to the experiment folder when inside it)
     paper: float | None
     paper_supervision: str | None  # the paper's grounding for that number: maskclip, gt or clip
+    split: str = "test"  # the evaluation split and its first seed (episodes are 2 apart)
+    first_seed: int | None = None
+    stderr: float | None = None  # standard error of the score (None: under two episodes)
+    ci95: tuple[float, float] | None = None  # mean +- 1.96 standard errors, clipped to [0, 100]
+    failed: int = 0  # episodes that did not succeed
 
 
 def write_results(
@@ -63,13 +68,22 @@ def write_results(
         "title": spec.title,
         "command": command,
         "config": config.model_dump(mode="json"),
-        "rows": [asdict(r) | {"trained_on": list(r.trained_on)} for r in rows],
+        "rows": [asdict(r) | {"trained_on": list(r.trained_on), "ci95": _ci95(r)} for r in rows],
         "unavailable": [asdict(u) for u in missing],
     }
     atomic_write_text(out / "results.json", json.dumps(payload, indent=1) + "\n")
     atomic_write_text(out / "results.md", markdown(config, spec, rows, missing, command))
     if rows:
         write_chart(out / "results.png", spec, rows)
+
+
+def _ci95(row: ResultRow) -> list[float] | None:
+    return None if row.ci95 is None else [round(row.ci95[0], 2), round(row.ci95[1], 2)]
+
+
+def _half_width(row: ResultRow) -> str:
+    """`` ± 9.7``: half the 95% interval (nothing without a standard error)."""
+    return "" if row.stderr is None else f" ± {1.96 * row.stderr:.1f}"
 
 
 def _series(row: ResultRow) -> tuple[str, str, str]:
@@ -106,6 +120,7 @@ def markdown(
         f"Command: `{command}`" if command else "",
         "",
         f"Each cell: ours, mean reward x100 over {config.episodes} {config.split} episodes "
+        f"(seeds {_seed_text(config)}; ± half its 95% interval, 1.96 standard errors) "
         f"(profile {config.profile}), then the paper's number in parentheses ({spec.paper_table}; "
         f"progport rows beside the paper's ProgramPort with MaskCLIP{', or GT for gt rows' if spec.ablation else ''}, "
         "cliport-minilm and cliport-clip beside the paper's CLIPort with CLIP). Column headers: task (demos).",
@@ -123,7 +138,7 @@ def markdown(
                 continue
             ours.append(row.score)
             paper = f" ({row.paper:.1f})" if row.paper is not None else ""
-            cells.append(f"{row.score:.1f}{paper}")
+            cells.append(f"{row.score:.1f}{_half_width(row)}{paper}")
         mean = f"{sum(ours) / len(ours):.1f}" if ours else "-"
         lines.append("| " + " | ".join([_series_label(series), *cells, mean]) + " |")
     for gap in missing:
@@ -150,8 +165,16 @@ def markdown(
     return "\n".join(lines)
 
 
+def _seed_text(config: ExperimentConfig) -> str:
+    from progport.tasks.seeds import episode_seeds
+
+    seeds = episode_seeds(config.split, config.episodes, config.first_seed)
+    return f"{seeds[0]}-{seeds[-1]}, 2 apart" if len(seeds) > 1 else str(seeds[0])
+
+
 def write_chart(path: Path, spec: TableSpec, rows: Sequence[ResultRow]) -> None:
-    """Grouped bars per task: each series' score (solid) beside the paper's number (hatched)."""
+    """Grouped bars per task: each series' score (solid, with its 95% interval as an error bar) beside
+    the paper's number (hatched); the legend names only the series drawn."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -169,18 +192,21 @@ def write_chart(path: Path, spec: TableSpec, rows: Sequence[ResultRow]) -> None:
         method, setting, grounding, demos = key
         ours = [by_key[(key, t)].score if (key, t) in by_key else np.nan for t in tasks]
         paper = [_paper_or_nan(by_key.get((key, t))) for t in tasks]
+        errors = np.array([_error_bar(by_key.get((key, t))) for t in tasks]).T  # (2, tasks): below, above
         offset = (2 * index - len(series)) * width + width / 2
-        label = f"{_series_label((method, setting, grounding))}, {demos} demos"
+        label = f"{_series_label((method, setting, grounding))}, {demos} demos (95% interval)"
         axes.bar(x + offset, ours, width, color=colours(index % 10), label=label)
-        axes.bar(
-            x + offset + width,
-            paper,
-            width,
-            color=colours(index % 10),
-            alpha=0.35,
-            hatch="//",
-            label=f"paper: {_paper_label(method, setting, [by_key.get((key, t)) for t in tasks])}, {demos} demos",
-        )
+        axes.errorbar(x + offset, ours, yerr=errors, fmt="none", ecolor="black", elinewidth=0.8, capsize=2)
+        if not np.all(np.isnan(paper)):  # the legend lists only what is drawn
+            axes.bar(
+                x + offset + width,
+                paper,
+                width,
+                color=colours(index % 10),
+                alpha=0.35,
+                hatch="//",
+                label=f"paper: {_paper_label(method, setting, [by_key.get((key, t)) for t in tasks])}, {demos} demos",
+            )
     axes.set_xticks(x, tasks, rotation=20, ha="right", fontsize=8)
     axes.set_ylabel("mean reward x100")
     axes.set_ylim(0, 105)
@@ -190,6 +216,13 @@ def write_chart(path: Path, spec: TableSpec, rows: Sequence[ResultRow]) -> None:
     with atomic_open(path) as handle:
         figure.savefig(handle, format="png", dpi=110, bbox_inches="tight")
     plt.close(figure)
+
+
+def _error_bar(row: ResultRow | None) -> tuple[float, float]:
+    """How far the 95% interval reaches below and above the score (0, 0 without one)."""
+    if row is None or row.ci95 is None:
+        return (0.0, 0.0)
+    return (max(0.0, row.score - row.ci95[0]), max(0.0, row.ci95[1] - row.score))
 
 
 def _paper_or_nan(row: ResultRow | None) -> float:

@@ -19,7 +19,7 @@ import json
 import time
 from collections.abc import Callable
 from contextlib import closing
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -261,9 +261,11 @@ def evaluate_group(
     """
     from progport.backends.action.transporter.model_io import load_model, resolve_checkpoint
     from progport.pipeline.evaluation.episode_log import EpisodeLog, fingerprints, log_name
-    from progport.pipeline.evaluation.evaluate import evaluate_tasks
+    from progport.pipeline.evaluation.evaluate import evaluate_episodes
+    from progport.pipeline.evaluation.stats import summarize
     from progport.pipeline.rollout.build import build_policy
-    from progport.tasks.seeds import split_seed
+    from progport.pipeline.rollout.episode import score as mean_score
+    from progport.tasks.seeds import episode_seeds
 
     first = cells[0]
     run_config = eval_config(first.training, first.grounding, folder, config)
@@ -272,11 +274,11 @@ def evaluate_group(
     where.mkdir(parents=True, exist_ok=True)
     episodes_log = EpisodeLog(
         where / log_name(first.grounding_name, config.split),
-        *fingerprints(run_config, resolve_checkpoint(folder)),
+        *fingerprints(run_config, resolve_checkpoint(folder), config.split),
     )
     seconds = _Seconds(where / f"seconds-{first.grounding_name}-{config.split}.json")
     _, metadata = load_model(folder)
-    seeds = [split_seed(config.split, i) for i in range(config.episodes)]
+    seeds = episode_seeds(config.split, config.episodes, config.first_seed, flag="--eval-seed")
     rows = []
     for cell in cells:
         played = sum(episodes_log.get(cell.task, seed) is None for seed in seeds)
@@ -285,7 +287,7 @@ def evaluate_group(
             config.episodes,
         )
         started = time.perf_counter()
-        score = evaluate_tasks(
+        results = evaluate_episodes(
             policy,
             run_config,
             [cell.task],
@@ -295,9 +297,21 @@ def evaluate_group(
             executor=executor,
             log=episodes_log,
             threads=threads,
+            first_seed=config.first_seed,
         )[cell.task]
         spent = seconds.add(cell.task, time.perf_counter() - started if played else 0.0)
-        rows.append(_row(cell, score, metadata, spent, folder, config, spec))
+        row = _row(cell, round(mean_score(results), 2), metadata, spent, folder, config, spec)
+        summary = summarize(results)
+        rows.append(
+            replace(
+                row,
+                split=config.split,
+                first_seed=seeds[0],
+                stderr=summary.interval.stderr,
+                ci95=(summary.interval.low, summary.interval.high),
+                failed=sum(summary.failures.values()),
+            )
+        )
     return rows
 
 

@@ -122,6 +122,7 @@ def grounding_train_run(config: GroundingTrainRunConfig, log: Log, progress: boo
     from progport.backends.text.concepts import prompt_embeddings
     from progport.backends.text.minilm import MiniLMEncoder
     from progport.io.atomic import atomic_write_text
+    from progport.pipeline.training.demos_source import demo_provenance
     from progport.pipeline.training.run import ensure_all_demos
 
     check_grounding_run_folder(config)
@@ -135,6 +136,7 @@ def grounding_train_run(config: GroundingTrainRunConfig, log: Log, progress: boo
     encoder = MiniLMEncoder.load(config.device)
     train = config.train_config()
     metadata = {"tasks": list(config.tasks), "demos": config.demos, "observations": len(samples)}
+    metadata["trained_on"] = demo_provenance(list(config.tasks), folders, config.demos)  # split, seeds
     config.out.mkdir(parents=True, exist_ok=True)
     atomic_write_text(config.out / CONFIG_FILE, config.model_dump_json(indent=2) + "\n")
     trainer = GroundingTrainer(

@@ -15,8 +15,10 @@ from pathlib import Path
 from progport.core.records import Observation, observation_from_gym, privileged_from_gym
 from progport.errors import ProgportError
 from progport.io.atomic import inside
-from progport.pipeline.rollout.policy import Decision, ParseFailure, Policy
+from progport.pipeline.rollout.policy import ActionFailure, Decision, ParseFailure, Policy
 from progport.tasks.env import TabletopEnv
+
+SUCCESS = 0.99  # an episode with at least this total reward is a success (as the demos count them)
 
 
 @dataclass(frozen=True)
@@ -29,14 +31,27 @@ class EpisodeResult:
     reward: float
     steps: int
     parse_failures: int = 0
-    execution_failures: int = 0
+    execution_failures: int = 0  # grounding and action failures (the action ones also counted below)
     errors: tuple[str, ...] = field(default_factory=tuple)
+    action_failures: int = 0  # steps whose action failed or was invalid
+
+    @property
+    def failure(self) -> str | None:
+        """Why the episode did not succeed: "parse", "grounding", "action" (its step failed, or an
+        action was invalid) or "incomplete" (it ran out of steps); None when it succeeded."""
+        if self.parse_failures:
+            return "parse"
+        if self.execution_failures > self.action_failures:
+            return "grounding"
+        if self.action_failures:
+            return "action"
+        return None if self.reward >= SUCCESS else "incomplete"
 
 
 def run_episode(env: TabletopEnv, policy: Policy, seed: int, viz_dir: Path | None = None) -> EpisodeResult:
     """Play the episode of ``seed`` (``env`` must be privileged: privileged groundings read it)."""
     obs_dict, info = env.reset(seed=seed)
-    total, steps, parse_failures, exec_failures = 0.0, 0, 0, 0
+    total, steps, parse_failures, exec_failures, action_failures = 0.0, 0, 0, 0, 0
     errors: list[str] = []
     previous, repeat = "", 0
     for step in range(int(info["max_steps"])):
@@ -49,6 +64,7 @@ def run_episode(env: TabletopEnv, policy: Policy, seed: int, viz_dir: Path | Non
         except ProgportError as err:  # a parse or execution failure ends the episode
             parse_failures += int(isinstance(err, ParseFailure))
             exec_failures += int(not isinstance(err, ParseFailure))
+            action_failures += int(isinstance(err, ActionFailure))
             errors.append(f"step {step}: {err}")
             if path is not None:  # the step that failed is the one a user wants to look at
                 _write_figure(path, obs, f"{obs.instruction}\nfailed: {err}")
@@ -60,6 +76,7 @@ def run_episode(env: TabletopEnv, policy: Policy, seed: int, viz_dir: Path | Non
         steps += 1
         if "invalid_action" in info:
             errors.append(f"step {step}: invalid action: {info['invalid_action']}")
+            action_failures += 1
         if terminated or truncated:
             break
     return EpisodeResult(
@@ -71,6 +88,7 @@ def run_episode(env: TabletopEnv, policy: Policy, seed: int, viz_dir: Path | Non
         parse_failures,
         exec_failures,
         tuple(errors),
+        action_failures,
     )
 
 

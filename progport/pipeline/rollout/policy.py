@@ -16,11 +16,27 @@ from progport.ccg.results import ParseResult
 from progport.core.records import Observation, Privileged
 from progport.dsl.executor import ExecutionError, Plan, ProgramExecutor
 from progport.dsl.interpreter import Execution, Trace
+from progport.errors import ProgportError
 from progport.pipeline.rollout.parsing import InstructionCache
 
 
 class ParseFailure(ExecutionError):
     """The instruction has no reading (the message says why)."""
+
+
+class ActionFailure(ExecutionError):
+    """The action module found no action for the step (the message is the module's own)."""
+
+
+def _act(action: ActionBackend, request: ActionRequest) -> ActionResult:
+    """``action.act(request)``; its ProgportError becomes an ``ActionFailure`` with the same message,
+    so an episode can tell a failed action from a failed parse or grounding."""
+    try:
+        return action.act(request)
+    except ActionFailure:
+        raise
+    except ProgportError as err:
+        raise ActionFailure(str(err)) from err
 
 
 @dataclass(frozen=True)
@@ -67,7 +83,7 @@ class ProgramPolicy:
         execution = self.executor.execute(parsed.program, obs, privileged)
         if not isinstance(execution.value, Plan):
             raise ExecutionError(f"{parsed.program_text} does not denote a plan")
-        result = self.action.act(ActionRequest.for_step(obs, execution.value.step(repeat)))
+        result = _act(self.action, ActionRequest.for_step(obs, execution.value.step(repeat)))
         return Decision(parsed, execution, result)
 
 
@@ -83,4 +99,4 @@ class SentencePolicy:
 
     def decide(self, obs: Observation, privileged: Privileged | None = None, repeat: int = 0) -> Decision:
         """The backend's action for ``obs``."""
-        return Decision(None, None, self.action.act(ActionRequest.sentence_only(obs)))
+        return Decision(None, None, _act(self.action, ActionRequest.sentence_only(obs)))

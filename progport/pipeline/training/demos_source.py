@@ -51,3 +51,16 @@ def demo_steps(folder: Path, n: int) -> Iterator[RecordedStep]:
             repeat = repeat + 1 if obs.instruction == previous else 0
             previous = obs.instruction
             yield RecordedStep(obs, episode.privileged(t), episode.action(t), repeat)
+
+
+def demo_provenance(tasks: list[str], folders: list[Path], n: int, split: str = "train") -> dict[str, Any]:
+    """What a model trained on: the split, its vocabulary and, per task, the seeds of the first ``n``
+    episodes of each folder (read from the file names; recorded in every checkpoint's metadata)."""
+    from progport.core.vocabulary import vocabulary_of
+    from progport.tasks.seeds import seed_span
+
+    seeds = {}
+    for task, folder in zip(tasks, folders, strict=True):
+        numbers = [int(path.stem.split("-")[-1]) for path in Dataset(folder).files[:n]]
+        seeds[task] = seed_span(numbers)
+    return {"split": split, "vocabulary": vocabulary_of(split), "seeds": seeds}

@@ -280,7 +280,7 @@ def train_run(config: TrainRunConfig, log: Log, pool: Executor[Any, Any] | None 
     from progport.backends.action.transporter.trainer import world
     from progport.io.atomic import atomic_write_text
     from progport.pipeline.training.ddp import rank_device, wait_for_rank_zero
-    from progport.pipeline.training.demos_source import demo_steps
+    from progport.pipeline.training.demos_source import demo_provenance, demo_steps
 
     check_run_folder(config)
     rank, size = world()
@@ -322,6 +322,7 @@ def train_run(config: TrainRunConfig, log: Log, pool: Executor[Any, Any] | None 
         "skipped_steps": skipped,
         "torch_threads": torch_threads(),  # per process: CPU-hours = train_seconds x threads x processes
         "processes": size,
+        "trained_on": demo_provenance(list(config.tasks), folders, config.demos),  # split and seeds
         **extra,
         "run_config": config.model_dump(mode="json"),  # inside every checkpoint of the run
     }

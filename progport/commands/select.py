@@ -1,0 +1,152 @@
+"""``progport select``: score candidate checkpoints or grounding options on val and write the choice."""
+
+from __future__ import annotations
+
+import itertools
+import json
+import shlex
+import sys
+from pathlib import Path
+from typing import Any
+
+import typer
+
+from progport.commands import _options as opt
+
+
+def _option_sets(values: list[str] | None) -> list[list[str]]:
+    """``--grounding-options "a=1;b=2"`` (repeated): one FIELD=VALUE list per candidate ("" = defaults)."""
+    if not values:
+        return [[]]
+    return [[part.strip() for part in value.split(";") if part.strip()] for value in values]
+
+
+def register(app: typer.Typer) -> None:
+    """Add ``progport select`` to the app."""
+
+    @app.command("select")
+    def select_command(
+        tasks: str = typer.Option(..., "--tasks", help="Tasks to score every candidate on, comma-separated."),
+        out: Path = typer.Option(..., "--out", help="Where selection.json and selection.md go."),
+        checkpoint: list[Path] | None = typer.Option(
+            None,
+            "--checkpoint",
+            help="A candidate action checkpoint (repeat for more; default: the shipped one).",
+        ),
+        grounding_checkpoint: list[Path] | None = typer.Option(
+            None,
+            "--grounding-checkpoint",
+            help="A candidate learned-grounding checkpoint (repeat for more).",
+        ),
+        grounding_options: list[str] | None = typer.Option(
+            None,
+            "--grounding-options",
+            help='A candidate set of grounding options, "FIELD=VALUE;FIELD=VALUE" ("" = the defaults; repeat).',
+        ),
+        grounding: str | None = opt.grounding_option("gt"),
+        action: str = opt.action_option("transporter"),
+        split: str = typer.Option("val", "--split", help="Split to select on: val only (test is refused)."),
+        episodes: int = typer.Option(20, "--episodes", min=1, help="Episodes per task and candidate."),
+        seed: int | None = typer.Option(
+            None, "--seed", min=0, help="First episode seed, a val seed (default: 1); episodes are 2 apart."
+        ),
+        stamp: bool = typer.Option(
+            False,
+            "--stamp",
+            help="Also write OUT/model.safetensors: the chosen action checkpoint with what selected it.",
+        ),
+        device: str = opt.device_option(),
+        lexicon: Path | None = opt.lexicon_option(),
+        as_json: bool = typer.Option(False, "--json", help="Print one JSON summary line last on stdout."),
+    ) -> None:
+        """Play every candidate (each --checkpoint x --grounding-checkpoint x --grounding-options) on the
+        same val episodes and keep the one with the best mean score over the tasks.
+
+        Selection never reads test seeds (docs/benchmark.md); the choice and every candidate's scores
+        with their 95% intervals are written to OUT, and --stamp records the choice in a checkpoint.
+        """
+        from rich.console import Console
+
+        from progport.errors import ConfigError
+        from progport.pipeline.evaluation.select import (
+            Candidate,
+            check_selection_split,
+            select,
+            selected_by,
+            write_selection,
+        )
+        from progport.pipeline.training.run import split_tasks
+        from progport.tasks.seeds import episode_seeds
+
+        check_selection_split(split)  # before anything else: one line, no work
+        opt.check_output_folder(out, "--out")
+        opt.check_cache_dir()
+        task_list = split_tasks(tasks)
+        episode_seeds(split, episodes, seed)
+        grounding = opt.chosen_grounding(grounding, action, "gt")
+        checkpoints: list[Path | None] = list(checkpoint) if checkpoint else [None]
+        groundings: list[Path | None] = list(grounding_checkpoint) if grounding_checkpoint else [None]
+        candidates = []
+        for ckpt, gckpt, settings in itertools.product(
+            checkpoints, groundings, _option_sets(grounding_options)
+        ):
+            describes: dict[str, Any] = {}
+            if ckpt is not None:
+                describes["checkpoint"] = str(ckpt)
+            if gckpt is not None:
+                describes["grounding_checkpoint"] = str(gckpt)
+            if grounding_options:
+                describes["grounding_options"] = settings
+            config = opt.run_config(
+                grounding=grounding,
+                action=action,
+                device=device,
+                checkpoint=ckpt,
+                clip_checkpoint=None,
+                grounding_checkpoint=gckpt,
+                grounding_options=settings or None,
+                lexicon=lexicon,
+                episodes={"count": episodes, "first_seed": seed},
+            )
+            label = "; ".join(
+                f"{k}={','.join(v) if isinstance(v, list) else v}" for k, v in describes.items()
+            )
+            candidates.append(Candidate(label or "default", config, describes))
+        if stamp and checkpoints == [None]:
+            raise ConfigError(
+                "--stamp needs the candidates' --checkpoint (the shipped model is not rewritten)"
+            )
+        console = Console(stderr=True)
+        best, scored = select(
+            candidates,
+            task_list,
+            split,
+            episodes,
+            seed,
+            on_score=lambda s: console.print(
+                f"{s.candidate.label}: mean {s.mean:.1f} {s.scores}", highlight=False
+            ),
+        )
+        command = shlex.join(["progport", *sys.argv[1:]]) if sys.argv[1:2] == ["select"] else ""
+        payload = write_selection(out, best, scored, task_list, split, episodes, seed, command)
+        if stamp:
+            from progport.backends.action.transporter.model_io import load_model, save_model
+
+            chosen = best.candidate.describes["checkpoint"]
+            model, metadata = load_model(chosen)
+            record = selected_by(best, scored, task_list, episode_seeds(split, episodes, seed))
+            save_model(out / "model.safetensors", model, {**metadata, "selected_by": record})
+            payload["stamped"] = str(out / "model.safetensors")
+        if as_json:
+            typer.echo(
+                json.dumps(
+                    {
+                        k: payload[k]
+                        for k in ("split", "seeds", "tasks", "chosen", "score", "stamped")
+                        if k in payload
+                    }
+                )
+            )
+        else:
+            typer.echo((out / "selection.md").read_text())
+            typer.echo(f"written: {out}/selection.md and selection.json")

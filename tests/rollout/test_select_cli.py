@@ -1,0 +1,61 @@
+"""``progport select``: candidates scored on val (never test), the choice written and stamped (issue 28)."""
+
+from __future__ import annotations
+
+import json
+import shutil
+from collections.abc import Callable
+from pathlib import Path
+from subprocess import CompletedProcess
+
+from progport.backends.action.transporter.backend import default_checkpoint
+
+Runner = Callable[..., CompletedProcess[str]]  # the `progport` fixture of conftest.py
+
+
+def test_select_refuses_test_in_one_line(progport: Runner, tmp_path: Path) -> None:
+    out = tmp_path / "sel"
+    done = progport(
+        "select", "--tasks", "packing-shapes", "--split", "test", "--out", str(out), cache=tmp_path
+    )
+    assert done.returncode == 2 and done.stderr.count("\n") == 1
+    assert done.stderr.startswith("error: --split test: selection runs on val only")
+    assert not out.exists()
+    done = progport(
+        "select", "--tasks", "packing-shapes", "--seed", "10001", "--out", str(out), cache=tmp_path
+    )
+    assert done.returncode == 2 and done.stderr.startswith("error: --seed 10001 is not a val seed")
+
+
+def test_select_scores_candidates_on_val_and_stamps_the_choice(progport: Runner, tmp_path: Path) -> None:
+    shipped = default_checkpoint()
+    assert shipped is not None
+    a, b = tmp_path / "a.safetensors", tmp_path / "b.safetensors"
+    shutil.copyfile(shipped, a)
+    shutil.copyfile(shipped, b)
+    out = tmp_path / "sel"
+    done = progport(
+        "select", "--tasks", "packing-shapes", "--checkpoint", str(a), "--checkpoint", str(b),
+        "--episodes", "2", "--seed", "101", "--out", str(out), "--stamp", "--json", cache=tmp_path / "cache",
+    )  # fmt: skip
+    assert done.returncode == 0, done.stderr
+    summary = json.loads(done.stdout.strip().splitlines()[-1])
+    assert summary["split"] == "val" and summary["seeds"] == {
+        "split": "val",
+        "first": 101,
+        "last": 103,
+        "count": 2,
+    }
+    assert summary["chosen"] == f"checkpoint={a}"  # equal scores: the first listed wins
+    record = json.loads((out / "selection.json").read_text())
+    assert [c["label"] for c in record["candidates"]] == [f"checkpoint={a}", f"checkpoint={b}"]
+    first, second = record["candidates"]
+    assert first["scores"] == second["scores"]  # the same weights on the same val episodes
+    assert set(first["intervals"]["packing-shapes"]) == {"episodes", "stderr", "ci95", "failed", "failures"}
+    assert "**checkpoint=" in (out / "selection.md").read_text()
+    info = progport("model", "info", str(out / "model.safetensors"), "--json", cache=tmp_path / "cache")
+    assert info.returncode == 0, info.stderr
+    provenance = json.loads(info.stdout)
+    assert provenance["selected_by"]["split"] == "val" and provenance["selected_by"]["seeds"]["first"] == 101
+    assert provenance["selected_by"]["candidates"] == [f"checkpoint={a}", f"checkpoint={b}"]
+    assert "trained_on" not in provenance or provenance["trained_on"]["split"] == "train"

@@ -225,3 +225,20 @@ def test_refined_place_is_the_local_mean_and_the_parabola_vertex() -> None:
     assert refine_place(logits, (0, 0), 0)[2] == pytest.approx(0.5)
     logits[:, 0, 0] = 0.0  # flat: no shift
     assert refine_place(logits, (0, 0), 0)[2] == 0.0
+
+
+def test_refined_place_builds_its_grids_on_the_logits_device() -> None:
+    """The pixel grids were CPU tensors multiplied with the logits' window: ``act --device cuda`` crashed.
+
+    A meta tensor stands in for another device where there is no GPU: the sums must not mix devices
+    (they stop only where a value is read out of a meta tensor, which holds none).
+    """
+    with pytest.raises(RuntimeError) as raised:
+        refine_place(torch.zeros(6, 10, 8, device="meta"), (4, 3), 2)
+    assert "device" not in str(raised.value), raised.value
+
+
+@pytest.mark.skipif(not torch.cuda.is_available(), reason="needs a CUDA device")
+def test_refined_place_on_cuda_equals_the_cpu() -> None:
+    logits = torch.randn(6, 10, 8, generator=torch.Generator().manual_seed(0))
+    assert refine_place(logits.cuda(), (4, 3), 2) == pytest.approx(refine_place(logits, (4, 3), 2), abs=1e-9)

@@ -17,15 +17,12 @@ With ``gif`` a rerun also writes the GIFs missing for episodes already on disk.
 
 from __future__ import annotations
 
-import errno
-import fcntl
 import functools
 import json
 import math
-import os
 import time
 from collections.abc import Callable, Iterator
-from contextlib import closing, contextmanager
+from contextlib import AbstractContextManager, closing
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -35,6 +32,7 @@ import numpy as np
 from progport.core.vocabulary import vocabulary_of
 from progport.errors import ConfigError, DataError
 from progport.executors import Executor, ExecutorConfig, open_executor
+from progport.io import lock
 from progport.io.atomic import atomic_write_bytes, atomic_write_text
 from progport.tasks.dataset import (
     READABLE_VERSIONS,
@@ -266,46 +264,14 @@ class Progress:
         return successes, k, rewards
 
 
-_held: dict[Path, int] = {}  # folders this process has locked, and how deep
-
-
-@contextmanager
-def folder_lock(folder: Path) -> Iterator[None]:
-    """Create ``folder`` if needed and hold its exclusive lock for the block (ConfigError at once if taken).
+def folder_lock(folder: Path) -> AbstractContextManager[None]:
+    """Create ``folder`` if needed and hold its lock ``.demos.lock`` for the block (ConfigError at once if
+    taken; ``progport.io.lock.folder_lock``).
 
     Re-entrant within a process, so a caller (the CLI, before it draws a progress bar) can take it
     around ``generate``, which takes it again; another process holding it is the error.
     """
-    key = folder.resolve()
-    if key in _held:
-        _held[key] += 1
-        try:
-            yield
-        finally:
-            _held[key] -= 1
-        return
-    try:
-        folder.mkdir(parents=True, exist_ok=True)
-        fd = os.open(folder / LOCK, os.O_RDWR | os.O_CREAT, 0o666)
-    except OSError as err:
-        raise DataError(f"{folder}: cannot create its lock file {LOCK} ({err.strerror or err})") from None
-    try:
-        try:
-            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except OSError as err:
-            if err.errno in (errno.EWOULDBLOCK, errno.EAGAIN, errno.EACCES):
-                raise ConfigError(
-                    f"{folder} is in use by another `progport demos` run (it holds {LOCK}); "
-                    "wait for it to finish or use another --out"
-                ) from None
-            raise DataError(f"{folder}: cannot lock {LOCK} ({err.strerror or err})") from None
-        _held[key] = 1
-        try:
-            yield
-        finally:
-            del _held[key]
-    finally:
-        os.close(fd)  # releases the lock (pool workers are spawned: they never hold it)
+    return lock.folder_lock(folder, "demos", LOCK)
 
 
 def generate(

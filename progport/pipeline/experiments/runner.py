@@ -26,6 +26,7 @@ from typing import Any
 from progport.errors import ConfigError
 from progport.executors import Executor, Resources
 from progport.io.atomic import atomic_write_text
+from progport.io.lock import folder_lock
 from progport.pipeline.config import BackendSection, RunConfig, check_options
 from progport.pipeline.experiments.config import ExperimentConfig
 from progport.pipeline.experiments.paper import paper_numbers
@@ -118,18 +119,20 @@ def run_experiment(
     trainings = {cell.training.folder(config): cell.training for cell in cells}  # Training holds dicts
     for folder, training in trainings.items():
         training.run_config(config, folder).settings()  # --cooldown, --model: refused before any work
-    config.out.mkdir(parents=True, exist_ok=True)
-    atomic_write_text(config.out / CONFIG_FILE, json.dumps(config.model_dump(mode="json"), indent=2) + "\n")
-    missing = tuple(unavailable(config, spec))
-    log(f"{spec.paper_table} ({spec.name}): {len(trainings)} model(s), {len(cells)} row(s)")
-    trained, reused = train_models(list(trainings.values()), config, log, pool, threads)
-    rows: list[ResultRow] = []
-    groups: dict[tuple[Path, str], list[Cell]] = {}
-    for cell in cells:
-        groups.setdefault((cell.training.folder(config), cell.grounding_name), []).append(cell)
-    for (folder, _), group in groups.items():
-        rows.extend(evaluate_group(group, folder, config, spec, bar, pool, threads))
-        write_results(config, spec, rows, missing, command)
+    with folder_lock(config.out, "experiment"):  # one run at a time per --out (made here if missing)
+        check_folder(config)  # again, under the lock
+        record = json.dumps(config.model_dump(mode="json"), indent=2) + "\n"
+        atomic_write_text(config.out / CONFIG_FILE, record)
+        missing = tuple(unavailable(config, spec))
+        log(f"{spec.paper_table} ({spec.name}): {len(trainings)} model(s), {len(cells)} row(s)")
+        trained, reused = train_models(list(trainings.values()), config, log, pool, threads)
+        rows: list[ResultRow] = []
+        groups: dict[tuple[Path, str], list[Cell]] = {}
+        for cell in cells:
+            groups.setdefault((cell.training.folder(config), cell.grounding_name), []).append(cell)
+        for (folder, _), group in groups.items():
+            rows.extend(evaluate_group(group, folder, config, spec, bar, pool, threads))
+            write_results(config, spec, rows, missing, command)
     return ExperimentResult(spec, config.out, tuple(rows), missing, trained, reused)
 
 
@@ -219,7 +222,8 @@ def ensure_model(training: Training, config: ExperimentConfig, log: Log) -> bool
     run_config = model_to_train(training, config, log)
     if run_config is None:
         return False
-    train(run_config, lambda line: log(f"  {line}"), ExecutorConfig(workers=config.workers))
+    where = ExecutorConfig(workers=config.workers)
+    train(run_config, lambda line: log(f"  {line}"), where, command="experiment")
     return True
 
 
@@ -238,11 +242,12 @@ def train_unit(unit: TrainingUnit) -> tuple[str, ...]:
     """
     import torch
 
-    from progport.pipeline.training.run import train_run
+    from progport.pipeline.training.run import run_lock, train_run
 
     torch.set_num_threads(unit.threads)
     lines: list[str] = []
-    train_run(unit.config, lines.append)
+    with run_lock(unit.config, "experiment"):  # --models may be shared by other experiments
+        train_run(unit.config, lines.append)
     return tuple(lines)
 
 

@@ -116,7 +116,19 @@ def demo_observations(folders: list[Path], n: int) -> Iterator[Any]:
 
 
 def grounding_train_run(config: GroundingTrainRunConfig, log: Log, progress: bool = True) -> dict[str, Any]:
-    """Generate missing demos, build the concept-mask samples, train, and return the run summary."""
+    """Generate missing demos, build the concept-mask samples, train, and return the run summary.
+
+    The run folder is locked throughout (``progport.io.lock``): a second run on it fails at once.
+    """
+    from progport.io.lock import folder_lock
+
+    check_grounding_run_folder(config)  # before the lock makes the folder
+    with folder_lock(config.out, "grounding train"):
+        return _train_locked(config, log, progress)
+
+
+def _train_locked(config: GroundingTrainRunConfig, log: Log, progress: bool) -> dict[str, Any]:
+    """``grounding_train_run`` under the run folder's lock."""
     from progport.backends.grounding.learned.samples import SampleSet, make_sample
     from progport.backends.grounding.learned.trainer import GroundingTrainer
     from progport.backends.text.concepts import prompt_embeddings
@@ -125,7 +137,7 @@ def grounding_train_run(config: GroundingTrainRunConfig, log: Log, progress: boo
     from progport.pipeline.training.demos_source import demo_provenance
     from progport.pipeline.training.run import ensure_all_demos
 
-    check_grounding_run_folder(config)
+    check_grounding_run_folder(config)  # again, under the lock
     net = config.net_config()
     started = time.perf_counter()
     folders = ensure_all_demos(config, log)

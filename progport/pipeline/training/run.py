@@ -11,6 +11,7 @@ from __future__ import annotations
 import os
 import time
 from collections.abc import Callable, Iterable
+from contextlib import AbstractContextManager
 from dataclasses import asdict, is_dataclass, replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -236,11 +237,17 @@ def ensure_all_demos(
 
 
 def train(
-    config: TrainRunConfig, log: Log, executor: ExecutorConfig | None = None, threads: int | None = None
+    config: TrainRunConfig,
+    log: Log,
+    executor: ExecutorConfig | None = None,
+    threads: int | None = None,
+    command: str = "train",
 ) -> dict[str, Any] | None:
     """``progport train``: on one process, ``config.nproc`` spawned ranks, or as a torchrun rank.
 
-    Returns the summary to print (None on torchrun ranks other than 0, which print nothing).
+    Returns the summary to print (None on torchrun ranks other than 0, which print nothing). The run
+    folder is locked throughout (``run_lock``; by rank 0 or the launcher of the ranks): a second run
+    on it fails at once. ``command`` names the command that holds it (for the second run's message).
     """
     from progport.executors import ExecutorConfig, open_executor
     from progport.pipeline.training.ddp import (
@@ -252,12 +259,14 @@ def train(
     )
 
     check_processes(config.nproc, config.device, config.batch())
+    check_train_config(config)  # before the lock makes the folder
     where = executor or ExecutorConfig(workers=config.workers)
     if config.nproc > 1:
-        return launch(config, log, where, threads)
+        with run_lock(config, command):
+            return launch(config, log, where, threads)
     set_threads(threads)
     if not under_torchrun():
-        with open_executor(where) as pool:
+        with run_lock(config, command), open_executor(where) as pool:
             return train_run(config, log, pool)
     rank, world, local_rank = torchrun_world()
     if threads is None:
@@ -266,8 +275,24 @@ def train(
         if rank != 0:
             train_run(config, lambda _line: None)
             return None
-        with open_executor(where) as pool:
+        with run_lock(config, command), open_executor(where) as pool:
             return train_run(config, log, pool)
+
+
+def run_lock(config: DemoRunConfig, command: str) -> AbstractContextManager[None]:
+    """The exclusive lock of the run folder ``config.out`` (``progport.io.lock``; made if missing)."""
+    from progport.io.lock import folder_lock
+
+    return folder_lock(config.out, command)
+
+
+def check_train_config(config: TrainRunConfig) -> tuple[TrainConfig, TransporterConfig]:
+    """Refuse, before any work, a bad setting, grounding or option; returns the training and model configs."""
+    settings = config.settings()
+    check_grounding_section(config.action, config.grounding)
+    check_options("grounding", config.grounding)
+    check_fixed_settings(config)
+    return settings
 
 
 def train_run(config: TrainRunConfig, log: Log, pool: Executor[Any, Any] | None = None) -> dict[str, Any]:
@@ -284,10 +309,7 @@ def train_run(config: TrainRunConfig, log: Log, pool: Executor[Any, Any] | None 
 
     check_run_folder(config)
     rank, size = world()
-    train_config, base = config.settings()  # a bad setting is refused before any work
-    check_grounding_section(config.action, config.grounding)
-    check_options("grounding", config.grounding)
-    check_fixed_settings(config)
+    train_config, base = check_train_config(config)  # a bad setting is refused before any work
     started = time.perf_counter()
     if rank == 0:
         folders = ensure_all_demos(config, log, pool)

@@ -15,6 +15,7 @@ from __future__ import annotations
 import json
 import os
 import re
+import unicodedata
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, replace
 from pathlib import Path
@@ -30,11 +31,17 @@ from progport.ccg.lexicon import (
 from progport.ccg.results import ParseResult
 from progport.errors import DataError
 from progport.io.atomic import atomic_write_text
+from progport.io.lock import file_lock
 
 FORMAT = LEARNED_FORMAT
 VERSION = 1
 _LOCATED = re.compile(r"^.*?:(\d+):(\d+): (.*)$", re.S)
 _SOURCE_LINE = re.compile(r":(\d+):\d+$")
+
+
+def _breaks_line(char: str) -> bool:
+    """A control character (C0, DEL, C1) or a line or paragraph separator."""
+    return unicodedata.category(char) in ("Cc", "Zl", "Zp")
 
 
 @dataclass(frozen=True)
@@ -50,6 +57,15 @@ class LearnedWord:
     def key(self) -> tuple[str, str, str]:
         """The sense without its count."""
         return (self.word, self.category, self.semantics)
+
+    def problem(self) -> str | None:
+        """Why this sense cannot be one ``.lex`` line (a field with a line break or another control
+        character would add lines of its own: "red" made to mean blue), else None."""
+        for name in ("word", "category", "semantics"):
+            bad = next((c for c in getattr(self, name) if _breaks_line(c)), None)
+            if bad is not None:
+                return f"{name!r} contains a line break or control character ({bad!r})"
+        return None
 
     def lex_line(self) -> str:
         """The ``.lex`` entry of this sense."""
@@ -79,7 +95,11 @@ def _word_from_json(raw: object, where: str) -> LearnedWord:
         raise DataError(f"{where}: unknown field(s) {', '.join(map(repr, extra))}")
     if raw["count"] < 1:
         raise DataError(f"{where}: 'count' must be at least 1, got {raw['count']}")
-    return LearnedWord(raw["word"], raw["category"], raw["semantics"], raw["count"])
+    word = LearnedWord(raw["word"], raw["category"], raw["semantics"], raw["count"])
+    problem = word.problem()
+    if problem is not None:
+        raise DataError(f"{where} ({word.word!r}): {problem}")
+    return word
 
 
 def read_learned(path: str | Path) -> tuple[LearnedWord, ...]:
@@ -112,7 +132,7 @@ def writable_problem(path: str | Path) -> str | None:
     file = Path(path)
     if file.is_dir():
         return f"learned lexicon {file} is a directory"
-    parent = file.parent
+    parent = Path(os.path.realpath(file)).parent  # a symlink is written through: its target's folder
     if not parent.is_dir():
         return f"cannot write learned lexicon {file}: no directory {parent}"
     if not os.access(parent, os.W_OK):
@@ -123,12 +143,39 @@ def writable_problem(path: str | Path) -> str | None:
 def write_learned(path: str | Path, words: Sequence[LearnedWord]) -> None:
     """Write ``words`` to ``path`` atomically (a temporary file renamed over it)."""
     file = Path(path)
+    for i, word in enumerate(words, 1):
+        problem = word.problem()
+        if problem is not None:
+            raise DataError(f"cannot write learned lexicon {file}: word {i} ({word.word!r}): {problem}")
     body = {"format": FORMAT, "version": VERSION, "words": [w.to_json() for w in words]}
     text = json.dumps(body, ensure_ascii=False, indent=1) + "\n"
     try:
         atomic_write_text(file, text)
     except OSError as err:
         raise DataError(f"cannot write learned lexicon {file}: {err}") from None
+
+
+def merged(
+    now: Sequence[LearnedWord], before: Sequence[LearnedWord], after: Sequence[LearnedWord]
+) -> tuple[LearnedWord, ...]:
+    """The words of ``now`` (the file as other processes may have left it) with what this run added:
+    the sightings of ``after`` beyond those of ``before`` (what this run loaded)."""
+    had = {w.key: w.count for w in before}
+    found = {w.key: w for w in now}
+    for word in after:
+        gained = word.count - had.get(word.key, 0)
+        if gained > 0:
+            seen = found.get(word.key)
+            found[word.key] = replace(word, count=gained if seen is None else seen.count + gained)
+    return tuple(found.values())
+
+
+def update_learned(path: str | Path, before: Sequence[LearnedWord], after: Sequence[LearnedWord]) -> None:
+    """Add what this run learned (``after`` less ``before``) to ``path``: re-read under an exclusive
+    lock (``progport.io.lock.file_lock``), merged, written atomically, so concurrent ``--learn`` runs
+    on one file lose no words."""
+    with file_lock(path):
+        write_learned(path, merged(read_learned(path), before, after))
 
 
 @dataclass(frozen=True)

@@ -184,7 +184,7 @@ def register(app: typer.Typer) -> None:
         """Parse instructions into DSL programs with the CCG."""
         from progport.ccg import Parser, ParserConfig, load_lexicon
         from progport.ccg.display import format_result
-        from progport.ccg.learned import load_with_learned, writable_problem, write_learned
+        from progport.ccg.learned import load_with_learned, update_learned, writable_problem
 
         if nbest < 1:
             raise ConfigError(f"--nbest must be at least 1, got {nbest}")
@@ -215,4 +215,4 @@ def register(app: typer.Typer) -> None:
                 line = format_result(result, explain)
             typer.echo(line.encode("utf-8"))  # bytes: UTF-8 whatever the locale's encoding
         if learn is not None and learned is not None:
-            write_learned(learn, learned.learn(results))
+            update_learned(learn, learned.words, learned.learn(results))

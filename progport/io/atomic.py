@@ -8,8 +8,9 @@ from __future__ import annotations
 import hashlib
 import os
 import secrets
+import stat
 from collections.abc import Iterator
-from contextlib import contextmanager
+from contextlib import contextmanager, suppress
 from pathlib import Path
 from typing import BinaryIO
 
@@ -20,14 +21,18 @@ from progport.errors import ConfigError
 def atomic_open(path: str | os.PathLike[str]) -> Iterator[BinaryIO]:
     """Open a temporary binary file beside ``path``; on success it replaces ``path`` atomically.
 
-    The temporary's name is drawn before it is created, inside the block that removes it: an interrupt
-    (a signal's KeyboardInterrupt) at any point leaves no temporary behind.
+    As a plain ``open(path, "w")`` would: a symlink is written through (its target is replaced, the
+    link stays) and an existing file keeps its mode (a 600 file stays 600) and, where this process may
+    set them, its owner and group. The temporary's name is drawn before it is created, inside the
+    block that removes it: an interrupt (a signal's KeyboardInterrupt) at any point leaves no
+    temporary behind.
     """
-    target = Path(path)
+    target = Path(os.path.realpath(path))  # through symlinks, to the file they name
     target.parent.mkdir(parents=True, exist_ok=True)
     tmp = target.parent / f".{target.name}.{secrets.token_hex(8)}.tmp"  # 64 random bits: never taken
     try:
         with open(tmp, "xb") as handle:  # mode 0666 less the umask, as for any new file
+            _keep_mode(target, handle.fileno())
             yield handle
             handle.flush()
             os.fsync(handle.fileno())
@@ -35,6 +40,18 @@ def atomic_open(path: str | os.PathLike[str]) -> Iterator[BinaryIO]:
     except BaseException:
         tmp.unlink(missing_ok=True)
         raise
+
+
+def _keep_mode(target: Path, fd: int) -> None:
+    """Give the open temporary ``fd`` the mode (and, where allowed, owner) of an existing ``target``."""
+    try:
+        info = os.stat(target)
+    except FileNotFoundError:
+        return  # a new file: the usual mode
+    if (info.st_uid, info.st_gid) != (os.geteuid(), os.getegid()):
+        with suppress(PermissionError):  # only root may give a file away
+            os.fchown(fd, info.st_uid, info.st_gid)
+    os.fchmod(fd, stat.S_IMODE(info.st_mode))  # after fchown, which may clear set-id bits
 
 
 def atomic_write_bytes(path: str | os.PathLike[str], data: bytes) -> None:

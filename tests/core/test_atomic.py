@@ -87,3 +87,36 @@ def test_an_interrupt_at_any_line_leaves_the_old_or_the_new_file_and_no_temporar
         if not fired:
             break
     assert n > 20  # the write really ran through many interruptible points
+
+
+def test_a_symlink_is_written_through_and_kept(tmp_path: Path) -> None:
+    """Issue 27, item 4: the link stays a link, its target gets the new content."""
+    real = tmp_path / "real" / "f.json"
+    real.parent.mkdir()
+    real.write_bytes(b"old")
+    link = tmp_path / "link.json"
+    link.symlink_to(real)
+    atomic_write_bytes(link, b"new")
+    assert link.is_symlink() and link.readlink() == real
+    assert real.read_bytes() == b"new"
+    assert sorted(p.name for p in real.parent.iterdir()) == ["f.json"]  # no temporary left
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["link.json", "real"]
+
+
+def test_a_dangling_symlink_creates_its_target(tmp_path: Path) -> None:
+    link, real = tmp_path / "link", tmp_path / "later"
+    link.symlink_to(real)
+    atomic_write_bytes(link, b"x")
+    assert link.is_symlink() and real.read_bytes() == b"x"
+
+
+def test_an_existing_files_mode_is_kept(tmp_path: Path) -> None:
+    """Issue 27, item 4: a mode-600 file stays 600 (and 640 stays 640) when rewritten."""
+    import os
+
+    for mode in (0o600, 0o640, 0o444):
+        target = tmp_path / f"f{mode:o}"
+        target.write_bytes(b"old")
+        os.chmod(target, mode)
+        atomic_write_bytes(target, b"new")
+        assert target.read_bytes() == b"new" and target.stat().st_mode & 0o777 == mode

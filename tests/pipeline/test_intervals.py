@@ -72,3 +72,24 @@ def test_old_val_episode_logs_start_over(tmp_path: Path) -> None:
     log.add(_result(1, 1.0))
     again = EpisodeLog(tmp_path / "episodes-oracle-val.jsonl", fingerprint(config, None, "val"))
     assert again.get("packing-shapes", 1) is None
+
+
+def test_chart_draws_intervals_and_its_legend_lists_only_what_is_drawn(tmp_path: Path) -> None:
+    from progport.pipeline.experiments.report import ResultRow as Row
+    from progport.pipeline.experiments.report import write_chart
+    from progport.pipeline.experiments.tables import TABLES
+
+    def row(grounding: str, paper: float | None) -> Row:
+        return Row("progport", "single", 100, grounding, "packing-shapes", 50.0, 10, grounding, ("packing-shapes",),
+                   "cpu-small", 2, 1.0, 1.0, "m", paper, "gt" if paper is not None else None, "test", 10201,
+                   15.0, (20.6, 79.4), 5)  # fmt: skip
+
+    labels = write_chart(
+        tmp_path / "a.png", TABLES.get("gt-ablation"), [row("gt", 97.0), row("oracle", None)]
+    )
+    assert labels == [
+        "progport (single, gt), 100 demos (95% interval)",
+        "paper: ProgramPort (single, GT), 100 demos",
+        "progport (single, oracle), 100 demos (95% interval)",  # no paper number: no paper entry
+    ]
+    assert (tmp_path / "a.png").read_bytes()[:4] == b"\x89PNG"

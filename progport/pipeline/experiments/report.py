@@ -172,9 +172,9 @@ def _seed_text(config: ExperimentConfig) -> str:
     return f"{seeds[0]}-{seeds[-1]}, 2 apart" if len(seeds) > 1 else str(seeds[0])
 
 
-def write_chart(path: Path, spec: TableSpec, rows: Sequence[ResultRow]) -> None:
+def write_chart(path: Path, spec: TableSpec, rows: Sequence[ResultRow]) -> list[str]:
     """Grouped bars per task: each series' score (solid, with its 95% interval as an error bar) beside
-    the paper's number (hatched); the legend names only the series drawn."""
+    the paper's number (hatched); the legend names only the series drawn. Returns the legend's labels."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -211,11 +211,12 @@ def write_chart(path: Path, spec: TableSpec, rows: Sequence[ResultRow]) -> None:
     axes.set_ylabel("mean reward x100")
     axes.set_ylim(0, 105)
     axes.set_title(f"{spec.paper_table}: ours (solid) beside the paper (hatched)", fontsize=10)
-    axes.legend(fontsize=6, ncol=2, loc="upper center", bbox_to_anchor=(0.5, -0.28), frameon=False)
+    legend = axes.legend(fontsize=6, ncol=2, loc="upper center", bbox_to_anchor=(0.5, -0.28), frameon=False)
     figure.tight_layout()
     with atomic_open(path) as handle:
         figure.savefig(handle, format="png", dpi=110, bbox_inches="tight")
     plt.close(figure)
+    return [text.get_text() for text in legend.get_texts()]
 
 
 def _error_bar(row: ResultRow | None) -> tuple[float, float]:

@@ -43,6 +43,11 @@ def register(app: typer.Typer) -> None:
             "--grounding-options",
             help='A candidate set of grounding options, "FIELD=VALUE;FIELD=VALUE" ("" = the defaults; repeat).',
         ),
+        action_options: list[str] | None = typer.Option(
+            None,
+            "--action-options",
+            help='A candidate set of action options, "FIELD=VALUE;FIELD=VALUE" (e.g. fit_slack=0.5; repeat).',
+        ),
         grounding: str | None = opt.grounding_option("gt"),
         action: str = opt.action_option("transporter"),
         split: str = typer.Option("val", "--split", help="Split to select on: val only (test is refused)."),
@@ -59,8 +64,8 @@ def register(app: typer.Typer) -> None:
         lexicon: Path | None = opt.lexicon_option(),
         as_json: bool = typer.Option(False, "--json", help="Print one JSON summary line last on stdout."),
     ) -> None:
-        """Play every candidate (each --checkpoint x --grounding-checkpoint x --grounding-options) on the
-        same val episodes and keep the one with the best mean score over the tasks.
+        """Play every candidate (each --checkpoint x --grounding-checkpoint x --grounding-options x
+        --action-options) on the same val episodes and keep the one with the best mean score over the tasks.
 
         Selection never reads test seeds (docs/benchmark.md); the choice and every candidate's scores
         with their 95% intervals are written to OUT, and --stamp records the choice in a checkpoint.
@@ -68,6 +73,7 @@ def register(app: typer.Typer) -> None:
         from rich.console import Console
 
         from progport.errors import ConfigError
+        from progport.pipeline.config import RunConfig
         from progport.pipeline.evaluation.select import (
             Candidate,
             check_selection_split,
@@ -87,8 +93,16 @@ def register(app: typer.Typer) -> None:
         checkpoints: list[Path | None] = list(checkpoint) if checkpoint else [None]
         groundings: list[Path | None] = list(grounding_checkpoint) if grounding_checkpoint else [None]
         candidates = []
-        for ckpt, gckpt, settings in itertools.product(
-            checkpoints, groundings, _option_sets(grounding_options)
+        own = ("checkpoint", "device", "clip_checkpoint")  # options with flags of their own
+        fields = [f for f in opt.option_fields("action", action) if f not in own]
+        acting = [
+            opt.field_settings(
+                pairs, "--action-options", f"{action} action", fields, f"{(fields or ['x'])[-1]}=..."
+            )
+            for pairs in _option_sets(action_options)
+        ]
+        for ckpt, gckpt, settings, action_settings in itertools.product(
+            checkpoints, groundings, _option_sets(grounding_options), acting
         ):
             describes: dict[str, Any] = {}
             if ckpt is not None:
@@ -97,6 +111,8 @@ def register(app: typer.Typer) -> None:
                 describes["grounding_checkpoint"] = str(gckpt)
             if grounding_options:
                 describes["grounding_options"] = settings
+            if action_options:
+                describes["action_options"] = [f"{k}={json.dumps(v)}" for k, v in action_settings.items()]
             config = opt.run_config(
                 grounding=grounding,
                 action=action,
@@ -108,6 +124,11 @@ def register(app: typer.Typer) -> None:
                 lexicon=lexicon,
                 episodes={"count": episodes, "first_seed": seed},
             )
+            if action_settings:  # checked by the action backend's Options, as any option
+                data = config.model_dump(mode="json")
+                data["action"]["options"].update(action_settings)
+                config = RunConfig.build(**data)
+                config.validate_names()
             label = "; ".join(
                 f"{k}={','.join(v) if isinstance(v, list) else v}" for k, v in describes.items()
             )

@@ -59,3 +59,23 @@ def test_select_scores_candidates_on_val_and_stamps_the_choice(progport: Runner,
     assert provenance["selected_by"]["split"] == "val" and provenance["selected_by"]["seeds"]["first"] == 101
     assert provenance["selected_by"]["candidates"] == [f"checkpoint={a}", f"checkpoint={b}"]
     assert "trained_on" not in provenance or provenance["trained_on"]["split"] == "train"
+
+
+def test_select_compares_action_options(progport: Runner, tmp_path: Path) -> None:
+    """Decoding options are chosen on val too: each --action-options set is a candidate."""
+    out = tmp_path / "sel"
+    done = progport(
+        "select", "--tasks", "packing-shapes", "--action-options", "fit_slack=0.5", "--action-options",
+        "fit_slack=1.5", "--episodes", "1", "--out", str(out), "--json", cache=tmp_path / "cache",
+    )  # fmt: skip
+    assert done.returncode == 0, done.stderr
+    record = json.loads((out / "selection.json").read_text())
+    assert [c["describes"] for c in record["candidates"]] == [
+        {"action_options": ["fit_slack=0.5"]},
+        {"action_options": ["fit_slack=1.5"]},
+    ]
+    assert record["seeds"] == {"split": "val", "first": 1, "last": 1, "count": 1}
+    assert record["chosen"] in ("action_options=fit_slack=0.5", "action_options=fit_slack=1.5")
+    refused = progport("select", "--tasks", "packing-shapes", "--action-options", "bogus=1", "--out", str(out),
+                       cache=tmp_path / "cache")  # fmt: skip
+    assert refused.returncode == 2 and "'bogus' is not a transporter action setting" in refused.stderr

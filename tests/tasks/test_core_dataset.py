@@ -218,7 +218,7 @@ def test_tasks_and_show_commands(tmp_path: Path, sim_cache: str, monkeypatch: py
     assert listed.exit_code == 0, listed.output
     rows = [json.loads(line) for line in listed.output.strip().splitlines()]
     row = next(r for r in rows if r["task"] == "separating-location-piles")
-    assert row["splits"] == ["test"] and row["max_steps"] == 20 and row["primitive"] == "push"
+    assert row["splits"] == ["test", "val"] and row["max_steps"] == 20 and row["primitive"] == "push"
     out = tmp_path / "scene.png"
     shown = runner.invoke(app, ["show", TASK, "--seed", "10001", "--out", str(out)])
     assert shown.exit_code == 0, shown.output

@@ -16,6 +16,7 @@ so a worker that dies leaves no partial file, and whoever consumes the stream wr
 - ``local`` with N workers: a ``concurrent.futures.ProcessPoolExecutor`` (spawned processes); a
   worker that dies (killed, out of memory) breaks the pool, which is rebuilt; the units that were
   in flight then rerun one at a time, and one that kills its worker alone is retried ``retries`` times.
+  Workers end themselves within a second of the parent's death, even by kill -9 (no orphans).
 - ``ray``: Ray tasks (``pip install 'progport[ray]'``), joining ``address`` (or ``$RAY_ADDRESS``),
   else a local Ray instance of ``workers`` CPUs; Ray re-runs a task whose worker died
   (``max_retries``). An exception raised by ``fn`` itself is never retried: it reaches the caller
@@ -183,9 +184,33 @@ class _Entry(Generic[U]):
     deaths: int = 0
 
 
-def _quiet_worker() -> None:
-    """Pool worker setup: Ctrl-C is the parent's to handle (it stops the workers itself)."""
+PARENT_POLL_S = 0.25  # how often a pool worker checks that the process that started it is alive
+
+
+def _quiet_worker(parent: int | None = None) -> None:
+    """Pool worker setup: Ctrl-C is the parent's to handle (it stops the workers itself), and the worker
+    ends itself soon after its parent (pid ``parent``) dies, even by kill -9 (``_exit_with_parent``)."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    if parent is not None:
+        _exit_with_parent(parent)
+
+
+def _exit_with_parent(parent: int) -> None:
+    """End this process when ``parent`` is no longer its parent (it died and this one was re-parented).
+
+    A daemon thread polls ``os.getppid()`` (any POSIX system: a dying process's children are
+    re-parented at once, so a changed parent means a dead one). Not ``PR_SET_PDEATHSIG``: it fires
+    when the *thread* that started the worker ends, which need not be the parent's main thread.
+    """
+    import threading
+    import time
+
+    def watch() -> None:
+        while os.getppid() == parent:
+            time.sleep(PARENT_POLL_S)
+        os._exit(1)  # nobody is left to give a result to; exit now, skipping cleanup handlers
+
+    threading.Thread(target=watch, name="progport-parent-watch", daemon=True).start()
 
 
 class PoolExecutor(Executor[U, R]):
@@ -206,7 +231,7 @@ class PoolExecutor(Executor[U, R]):
     def _live_pool(self) -> cf.ProcessPoolExecutor:
         if self._pool is None:
             self._pool = cf.ProcessPoolExecutor(
-                self.workers, mp_context=self._context, initializer=_quiet_worker
+                self.workers, mp_context=self._context, initializer=_quiet_worker, initargs=(os.getpid(),)
             )
         return self._pool
 

@@ -2,7 +2,8 @@
 
 Each module in ``progport/commands/`` defines ``register(app)``; modules import their heavy
 dependencies (torch, pybullet) inside the command functions so ``progport --help`` stays fast.
-A ``ProgportError`` raised by a command becomes a one-line message on stderr and exit status 2.
+A ``ProgportError`` raised by a command becomes a one-line message on stderr and exit status 2, and
+so does an ``OSError`` (a full disk, a read-only or unwritable folder: ``cannot write FILE: REASON``).
 SIGINT and SIGTERM are handled alike (``progport.signals``): each interrupts the command as Ctrl-C
 does (the trainer checkpoints first, atomic writes clean up), then the process exits with the
 shell's status for the signal: 130 for SIGINT, 143 for SIGTERM.
@@ -10,7 +11,9 @@ shell's status for the signal: 130 for SIGINT, 143 for SIGTERM.
 
 from __future__ import annotations
 
+import errno
 import importlib
+import os
 import pkgutil
 import sys
 
@@ -57,6 +60,9 @@ def main(argv: list[str] | None = None) -> None:
         sys.exit(2)
     except KeyboardInterrupt as err:
         _interrupted(signals.exit_status(err))
+    except OSError as err:  # the machine refused: a full disk, a read-only or unwritable folder
+        typer.echo(f"error: {_os_error(err)}", err=True)
+        sys.exit(2)
     except typer.Exit as exc:
         sys.exit(exc.exit_code)
     except typer.Abort as exc:
@@ -71,6 +77,18 @@ def main(argv: list[str] | None = None) -> None:
     if code == 130:  # typer turns KeyboardInterrupt (and so Terminated) into Exit(130) and returns it
         _interrupted(signals.exit_status())
     sys.exit(code if isinstance(code, int) else 0)
+
+
+WRITE_ERRORS = frozenset({errno.ENOSPC, errno.EDQUOT, errno.EROFS, errno.EFBIG})
+
+
+def _os_error(err: OSError) -> str:
+    """One line for an ``OSError``: ``cannot write FILE: No space left on device``, ``FILE: Permission denied``."""
+    reason = err.strerror or str(err)
+    if err.filename is None:
+        return f"cannot write: {reason}" if err.errno in WRITE_ERRORS else reason
+    name = os.fsdecode(err.filename)
+    return f"cannot write {name}: {reason}" if err.errno in WRITE_ERRORS else f"{name}: {reason}"
 
 
 def _interrupted(status: int) -> None:

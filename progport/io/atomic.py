@@ -37,6 +37,12 @@ def atomic_open(path: str | os.PathLike[str]) -> Iterator[BinaryIO]:
             handle.flush()
             os.fsync(handle.fileno())
         os.replace(tmp, target)
+    except OSError as err:  # a full disk or a refused folder: named by the file meant, not the temporary
+        with suppress(OSError):
+            tmp.unlink(missing_ok=True)
+        if err.filename is None or os.fsdecode(err.filename) == str(tmp):
+            raise OSError(err.errno, err.strerror, str(target)) from err  # PermissionError stays one
+        raise
     except BaseException:
         tmp.unlink(missing_ok=True)
         raise

@@ -86,3 +86,16 @@ def test_act_on_files_from_a_simulated_observation(progport: Runner, tmp_path: P
         "act", obs.instruction, "--rgb", str(tmp_path / "rgb.png"), "--depth", str(bad), cache=tmp_path
     )
     assert done.returncode == 2 and "(320, 160)" in done.stderr
+
+
+def test_act_refuses_a_goal_relation_no_action_module_carries_out(progport: Runner, tmp_path: Path) -> None:
+    """ "to the left of" parses to goal(..., left), which the action modules cannot do: one error line,
+    never an action that silently puts the blocks in the bowl."""
+    obs, _, files = heightmap_files("put-blocks-in-bowls", 10001, tmp_path)
+    left = obs.instruction.replace(" in ", " to the left of ")
+    assert left != obs.instruction
+    done = progport("act", left, *files, "--grounding", "learned", "--action", "heuristic", cache=tmp_path)
+    assert done.returncode == 2, done.stderr
+    lines = [line for line in done.stderr.splitlines() if line.startswith("error:")]
+    assert len(lines) == 1 and "cannot place objects 'left' of a target" in lines[0]
+    assert "Traceback" not in done.stderr and done.stdout == ""

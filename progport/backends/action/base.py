@@ -19,6 +19,10 @@ from progport.core.records import Action, Observation
 from progport.dsl.executor import PlanStep
 from progport.registry import Registry
 
+# The relations of the benchmark tasks' goals: "in"/"into" a container, "to" a zone or stand, "from" one
+# end to another (align-rope); "on" is read as "in" by the lexicon but kept for programs written by hand.
+BENCHMARK_GOAL_RELATIONS: frozenset[str] = frozenset({"in", "into", "on", "to", "from"})
+
 
 @dataclass(frozen=True)
 class ActionRequest:
@@ -62,6 +66,15 @@ class ActionBackend(ABC):
     label: ClassVar[str] = ""  # how results tables name the method this backend stands for
     # model fields the backend sets itself, which ``progport train --model`` may not change
     fixed_settings: ClassVar[tuple[str, ...]] = ()
+
+    @property
+    def goal_relations(self) -> frozenset[str]:
+        """The ``goal`` relations this module can carry out (the ones the benchmark's goals use).
+
+        The parser also reads goals such as "to the left of X" (``left``); a module asked for a relation
+        outside this set would silently place the object on X, so the policy refuses the step instead.
+        """
+        return BENCHMARK_GOAL_RELATIONS
 
     @abstractmethod
     def act(self, request: ActionRequest) -> ActionResult:

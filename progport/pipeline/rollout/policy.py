@@ -83,7 +83,14 @@ class ProgramPolicy:
         execution = self.executor.execute(parsed.program, obs, privileged)
         if not isinstance(execution.value, Plan):
             raise ExecutionError(f"{parsed.program_text} does not denote a plan")
-        result = _act(self.action, ActionRequest.for_step(obs, execution.value.step(repeat)))
+        step = execution.value.step(repeat)
+        if step.goal.relation not in self.action.goal_relations:
+            raise ActionFailure(
+                f"the {self.action.name} action module cannot place objects {step.goal.relation!r} of a "
+                f"target (it does: {', '.join(sorted(self.action.goal_relations))}); "
+                f"{parsed.program_text} was not acted on"
+            )
+        result = _act(self.action, ActionRequest.for_step(obs, step))
         return Decision(parsed, execution, result)
 
 

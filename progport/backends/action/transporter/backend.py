@@ -40,7 +40,7 @@ def default_checkpoint() -> Path | None:
 class TransporterOptions(BaseModel):
     """Options of the transporter action backend."""
 
-    model_config = ConfigDict(frozen=True, extra="forbid")
+    model_config = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False)
 
     checkpoint: Path | None = Field(
         default=None, description="Run folder or checkpoint file; None = the shipped model."
@@ -131,6 +131,11 @@ class TransporterAction(ActionBackend):
             self.model, image, pick_map, place_map, action_id, relation_id, text, fit_margin, self.fit_slack
         )
         return [self._result(result, i, r) for i, r in enumerate(requests)]
+
+    @property
+    def goal_relations(self) -> frozenset[str]:
+        """The relation constants the model embeds (the rest would all share the "unknown" embedding)."""
+        return frozenset(self.config.relations)
 
     def sentence_embeddings(self, requests: list[ActionRequest]) -> torch.Tensor | None:
         """The (B, D) sentence embeddings a sentence-conditioned model reads; None for this one."""

@@ -151,18 +151,30 @@ def max_rel_diff(ours: list[float], reference: list[float]) -> float:
     return max((abs(a - b) / max(abs(b), 1e-12) for a, b in pairs), default=float("nan"))
 
 
+def guarded_row(ctx: Context, what: str, make: Callable[[], dict[str, Any]]) -> dict[str, Any]:
+    """One row of a part: its data, or why it was skipped or failed (the part's other rows still run)."""
+    try:
+        ctx.check_time(what)
+        return make()
+    except Skip as skip:
+        return {"skipped": str(skip)}
+    except Exception as err:  # e.g. out of GPU memory at the paper profile: the other rows still count
+        return {"problem": f"{type(err).__name__}: {err}", "traceback": traceback.format_exc()}
+
+
 def part_train_cpu(ctx: Context) -> dict[str, Any]:
     """The CPU baseline of every profile: fp32, ``--compare`` iterations."""
     import torch
 
     rows = []
     for name in ctx.args.profiles:
-        ctx.check_time(f"the CPU run of {name}")
-        row = train_row(ctx, name, "cpu", "fp32", ctx.args.compare)
-        row["threads"] = torch.get_num_threads()
+        run = partial(train_row, ctx, name, "cpu", "fp32", ctx.args.compare)
+        row = {"profile": name, "precision": "fp32", **guarded_row(ctx, f"the CPU run of {name}", run)}
         rows.append(row)
-        ctx.shared.setdefault("cpu_losses", {})[name] = row["losses"]
-        print(f"  train cpu {name}: {row['it_per_s']} it/s, losses {row['losses']}", file=sys.stderr)
+        if "losses" in row:
+            row["threads"] = torch.get_num_threads()
+            ctx.shared.setdefault("cpu_losses", {})[name] = row["losses"]
+            print(f"  train cpu {name}: {row['it_per_s']} it/s, losses {row['losses']}", file=sys.stderr)
     return {"rows": rows, "problems": [f"{r['profile']}: {r['problem']}" for r in rows if "problem" in r]}
 
 
@@ -177,25 +189,27 @@ def part_train_cuda(ctx: Context) -> dict[str, Any]:
             if precision == "bf16" and not bf16:
                 rows.append({"profile": name, "precision": precision, "skipped": "no bf16 on this GPU"})
                 continue
-            ctx.check_time(f"the {precision} run of {name}")
-            row = train_row(ctx, name, ctx.device, precision, ctx.args.iters)
+            run = partial(train_row, ctx, name, ctx.device, precision, ctx.args.iters)
+            row = {"profile": name, "precision": precision}
+            row.update(guarded_row(ctx, f"the {precision} run of {name}", run))
             reference = ctx.shared.get("cpu_losses", {}).get(name)
             compare = ctx.args.compare
-            if reference is not None:
+            if "losses" in row and reference is not None:
                 row["cpu_losses"] = reference
                 row["max_rel_diff_vs_cpu"] = max_rel_diff(row["losses"][:compare], reference)
                 row["tolerance"] = LOSS_TOLERANCE[precision]
-                if not row["max_rel_diff_vs_cpu"] <= row["tolerance"]:
+                if "problem" not in row and not row["max_rel_diff_vs_cpu"] <= row["tolerance"]:
                     row["problem"] = (
                         f"the first {compare} losses differ from the CPU's by {row['max_rel_diff_vs_cpu']:.2e} "
                         f"relative (tolerance {row['tolerance']:g})"
                     )
-            else:
+            elif "losses" in row:
                 row["cpu_losses"] = None  # train-cpu was not run (or skipped)
             rows.append(row)
             if "problem" in row:
                 problems.append(f"{name} {precision}: {row['problem']}")
-            print(f"  train {ctx.device} {name} {precision}: {row['it_per_s']} it/s", file=sys.stderr)
+            if "it_per_s" in row:
+                print(f"  train {ctx.device} {name} {precision}: {row['it_per_s']} it/s", file=sys.stderr)
     return {"rows": rows, "problems": problems}
 
 
@@ -381,47 +395,56 @@ def tf32(enabled: bool) -> Iterator[None]:
 
 def part_maskclip(ctx: Context) -> dict[str, Any]:
     """Tiny random ViT and ResNet CLIPs: dense features and maps on the device equal the CPU's."""
-    import torch
-
-    from progport.backends.grounding.maskclip.config import MaskCLIPConfig
-    from progport.backends.grounding.maskclip.grounder import MaskCLIPGrounder
     from progport.core import workspace
 
     rng = np.random.default_rng(0)
     rgb = rng.integers(0, 256, (workspace.HEIGHT, workspace.WIDTH, 3), dtype=np.uint8)
-    default_tf32 = torch.backends.cudnn.allow_tf32
-    rows, problems = [], []
-    for kind in ("vit", "resnet"):
-        ctx.check_time(f"the {kind} MaskCLIP check")
-        path = tiny_clip_file(ctx, kind)
-        grounders = {
-            d: MaskCLIPGrounder.from_config(MaskCLIPConfig(checkpoint=path, device=d))
-            for d in ("cpu", ctx.device)
-        }
-        reference = _maskclip_outputs(grounders["cpu"], rgb)
-        with tf32(False):
-            strict = _maskclip_outputs(grounders[ctx.device], rgb)
-        grounders[ctx.device].clear_caches()
-        with tf32(default_tf32):
-            loose = _maskclip_outputs(grounders[ctx.device], rgb)
-        row: dict[str, Any] = {
+    rows = [
+        {
             "model": kind,
-            "feature_max_abs_diff": _max_abs(strict[0], reference[0]),
-            "map_max_abs_diff": max(_max_abs(a, b) for a, b in zip(strict[1], reference[1], strict=True)),
-            "default_tf32": default_tf32,
-            "feature_max_abs_diff_default_tf32": _max_abs(loose[0], reference[0]),
-            "map_max_abs_diff_default_tf32": max(
-                _max_abs(a, b) for a, b in zip(loose[1], reference[1], strict=True)
-            ),
-            "dense_ms": {d: _dense_ms(g, rgb, ctx.args.repeats) for d, g in grounders.items()},
+            **guarded_row(ctx, f"the {kind} MaskCLIP check", partial(maskclip_row, ctx, kind, rgb)),
         }
-        if not (row["feature_max_abs_diff"] <= FEATURE_ATOL and row["map_max_abs_diff"] <= MAP_ATOL):
-            problems.append(
-                f"{kind}: {ctx.device} differs from the CPU by {row['feature_max_abs_diff']:.1e} (features, "
-                f"tolerance {FEATURE_ATOL:g}) and {row['map_max_abs_diff']:.1e} (maps, tolerance {MAP_ATOL:g})"
-            )
-        rows.append(row)
+        for kind in ("vit", "resnet")
+    ]
+    problems = [f"{r['model']}: {r['problem']}" for r in rows if "problem" in r]
     return {"rows": rows, "concepts": list(CONCEPTS), "problems": problems}
+
+
+def maskclip_row(ctx: Context, kind: str, rgb: np.ndarray) -> dict[str, Any]:
+    """One tiny CLIP's features and maps on the device against the CPU's, with TF32 off and at torch's default."""
+    import torch
+
+    from progport.backends.grounding.maskclip.config import MaskCLIPConfig
+    from progport.backends.grounding.maskclip.grounder import MaskCLIPGrounder
+
+    default_tf32 = torch.backends.cudnn.allow_tf32
+    path = tiny_clip_file(ctx, kind)
+    grounders = {
+        d: MaskCLIPGrounder.from_config(MaskCLIPConfig(checkpoint=path, device=d))
+        for d in ("cpu", ctx.device)
+    }
+    reference = _maskclip_outputs(grounders["cpu"], rgb)
+    with tf32(False):
+        strict = _maskclip_outputs(grounders[ctx.device], rgb)
+    grounders[ctx.device].clear_caches()
+    with tf32(default_tf32):
+        loose = _maskclip_outputs(grounders[ctx.device], rgb)
+    row: dict[str, Any] = {
+        "feature_max_abs_diff": _max_abs(strict[0], reference[0]),
+        "map_max_abs_diff": max(_max_abs(a, b) for a, b in zip(strict[1], reference[1], strict=True)),
+        "default_tf32": default_tf32,
+        "feature_max_abs_diff_default_tf32": _max_abs(loose[0], reference[0]),
+        "map_max_abs_diff_default_tf32": max(
+            _max_abs(a, b) for a, b in zip(loose[1], reference[1], strict=True)
+        ),
+        "dense_ms": {d: _dense_ms(g, rgb, ctx.args.repeats) for d, g in grounders.items()},
+    }
+    if not (row["feature_max_abs_diff"] <= FEATURE_ATOL and row["map_max_abs_diff"] <= MAP_ATOL):
+        row["problem"] = (
+            f"{ctx.device} differs from the CPU by {row['feature_max_abs_diff']:.1e} (features, "
+            f"tolerance {FEATURE_ATOL:g}) and {row['map_max_abs_diff']:.1e} (maps, tolerance {MAP_ATOL:g})"
+        )
+    return row
 
 
 def _maskclip_outputs(grounder: Any, rgb: np.ndarray) -> tuple[np.ndarray, list[np.ndarray]]:
@@ -551,10 +574,9 @@ def markdown(results: dict[str, Any]) -> str:
             "|---|---|---|---|---|---|---|---|---|---|---|",
         ]
         for r in rows:
-            if "skipped" in r:
-                lines.append(
-                    f"| {r['profile']} | | {r['precision']} | | | | skipped: {r['skipped']} | | | | |"
-                )
+            if "losses" not in r:  # skipped, or failed before it trained
+                why = f"skipped: {r['skipped']}" if "skipped" in r else f"failed: {r.get('problem', '')}"
+                lines.append(f"| {r['profile']} | | {r['precision']} | | | | {why} | | | | |")
                 continue
             n = results["settings"]["compare"]
             losses = ", ".join(f"{x:.4g}" for x in r["losses"][:n])
@@ -583,6 +605,8 @@ def _note(name: str, part: dict[str, Any]) -> str:
         return "; ".join(
             f"{r['model']}: features {r['feature_max_abs_diff']:.1e}, maps {r['map_max_abs_diff']:.1e} "
             f"(default TF32 {r['map_max_abs_diff_default_tf32']:.1e}), dense ms {r['dense_ms']}"
+            if "dense_ms" in r
+            else f"{r['model']}: {r.get('skipped') or r.get('problem')}"
             for r in part["rows"]
         )
     if name == "loader-workers-cuda":

@@ -62,6 +62,12 @@ def register(app: typer.Typer) -> None:
         ),
         device: str = opt.device_option(),
         lexicon: Path | None = opt.lexicon_option(),
+        threads: int | None = typer.Option(
+            None, "--threads", min=1, help="CPU threads for torch (1 is fastest on a busy machine)."
+        ),
+        workers: int | None = opt.workers_option("episodes"),
+        executor: str = opt.executor_option(),
+        ray_address: str | None = opt.ray_address_option(),
         as_json: bool = typer.Option(False, "--json", help="Print one JSON summary line last on stdout."),
     ) -> None:
         """Play every candidate (each --checkpoint x --grounding-checkpoint x --grounding-options x
@@ -69,19 +75,25 @@ def register(app: typer.Typer) -> None:
 
         Selection never reads test seeds (docs/benchmark.md); the choice and every candidate's scores
         with their 95% intervals are written to OUT, and --stamp records the choice in a checkpoint.
+        Each candidate's finished episodes are recorded in OUT/candidates/NN/, so a rerun of the same
+        selection continues where it stopped.
         """
         from rich.console import Console
+        from rich.progress import Progress
 
         from progport.errors import ConfigError
+        from progport.executors import open_executor
+        from progport.io.lock import folder_lock
         from progport.pipeline.config import RunConfig
         from progport.pipeline.evaluation.select import (
             Candidate,
+            candidate_log,
             check_selection_split,
             select,
             selected_by,
             write_selection,
         )
-        from progport.pipeline.training.run import split_tasks
+        from progport.pipeline.training.run import set_threads, split_tasks
         from progport.tasks.seeds import episode_seeds
 
         check_selection_split(split)  # before anything else: one line, no work
@@ -89,6 +101,8 @@ def register(app: typer.Typer) -> None:
         opt.check_cache_dir()
         task_list = split_tasks(tasks)
         episode_seeds(split, episodes, seed)
+        where = opt.executor_config(executor, workers, ray_address)
+        set_threads(threads)
         grounding = opt.chosen_grounding(grounding, action, "gt")
         checkpoints: list[Path | None] = list(checkpoint) if checkpoint else [None]
         groundings: list[Path | None] = list(grounding_checkpoint) if grounding_checkpoint else [None]
@@ -138,26 +152,33 @@ def register(app: typer.Typer) -> None:
                 "--stamp needs the candidates' --checkpoint (the shipped model is not rewritten)"
             )
         console = Console(stderr=True)
-        best, scored = select(
-            candidates,
-            task_list,
-            split,
-            episodes,
-            seed,
-            on_score=lambda s: console.print(
-                f"{s.candidate.label}: mean {s.mean:.1f} {s.scores}", highlight=False
-            ),
-        )
-        command = shlex.join(["progport", *sys.argv[1:]]) if sys.argv[1:2] == ["select"] else ""
-        payload = write_selection(out, best, scored, task_list, split, episodes, seed, command)
-        if stamp:
-            from progport.backends.action.transporter.model_io import load_model, save_model
+        with folder_lock(out, "select"):  # one selection at a time per --out
+            with open_executor(where) as pool, Progress(console=console, transient=as_json) as bar:
+                bars = [bar.add_task(c.label, total=episodes * len(task_list)) for c in candidates]
+                best, scored = select(
+                    candidates,
+                    task_list,
+                    split,
+                    episodes,
+                    seed,
+                    on_score=lambda s: console.print(
+                        f"{s.candidate.label}: mean {s.mean:.1f} {s.scores}", highlight=False
+                    ),
+                    executor=pool,
+                    logs=lambda i, c, ckpt: candidate_log(out, i, c, split, ckpt),
+                    on_episode=lambda i, _task: bar.advance(bars[i]),
+                    threads=threads,
+                )
+            command = shlex.join(["progport", *sys.argv[1:]]) if sys.argv[1:2] == ["select"] else ""
+            payload = write_selection(out, best, scored, task_list, split, episodes, seed, command)
+            if stamp:
+                from progport.backends.action.transporter.model_io import load_model, save_model
 
-            chosen = best.candidate.describes["checkpoint"]
-            model, metadata = load_model(chosen)
-            record = selected_by(best, scored, task_list, episode_seeds(split, episodes, seed))
-            save_model(out / "model.safetensors", model, {**metadata, "selected_by": record})
-            payload["stamped"] = str(out / "model.safetensors")
+                chosen = best.candidate.describes["checkpoint"]
+                model, metadata = load_model(chosen)
+                record = selected_by(best, scored, task_list, episode_seeds(split, episodes, seed))
+                save_model(out / "model.safetensors", model, {**metadata, "selected_by": record})
+                payload["stamped"] = str(out / "model.safetensors")
         if as_json:
             typer.echo(
                 json.dumps(

@@ -79,3 +79,20 @@ def test_select_compares_action_options(progport: Runner, tmp_path: Path) -> Non
     refused = progport("select", "--tasks", "packing-shapes", "--action-options", "bogus=1", "--out", str(out),
                        cache=tmp_path / "cache")  # fmt: skip
     assert refused.returncode == 2 and "'bogus' is not a transporter action setting" in refused.stderr
+
+
+def test_select_resumes_from_its_episode_logs_on_two_workers(progport: Runner, tmp_path: Path) -> None:
+    """Each candidate's finished episodes are kept in OUT/candidates/NN/: a rerun plays none again and
+    gives the same choice and scores (here on two worker processes)."""
+    out = tmp_path / "sel"
+    args = ("select", "--tasks", "packing-shapes", "--action-options", "", "--action-options", "subpixel=false",
+            "--episodes", "2", "--out", str(out), "--workers", "2", "--json")  # fmt: skip
+    first = progport(*args, cache=tmp_path / "cache")
+    assert first.returncode == 0, first.stderr
+    logs = sorted((out / "candidates").glob("*/episodes-*.jsonl"))
+    assert [p.parent.name for p in logs] == ["00", "01"]
+    before = {p: (p.read_bytes(), p.stat().st_mtime_ns) for p in logs}
+    again = progport(*args, cache=tmp_path / "cache")
+    assert again.returncode == 0, again.stderr
+    assert json.loads(again.stdout.splitlines()[-1]) == json.loads(first.stdout.splitlines()[-1])
+    assert {p: (p.read_bytes(), p.stat().st_mtime_ns) for p in logs} == before  # nothing played again

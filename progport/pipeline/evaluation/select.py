@@ -15,9 +15,12 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from progport.backends.action.transporter.model_io import resolve_checkpoint
 from progport.errors import ConfigError
+from progport.executors import Executor
 from progport.io.atomic import atomic_write_text
 from progport.pipeline.config import RunConfig
+from progport.pipeline.evaluation.episode_log import EpisodeLog, fingerprints, log_name
 from progport.pipeline.evaluation.evaluate import evaluate_episodes
 from progport.pipeline.evaluation.stats import EpisodeSummary, summarize
 from progport.pipeline.rollout.build import build_policy
@@ -59,6 +62,16 @@ def check_selection_split(split: str) -> None:
         )
 
 
+def candidate_log(out: Path, index: int, candidate: Candidate, split: str, checkpoint: Path | None) -> EpisodeLog:
+    """The resumable episode log of candidate number ``index`` under ``OUT/candidates/``: a rerun of the
+    same selection plays only the episodes not yet recorded (its fingerprint is the candidate's
+    configuration and the bytes of the ``checkpoint`` its action module loaded, as for ``progport eval``)."""
+    column = candidate.config.grounding.name if candidate.config.grounding is not None else "none"
+    folder = out / "candidates" / f"{index:02d}"
+    resolved = resolve_checkpoint(checkpoint) if checkpoint is not None else None
+    return EpisodeLog(folder / log_name(column, split), *fingerprints(candidate.config, resolved, split))
+
+
 def select(
     candidates: Sequence[Candidate],
     tasks: Sequence[str],
@@ -66,8 +79,18 @@ def select(
     episodes: int,
     first_seed: int | None = None,
     on_score: Callable[[Scored], None] | None = None,
+    *,
+    executor: Executor[Any, Any] | None = None,
+    logs: Callable[[int, Candidate, Path | None], EpisodeLog] | None = None,
+    on_episode: Callable[[int, str], None] | None = None,
+    threads: int | None = None,
 ) -> tuple[Scored, list[Scored]]:
-    """Play every candidate on the same ``episodes`` seeds of ``split`` for each task; (best, all)."""
+    """Play every candidate on the same ``episodes`` seeds of ``split`` for each task; (best, all).
+
+    Episodes run on ``executor`` (default: this process); ``logs(i, candidate, checkpoint)`` gives
+    candidate ``i``'s episode log (``checkpoint``: the file its action module loaded, if any) (recorded as they finish, so a killed selection resumes); ``on_episode(i, task)`` is
+    called as each episode of candidate ``i`` arrives (for a progress bar).
+    """
     check_selection_split(split)
     if not candidates:
         raise ConfigError("no candidates to select from")
@@ -76,9 +99,21 @@ def select(
         raise ConfigError(f"candidates named twice: {sorted({x for x in labels if labels.count(x) > 1})}")
     episode_seeds(split, episodes, first_seed)  # a seed of another split: refused before any work
     scored = []
-    for candidate in candidates:
+    for index, candidate in enumerate(candidates):
+        hook = (lambda task, _result, i=index: on_episode(i, task)) if on_episode is not None else None
+        policy = build_policy(candidate.config)
+        loaded = getattr(getattr(policy, "action", None), "checkpoint", None)
         played = evaluate_episodes(
-            build_policy(candidate.config), candidate.config, tasks, split, episodes, first_seed=first_seed
+            policy,
+            candidate.config,
+            tasks,
+            split,
+            episodes,
+            hook,
+            executor=executor,
+            log=logs(index, candidate, loaded) if logs is not None else None,
+            threads=threads,
+            first_seed=first_seed,
         )
         result = Scored(
             candidate,

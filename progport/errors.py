@@ -6,6 +6,8 @@ traceback, so each subclass must carry a message that says what was wrong and wh
 
 from __future__ import annotations
 
+from pathlib import Path
+
 
 class ProgportError(Exception):
     """Base class of all errors progport raises for bad input or bad state."""
@@ -24,3 +26,20 @@ class UnknownNameError(ConfigError, KeyError):
 
 class DataError(ProgportError):
     """A file on disk is missing, truncated, corrupt or of an unsupported version."""
+
+
+class DivergedError(ProgportError):
+    """Training reached a non-finite loss: it stops there, and the last checkpoint written stays as it was."""
+
+    @classmethod
+    def at(cls, loss: float, iteration: int, kept: Path) -> DivergedError:
+        """The error of a ``loss`` (NaN or infinite) at ``iteration``; ``kept``: the last good checkpoint."""
+        where = (
+            f"{kept} keeps the last finite state"
+            if kept.is_file()
+            else "no checkpoint was written before it"
+        )
+        return cls(
+            f"training diverged: the loss is {loss} at iteration {iteration} (a learning rate, loss weight "
+            f"or input scale too large?); stopped, {where}"
+        )

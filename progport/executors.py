@@ -68,6 +68,10 @@ class Resources:
     gpus: float = 0.0
 
 
+# processes of one executor (progport.core.limits.MAX_WORKERS; a helper imports no layer)
+MAX_WORKERS = 256
+
+
 @dataclass(frozen=True)
 class ExecutorConfig:
     """Which executor and how wide: ``workers`` units at a time (None: 1 locally, every CPU of a joined cluster)."""
@@ -83,6 +87,8 @@ class ExecutorConfig:
             raise ConfigError(f"unknown executor {self.kind!r} (valid: {', '.join(KINDS)})")
         if self.workers is not None and self.workers < 1:
             raise ConfigError(f"--workers must be at least 1, got {self.workers}")
+        if self.workers is not None and self.workers > MAX_WORKERS:
+            raise ConfigError(f"--workers must be at most {MAX_WORKERS}, got {self.workers}")
         if self.retries < 0:
             raise ConfigError(f"retries must be at least 0, got {self.retries}")
         if self.kind == "local" and self.address is not None:

@@ -24,6 +24,8 @@ def validation_message(error: ValidationError, model: type[BaseModel], where: st
         field = ".".join(str(part) for part in item["loc"]) or "options"
         if item["type"] == "extra_forbidden":
             parts.append(f"unknown option {field!r} (valid: {valid})")
+        elif not item["loc"]:  # a check of the whole model names its fields itself
+            parts.append(str(item["msg"]).removeprefix("Value error, "))
         else:
             parts.append(f"option {field!r}: {str(item['msg']).removeprefix('Value error, ')}")
     return f"{where}: {'; '.join(parts)}"

@@ -24,6 +24,7 @@ from safetensors.torch import save as st_save
 from torch import Tensor
 
 from progport.errors import ConfigError, DataError
+from progport.io import jsonfile
 from progport.io.atomic import atomic_write_bytes
 
 FORMAT_VERSION = "2"
@@ -96,7 +97,7 @@ def _metadata(path: Path, data: bytes, form: str) -> tuple[int, dict[str, str]]:
             "truncated or corrupt?)"
         )
     try:
-        parsed = json.loads(data[8 : 8 + size].decode("utf-8"))
+        parsed = jsonfile.loads(data[8 : 8 + size].decode("utf-8"), str(path))
     except (ValueError, RecursionError) as err:  # UnicodeDecodeError and JSONDecodeError are ValueErrors
         raise DataError(f"{path} is not a readable safetensors file (header is not JSON: {err})") from None
     meta = parsed.get("__metadata__") if isinstance(parsed, dict) else None
@@ -140,10 +141,32 @@ def read_tensors(path: Path, form: str, kind: str) -> tuple[dict[str, Tensor], d
         if key in RESERVED:
             continue
         try:
-            header[key] = json.loads(value)
+            header[key] = jsonfile.loads(value, f"{path}: header entry {key!r}")
         except (ValueError, RecursionError) as err:
             raise DataError(f"{path}: header entry {key!r} is not JSON ({err})") from None
     return tensors, header
+
+
+def header_dict(header: Mapping[str, Any], key: str, path: Path, required: bool = True) -> dict[str, Any]:
+    """``header[key]``, which must be a JSON object (absent and not ``required``: {}); else one DataError
+    naming the file and the field (a hand-made header can hold anything: the seal is a plain SHA-256)."""
+    if key not in header and not required:
+        return {}
+    value = header.get(key)
+    if not isinstance(value, dict):
+        raise DataError(f"{path}: header field {key!r} must be a JSON object, not {_kind(value)}")
+    return value
+
+
+def string_list(value: Any, path: Path, field: str) -> list[str]:
+    """``value`` as a list of strings, else one DataError naming the file and the field."""
+    if not isinstance(value, list) or not all(isinstance(item, str) for item in value):
+        raise DataError(f"{path}: header field {field!r} must be a list of strings, not {_kind(value)}")
+    return value
+
+
+def _kind(value: Any) -> str:
+    return "nothing" if value is None else f"{type(value).__name__} {json.dumps(value)[:40]}"
 
 
 def upgrade_file(path: Path, form: str, kind: str, out: Path | None = None) -> None:

@@ -30,6 +30,7 @@ from progport.ccg.lexicon import (
 )
 from progport.ccg.results import ParseResult
 from progport.errors import DataError
+from progport.io import jsonfile
 from progport.io.atomic import atomic_write_text
 from progport.io.lock import file_lock
 
@@ -112,7 +113,7 @@ def read_learned(path: str | Path) -> tuple[LearnedWord, ...]:
     except (OSError, UnicodeDecodeError) as err:
         raise DataError(f"cannot read learned lexicon {file}: {err}") from None
     try:
-        data = json.loads(text)
+        data = jsonfile.loads(text, f"learned lexicon {file}")
     except json.JSONDecodeError as err:
         raise DataError(f"{file}:{err.lineno}:{err.colno}: not JSON: {err.msg}") from None
     if not isinstance(data, dict) or data.get("format") != FORMAT:

@@ -11,6 +11,7 @@ option, or for another backend than its own, is an error, not silently dropped.
 
 from __future__ import annotations
 
+import json
 import os
 from collections.abc import Iterable, Mapping
 from pathlib import Path
@@ -216,7 +217,7 @@ def field_settings(
 ) -> dict[str, Any]:
     """``FIELD=VALUE`` pairs of ``flag`` (``what`` settings) -> {field: value}; VALUE is read as JSON, else
     kept as a string."""
-    import json
+    from progport.io.jsonfile import MAX_DEPTH, nesting_depth
 
     names = list(fields)
     settings: dict[str, Any] = {}
@@ -229,6 +230,8 @@ def field_settings(
             raise ConfigError(
                 f"{flag} {pair!r}: {field!r} is not a {what} setting (settings: {', '.join(names)})"
             )
+        if nesting_depth(text) > MAX_DEPTH:  # refused here: json.loads would recurse past Python's limit
+            raise ConfigError(f"{flag} {field}=...: the value is nested more than {MAX_DEPTH} levels deep")
         try:
             settings[field] = json.loads(text)
         except ValueError:

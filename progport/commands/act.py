@@ -10,7 +10,6 @@ metres within ``MAX_HEIGHT_M`` of the table. A sentence that does not parse is a
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 from typing import Any
 
@@ -18,6 +17,7 @@ import typer
 
 from progport.commands import _options as opt
 from progport.errors import ConfigError, DataError
+from progport.io import jsonfile
 
 MAX_HEIGHT_M = 10.0
 """Bound on ``--depth`` heights (metres above or below the table): a real heightmap of the
@@ -76,7 +76,7 @@ def register(app: typer.Typer) -> None:
             parsed = policy.parses.parse(instruction)
             if parsed.program is None:
                 error = parsed.failure.to_json() if parsed.failure else {"message": "no reading"}
-                typer.echo(json.dumps({"instruction": instruction, "ok": False, "error": error}))
+                typer.echo(jsonfile.dumps({"instruction": instruction, "ok": False, "error": error}))
                 raise typer.Exit(1)
         try:
             decision = policy.decide(obs, privileged)
@@ -86,7 +86,7 @@ def register(app: typer.Typer) -> None:
             from progport.pipeline.viz.step_figure import write_step_figure
 
             write_step_figure(viz, obs, decision.program_text, decision.trace, decision.result)
-        typer.echo(json.dumps(action_json(instruction, decision)))
+        typer.echo(jsonfile.dumps(action_json(instruction, decision)))
 
 
 def checked_instruction(text: str) -> str:

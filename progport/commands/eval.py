@@ -2,12 +2,12 @@
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 import typer
 
 from progport.commands import _options as opt
+from progport.io import jsonfile
 
 
 def register(app: typer.Typer) -> None:
@@ -133,7 +133,7 @@ def register(app: typer.Typer) -> None:
         config.save(folder, f"run-config-{column}-{split}.json")
         if as_json:
             typer.echo(
-                json.dumps(
+                jsonfile.dumps(
                     {
                         "run": str(run),
                         "grounding": column,

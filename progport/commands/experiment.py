@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 import shlex
 import sys
 from collections.abc import Callable
@@ -11,6 +10,7 @@ from pathlib import Path
 import typer
 
 from progport.commands import _options as opt
+from progport.io import jsonfile
 
 
 def _names(text: str, flag: str) -> tuple[str, ...]:
@@ -195,7 +195,7 @@ def register(app: typer.Typer) -> None:
                 threads=threads,
             )
         if as_json:
-            typer.echo(json.dumps(result.summary()))
+            typer.echo(jsonfile.dumps(result.summary()))
         else:
             typer.echo((out / "results.md").read_text())
             typer.echo(f"written: {out}/results.md, results.json and results.png")

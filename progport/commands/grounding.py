@@ -2,12 +2,12 @@
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 import typer
 
 from progport.commands import _options as opt
+from progport.io import jsonfile
 
 
 def register(app: typer.Typer) -> None:
@@ -68,7 +68,7 @@ def register(app: typer.Typer) -> None:
         from progport.pipeline.grounding.train import grounding_train_run
 
         summary = grounding_train_run(config, lambda line: typer.echo(line, err=True))
-        typer.echo(json.dumps(summary))
+        typer.echo(jsonfile.dumps(summary))
 
     @grounding_app.command("eval")
     def evaluate(
@@ -116,7 +116,7 @@ def register(app: typer.Typer) -> None:
             lambda line: typer.echo(line, err=True),
         )  # fmt: skip
         if as_json:
-            typer.echo(json.dumps(result))
+            typer.echo(jsonfile.dumps(result))
             return
         typer.echo(f"{result['checkpoint']} on {split}: {result['observations']} observations")
         for row in result["concepts"]:

@@ -2,10 +2,11 @@
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 import typer
+
+from progport.io import jsonfile
 
 
 def register(app: typer.Typer) -> None:
@@ -46,9 +47,9 @@ def register(app: typer.Typer) -> None:
             source = f"profile {profile}"
         summary = summarize(model)
         if as_json:
-            typer.echo(json.dumps({"source": source, **summary.as_dict(), **provenance}))
+            typer.echo(jsonfile.dumps({"source": source, **summary.as_dict(), **provenance}))
         else:
             typer.echo(f"{source}:")
             typer.echo(summary.as_text())
             for key, value in provenance.items():
-                typer.echo(f"{key.replace('_', ' ')}: {json.dumps(value)}")
+                typer.echo(f"{key.replace('_', ' ')}: {jsonfile.dumps(value)}")

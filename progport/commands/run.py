@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 import time
 from pathlib import Path
 from typing import Any
@@ -10,6 +9,7 @@ from typing import Any
 import typer
 
 from progport.commands import _options as opt
+from progport.io import jsonfile
 
 
 def register(app: typer.Typer) -> None:
@@ -119,7 +119,7 @@ def register(app: typer.Typer) -> None:
         summary.update(split=split, seeds=seed_span(seeds), **summarized.as_json(per_episode=True))
         elapsed = time.perf_counter() - started
         if as_json:
-            typer.echo(json.dumps(summary))
+            typer.echo(jsonfile.dumps(summary))
         else:
             typer.echo(
                 f"{task} [{split}] grounding={grounding} action={action}: score {mean:.1f} over "

@@ -2,10 +2,11 @@
 
 from __future__ import annotations
 
-import json
 from typing import Any
 
 import typer
+
+from progport.io import jsonfile
 
 
 def register(app: typer.Typer) -> None:
@@ -30,7 +31,7 @@ def register(app: typer.Typer) -> None:
             )
         if as_json:
             for row in rows:
-                typer.echo(json.dumps(row))
+                typer.echo(jsonfile.dumps(row))
             return
         from rich.console import Console
         from rich.table import Table

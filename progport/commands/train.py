@@ -2,12 +2,12 @@
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 import typer
 
 from progport.commands import _options as opt
+from progport.io import jsonfile
 
 
 def register(app: typer.Typer) -> None:
@@ -127,4 +127,4 @@ def register(app: typer.Typer) -> None:
         check_run_folder(config)
         summary = train(config, lambda line: typer.echo(line, err=True), where, threads)
         if summary is not None:  # None: a torchrun rank other than 0
-            typer.echo(json.dumps(summary))
+            typer.echo(jsonfile.dumps(summary))

@@ -16,6 +16,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError
 from typing_extensions import Self
 
 from progport.backends.options import validation_message
+from progport.core.limits import MAX_EPISODES, MAX_SEED
 from progport.errors import ConfigError
 from progport.io.atomic import atomic_write_bytes
 
@@ -29,7 +30,7 @@ CONFIG_FILE = "run-config.json"
 class Section(BaseModel):
     """Base of every section: frozen, unknown keys refused."""
 
-    model_config = ConfigDict(frozen=True, extra="forbid", protected_namespaces=())
+    model_config = ConfigDict(frozen=True, extra="forbid", protected_namespaces=(), allow_inf_nan=False)
 
     @classmethod
     def build(cls, **values: Any) -> Self:
@@ -65,8 +66,8 @@ class BackendSection(Section):
 class EpisodesSection(Section):
     """Which episodes: how many, and the first seed (None: the split's first seed)."""
 
-    count: int = Field(default=10, ge=1)
-    first_seed: int | None = Field(default=None, ge=0)
+    count: int = Field(default=10, ge=1, le=MAX_EPISODES)
+    first_seed: int | None = Field(default=None, ge=0, le=MAX_SEED)
 
 
 class RunConfig(Section):

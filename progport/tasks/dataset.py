@@ -40,6 +40,7 @@ import numpy as np
 from progport.core.records import Action, ObjectInfo, Observation, Privileged, SE2Pose
 from progport.core.vocabulary import LEGACY_SPLIT_VOCABULARY, vocabulary_of
 from progport.errors import DataError
+from progport.io import jsonfile
 from progport.io.atomic import atomic_open
 
 FORMAT_VERSION = 3
@@ -289,7 +290,7 @@ def _read_members(where: str) -> tuple[dict[str, np.ndarray], Any]:
     meta_bytes = members.pop("meta")
     if meta_bytes.dtype != np.uint8 or meta_bytes.ndim != 1:
         raise ValueError(f"meta.npy is {meta_bytes.dtype} {meta_bytes.shape}, not UTF-8 bytes")
-    return members, json.loads(meta_bytes.tobytes().decode("utf-8"))
+    return members, jsonfile.loads(meta_bytes.tobytes().decode("utf-8"), f"{where}: meta.npy")
 
 
 def _check_layout(arrays: Mapping[str, np.ndarray], meta: Mapping[str, Any]) -> str | None:

@@ -29,10 +29,11 @@ from typing import Any
 
 import numpy as np
 
+from progport.core.limits import MAX_DEMOS, MAX_WORKERS
 from progport.core.vocabulary import vocabulary_of
 from progport.errors import ConfigError, DataError
 from progport.executors import Executor, ExecutorConfig, open_executor
-from progport.io import lock
+from progport.io import jsonfile, lock
 from progport.io.atomic import atomic_write_bytes, atomic_write_text
 from progport.tasks.dataset import (
     READABLE_VERSIONS,
@@ -77,8 +78,12 @@ class DemoConfig:
             )
         if self.n < 1:
             raise ConfigError(f"--n must be at least 1, got {self.n}")
+        if self.n > MAX_DEMOS:
+            raise ConfigError(f"--n must be at most {MAX_DEMOS} (docs/limits.md), got {self.n}")
         if self.workers < 1:
             raise ConfigError(f"--workers must be at least 1, got {self.workers}")
+        if self.workers > MAX_WORKERS:
+            raise ConfigError(f"--workers must be at most {MAX_WORKERS}, got {self.workers}")
         capacity = seed_capacity(self.split)
         if capacity is not None and self.n > capacity:
             raise ConfigError(
@@ -192,7 +197,7 @@ class Progress:
 
     def _load(self) -> None:
         try:
-            data = json.loads(self.path.read_bytes().decode("utf-8"))
+            data = jsonfile.loads(self.path.read_bytes().decode("utf-8"), f"{self.path}: progress file")
         except (OSError, ValueError, RecursionError) as err:  # ValueError: bad UTF-8 or JSON
             raise DataError(
                 f"{self.path}: unreadable progress file ({err}); delete it to start over"

@@ -21,6 +21,7 @@ from collections.abc import Iterator
 from dataclasses import dataclass
 from typing import Final
 
+from progport.core.limits import MAX_EPISODES
 from progport.errors import ConfigError
 
 
@@ -110,6 +111,8 @@ def episode_seeds(split: str, count: int, first: int | None = None, flag: str = 
     """The seeds of a run of ``count`` episodes on ``split``: from ``first`` (a seed of that split) on,
     2 apart, else the split's first ``count`` seeds; every one must be a seed of ``split``."""
     seeds = _range(split)
+    if count > MAX_EPISODES:  # refused before the list is built (a huge count would exhaust memory)
+        raise ConfigError(f"{count} episodes are more than the {MAX_EPISODES} one run may have")
     if first is None:
         return [split_seed(split, i) for i in range(count)]
     if first not in seeds:

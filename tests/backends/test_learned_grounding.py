@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 import torch
 
+from progport.backends import sealed
 from progport.backends.grounding import GROUNDING, create_grounding
 from progport.backends.grounding.learned import checkpoint
 from progport.backends.grounding.learned.config import NetConfig, TrainConfig
@@ -28,7 +29,7 @@ from progport.backends.text.concepts import ConceptEmbedder, prompt_embeddings
 from progport.backends.text.minilm import DIMENSION, MiniLMEncoder, verify_weights
 from progport.core.records import Observation, Privileged
 from progport.core.vocabulary import word_kinds
-from progport.errors import ConfigError, DataError
+from progport.errors import ConfigError, DataError, DivergedError
 from progport.tasks.env import TabletopEnv
 
 TINY = NetConfig(widths=(8, 8), feature_dim=8, text_hidden=16, templates=("{}",))
@@ -357,3 +358,61 @@ def test_shipped_checkpoint_learned_only_train_split_concepts_of_the_basic_tasks
     # "ring" is the towers-of-hanoi disk in the train split too (the lexicon bootstraps it for that reason)
     assert vocabulary & test_only_words() == {"ring"}
     assert {"block", "bowl", "box", "blue", "yellow", "letter", "alarm_clock"} <= vocabulary
+
+
+def test_a_non_finite_loss_stops_training_and_keeps_the_last_state(
+    samples: SampleSet, encoder: MiniLMEncoder, tmp_path: Path
+) -> None:
+    """Issue 27 item 12: NaN settings trained to a NaN checkpoint with exit 0; now training stops at the
+    first non-finite loss and the last state written stays as it was."""
+    trainer(samples, encoder, tmp_path, 6).run(until=3)
+    state, model = (tmp_path / STATE_FILE).read_bytes(), (tmp_path / checkpoint.MODEL_FILE).read_bytes()
+    config = TrainConfig(iterations=6, batch_size=2, concepts_per_image=4, learning_rate=1e-2, save_every=3)
+    broken = lambda words: np.full((len(words), DIMENSION), np.nan, np.float32)  # noqa: E731
+    rest = GroundingTrainer(samples, broken, TINY, config, tmp_path, progress=False)
+    rest.resume()
+    with pytest.raises(DivergedError, match=rf"loss is nan at iteration 4 .*{STATE_FILE} keeps the last"):
+        rest.run()
+    assert (tmp_path / STATE_FILE).read_bytes() == state
+    assert (tmp_path / checkpoint.MODEL_FILE).read_bytes() == model
+    fresh = GroundingTrainer(samples, broken, TINY, config, tmp_path / "fresh", progress=False)
+    with pytest.raises(DivergedError, match=r"iteration 1 \(.*no checkpoint was written before it"):
+        fresh.run()
+
+
+@pytest.mark.parametrize(
+    ("change", "field"),
+    [
+        ({"metadata": [1, 2]}, "'metadata' must be a JSON object, not list"),
+        ({"metadata": 5}, "'metadata' must be a JSON object, not int"),
+        ({"metadata": {"vocabulary": 5}}, "'metadata.vocabulary' must be a list of strings, not int"),
+        ({"concepts": 5}, "'concepts' must be a list of strings"),
+        ({"config": [1]}, "'config' must be a JSON object, not list"),
+    ],
+)
+def test_hand_made_checkpoint_headers_of_the_wrong_type(
+    tmp_path: Path, change: dict[str, object], field: str
+) -> None:
+    """Issue 27 item 9: a valid-looking (resealed) file whose header fields have other types gave a
+    TypeError traceback; now one DataError names the file and the field."""
+    path = tmp_path / "model.safetensors"
+    words = ["red", "block"]
+    table = {w: np.ones(DIMENSION, np.float32) for w in words}
+    checkpoint.save(path, GroundingNet(TINY), table, {"vocabulary": words})
+    assert checkpoint.load(path).metadata == {"vocabulary": words}
+    tensors, header = sealed.read_tensors(path, checkpoint.FORMAT, "model")
+    sealed.write_tensors(path, tensors, checkpoint.FORMAT, "model", {**header, **change})
+    with pytest.raises(DataError, match=field) as caught:
+        checkpoint.load(path)
+    assert str(path) in str(caught.value)
+
+
+def test_a_training_state_whose_run_is_not_an_object(
+    samples: SampleSet, encoder: MiniLMEncoder, tmp_path: Path
+) -> None:
+    trainer(samples, encoder, tmp_path, 3).run()
+    tensors, header = sealed.read_tensors(tmp_path / STATE_FILE, checkpoint.FORMAT, "training-state")
+    state = tmp_path / STATE_FILE
+    sealed.write_tensors(state, tensors, checkpoint.FORMAT, "training-state", {**header, "run": 5})
+    with pytest.raises(DataError, match="header field 'run' must be a JSON object, not int"):
+        trainer(samples, encoder, tmp_path, 3).resume()

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import time
 import warnings
 from pathlib import Path
 
@@ -17,7 +18,7 @@ from progport.backends.grounding.maskclip.checkpoint import (
     save_clip_checkpoint,
 )
 from progport.backends.grounding.maskclip.config import CHECKPOINT_ENV, MaskCLIPConfig
-from progport.backends.grounding.maskclip.loading import load_clip, missing_weights_message
+from progport.backends.grounding.maskclip.loading import check_model_name, load_clip, missing_weights_message
 from progport.errors import ConfigError, DataError, UnknownNameError
 from progport.testing.tiny_clip import tiny_architecture, tiny_clip
 
@@ -157,7 +158,7 @@ def test_missing_weights_message_is_exact() -> None:
         load_clip(MaskCLIPConfig())
     assert str(caught.value) == missing_weights_message("ViT-B-16-quickgelu")
     assert str(caught.value).startswith(MISSING)
-    assert "pretrained='openai'" in str(caught.value)
+    assert "never downloads" in str(caught.value)
 
 
 def test_empty_environment_variable_counts_as_unset(monkeypatch: pytest.MonkeyPatch) -> None:
@@ -216,16 +217,28 @@ def test_checkpoint_of_another_architecture_is_explained(tmp_path: Path) -> None
         load_clip(MaskCLIPConfig(architecture=tiny_architecture("vit"), checkpoint=path))
 
 
-def test_unknown_model_and_pretrained_tag_and_device() -> None:
+def test_unknown_model_and_device(tmp_path: Path) -> None:
     with pytest.raises(UnknownNameError, match="did you mean 'ViT-B-16-quickgelu'"):
-        load_clip(MaskCLIPConfig(clip_model="ViT-B-61-quickgelu", pretrained="openai"))
-    with pytest.raises(UnknownNameError, match=r"unknown pretrained tag 'opnai'.*valid: openai"):
-        load_clip(MaskCLIPConfig(pretrained="opnai"))
-    with pytest.raises(ConfigError, match="with an architecture config give a checkpoint"):
-        load_clip(MaskCLIPConfig(architecture=tiny_architecture("vit"), pretrained="openai"))
+        check_model_name("ViT-B-61-quickgelu")
     if not torch.cuda.is_available():
         with pytest.raises(ConfigError, match="no CUDA GPU"):
-            load_clip(MaskCLIPConfig(pretrained="openai", device="cuda"))
+            load_clip(MaskCLIPConfig(checkpoint=tmp_path / "x.safetensors", device="cuda"))
+
+
+@pytest.mark.parametrize("tag", ["openai", "opnai", "laion2b_s34b_b88k", "hf-hub:timm/x"])
+def test_pretrained_tags_are_refused_at_once(tag: str) -> None:
+    """Issue 27: progport never downloads; a tag took 52 s to fail without a network."""
+    started = time.perf_counter()
+    with pytest.raises(ConfigError, match=rf"pretrained '{tag}' is not a local file.*local checkpoint path"):
+        MaskCLIPConfig(pretrained=tag)
+    assert time.perf_counter() - started < 1.0
+
+
+def test_a_pretrained_local_file_is_read_as_a_checkpoint(tmp_path: Path) -> None:
+    path = tmp_path / "tiny.safetensors"
+    save_file(tiny_clip("vit", seed=0).state_dict(), str(path))
+    loaded = load_clip(MaskCLIPConfig(architecture=tiny_architecture("vit"), pretrained=str(path)))
+    assert loaded.source.kind == "checkpoint" and loaded.source.value == str(path)
 
 
 def test_bad_architecture_config(tmp_path: Path) -> None:

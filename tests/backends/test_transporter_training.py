@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import dataclasses
 import math
 import signal
 from pathlib import Path
@@ -15,9 +16,10 @@ from progport.backends.action.transporter.batch import TransporterBatch
 from progport.backends.action.transporter.config import TrainConfig, TransporterConfig
 from progport.backends.action.transporter.inference import infer
 from progport.backends.action.transporter.loss import place_loss, transporter_loss
-from progport.backends.action.transporter.model_io import load_model
+from progport.backends.action.transporter.model_io import load_model, write_tensors
+from progport.backends.action.transporter.train_state import STATE_FILE, read_state
 from progport.backends.action.transporter.trainer import Trainer, train
-from progport.errors import ConfigError, DataError
+from progport.errors import ConfigError, DataError, DivergedError
 from progport.testing.synthetic_transporter import SignallingSource, SyntheticKitting
 
 TINY = TransporterConfig(
@@ -209,3 +211,44 @@ def test_ctrl_c_checkpoints_the_finished_iteration_and_resume_continues_exactly(
     train(TINY, QUICK, SyntheticKitting(TINY, distractors=1), tmp_path / "straight", progress=False)
     straight, split = _weights(tmp_path / "straight"), _weights(tmp_path / "split")
     assert all(torch.equal(straight[k], split[k]) for k in straight)
+
+
+class PoisonedSource:
+    """Synthetic kitting batches whose images turn NaN from batch number ``at`` on (a corrupt input)."""
+
+    def __init__(self, config: TransporterConfig, at: int) -> None:
+        self.inner, self.at, self.calls = SyntheticKitting(config, distractors=1), at, 0
+
+    def __call__(self, rng: np.random.Generator, batch_size: int) -> TransporterBatch:
+        self.calls += 1
+        batch = self.inner(rng, batch_size)
+        if self.calls >= self.at:
+            batch = dataclasses.replace(batch, image=torch.full_like(batch.image, math.nan))
+        return batch
+
+
+def test_a_non_finite_loss_stops_training_and_keeps_the_last_checkpoint(tmp_path: Path) -> None:
+    """Issue 27 item 12: a run whose loss turned NaN went on to write NaN checkpoints and exit 0."""
+    run = tmp_path / "run"
+    trainer = Trainer(TINY, QUICK, PoisonedSource(TINY, at=5), run, progress=False)
+    with pytest.raises(DivergedError, match=r"loss is nan at iteration 5 .*checkpoint\.safetensors keeps"):
+        trainer.run()
+    saved = read_state(run / STATE_FILE)
+    assert saved.header["counters"]["iteration"] == 3  # the checkpoint of iteration 3, not a NaN one
+    assert all(bool(torch.isfinite(t).all()) for t in saved.tensors.values() if t.is_floating_point())
+    model, meta = load_model(run)  # the model written with it is that of iteration 3 too
+    assert meta["iteration"] == 3 and all(bool(torch.isfinite(p).all()) for p in model.parameters())
+    with pytest.raises(DivergedError, match=r"iteration 1 \(.*no checkpoint was written"):
+        Trainer(TINY, QUICK, PoisonedSource(TINY, at=1), tmp_path / "other", progress=False).run()
+
+
+def test_a_training_state_whose_metadata_is_not_an_object(tmp_path: Path) -> None:
+    """Issue 27 item 9: a resealed state whose run metadata is a list gave a TypeError on resume."""
+    run = tmp_path / "run"
+    Trainer(TINY, QUICK.replace(iterations=3), SyntheticKitting(TINY), run, progress=False).run()
+    saved = read_state(run / STATE_FILE)
+    for metadata in ([1, 2], 5):
+        header = {**saved.header, "run": {**saved.header["run"], "metadata": metadata}}
+        write_tensors(run / STATE_FILE, saved.tensors, "training-state", header)
+        with pytest.raises(DataError, match="header field 'metadata' must be a JSON object"):
+            read_state(run / STATE_FILE)

@@ -105,7 +105,9 @@ def _checked_prototypes(metadata: Mapping[str, Any], where: Path, dim: int) -> l
 class CliportOptions(TransporterOptions):
     """Options of the cliport baseline: a trained run is required (``checkpoint``; nothing is shipped)."""
 
-    sentence_cache_size: int = Field(default=256, ge=0, description="Instructions whose embedding is kept.")
+    sentence_cache_size: int = Field(
+        default=256, ge=0, le=100_000, description="Instructions whose embedding is kept."
+    )
     fit_actions: tuple[str, ...] = Field(
         default=(), description="None: the baseline has no grounding maps to fit, and CLIPort no fit."
     )

@@ -23,6 +23,7 @@ from typing import Any
 
 from progport.core.vocabulary import follows_new_rule
 from progport.errors import DataError
+from progport.io import jsonfile
 from progport.io.atomic import atomic_write_text, sha256_bytes, sha256_file
 from progport.pipeline.config import RunConfig
 from progport.pipeline.evaluation.portable import portable_paths
@@ -132,7 +133,7 @@ class EpisodeLog:
         self.header = {"format": FORMAT, "version": VERSION, "fingerprint": mark}
         old = None if legacy is None else {**self.header, "fingerprint": legacy}
         if not self._load(self.header, old):
-            atomic_write_text(path, json.dumps(self.header) + "\n")
+            atomic_write_text(path, jsonfile.dumps(self.header) + "\n")
 
     def _load(self, header: dict[str, Any], legacy: dict[str, Any] | None = None) -> bool:
         """Read the recorded episodes; False when there is no file or it belongs to something else
@@ -146,14 +147,14 @@ class EpisodeLog:
         lines = text.split("\n")
         lines.pop()  # "" after the final newline, or the torn remainder of an interrupted append
         try:
-            first = json.loads(lines[0]) if lines else None
+            first = jsonfile.loads(lines[0], f"{self.path}:1") if lines else None
         except ValueError:
             first = None
         if first != header and (legacy is None or first != legacy):
             return False  # another model, grounding or lexicon (or a foreign file): start over
         for number, line in enumerate(lines[1:], start=2):
             try:
-                result = _result(json.loads(line))
+                result = _result(jsonfile.loads(line, f"{self.path}:{number}"))
             except (ValueError, KeyError, TypeError) as err:
                 raise DataError(
                     f"{self.path}:{number}: malformed episode record ({err}); delete the file to start over"
@@ -164,7 +165,7 @@ class EpisodeLog:
         return True
 
     def _rewrite(self) -> None:
-        lines = [json.dumps(self.header), *(json.dumps(_record(r)) for r in self.results.values())]
+        lines = [jsonfile.dumps(self.header), *(jsonfile.dumps(_record(r)) for r in self.results.values())]
         atomic_write_text(self.path, "\n".join(lines) + "\n")
 
     def get(self, task: str, seed: int) -> EpisodeResult | None:
@@ -174,7 +175,7 @@ class EpisodeLog:
     def add(self, result: EpisodeResult) -> None:
         """Record ``result``: one whole line appended and fsynced (a crash tears at most that line)."""
         self.results[(result.task, result.seed)] = result
-        data = (json.dumps(_record(result)) + "\n").encode()
+        data = (jsonfile.dumps(_record(result)) + "\n").encode()
         fd = os.open(self.path, os.O_WRONLY | os.O_APPEND | os.O_CREAT, 0o666)
         try:
             while data:

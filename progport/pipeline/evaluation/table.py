@@ -7,13 +7,13 @@ with ``--grounding gt`` and ``--grounding oracle`` gives the paper's ground-trut
 
 from __future__ import annotations
 
-import json
 from collections.abc import Mapping
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
 from progport.errors import DataError
+from progport.io import jsonfile
 from progport.io.atomic import atomic_write_text
 
 RESULTS_JSON = "results.json"
@@ -46,7 +46,7 @@ def load_rows(folder: Path) -> list[ResultRow]:
     if not path.exists():
         return []
     try:
-        data = json.loads(path.read_text())
+        data = jsonfile.loads(path.read_text(), str(path))
         return [_checked(ResultRow(**row)) for row in data["rows"]]
     except (ValueError, KeyError, TypeError) as err:
         raise DataError(f"{path}: not a progport results file ({err})") from None
@@ -116,7 +116,7 @@ def record(folder: Path, row: ResultRow) -> list[ResultRow]:
             for r in rows
         ]
     }
-    atomic_write_text(folder / RESULTS_JSON, json.dumps(payload, indent=2, sort_keys=True))
+    atomic_write_text(folder / RESULTS_JSON, jsonfile.dumps(payload, indent=2, sort_keys=True))
     atomic_write_text(folder / RESULTS_MD, markdown(rows))
     return rows
 

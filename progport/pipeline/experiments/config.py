@@ -7,6 +7,7 @@ from typing import TYPE_CHECKING, Any, Literal
 
 from pydantic import Field
 
+from progport.core.limits import MAX_BATCH, MAX_DEMOS, MAX_EPISODES, MAX_ITERATIONS, MAX_SEED, MAX_WORKERS
 from progport.errors import ConfigError
 from progport.pipeline.config import BackendSection, ParserSection, Sampling, Section
 
@@ -34,18 +35,18 @@ class ExperimentConfig(Section):
     clip_checkpoint: Path | None = None  # weights of the cliport-clip rows (None: $PROGPORT_CLIP_CHECKPOINT)
     parser: ParserSection = ParserSection()
     profile: str = "cpu-small"
-    iterations: int | None = Field(default=None, ge=1)  # None: the profile's
+    iterations: int | None = Field(default=None, ge=1, le=MAX_ITERATIONS)  # None: the profile's
     # final iterations of learning-rate decay (None: the profile's)
-    cooldown: int | None = Field(default=None, ge=0)
-    batch_size: int | None = Field(default=None, ge=1)  # None: the profile's
+    cooldown: int | None = Field(default=None, ge=0, le=MAX_ITERATIONS)
+    batch_size: int | None = Field(default=None, ge=1, le=MAX_BATCH)  # None: the profile's
     sampling: Sampling = "per-task"  # how multi-task trainings draw their tasks (part of a model's key)
     overrides: dict[str, Any] = Field(default_factory=dict)  # ``--model FIELD=VALUE`` of every training
-    episodes: int = Field(default=100, ge=1)
+    episodes: int = Field(default=100, ge=1, le=MAX_EPISODES)
     split: str = "test"  # evaluation split (val to select on, test to report; docs/benchmark.md)
     first_seed: int | None = Field(default=None, ge=0)  # first evaluation episode seed (None: the split's)
-    seed: int = Field(default=0, ge=0)
+    seed: int = Field(default=0, ge=0, le=MAX_SEED)
     device: str = "cpu"
-    workers: int = Field(default=1, ge=1)
+    workers: int = Field(default=1, ge=1, le=MAX_WORKERS)
 
     @property
     def data_dir(self) -> Path:
@@ -82,6 +83,8 @@ class ExperimentConfig(Section):
             )
         if any(d < 1 for d in self.demos):
             raise ConfigError("--demos: every count must be at least 1")
+        if any(d > MAX_DEMOS for d in self.demos):
+            raise ConfigError(f"--demos: every count must be at most {MAX_DEMOS} (docs/limits.md)")
         names = [g.name for g in self.groundings]
         if "progport" in self.methods and not names:
             raise ConfigError("--grounding is empty: progport needs a grounding backend")
@@ -91,4 +94,14 @@ class ExperimentConfig(Section):
             raise ConfigError(
                 f"table {self.table} compares a main grounding with gt: --grounding must not be gt"
             )
+        self._check_model()
         return spec
+
+    def _check_model(self) -> None:
+        """The ``--model`` settings over the profile's are valid and every training fits in memory."""
+        from progport.backends.action.transporter.config import profile as get_profile
+        from progport.pipeline.training.run import check_training_memory
+
+        chosen = get_profile(self.profile)
+        model = chosen.model.replace(**self.overrides)
+        check_training_memory(model, self.batch_size or chosen.train.batch_size)

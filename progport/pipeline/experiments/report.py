@@ -6,11 +6,11 @@ cell "ours (paper)"; the rows this machine cannot fill are listed with the reaso
 
 from __future__ import annotations
 
-import json
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
+from progport.io import jsonfile
 from progport.io.atomic import atomic_open, atomic_write_text
 from progport.pipeline.experiments.config import ExperimentConfig
 from progport.pipeline.experiments.paper import paper_numbers
@@ -71,7 +71,7 @@ def write_results(
         "rows": [asdict(r) | {"trained_on": list(r.trained_on), "ci95": _ci95(r)} for r in rows],
         "unavailable": [asdict(u) for u in missing],
     }
-    atomic_write_text(out / "results.json", json.dumps(payload, indent=1) + "\n")
+    atomic_write_text(out / "results.json", jsonfile.dumps(payload, indent=1) + "\n")
     atomic_write_text(out / "results.md", markdown(config, spec, rows, missing, command))
     if rows:
         write_chart(out / "results.png", spec, rows)

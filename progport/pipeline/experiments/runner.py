@@ -25,6 +25,7 @@ from typing import Any
 
 from progport.errors import ConfigError
 from progport.executors import Executor, Resources
+from progport.io import jsonfile
 from progport.io.atomic import atomic_write_text
 from progport.io.lock import folder_lock
 from progport.pipeline.config import BackendSection, RunConfig, check_options
@@ -88,7 +89,7 @@ def check_folder(config: ExperimentConfig) -> None:
     if not path.is_file():
         return
     try:
-        table = json.loads(path.read_text())["table"]
+        table = jsonfile.loads(path.read_text(), str(path), ConfigError)["table"]
     except (OSError, ValueError, KeyError, TypeError):
         raise ConfigError(f"{path}: not a progport experiment record; choose another --out") from None
     if table != config.table:
@@ -384,7 +385,7 @@ class _Seconds:
     def __init__(self, path: Path) -> None:
         self.path = path
         try:
-            loaded = json.loads(path.read_text())
+            loaded = jsonfile.loads(path.read_text(), str(path))
             self.values = {str(k): float(v) for k, v in loaded.items()}
         except (OSError, ValueError, AttributeError, TypeError):
             self.values = {}

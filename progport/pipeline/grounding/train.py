@@ -11,8 +11,9 @@ from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from pydantic import Field, field_validator
+from pydantic import Field, field_validator, model_validator
 
+from progport.core.limits import MAX_BATCH, MAX_DEMOS, MAX_ITERATIONS, MAX_SEED, check_memory
 from progport.errors import ConfigError, DataError
 from progport.pipeline.training.run import DemoRunConfig, check_state_file
 
@@ -27,10 +28,10 @@ OWN_FLAGS = {"iterations": "--iters", "batch_size": "--batch", "seed": "--seed"}
 class GroundingTrainRunConfig(DemoRunConfig):
     """The whole configuration of one grounding training run (saved as ``RUN/grounding-config.json``)."""
 
-    demos: int = Field(default=20, ge=1)
-    iterations: int = Field(default=3000, ge=1)
-    batch_size: int = Field(default=8, ge=1)
-    seed: int = Field(default=0, ge=0)
+    demos: int = Field(default=20, ge=1, le=MAX_DEMOS)
+    iterations: int = Field(default=3000, ge=1, le=MAX_ITERATIONS)
+    batch_size: int = Field(default=8, ge=1, le=MAX_BATCH)
+    seed: int = Field(default=0, ge=0, le=MAX_SEED)
     device: str = "cpu"
     resume: bool = False
     # NetConfig fields set over the defaults (``--net FIELD=VALUE``)
@@ -60,6 +61,13 @@ class GroundingTrainRunConfig(DemoRunConfig):
         TrainConfig(**value)
         return value
 
+    @model_validator(mode="after")
+    def _fits_in_memory(self) -> GroundingTrainRunConfig:
+        train = self.train_config()
+        needed = self.net_config().training_bytes(train.batch_size, train.concepts_per_image)
+        check_memory(needed, f"training this network at --batch {train.batch_size}")
+        return self
+
     def train_config(self) -> TrainConfig:
         """The optimisation of this run: its flags and ``--training`` settings over the defaults."""
         from progport.backends.grounding.learned.config import TrainConfig
@@ -78,9 +86,8 @@ class GroundingTrainRunConfig(DemoRunConfig):
 def check_grounding_run_folder(config: GroundingTrainRunConfig) -> None:
     """Refuse, before any work, a new run into a folder that holds one, a resume of nothing, a resume
     with other ``--net``, ``--training`` or ``--init`` than the run's, or an ``--init`` of another network."""
-    import json
-
     from progport.backends.grounding.learned.trainer import STATE_FILE
+    from progport.io import jsonfile
 
     check_state_file(config.out / STATE_FILE, config.resume, "a grounding run")
     if config.init is not None:
@@ -91,7 +98,7 @@ def check_grounding_run_folder(config: GroundingTrainRunConfig) -> None:
     if not config.resume or not saved_file.is_file():
         return
     try:
-        saved = json.loads(saved_file.read_text())
+        saved = jsonfile.loads(saved_file.read_text(), str(saved_file))
         previous = {"--net": saved.get("net", {}), "--training": saved.get("training", {}),
                     "--init": saved.get("init")}  # fmt: skip
     except (OSError, ValueError, AttributeError) as err:

@@ -18,6 +18,14 @@ from typing import TYPE_CHECKING, Any
 
 from pydantic import Field, field_validator, model_validator
 
+from progport.core.limits import (
+    MAX_BATCH,
+    MAX_DEMOS,
+    MAX_ITERATIONS,
+    MAX_SEED,
+    MAX_WORKERS,
+    memory_problem,
+)
 from progport.errors import ConfigError, DataError
 from progport.pipeline.config import (
     BackendSection,
@@ -44,9 +52,9 @@ class DemoRunConfig(Section):
 
     tasks: tuple[str, ...]
     out: Path
-    demos: int = Field(default=100, ge=1)
+    demos: int = Field(default=100, ge=1, le=MAX_DEMOS)
     data: Path | None = None
-    workers: int = Field(default=1, ge=1)  # processes generating missing demonstrations
+    workers: int = Field(default=1, ge=1, le=MAX_WORKERS)  # processes generating missing demonstrations
 
     @property
     def data_dir(self) -> Path:
@@ -64,16 +72,16 @@ class TrainRunConfig(DemoRunConfig):
     parser: ParserSection = ParserSection()
     profile: str = "cpu-small"
     rotations: int | None = Field(default=None, ge=1)  # place rotation bins (default: the profile's)
-    iterations: int | None = Field(default=None, ge=1)
+    iterations: int | None = Field(default=None, ge=1, le=MAX_ITERATIONS)
     # final iterations of linear learning-rate decay (None: the profile's)
-    cooldown: int | None = Field(default=None, ge=0)
-    batch_size: int | None = Field(default=None, ge=1)
-    seed: int = Field(default=0, ge=0)
+    cooldown: int | None = Field(default=None, ge=0, le=MAX_ITERATIONS)
+    batch_size: int | None = Field(default=None, ge=1, le=MAX_BATCH)
+    seed: int = Field(default=0, ge=0, le=MAX_SEED)
     device: str = "cpu"
     resume: bool = False
-    nproc: int = Field(default=1, ge=1)  # DDP processes on this machine (the global batch stays batch_size)
+    nproc: int = Field(default=1, ge=1, le=MAX_WORKERS)  # DDP processes on this machine (the global batch stays batch_size)
     precision: str = Field(default="auto", pattern=r"^(auto|fp32|bf16)$")  # auto: bf16 on CUDA if supported
-    loader_workers: int | None = Field(default=None, ge=0)  # DataLoader workers (None: 2 on CUDA, 0 on CPU)
+    loader_workers: int | None = Field(default=None, ge=0, le=MAX_WORKERS)  # DataLoader workers (None: 2 on CUDA, 0 on CPU)
     # pooled lets a task with long episodes, like separating-small-piles, dominate a multi-task run
     sampling: Sampling = "per-task"
     # TransporterConfig fields set over the profile's (``--model FIELD=VALUE``)
@@ -119,13 +127,22 @@ class TrainRunConfig(DemoRunConfig):
         if self.batch_size is not None:
             changes["batch_size"] = self.batch_size
         settings = dict(self.overrides) | ({} if self.rotations is None else {"n_rotations": self.rotations})
-        return chosen.train.replace(**changes), chosen.model.replace(**settings)
+        train, model = chosen.train.replace(**changes), chosen.model.replace(**settings)
+        check_training_memory(model, train.batch_size)
+        return train, model
 
     def batch(self) -> int:
         """The global batch size: ``batch_size``, else the profile's."""
         from progport.backends.action.transporter.config import profile as get_profile
 
         return self.batch_size or get_profile(self.profile).train.batch_size
+
+
+def check_training_memory(model: TransporterConfig, batch: int) -> None:
+    """Refuse (one ConfigError) a training whose step is estimated not to fit in memory, before any work."""
+    problem = memory_problem(model.training_bytes(batch), f"training this model at batch {batch}")
+    if problem is not None:
+        raise ConfigError(problem)
 
 
 def split_tasks(text: str) -> list[str]:
@@ -164,16 +181,15 @@ RESUME_FLAGS = {name: "--model" if name == "overrides" else f"--{name}" for name
 def check_run_folder(config: TrainRunConfig) -> None:
     """Refuse, before any work, a new run into a folder that holds one, a resume of nothing, or a resume
     whose tasks, demos, action, grounding backend, sampling, rotations or --model settings differ from the run's."""
-    import json
-
     from progport.backends.action.transporter.train_state import STATE_FILE
+    from progport.io import jsonfile
 
     check_state_file(config.out / STATE_FILE, config.resume, "a training run")
     saved_file = config.out / "train-config.json"
     if not config.resume or not saved_file.is_file():
         return
     try:
-        saved = json.loads(saved_file.read_text())
+        saved = jsonfile.loads(saved_file.read_text(), str(saved_file))
     except (OSError, ValueError) as err:
         raise DataError(f"{saved_file}: not a readable run configuration ({err})") from err
     now = config.model_dump(mode="json")

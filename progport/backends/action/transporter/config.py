@@ -10,9 +10,18 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any, Literal
 
-from pydantic import BaseModel, ConfigDict, ValidationError, field_validator, model_validator
+from pydantic import (
+    BaseModel,
+    ConfigDict,
+    Field,
+    ValidationError,
+    ValidationInfo,
+    field_validator,
+    model_validator,
+)
 
 from progport.core import workspace
+from progport.core.limits import MAX_BATCH, MAX_ITERATIONS, MAX_SEED, check_memory
 from progport.errors import ConfigError
 from progport.registry import Registry
 
@@ -20,7 +29,7 @@ UNKNOWN = "<unk>"  # slot 0 of both constant vocabularies: a constant the model 
 
 
 class _Frozen(BaseModel):
-    model_config = ConfigDict(frozen=True, extra="forbid")
+    model_config = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False)  # NaN/inf: refused
 
     @classmethod
     def from_dict(cls, data: dict[str, Any], source: str = "config") -> Any:
@@ -35,6 +44,21 @@ class _Frozen(BaseModel):
         return type(self).from_dict({**self.model_dump(), **changes}, source=type(self).__name__)
 
 
+def _fcn_parameters(config: TransporterConfig, inputs: int) -> int:
+    """Weights of one ``FusedFCN`` with ``inputs`` input channels (3x3 convolutions, shortcuts, FiLM)."""
+    widths, blocks = config.widths, config.blocks_per_level
+    cond = 2 * config.embed_dim if config.conditioning == "constants" else config.sentence_dim
+    total = 9 * inputs * widths[0] + 2 * widths[-1] * cond
+    for level, width in enumerate(widths):
+        prev = widths[max(level - 1, 0)]
+        total += 9 * prev * width + 9 * width * width + (prev * width if level else 0)
+        total += (blocks - 1) * 18 * width * width
+    for level in range(len(widths) - 1):
+        wide, narrow = widths[level + 1], widths[level]
+        total += 10 * (wide + narrow) * narrow + 9 * narrow * narrow + 2 * narrow * cond
+    return total
+
+
 def _describe(err: ValidationError) -> str:
     parts = []
     for item in err.errors():
@@ -45,6 +69,17 @@ def _describe(err: ValidationError) -> str:
 
 # Values of fields added after the first checkpoints were written, for configs that lack them: such
 # checkpoints were trained without the feature, so a missing field means "off", not the new default.
+# Upper bounds of the model's sizes (docs/limits.md): beyond them a model holds no more information
+# (the heightmap is 320x160; 360 bins are 1 degree apart) or cannot train in 24 GB.
+MODEL_MAXIMA: dict[str, int] = {
+    "height": 2 * workspace.HEIGHT, "width": 2 * workspace.WIDTH, "n_rotations": 360,
+    "crop_size": 2 * workspace.HEIGHT, "blocks_per_level": 16, "feature_dim": 512, "embed_dim": 1024,
+    "norm_groups": 1024, "sentence_dim": 4096,
+}  # fmt: skip
+MAX_LEVELS = 8  # encoder levels (len(widths)): 2**7 = 128 is already the heightmap's width
+MAX_WIDTH = 2048  # channels of one level
+MAX_PUSH_REACH = 1.0  # metres: the workspace is 1 m long
+
 LEGACY_FIELDS: dict[str, Any] = {
     "push_reach": 0.0, "pick_sees_goal": False, "place_gate": "suction", "place_sees_pick": False,
 }  # fmt: skip
@@ -85,13 +120,14 @@ class TransporterConfig(_Frozen):
     conditioning: Literal["constants", "sentence", "clip-sentence"] = "constants"
     sentence_dim: int = 384  # size of the frozen sentence embedding a sentence-conditioned model reads
 
-    @field_validator(
-        "height", "width", "n_rotations", "crop_size", "blocks_per_level", "feature_dim", "sentence_dim"
-    )
+    @field_validator(*MODEL_MAXIMA)
     @classmethod
-    def _positive(cls, value: int) -> int:
+    def _positive(cls, value: int, info: ValidationInfo) -> int:
         if value < 1:
             raise ValueError("must be at least 1")
+        top = MODEL_MAXIMA[str(info.field_name)]
+        if value > top:
+            raise ValueError(f"must be at most {top} (docs/limits.md)")
         return value
 
     @field_validator("widths")
@@ -99,6 +135,8 @@ class TransporterConfig(_Frozen):
     def _widths(cls, value: tuple[int, ...]) -> tuple[int, ...]:
         if not value or any(w < 1 for w in value):
             raise ValueError("must be a non-empty list of positive channel counts")
+        if len(value) > MAX_LEVELS or max(value) > MAX_WIDTH:
+            raise ValueError(f"must have at most {MAX_LEVELS} levels of at most {MAX_WIDTH} channels")
         return value
 
     @field_validator("mask_floor")
@@ -111,8 +149,8 @@ class TransporterConfig(_Frozen):
     @field_validator("push_reach")
     @classmethod
     def _reach(cls, value: float) -> float:
-        if not value >= 0.0:
-            raise ValueError("must be zero or positive (metres)")
+        if not 0.0 <= value <= MAX_PUSH_REACH:
+            raise ValueError(f"must lie between 0 and {MAX_PUSH_REACH} (metres, the workspace's length)")
         return value
 
     @field_validator("actions", "relations")
@@ -135,7 +173,29 @@ class TransporterConfig(_Frozen):
             missing = [a for a in getattr(self, name) if a not in self.actions]
             if missing:
                 raise ValueError(f"{name} {missing} are not in actions {list(self.actions)}")
+        check_memory(self.training_bytes(1), "this model (one training sample)")
         return self
+
+    def parameter_count(self) -> int:
+        """Parameters of the three FCNs (Q_pick, Q_place's key and query), estimated from the settings."""
+        extra = 4 if self.pick_sees_goal else 0
+        return sum(
+            _fcn_parameters(self, inputs + (1 if self.mask_as_input else 0))
+            for inputs in (6 + extra, 6 + (7 if self.place_sees_pick else 0), 6)
+        )
+
+    def training_bytes(self, batch: int) -> int:
+        """Memory one fp32 training step of ``batch`` samples needs (weights, gradients, AdamW moments and
+        activations), estimated from the settings before anything is allocated: within about 30% of the
+        measured peak for the ``paper`` and ``cpu-small`` profiles (docs/limits.md)."""
+        h, w, r, c = self.height, self.width, self.n_rotations, self.crop_size
+        levels = sum(width / 4**level for level, width in enumerate(self.widths))
+        per_pixel = levels * (4 * self.blocks_per_level + 10)  # activations kept for the backward pass
+        pixels = 2 * h * w + r * c * c  # Q_pick and the key at full size, the query on every rotated crop
+        maps = r * h * w * 12  # place logits, their fusion, softmax and gradients
+        if self.correlation == "fft":
+            maps += r * self.feature_dim * (h + c) * (w + c) * 4
+        return int(4 * (batch * (per_pixel * pixels + maps) + 4 * self.parameter_count()))
 
     @classmethod
     def from_saved(cls, data: dict[str, Any], source: str) -> TransporterConfig:
@@ -184,19 +244,20 @@ class TransporterConfig(_Frozen):
 class TrainConfig(_Frozen):
     """Imitation training: AdamW (paper lr 2e-4), batch, iterations, checkpoints and SE(2) augmentation."""
 
-    iterations: int = 200_000
-    batch_size: int = 8
-    lr: float = 2e-4
-    weight_decay: float = 0.01
-    checkpoint_every: int = 1000
-    log_every: int = 10
-    seed: int = 0
+    iterations: int = Field(default=200_000, le=MAX_ITERATIONS)
+    batch_size: int = Field(default=8, le=MAX_BATCH)
+    lr: float = Field(default=2e-4, le=10.0)
+    weight_decay: float = Field(default=0.01, ge=0.0, le=10.0)
+    checkpoint_every: int = Field(default=1000, le=MAX_ITERATIONS)
+    log_every: int = Field(default=10, le=MAX_ITERATIONS)
+    seed: int = Field(default=0, ge=0, le=MAX_SEED)
     augment: bool = True
-    rotation_sigma_deg: float = 60.0  # CLIPort/Ravens: rotation ~ N(0, 60 deg) about the image centre
-    translation_sigma: float = 1.0 / 6.0  # translation sigma as a fraction of the image width (~27 px)
-    augment_margin: int = (
-        2  # perturbations that move a target pixel closer than this to the border are dropped
-    )
+    # CLIPort/Ravens: rotation ~ N(0, 60 deg) about the image centre
+    rotation_sigma_deg: float = Field(default=60.0, ge=0.0, le=360.0)
+    # translation sigma as a fraction of the image width (~27 px)
+    translation_sigma: float = Field(default=1.0 / 6.0, ge=0.0, le=1.0)
+    # perturbations that move a target pixel closer than this to the border are dropped
+    augment_margin: int = Field(default=2, ge=0, le=64)
     # the last ``cooldown`` iterations lower the learning rate linearly towards 0 (the decay phase of a
     # warmup-stable-decay schedule); 0 keeps it constant, as the paper does
     cooldown: int = 0

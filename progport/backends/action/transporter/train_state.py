@@ -17,7 +17,7 @@ from torch import Tensor
 
 from progport.backends.action.transporter.model import TransporterNet
 from progport.backends.action.transporter.model_io import read_tensors, write_tensors
-from progport.backends.sealed import optimizer_parts, restore_optimizer
+from progport.backends.sealed import header_dict, optimizer_parts, restore_optimizer
 from progport.errors import DataError
 
 STATE_FILE = "checkpoint.safetensors"
@@ -87,6 +87,7 @@ def read_state(path: Path) -> SavedState:
     run = header["run"]
     if not (isinstance(run.get("model"), dict) and isinstance(run.get("train"), dict)):
         raise DataError(f"{path}: training state lacks its model or train config")
+    header_dict(run, "metadata", path, required=False)  # a list or a number: one line naming it
     return SavedState(path, tensors, header)
 
 

@@ -57,7 +57,7 @@ from progport.backends.action.transporter.train_state import (
 )
 from progport.backends.device import resolve_device
 from progport.backends.progress import progress_bar
-from progport.errors import ConfigError, DataError
+from progport.errors import ConfigError, DataError, DivergedError
 from progport.io.atomic import atomic_write_bytes, atomic_write_text
 from progport.signals import GracefulStop
 
@@ -398,6 +398,9 @@ class Trainer:
                 while self.counters.iteration < total:
                     started = time.perf_counter()
                     pick, place, stopping = self._synchronise(*self.step())
+                    if not math.isfinite(pick + place):  # every rank sees the averaged loss: all stop
+                        state = self.out_dir / STATE_FILE
+                        raise DivergedError.at(pick + place, self.counters.iteration + 1, state)
                     self._advance(pick, place, time.perf_counter() - started)
                     last = self.history[-1]["loss"] if self.history else pick + place
                     bar.update(task, completed=self.counters.iteration, loss=f"{last:.3f}")

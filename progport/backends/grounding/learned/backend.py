@@ -29,12 +29,12 @@ class LearnedOptions(BaseModel):
     ``contrast``: word kinds (``color``, ``shape``; shapes by default) whose words are scored against
     the seen words of their kind (a softmax, not a sigmoid), so confusable shapes compete."""
 
-    model_config = ConfigDict(frozen=True, extra="forbid")
+    model_config = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False)
 
     checkpoint: Path | None = None
     device: str = "cpu"
     scene_map: str = "uniform"
-    image_cache_size: int = Field(default=8, ge=0)
+    image_cache_size: int = Field(default=8, ge=0, le=1024)
     snap: bool = True
     flip_average: bool = False
     contrast: tuple[str, ...] = ("shape",)

@@ -62,9 +62,12 @@ def load(path: str | Path | None = None, device: str | torch.device = "cpu") -> 
     tensors, header = sealed.read_tensors(target, FORMAT, "model")
     if header.get("encoder") != ENCODER:
         raise DataError(f"{target} was trained with text encoder {header.get('encoder')}, not {ENCODER}")
+    metadata = sealed.header_dict(header, "metadata", target, required=False)
+    if "vocabulary" in metadata:  # the words it was trained on (seen), read by the grounder and eval
+        sealed.string_list(metadata["vocabulary"], target, "metadata.vocabulary")
+    words = sealed.string_list(header.get("concepts"), target, "concepts")
     try:
-        config = NetConfig(**header["config"])
-        words = [str(w) for w in header["concepts"]]
+        config = NetConfig(**sealed.header_dict(header, "config", target))
         table = tensors.pop("text.embeddings").numpy()
         net = GroundingNet(config)
         net.load_state_dict({k[len("model.") :]: v for k, v in tensors.items()}, strict=True)
@@ -74,7 +77,6 @@ def load(path: str | Path | None = None, device: str | torch.device = "cpu") -> 
         ) from None
     if table.shape != (len(words), config.text_dim):
         raise DataError(f"{target}: {table.shape} concept embeddings for {len(words)} concepts")
-    metadata = header.get("metadata", {})
     return LoadedGrounding(
         net.to(device).eval(), dict(zip(words, table, strict=True)), dict(metadata), target
     )

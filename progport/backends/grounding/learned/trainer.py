@@ -29,7 +29,7 @@ from progport.backends.grounding.learned.model import GroundingNet
 from progport.backends.grounding.learned.samples import SampleSet
 from progport.backends.progress import progress_bar
 from progport.backends.text.concepts import concept_phrase
-from progport.errors import ConfigError, DataError
+from progport.errors import ConfigError, DataError, DivergedError
 from progport.io.atomic import atomic_write_bytes
 from progport.signals import GracefulStop
 
@@ -249,7 +249,8 @@ class GroundingTrainer:
         """Continue from ``out/training-state.safetensors`` (its configs must equal this run's)."""
         path = self.out / STATE_FILE
         tensors, header = sealed.read_tensors(path, checkpoint.FORMAT, "training-state")
-        saved = {key: header.get("run", {}).get(key) for key in ("net", "train", "vocabulary", "init")}
+        run = sealed.header_dict(header, "run", path)
+        saved = {key: run.get(key) for key in ("net", "train", "vocabulary", "init")}
         wanted = {key: self.metadata[key] for key in saved}
         for settings in (saved, wanted):  # a resumed run may go on for more (or fewer) iterations
             settings["train"] = comparable_train_settings(settings["train"])
@@ -295,6 +296,8 @@ class GroundingTrainer:
             logits, batch.target.to(self.device), self.config.dice_weight, self.config.positive_weight
         )
         loss = losses.mean()
+        if not bool(torch.isfinite(loss.detach())):  # before the update: the weights stay finite
+            raise DivergedError.at(float(loss.detach()), self.iteration + 1, self.out / STATE_FILE)
         self.optimizer.zero_grad(set_to_none=True)
         loss.backward()
         self.optimizer.step()

@@ -16,6 +16,7 @@ from safetensors import SafetensorError, safe_open
 from safetensors.torch import save
 
 from progport.errors import DataError
+from progport.io import jsonfile
 from progport.io.atomic import atomic_write_bytes
 
 ARCHITECTURE_KEY: Final = "progport.open_clip_config"
@@ -42,7 +43,7 @@ def read_architecture(path: Path) -> dict[str, Any] | None:
     if text is None:
         return None
     try:
-        architecture = json.loads(text)
+        architecture = jsonfile.loads(text, f"CLIP checkpoint {path}: metadata {ARCHITECTURE_KEY}")
     except json.JSONDecodeError as error:
         raise DataError(
             f"CLIP checkpoint {path}: metadata {ARCHITECTURE_KEY} is not JSON ({error})"

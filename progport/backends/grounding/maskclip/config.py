@@ -1,8 +1,9 @@
 """Validated settings of the MaskCLIP grounding backend (model, weights, prompts, sizes, caches).
 
 Weights come from ``checkpoint`` (option ``clip_checkpoint``, CLI ``--clip-checkpoint``) or the
-``PROGPORT_CLIP_CHECKPOINT`` environment variable; a ``pretrained`` tag (e.g. ``"openai"``) is passed
-to open_clip only when asked for, and then downloads.
+``PROGPORT_CLIP_CHECKPOINT`` environment variable. progport never downloads: a ``pretrained`` value
+must be a local weights file too, and a tag such as ``"openai"`` is refused at once (without a network,
+open_clip's download took 52 s to fail).
 """
 
 from __future__ import annotations
@@ -29,13 +30,16 @@ from progport.errors import ConfigError
 CHECKPOINT_ENV: Final = "PROGPORT_CLIP_CHECKPOINT"
 VIT_B16: Final = "ViT-B-16-quickgelu"
 RN50: Final = "RN50-quickgelu"
+MAX_IMAGE_SIDE: Final = 2048  # pixels: CLIP's dense features of a larger image do not fit in 24 GB
 _DEVICE = re.compile(r"^(cpu|auto|cuda(:\d+)?)$")
 
 
 class MaskCLIPConfig(BaseModel):
     """Everything that defines a MaskCLIP grounder; bad values raise ``ConfigError`` naming the option."""
 
-    model_config = ConfigDict(frozen=True, extra="forbid", populate_by_name=True, protected_namespaces=())
+    model_config = ConfigDict(
+        frozen=True, extra="forbid", populate_by_name=True, protected_namespaces=(), allow_inf_nan=False
+    )
 
     clip_model: str = Field(VIT_B16, description=f"open_clip model name ({VIT_B16} or {RN50}).")
     architecture: dict[str, Any] | None = Field(
@@ -47,7 +51,9 @@ class MaskCLIPConfig(BaseModel):
         validation_alias=AliasChoices("checkpoint", "clip_checkpoint"),
         description=f"Local CLIP weights (.safetensors/.pt/.pth/.bin or OpenAI TorchScript); else ${CHECKPOINT_ENV}.",
     )
-    pretrained: str | None = Field(None, description="open_clip pretrained tag (downloads; needs network).")
+    pretrained: str | None = Field(
+        None, description="A local weights file, as checkpoint (a download tag such as 'openai' is refused)."
+    )
     device: str = Field("cpu", description="'cpu', 'cuda', 'cuda:N' or 'auto' (cuda when available).")
     templates: str = Field("maskclip85", description="Prompt template set (maskclip85, openai80, simple).")
     backgrounds: tuple[str, ...] = Field(
@@ -58,13 +64,13 @@ class MaskCLIPConfig(BaseModel):
     )
     normalisation: str = Field("softmax", description="Cosine -> [0, 1]: softmax (vs backgrounds) or minmax.")
     temperature: float | None = Field(
-        None, gt=0, description="Softmax temperature; None = 1 / CLIP's logit scale."
+        None, gt=0, le=100, description="Softmax temperature; None = 1 / CLIP's logit scale."
     )
     scene_map: str = Field(
         "uniform", description="scene(): 'uniform' (the paper) or 'height' (objectness from the heightmap)."
     )
-    image_cache_size: int = Field(16, ge=0, description="Observations whose dense features are kept.")
-    text_cache_size: int = Field(1024, ge=0, description="Concepts whose text embeddings are kept.")
+    image_cache_size: int = Field(16, ge=0, le=1024, description="Observations whose dense features are kept.")
+    text_cache_size: int = Field(1024, ge=0, le=100_000, description="Concepts whose text embeddings are kept.")
 
     def __init__(self, **data: Any) -> None:
         try:
@@ -73,6 +79,16 @@ class MaskCLIPConfig(BaseModel):
             raise ConfigError(
                 validation_message(error, MaskCLIPConfig, "invalid MaskCLIP configuration")
             ) from None
+
+    @field_validator("pretrained")
+    @classmethod
+    def _local_file(cls, value: str | None) -> str | None:
+        if value is not None and not Path(value).expanduser().is_file():
+            raise ValueError(
+                f"pretrained {value!r} is not a local file, and progport never downloads weights: pass a "
+                f"local checkpoint path (--clip-checkpoint PATH or ${CHECKPOINT_ENV})"
+            )
+        return value
 
     @field_validator("templates")
     @classmethod
@@ -104,8 +120,10 @@ class MaskCLIPConfig(BaseModel):
     @field_validator("image_size")
     @classmethod
     def _positive_size(cls, value: tuple[int, int]) -> tuple[int, int]:
-        if min(value) <= 0:
-            raise ValueError(f"image_size {value} must be two positive integers (rows, cols)")
+        if min(value) <= 0 or max(value) > MAX_IMAGE_SIDE:
+            raise ValueError(
+                f"image_size {value} must be two positive integers (rows, cols) of at most {MAX_IMAGE_SIDE}"
+            )
         return value
 
     @field_validator("backgrounds")

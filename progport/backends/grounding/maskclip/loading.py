@@ -3,7 +3,7 @@
 The architecture is built with ``pretrained=None`` (random weights), then a local checkpoint is
 loaded safely (safetensors, or ``torch.load(weights_only=True)``); OpenAI's TorchScript files are read
 by ``openai_archive`` (tensors only, architecture from their shapes). No path unpickles Python objects.
-A pretrained tag reaches open_clip (and the network) only when the user asks for one.
+Nothing is downloaded: a ``pretrained`` option must name a local file (``MaskCLIPConfig`` refuses tags).
 """
 
 from __future__ import annotations
@@ -43,9 +43,9 @@ _READ_ERRORS: Final = (OSError, RuntimeError, ValueError, EOFError, pickle.Unpic
 
 @dataclass(frozen=True)
 class WeightsSource:
-    """Where the CLIP weights come from: a local file or a pretrained tag, and who said so."""
+    """Where the CLIP weights come from: a local file, and who said so."""
 
-    kind: Literal["checkpoint", "pretrained"]
+    kind: Literal["checkpoint"]
     value: str
     origin: str
 
@@ -65,17 +65,18 @@ def missing_weights_message(model_name: str) -> str:
     return (
         f"MaskCLIP needs CLIP weights: pass --clip-checkpoint PATH or set {CHECKPOINT_ENV} "
         f"(a .safetensors/.pt/.pth/.bin state dict or an OpenAI TorchScript .pt of {model_name}); "
-        "pretrained='openai' downloads them instead, only when asked and only with network access"
+        "progport never downloads them (a pretrained tag such as 'openai' is refused)"
     )
 
 
 def resolve_weights(config: MaskCLIPConfig, environ: Mapping[str, str] | None = None) -> WeightsSource:
-    """The checkpoint option, else the environment variable, else a pretrained tag; none is a ConfigError."""
+    """The checkpoint option, else the pretrained option (a local file), else the environment variable;
+    none is a ConfigError."""
     env = os.environ if environ is None else environ
     if config.checkpoint is not None:
         return WeightsSource("checkpoint", str(config.checkpoint), "option checkpoint")
     if config.pretrained is not None:
-        return WeightsSource("pretrained", config.pretrained, "option pretrained")
+        return WeightsSource("checkpoint", config.pretrained, "option pretrained")
     if env.get(CHECKPOINT_ENV, "").strip():
         return WeightsSource("checkpoint", env[CHECKPOINT_ENV].strip(), f"${CHECKPOINT_ENV}")
     raise ConfigError(missing_weights_message(config.clip_model))
@@ -211,35 +212,11 @@ def load_checkpoint_file(config: MaskCLIPConfig, source: WeightsSource) -> tuple
     return model, named
 
 
-def load_pretrained(config: MaskCLIPConfig, source: WeightsSource) -> nn.Module:
-    """open_clip's own download of a pretrained tag (only when the user asked for one)."""
-    if config.architecture is not None:
-        raise ConfigError(
-            "pretrained tags name open_clip models; with an architecture config give a checkpoint"
-        )
-    check_model_name(config.clip_model)
-    tags = open_clip.list_pretrained_tags_by_model(config.clip_model)
-    if source.value not in tags:
-        raise UnknownNameError(
-            f"unknown pretrained tag {source.value!r} for {config.clip_model} (valid: {', '.join(tags) or 'none'})"
-        )
-    try:
-        return open_clip.create_model(config.clip_model, pretrained=source.value, device="cpu")
-    except Exception as error:  # download stacks raise many types; all mean "could not fetch"
-        raise DataError(
-            f"could not get pretrained weights {source.value!r} for {config.clip_model} (needs network access): "
-            f"{error}; pass --clip-checkpoint PATH or set {CHECKPOINT_ENV} instead"
-        ) from None
-
-
 def load_clip(config: MaskCLIPConfig, environ: Mapping[str, str] | None = None) -> LoadedCLIP:
     """The CLIP model MaskCLIP runs on, with weights from the configured source, in eval mode on its device."""
     source = resolve_weights(config, environ)
     device = resolve_device(config.device)
-    if source.kind == "pretrained":
-        model, named = load_pretrained(config, source), True
-    else:
-        model, named = load_checkpoint_file(config, source)
+    model, named = load_checkpoint_file(config, source)
     tokenizer = (
         open_clip.get_tokenizer(config.clip_model)
         if named

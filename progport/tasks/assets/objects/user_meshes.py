@@ -20,6 +20,7 @@ from PIL import Image
 
 from progport.core.vocabulary import vocabulary_of
 from progport.errors import DataError
+from progport.io import jsonfile
 from progport.tasks.assets.cache import AssetCache
 from progport.tasks.assets.urdf import Contact, Link, Shape, link_urdf, write_mtl
 
@@ -106,7 +107,8 @@ class MeshFolder:
         self, name: str, cache: AssetCache | None = None
     ) -> tuple[tuple[float, ...], tuple[float, ...]]:
         """Lower and upper corners (mesh units) of ``name``'s bounding box; multiply by the load scale."""
-        saved = json.loads((self.urdf(name, cache).parent / "bounds.json").read_text())
+        path = self.urdf(name, cache).parent / "bounds.json"
+        saved = jsonfile.loads(path.read_text(), str(path))
         return tuple(saved["low"]), tuple(saved["high"])
 
     def size(self, name: str, scale: float, cache: AssetCache | None = None) -> tuple[float, float, float]:

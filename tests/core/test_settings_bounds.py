@@ -1,0 +1,188 @@
+"""Issue 27 (items 5, 7, 8, 11, 12a): settings that passed validation and then crashed, hung, exhausted
+memory or trained to NaN are refused by the real CLI before any work: exit 2, one ``error:`` line naming
+the setting, nothing created. The paper's own settings still pass."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from progport.backends.action.transporter.config import PROFILES, TransporterConfig, profile
+from progport.backends.action.transporter.model import build_model
+from progport.backends.grounding.learned.config import NetConfig
+from progport.backends.grounding.learned.config import TrainConfig as GroundingTrainConfig
+from progport.cli import main
+from progport.core.limits import MEMORY_BUDGET
+from progport.errors import ConfigError
+from progport.pipeline.training.run import check_training_memory
+
+DEEP = "[" * 50_000 + "]" * 50_000  # 50,000 nested levels: json.loads raised RecursionError
+
+
+def refused(capsys: pytest.CaptureFixture[str], args: list[str], *needles: str) -> str:
+    """Run ``progport ARGS`` in this process; it must exit 2 with one ``error:`` line holding ``needles``."""
+    with pytest.raises(SystemExit) as ended:
+        main(args)
+    err = capsys.readouterr().err
+    assert ended.value.code == 2, err
+    assert "Traceback" not in err, err
+    lines = [line for line in err.splitlines() if line.strip()]
+    assert len(lines) == 1 and lines[0].startswith("error: "), err
+    for needle in needles:
+        assert needle in lines[0], lines[0]
+    return lines[0]
+
+
+@pytest.fixture(autouse=True)
+def _cache(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setenv("PROGPORT_CACHE", str(tmp_path / "cache"))
+
+
+GROUNDING_CASES = [
+    ("--net", "widths=[]", "net.widths"),
+    ("--net", "widths=[0]", "net.widths"),
+    ("--net", "widths=[-5]", "net.widths"),
+    ("--net", "widths=[64,64,64,64,64,64,64,64,64]", "net.widths"),
+    ("--net", "templates=[]", "net.templates"),
+    ("--net", 'templates=["a {} {}"]', "net.templates"),
+    ("--net", 'templates=["{x}"]', "net.templates"),
+    ("--net", "text_dim=5", "net.text_dim"),
+    ("--net", "stem_stride=1000", "net.stem_stride"),
+    ("--net", "input_scale=1000", "net.input_scale"),
+    ("--net", "input_scale=3", "must divide 160"),
+    ("--net", "feature_dim=100000", "net.feature_dim"),
+    ("--net", "height_scale=NaN", "net.height_scale"),
+    ("--net", "height_scale=Infinity", "net.height_scale"),
+    ("--net", "height_scale=1e999", "net.height_scale"),
+    ("--training", "anchor_focus=Infinity", "training.anchor_focus"),
+    ("--training", "anchor_focus=1000", "training.anchor_focus"),
+    ("--training", "concepts_per_image=100000", "training.concepts_per_image"),
+    ("--training", "learning_rate=Infinity", "training.learning_rate"),
+    ("--training", "learning_rate=NaN", "training.learning_rate"),
+    ("--training", "dice_weight=Infinity", "training.dice_weight"),
+    ("--training", "weight_decay=Infinity", "training.weight_decay"),
+    ("--training", "positive_weight=-Infinity", "training.positive_weight"),
+]
+
+
+@pytest.mark.parametrize(("flag", "setting", "needle"), GROUNDING_CASES)
+def test_grounding_train_settings_are_refused_before_any_work(
+    capsys: pytest.CaptureFixture[str], tmp_path: Path, flag: str, setting: str, needle: str
+) -> None:
+    out = tmp_path / "run"
+    args = ["grounding", "train", "--tasks", "packing-shapes", "--demos", "1", "--iters", "1"]
+    refused(capsys, [*args, "--out", str(out), flag, setting], needle)
+    assert not out.exists()  # no demos generated, no run folder
+
+
+def test_a_grounding_training_over_the_memory_budget_is_refused(
+    capsys: pytest.CaptureFixture[str], tmp_path: Path
+) -> None:
+    wide = "widths=[1024,1024,1024,1024,1024,1024,1024,1024]"
+    args = ["grounding", "train", "--tasks", "packing-shapes", "--out", str(tmp_path / "run")]
+    refused(capsys, [*args, "--net", wide, "--batch", "1000"], "GiB", "24 GB", "docs/limits.md")
+    assert not (tmp_path / "run").exists()
+
+
+MODEL_CASES = [
+    ("embed_dim=-1", "embed_dim"),
+    ("embed_dim=1e9", "embed_dim"),
+    ("feature_dim=100000", "feature_dim"),
+    ("crop_size=1000000", "crop_size"),
+    ("n_rotations=100000", "n_rotations"),
+    ("blocks_per_level=1000", "blocks_per_level"),
+    ("widths=[4096]", "widths"),
+    ("norm_groups=0", "norm_groups"),
+    ("push_reach=Infinity", "push_reach"),
+    ("push_reach=NaN", "push_reach"),
+    ("push_reach=100", "push_reach"),
+    ("mask_floor=NaN", "mask_floor"),
+    (f"actions={DEEP}", "nested more than 64 levels"),
+]
+
+
+@pytest.mark.parametrize(("setting", "needle"), MODEL_CASES)
+def test_train_model_settings_are_refused_before_any_work(
+    capsys: pytest.CaptureFixture[str], tmp_path: Path, setting: str, needle: str
+) -> None:
+    out = tmp_path / "run"
+    args = ["train", "--tasks", "packing-shapes", "--demos", "1", "--iters", "1", "--out", str(out)]
+    refused(capsys, [*args, "--model", setting], needle)
+    assert not out.exists()
+
+
+def test_a_transporter_training_over_the_memory_budget_is_refused(
+    capsys: pytest.CaptureFixture[str], tmp_path: Path
+) -> None:
+    out = tmp_path / "run"
+    args = ["train", "--tasks", "packing-shapes", "--out", str(out), "--profile", "paper"]
+    refused(capsys, [*args, "--batch", "100"], "at batch 100", "GiB", "docs/limits.md")
+    refused(capsys, [*args, "--model", "n_rotations=360", "--model", "crop_size=320"], "GiB")
+    assert not out.exists()
+
+
+@pytest.mark.parametrize(
+    ("args", "needle"),
+    [
+        (["--episodes", "99999999999999999999999"], "episodes"),
+        (["--model", "n_rotations=100000"], "n_rotations"),
+        (["--profile", "paper", "--batch", "100"], "GiB"),
+        (["--demos", "100,99999999"], "--demos"),
+        (["--iters", "99999999999"], "iterations"),
+        (["--grounding-option", f"contrast={DEEP}"], "--grounding-option contrast"),
+    ],
+)
+def test_experiment_settings_are_refused_before_any_work(
+    capsys: pytest.CaptureFixture[str], tmp_path: Path, args: list[str], needle: str
+) -> None:
+    out = tmp_path / "exp"
+    grounding = ["--grounding", "learned"] if args[0] == "--grounding-option" else []
+    refused(capsys, ["experiment", "zero-shot", "--out", str(out), *grounding, *args], needle)
+    assert not (out / "demos").exists() and not (out / "models").exists()
+
+
+def test_unbounded_splits_still_bound_the_episode_count(capsys: pytest.CaptureFixture[str]) -> None:
+    # train and heldout seeds are unbounded: the seed list of 1e23 episodes was built in memory
+    for command in (["run", "packing-shapes"], ["run", "packing-shapes", "--json"]):
+        refused(capsys, [*command, "--split", "train", "--episodes", "99999999999999999999999"], "100000")
+
+
+def test_demos_and_workers_are_bounded(capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
+    refused(capsys, ["demos", "packing-shapes", "--n", "999999", "--out", str(tmp_path / "d")], "--n")
+    refused(capsys, ["run", "packing-shapes", "--workers", "100000"], "--workers")
+    assert not (tmp_path / "d").exists()
+
+
+def test_deeply_nested_grounding_options_are_one_line(capsys: pytest.CaptureFixture[str]) -> None:
+    args = ["run", "packing-shapes", "--grounding", "learned", "--grounding-option", f"contrast={DEEP}"]
+    refused(capsys, args, "--grounding-option contrast", "nested more than 64 levels")
+
+
+def test_a_pretrained_tag_fails_at_once(capsys: pytest.CaptureFixture[str]) -> None:
+    args = ["run", "packing-shapes", "--grounding", "maskclip", "--grounding-option", "pretrained=openai"]
+    refused(capsys, args, "pretrained 'openai'", "never downloads", "local checkpoint path")
+
+
+@pytest.mark.parametrize("name", sorted(PROFILES.names()))
+def test_the_profiles_pass_with_their_own_batch(name: str) -> None:
+    chosen = profile(name)
+    check_training_memory(chosen.model, chosen.train.batch_size)  # paper: 36 rotations, batch 8
+    assert chosen.model.training_bytes(chosen.train.batch_size) < MEMORY_BUDGET
+
+
+def test_the_papers_settings_and_the_bounds_edges_pass() -> None:
+    assert TransporterConfig().n_rotations == 36
+    TransporterConfig(n_rotations=360, crop_size=64)
+    NetConfig(input_scale=2)
+    NetConfig(stem_stride=4, decode_stem=True)
+    GroundingTrainConfig(anchor_focus=10, concepts_per_image=256)
+    with pytest.raises(ConfigError, match="at batch 12"):  # the paper profile is near the budget
+        check_training_memory(profile("paper").model, 12)
+
+
+@pytest.mark.parametrize("name", ["cpu-small", "paper"])
+def test_the_parameter_estimate_matches_the_built_model(name: str) -> None:
+    config = profile(name).model
+    built = sum(p.numel() for p in build_model(config).parameters())
+    assert abs(config.parameter_count() - built) < 0.02 * built

@@ -48,8 +48,9 @@ def register(app: typer.Typer) -> None:
     ) -> None:
         """Learn (RGB-D heightmap, concept word) -> mask from train-split demos; prints one JSON line."""
         from progport.pipeline.grounding.train import GroundingTrainRunConfig, check_grounding_run_folder
-        from progport.pipeline.training.run import set_threads, split_tasks
+        from progport.pipeline.training.run import check_threads, set_threads, split_tasks
 
+        check_threads(threads)
         opt.check_output_folder(out, "--out")
         opt.check_output_folder(data, "--data")
         opt.check_cache_dir()
@@ -94,6 +95,9 @@ def register(app: typer.Typer) -> None:
 
         if split not in SPLITS:
             raise ConfigError(f"--split must be one of {', '.join(SPLITS)}, got {split!r}")
+        from progport.tasks.seeds import episode_seeds
+
+        episode_seeds(split, episodes)  # more than the split has seeds (or than a run may have): refused now
         if run is not None:
             from progport.backends.grounding.learned.checkpoint import resolve
 

@@ -81,10 +81,12 @@ def register(app: typer.Typer) -> None:
         from progport.pipeline.training.run import (
             TrainRunConfig,
             check_run_folder,
+            check_threads,
             split_tasks,
             train,
         )
 
+        check_threads(threads)
         opt.check_output_folder(out, "--out")
         opt.check_output_folder(data, "--data")
         opt.check_cache_dir()

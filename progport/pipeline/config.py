@@ -16,7 +16,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError
 from typing_extensions import Self
 
 from progport.backends.options import validation_message
-from progport.core.limits import MAX_EPISODES, MAX_SEED
+from progport.core.limits import MAX_EPISODES
 from progport.errors import ConfigError
 from progport.io.atomic import atomic_write_bytes
 
@@ -67,7 +67,7 @@ class EpisodesSection(Section):
     """Which episodes: how many, and the first seed (None: the split's first seed)."""
 
     count: int = Field(default=10, ge=1, le=MAX_EPISODES)
-    first_seed: int | None = Field(default=None, ge=0, le=MAX_SEED)
+    first_seed: int | None = Field(default=None, ge=0)
 
 
 class RunConfig(Section):

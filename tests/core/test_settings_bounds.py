@@ -186,3 +186,33 @@ def test_the_parameter_estimate_matches_the_built_model(name: str) -> None:
     config = profile(name).model
     built = sum(p.numel() for p in build_model(config).parameters())
     assert abs(config.parameter_count() - built) < 0.02 * built
+
+
+@pytest.mark.parametrize(
+    ("grounding", "setting", "needle"),
+    [
+        ("maskclip", "image_size=[100000,100000]", "image_size"),
+        ("maskclip", "temperature=NaN", "temperature"),
+        ("maskclip", "image_cache_size=99999999999", "image_cache_size"),
+        ("learned", "image_cache_size=99999999999", "image_cache_size"),
+    ],
+)
+def test_grounding_backend_options_are_bounded(
+    capsys: pytest.CaptureFixture[str], grounding: str, setting: str, needle: str
+) -> None:
+    args = ["run", "packing-shapes", "--grounding", grounding, "--grounding-option", setting]
+    refused(capsys, args, needle)
+
+
+def test_threads_and_grounding_eval_episodes_are_bounded(
+    capsys: pytest.CaptureFixture[str], tmp_path: Path
+) -> None:
+    """Found beside issue 27: --threads 100000 exhausted memory in thread stacks (an ImportError traceback
+    while demos were generated); grounding eval --episodes 1e11 printed a demos line before failing."""
+    refused(capsys, ["train", "--tasks", "packing-shapes", "--out", str(tmp_path / "t"), "--threads", "100000"],
+            "--threads must be at most 256")  # fmt: skip
+    args = ["grounding", "train", "--tasks", "packing-shapes", "--out", str(tmp_path / "g")]
+    refused(capsys, [*args, "--threads", "100000"], "--threads")
+    args = ["grounding", "eval", "--out", str(tmp_path / "e"), "--split", "val", "--episodes", "99999999999"]
+    refused(capsys, args, "episodes")
+    assert not any((tmp_path / name).exists() for name in ("t", "g", "e"))

@@ -23,6 +23,7 @@ from progport.core.limits import (
     MAX_DEMOS,
     MAX_ITERATIONS,
     MAX_SEED,
+    MAX_THREADS,
     MAX_WORKERS,
     memory_problem,
 )
@@ -161,8 +162,15 @@ def split_tasks(text: str) -> list[str]:
     return tasks
 
 
+def check_threads(threads: int | None) -> None:
+    """``--threads`` within ``MAX_THREADS`` (checked before any work; each thread reserves a stack)."""
+    if threads is not None and threads > MAX_THREADS:
+        raise ConfigError(f"--threads must be at most {MAX_THREADS}, got {threads}")
+
+
 def set_threads(threads: int | None) -> None:
     """Limit torch's CPU threads (oversubscribed threads are many times slower on a shared machine)."""
+    check_threads(threads)
     if threads is not None:
         import torch
 

@@ -1,18 +1,22 @@
 """One check of every CUDA path, measured, in one script that fits 8 minutes on one GPU (issue 33).
 
-Usage: ``python benchmarks/gpu_check.py --out DIR [--profiles cpu-small,paper] [--iters 30] [--compare 3]
-[--batch B] [--bank 32] [--cli-iters 6] [--parts a,b] [--budget-s 420] [--require-cuda] [--rehearse]``
-(``benchmarks/gpu_check.sh DIR`` is the GPU run with the defaults). ``DIR/gpu_check.json`` and
-``DIR/gpu_check.md`` are rewritten (atomically) after every part, so an interrupted run keeps what it
-measured. Each part records ``status`` ok, skipped (``reason``, e.g. no CUDA device) or failed (``error``).
+Usage: ``python benchmarks/gpu_check.py --out DIR [--profiles cpu-small,paper] [--iters 30] [--batch B]
+[--compare 2] [--compare-batch 1] [--bank 32] [--cli-iters 6] [--repeats 5] [--parts a,b] [--budget-s 420]
+[--require-cuda] [--rehearse]`` (``benchmarks/gpu_check.sh DIR`` is the GPU run with the defaults).
+``DIR/gpu_check.json`` and ``DIR/gpu_check.md`` are rewritten (atomically) after every part, so an
+interrupted run keeps what it measured. Each part records ``status`` ok, skipped (``reason``, e.g. no
+CUDA device) or failed (``error``); within a training part each row does.
 
 Parts (``PARTS``; the CPU ones also run without a GPU, the others need CUDA):
 
-- ``train-cpu``: the CPU baseline, fp32: it/s of each profile and its loss over the first ``--compare``
-  iterations (synthetic kitting scenes in a ``SampleBank``, ``progport.testing.ddp.train_synthetic``).
-- ``train-cuda``: each profile on CUDA in fp32 and bf16 autocast, ``--iters`` iterations from the same
-  seed: it/s (after 2 warm-up iterations), peak memory, and the first ``--compare`` losses beside the
-  CPU's (bf16 within 5e-2 relative, fp32 within 1e-2: cuDNN convolutions use TF32 by default).
+- ``train-cpu``: the CPU baseline, fp32: each profile's losses (and it/s) over ``--compare``
+  iterations at batch ``--compare-batch`` (synthetic kitting scenes in a ``SampleBank``,
+  ``progport.testing.ddp.train_synthetic``). Small on purpose: the paper profile takes minutes per
+  sample on a CPU.
+- ``train-cuda``: each profile on CUDA in fp32 and bf16 autocast: ``--iters`` iterations at the
+  profile's batch (or ``--batch``) for it/s (after 2 warm-up iterations) and peak memory, and the CPU
+  baseline's run again from the same seed, its losses beside the CPU's (bf16 within 5e-2 relative,
+  fp32 within 1e-2: cuDNN convolutions use TF32 by default).
 - ``loader-workers-cuda``: the first profile with 2 DataLoader workers into pinned memory vs none: the
   batches are the same, so the losses must agree (1e-3 relative); it/s of both.
 - ``torchrun-nccl``: ``progport train`` on one process as the one rank of ``torchrun --standalone
@@ -67,7 +71,7 @@ RESULTS_JSON, RESULTS_MD, LOCK = "gpu_check.json", "gpu_check.md", ".gpu_check.l
 SCHEMA = 1
 TASK, SEED = "packing-shapes", 10001  # the heightmap of ``act-cuda`` (a test episode, as in the act tests)
 CONCEPTS = ("red", "box", "hexagon")
-LOSS_TOLERANCE = {"fp32": 1e-2, "bf16": 5e-2}  # relative, CUDA vs CPU over the first --compare losses
+LOSS_TOLERANCE = {"fp32": 1e-2, "bf16": 5e-2}  # relative, CUDA vs CPU over the --compare losses
 LOADER_TOLERANCE = 1e-3  # relative, loader workers vs none (the same batches)
 FEATURE_ATOL, MAP_ATOL = 1e-4, 1e-3  # MaskCLIP CUDA vs CPU with TF32 off
 WARMUP = 2  # iterations left out of it/s (cuDNN's first calls, the allocator)
@@ -107,8 +111,21 @@ class Part:
 
 
 # -- training -------------------------------------------------------------------------------------
+def profile_batch(ctx: Context, name: str) -> int:
+    """The batch of the timed runs: ``--batch``, else the profile's own."""
+    from progport.backends.action.transporter.config import profile
+
+    return int(ctx.args.batch or profile(name).train.batch_size)
+
+
 def train_row(
-    ctx: Context, name: str, device: str, precision: str, iterations: int, loader_workers: int = 0
+    ctx: Context,
+    name: str,
+    device: str,
+    precision: str,
+    iterations: int,
+    batch: int,
+    loader_workers: int = 0,
 ) -> dict[str, Any]:
     """Train profile ``name`` on synthetic scenes for ``iterations``; its it/s, losses and peak memory."""
     import torch
@@ -117,7 +134,6 @@ def train_row(
     from progport.testing.ddp import train_synthetic
 
     chosen = profile(name)
-    batch = ctx.args.batch or chosen.train.batch_size
     spec = {
         "model": chosen.model.model_dump(), "iterations": iterations, "batch_size": batch,
         "checkpoint_every": iterations, "log_every": 1, "augment": True, "source": "bank",
@@ -163,12 +179,12 @@ def guarded_row(ctx: Context, what: str, make: Callable[[], dict[str, Any]]) -> 
 
 
 def part_train_cpu(ctx: Context) -> dict[str, Any]:
-    """The CPU baseline of every profile: fp32, ``--compare`` iterations."""
+    """The CPU baseline of every profile: fp32, ``--compare`` iterations at ``--compare-batch``."""
     import torch
 
     rows = []
     for name in ctx.args.profiles:
-        run = partial(train_row, ctx, name, "cpu", "fp32", ctx.args.compare)
+        run = partial(train_row, ctx, name, "cpu", "fp32", ctx.args.compare, ctx.args.compare_batch)
         row = {"profile": name, "precision": "fp32", **guarded_row(ctx, f"the CPU run of {name}", run)}
         rows.append(row)
         if "losses" in row:
@@ -189,28 +205,37 @@ def part_train_cuda(ctx: Context) -> dict[str, Any]:
             if precision == "bf16" and not bf16:
                 rows.append({"profile": name, "precision": precision, "skipped": "no bf16 on this GPU"})
                 continue
-            run = partial(train_row, ctx, name, ctx.device, precision, ctx.args.iters)
             row = {"profile": name, "precision": precision}
-            row.update(guarded_row(ctx, f"the {precision} run of {name}", run))
-            reference = ctx.shared.get("cpu_losses", {}).get(name)
-            compare = ctx.args.compare
-            if "losses" in row and reference is not None:
-                row["cpu_losses"] = reference
-                row["max_rel_diff_vs_cpu"] = max_rel_diff(row["losses"][:compare], reference)
-                row["tolerance"] = LOSS_TOLERANCE[precision]
-                if "problem" not in row and not row["max_rel_diff_vs_cpu"] <= row["tolerance"]:
-                    row["problem"] = (
-                        f"the first {compare} losses differ from the CPU's by {row['max_rel_diff_vs_cpu']:.2e} "
-                        f"relative (tolerance {row['tolerance']:g})"
-                    )
-            elif "losses" in row:
-                row["cpu_losses"] = None  # train-cpu was not run (or skipped)
+            row.update(
+                guarded_row(ctx, f"the {precision} runs of {name}", partial(cuda_row, ctx, name, precision))
+            )
             rows.append(row)
             if "problem" in row:
                 problems.append(f"{name} {precision}: {row['problem']}")
             if "it_per_s" in row:
                 print(f"  train {ctx.device} {name} {precision}: {row['it_per_s']} it/s", file=sys.stderr)
     return {"rows": rows, "problems": problems}
+
+
+def cuda_row(ctx: Context, name: str, precision: str) -> dict[str, Any]:
+    """The timed run (``--iters`` at the profile's batch) and the compared one (the CPU baseline's settings)."""
+    row = train_row(ctx, name, ctx.device, precision, ctx.args.iters, profile_batch(ctx, name))
+    compared = train_row(ctx, name, ctx.device, precision, ctx.args.compare, ctx.args.compare_batch)
+    reference = ctx.shared.get("cpu_losses", {}).get(name)  # None: train-cpu was not run (or skipped)
+    diff = max_rel_diff(compared["losses"], reference) if reference is not None else None
+    row["compare"] = {
+        "batch": ctx.args.compare_batch, "iterations": ctx.args.compare, "losses": compared["losses"],
+        "cpu_losses": reference, "max_rel_diff_vs_cpu": diff, "tolerance": LOSS_TOLERANCE[precision],
+    }  # fmt: skip
+    problems = [p for p in (row.get("problem"), compared.get("problem")) if p]
+    if diff is not None and not diff <= LOSS_TOLERANCE[precision]:
+        problems.append(
+            f"the first {ctx.args.compare} losses differ from the CPU's by {diff:.2e} relative "
+            f"(tolerance {LOSS_TOLERANCE[precision]:g})"
+        )
+    if problems:
+        row["problem"] = "; ".join(problems)
+    return row
 
 
 def part_loader_workers(ctx: Context) -> dict[str, Any]:
@@ -222,7 +247,10 @@ def part_loader_workers(ctx: Context) -> dict[str, Any]:
     rows = []
     for workers in (0, 2):
         ctx.check_time(f"the run with {workers} loader workers")
-        rows.append(train_row(ctx, name, ctx.device, precision, ctx.args.iters, loader_workers=workers))
+        batch = profile_batch(ctx, name)
+        rows.append(
+            train_row(ctx, name, ctx.device, precision, ctx.args.iters, batch, loader_workers=workers)
+        )
     diff = max_rel_diff(rows[1]["losses"], rows[0]["losses"])
     problems = [f"workers {r['loader_workers']}: {r['problem']}" for r in rows if "problem" in r]
     if not diff <= LOADER_TOLERANCE:
@@ -570,23 +598,32 @@ def markdown(results: dict[str, Any]) -> str:
     if rows:
         lines += [
             "",
-            "| profile | device | precision | loader workers | batch | iterations | it/s | first losses | CPU's | max rel. diff | peak GPU MiB |",
-            "|---|---|---|---|---|---|---|---|---|---|---|",
+            "| profile | device | precision | loader workers | batch | iterations | it/s | peak GPU MiB "
+            "| compared: batch x iterations | losses | CPU's | max rel. diff |",
+            "|---|---|---|---|---|---|---|---|---|---|---|---|",
         ]
         for r in rows:
             if "losses" not in r:  # skipped, or failed before it trained
                 why = f"skipped: {r['skipped']}" if "skipped" in r else f"failed: {r.get('problem', '')}"
-                lines.append(f"| {r['profile']} | | {r['precision']} | | | | {why} | | | | |")
+                lines.append(f"| {r['profile']} | | {r['precision']} | | | | {why} | | | | | |")
                 continue
-            n = results["settings"]["compare"]
-            losses = ", ".join(f"{x:.4g}" for x in r["losses"][:n])
-            cpu = ", ".join(f"{x:.4g}" for x in r.get("cpu_losses") or [])
-            diff = f"{r['max_rel_diff_vs_cpu']:.1e}" if "max_rel_diff_vs_cpu" in r else ""
             lines.append(
                 f"| {r['profile']} | {r['device']} | {r['precision']} | {r['loader_workers']} | {r['batch']} | "
-                f"{r['iterations']} | {r['it_per_s']} | {losses} | {cpu} | {diff} | {r['peak_gpu_mib'] or ''} |"
+                f"{r['iterations']} | {r['it_per_s']} | {r['peak_gpu_mib'] or ''} | {_compared(r)} |"
             )
     return "\n".join(lines) + "\n"
+
+
+def _compared(row: dict[str, Any]) -> str:
+    """The comparison cells of a training row: the CPU baseline's own losses, or a device run's beside them."""
+    if "compare" not in row:  # a CPU baseline (or a loader run): its own losses
+        is_baseline = row["device"] == "cpu" and row["loader_workers"] == 0 and row["precision"] == "fp32"
+        losses = ", ".join(f"{x:.4g}" for x in row["losses"]) if is_baseline else ""
+        return f"{row['batch']} x {row['iterations']} | {losses} | | " if is_baseline else " | | | "
+    c = row["compare"]
+    cpu = ", ".join(f"{x:.4g}" for x in c["cpu_losses"]) if c["cpu_losses"] is not None else "not run"
+    diff = f"{c['max_rel_diff_vs_cpu']:.1e}" if c["max_rel_diff_vs_cpu"] is not None else ""
+    return f"{c['batch']} x {c['iterations']} | {', '.join(f'{x:.4g}' for x in c['losses'])} | {cpu} | {diff}"
 
 
 def _note(name: str, part: dict[str, Any]) -> str:
@@ -659,7 +696,13 @@ def parse(argv: list[str] | None) -> argparse.Namespace:
     parser.add_argument(
         "--iters", type=int, default=30, help="training iterations per CUDA run (2 are warm-up)"
     )
-    parser.add_argument("--compare", type=int, default=3, help="iterations of the CPU baseline, compared")
+    parser.add_argument("--compare", type=int, default=2, help="iterations of the CPU baseline, compared")
+    parser.add_argument(
+        "--compare-batch",
+        type=int,
+        default=1,
+        help="batch of the compared runs (paper on a CPU: minutes per sample)",
+    )
     parser.add_argument("--batch", type=int, default=None, help="batch size (default: each profile's)")
     parser.add_argument("--bank", type=int, default=32, help="synthetic scenes in the sample bank")
     parser.add_argument("--cli-iters", type=int, default=6, help="iterations of the torchrun training")
@@ -678,13 +721,11 @@ def parse(argv: list[str] | None) -> argparse.Namespace:
         "--rehearse", action="store_true", help="run the CUDA parts on the CPU (checks this script)"
     )
     args = parser.parse_args(argv)
-    for name in ("iters", "compare", "bank", "cli_iters", "repeats"):
+    for name in ("iters", "compare", "compare_batch", "bank", "cli_iters", "repeats"):
         if getattr(args, name) < 1:
             fail(f"--{name.replace('_', '-')} must be at least 1, got {getattr(args, name)}")
     if args.batch is not None and args.batch < 1:
         fail(f"--batch must be at least 1, got {args.batch}")
-    if args.compare > args.iters:
-        fail(f"--compare {args.compare} is more than the {args.iters} --iters it is compared within")
     if not args.budget_s > 0:
         fail(f"--budget-s must be positive, got {args.budget_s}")
     if args.seed < 0:

@@ -48,14 +48,14 @@ def test_on_the_cpu_cuda_parts_are_skipped_and_the_cpu_baseline_is_measured(tmp_
         assert parts[name]["reason"].startswith("no CUDA device") and parts[name]["seconds"] < 1.0
     (row,) = parts["train-cpu"]["rows"]
     assert parts["train-cpu"]["status"] == "ok"
-    assert (row["profile"], row["device"], row["precision"], row["batch"]) == ("cpu-small", "cpu", "fp32", 2)
+    assert (row["profile"], row["device"], row["precision"], row["batch"]) == ("cpu-small", "cpu", "fp32", 1)
     assert len(row["losses"]) == 2 and all(0.0 < loss < 100.0 for loss in row["losses"])
     assert row["it_per_s"] > 0.0
     assert parts["clip-pretraining"]["status"] == "skipped"
     assert parts["clip-pretraining"]["reason"].startswith("not available: `progport clip`")
     table = (out / "gpu_check.md").read_text()
     assert "| train-cuda | skipped |" in table and "| train-cpu | ok |" in table
-    assert "| cpu-small | cpu | fp32 | 0 | 2 | 2 |" in table
+    assert "| cpu-small | cpu | fp32 | 0 | 1 | 2 |" in table
     assert done.stdout == table
     assert not [p for p in out.iterdir() if p.name.endswith(".tmp")]
 
@@ -63,7 +63,7 @@ def test_on_the_cpu_cuda_parts_are_skipped_and_the_cpu_baseline_is_measured(tmp_
 @pytest.mark.parametrize(
     ("args", "message"),
     [
-        (["--iters", "2", "--compare", "3"], "error: --compare 3 is more than the 2 --iters"),
+        (["--compare-batch", "0"], "error: --compare-batch must be at least 1, got 0"),
         (
             ["--profiles", "cpu-small,huge"],
             "error: --profiles: unknown profile huge (valid: cpu-small, paper)",
@@ -104,8 +104,11 @@ def test_a_rehearsal_runs_every_cuda_part_on_the_cpu(tmp_path: Path) -> None:
         assert parts[name]["status"] == "ok" and parts[name]["rehearsal_on"] == "cpu", parts[name]
     cpu = parts["train-cpu"]["rows"][0]["losses"]
     fp32, bf16 = parts["train-cuda"]["rows"]
-    assert fp32["losses"][:2] == cpu and fp32["max_rel_diff_vs_cpu"] == 0.0  # the same device, the same seed
-    assert bf16["precision"] == "bf16" and bf16["max_rel_diff_vs_cpu"] <= 5e-2
+    assert (
+        fp32["compare"]["losses"] == cpu and fp32["compare"]["max_rel_diff_vs_cpu"] == 0.0
+    )  # the same device
+    assert bf16["precision"] == "bf16" and bf16["compare"]["max_rel_diff_vs_cpu"] <= 5e-2
+    assert (fp32["batch"], fp32["iterations"], len(fp32["losses"])) == (2, 3, 3)
     assert parts["loader-workers-cuda"]["identical_losses"] is True
     torchrun = parts["torchrun-nccl"]
     assert torchrun["backend"] == "gloo" and torchrun["summary"]["iterations"] == 2

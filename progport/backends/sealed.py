@@ -23,7 +23,7 @@ from safetensors.torch import load as st_load
 from safetensors.torch import save as st_save
 from torch import Tensor
 
-from progport.errors import ConfigError, DataError
+from progport.errors import ConfigError, DataError, DivergedError
 from progport.io import jsonfile
 from progport.io.atomic import atomic_write_bytes
 
@@ -80,6 +80,12 @@ def write_tensors(
     if clash:
         raise ConfigError(f"checkpoint header keys {sorted(clash)} are reserved")
     cpu = {name: t.detach().cpu().contiguous() for name, t in tensors.items()}
+    bad = non_finite(cpu)
+    if bad is not None:  # a diverged training: the file keeps its last finite contents
+        raise DivergedError(
+            f"{path}: not written: tensor {bad!r} holds NaN or infinite values (the training diverged); "
+            "the file keeps what it held"
+        )
     meta = {key: json.dumps(value) for key, value in header.items()}
     meta.update(format=form, format_version=FORMAT_VERSION, kind=kind, sha256=_UNSEALED)
     meta[LEGACY_DIGEST_KEY] = tensor_digest(cpu)
@@ -136,6 +142,12 @@ def read_tensors(path: Path, form: str, kind: str) -> tuple[dict[str, Tensor], d
         raise DataError(
             f"{path} is corrupt or was edited: its header does not match the SHA-256 stored in it"
         )
+    bad = non_finite(tensors)  # a diverged run's weights would load and ground nothing, silently
+    if bad is not None:
+        raise DataError(
+            f"{path}: tensor {bad!r} holds NaN or infinite values (written by a training that diverged?); "
+            "use an earlier checkpoint"
+        )
     header = {}
     for key, value in meta.items():
         if key in RESERVED:
@@ -145,6 +157,14 @@ def read_tensors(path: Path, form: str, kind: str) -> tuple[dict[str, Tensor], d
         except (ValueError, RecursionError) as err:
             raise DataError(f"{path}: header entry {key!r} is not JSON ({err})") from None
     return tensors, header
+
+
+def non_finite(tensors: Mapping[str, Tensor]) -> str | None:
+    """The name of the first floating-point tensor holding NaN or an infinity, or None."""
+    for name, tensor in tensors.items():
+        if tensor.is_floating_point() and not bool(torch.isfinite(tensor).all()):
+            return name
+    return None
 
 
 def header_dict(header: Mapping[str, Any], key: str, path: Path, required: bool = True) -> dict[str, Any]:

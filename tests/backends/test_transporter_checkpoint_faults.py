@@ -8,6 +8,8 @@ Version 1 files (digest over the tensors only) still load with their old check.
 from __future__ import annotations
 
 import json
+import math
+import re
 from collections.abc import Callable, Mapping
 from pathlib import Path
 
@@ -28,7 +30,7 @@ from progport.backends.action.transporter.model_io import (
     write_tensors,
 )
 from progport.backends.sealed import tensor_digest
-from progport.errors import DataError
+from progport.errors import DataError, DivergedError
 
 SHIPPED = Path(__file__).parents[2] / "progport/backends/action/transporter/checkpoints/default.safetensors"
 TINY = TransporterConfig(
@@ -166,3 +168,27 @@ def test_training_state_sections_are_checked(tmp_path: Path) -> None:
     with pytest.raises(DataError, match="lacks its counters, sampler_rng section"):
         read_state(path)
     assert read_tensors(path, "training-state")[1]["counters"] == []
+
+
+@pytest.mark.parametrize("bad", [math.nan, math.inf])
+def test_a_checkpoint_with_non_finite_weights_is_refused(tmp_path: Path, bad: float) -> None:
+    """Issue 27 item 12: a NaN checkpoint (trained before training stopped at a non-finite loss) loaded and
+    evaluated to IoU 0 with no warning; now it is one DataError naming the file and the tensor."""
+    model = build_model(TINY, seed=3)
+    state = {name: value.clone() for name, value in model.state_dict().items()}
+    name = next(n for n, v in state.items() if v.is_floating_point())
+    state[name].view(-1)[0] = bad  # written by hand: write_tensors itself refuses such weights
+    data = _version_1(state, {"config": TINY.model_dump(mode="json"), "metadata": {}})
+    refused(tmp_path, data, rf"tensor '{re.escape(name)}' holds NaN or infinite values")
+
+
+def test_non_finite_weights_are_never_written_over_a_checkpoint(tmp_path: Path) -> None:
+    path = tmp_path / "model.safetensors"
+    model = build_model(TINY, seed=3)
+    save_model(path, model)
+    before = path.read_bytes()
+    with torch.no_grad():
+        next(model.parameters()).fill_(math.inf)  # finite loss, then weights overflowed by a huge step
+    with pytest.raises(DivergedError, match=r"not written: tensor .* holds NaN or infinite values"):
+        save_model(path, model)
+    assert path.read_bytes() == before

@@ -81,7 +81,7 @@ class Skip(Exception):
     """A part (or one row of it) that cannot run here; the message is the reason."""
 
 
-@dataclass
+@dataclass(frozen=True)
 class Context:
     """What every part reads: the arguments, the scratch folder, the device, the deadline, earlier results."""
 

@@ -12,6 +12,7 @@ from typing import Any
 import typer
 
 from progport.commands import _options as opt
+from progport.io import jsonfile
 
 
 def _option_sets(values: list[str] | None) -> list[list[str]]:
@@ -144,7 +145,7 @@ def register(app: typer.Typer) -> None:
                 config = RunConfig.build(**data)
                 config.validate_names()
             label = "; ".join(
-                f"{k}={','.join(v) if isinstance(v, list) else v}" for k, v in describes.items()
+                f"{k}={','.join(v) if isinstance(v, list) else v}" for k, v in describes.items() if v
             )
             candidates.append(Candidate(label or "default", config, describes))
         if stamp and checkpoints == [None]:
@@ -181,7 +182,7 @@ def register(app: typer.Typer) -> None:
                 payload["stamped"] = str(out / "model.safetensors")
         if as_json:
             typer.echo(
-                json.dumps(
+                jsonfile.dumps(
                     {
                         k: payload[k]
                         for k in ("split", "seeds", "tasks", "chosen", "score", "stamped")

@@ -109,8 +109,8 @@ class DemoSummary:
     seconds_per_episode: float
 
     def as_json(self) -> str:
-        """The one-line JSON summary printed by ``progport demos --json``."""
-        return json.dumps(
+        """The one-line JSON summary printed by ``progport demos --json`` (never NaN: mean of no reward)."""
+        return jsonfile.dumps(
             {
                 "task": self.task,
                 "split": self.split,

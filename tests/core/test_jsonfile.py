@@ -132,3 +132,11 @@ def test_run_folder_files_nested_deeply_through_the_cli(
     (demos / "progress.json").write_text(DEEP)
     args = ["demos", "packing-shapes", "--n", "1", "--out", str(tmp_path / "demos")]
     _cli_refuses(capsys, args, "progress.json: progress file: JSON nested", lines_before=1)  # the bar
+
+
+def test_the_demos_summary_line_is_strict_json() -> None:
+    from progport.tasks.demos import DemoSummary
+
+    line = DemoSummary("packing-shapes", "train", 0, 0, math.nan, math.inf).as_json()
+    parsed = _strict(line)
+    assert isinstance(parsed, dict) and parsed["mean_reward"] is None and parsed["seconds_per_episode"] is None

@@ -7,9 +7,11 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
+import torch
 
 from progport.backends.action.transporter.config import PROFILES, TransporterConfig, profile
 from progport.backends.action.transporter.model import build_model
+from progport.backends.device import resolve_device
 from progport.backends.grounding.learned.config import NetConfig
 from progport.backends.grounding.learned.config import TrainConfig as GroundingTrainConfig
 from progport.cli import main
@@ -216,3 +218,14 @@ def test_threads_and_grounding_eval_episodes_are_bounded(
     args = ["grounding", "eval", "--out", str(tmp_path / "e"), "--split", "val", "--episodes", "99999999999"]
     refused(capsys, args, "episodes")
     assert not any((tmp_path / name).exists() for name in ("t", "g", "e"))
+
+
+@pytest.mark.skipif(not torch.cuda.is_available(), reason="needs a CUDA GPU")
+def test_a_cuda_index_past_the_machines_gpus(capsys: pytest.CaptureFixture[str]) -> None:
+    """Found beside issue 27: torch.device('cuda:5') on a 1-GPU machine passed, the first tensor moved
+    there raised a CUDA RuntimeError traceback."""
+    count = torch.cuda.device_count()
+    for index in (count, 99999999999999999999):
+        args = ["run", "packing-shapes", "--action", "transporter", "--device", f"cuda:{index}", "--episodes", "1"]
+        refused(capsys, args, f"cuda:{index}", f"this machine has {count} CUDA GPU(s)")
+    assert resolve_device(f"cuda:{count - 1}").index == count - 1

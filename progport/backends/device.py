@@ -21,5 +21,7 @@ def resolve_device(name: str) -> torch.device:
         raise ConfigError(f"device {name!r} was asked for but torch sees no CUDA GPU on this machine")
     if name.startswith("cuda:") and int(name[5:]) >= torch.cuda.device_count():
         count = torch.cuda.device_count()  # torch.device takes any index: the first tensor moved there failed
-        raise ConfigError(f"device {name!r}: this machine has {count} CUDA GPU(s), cuda:0 to cuda:{count - 1}")
+        raise ConfigError(
+            f"device {name!r}: this machine has {count} CUDA GPU(s), cuda:0 to cuda:{count - 1}"
+        )
     return torch.device(name)

@@ -24,18 +24,23 @@ MAX_THREADS: Final = 256  # torch CPU threads (100000 exhausted memory in thread
 MAX_SEED: Final = 2**32 - 1  # numpy and torch seeds
 
 
-def memory_problem(needed: int, what: str) -> str | None:
-    """Why a ``what`` estimated to need ``needed`` bytes cannot run (over ``MEMORY_BUDGET``), or None."""
-    if needed <= MEMORY_BUDGET:
+def memory_problem(
+    needed: int, what: str, budget: int = MEMORY_BUDGET, holder: str = "a 24 GB machine"
+) -> str | None:
+    """Why a ``what`` estimated to need ``needed`` bytes cannot run on ``holder`` (over ``budget``), or
+    None."""
+    if needed <= budget:
         return None
     return (
-        f"{what} needs about {needed / GIB:.1f} GiB, more than the {MEMORY_BUDGET // GIB} GiB a "
-        "24 GB machine can give it (docs/limits.md); choose smaller settings"
+        f"{what} needs about {needed / GIB:.1f} GiB, more than the {budget / GIB:.0f} GiB {holder} can "
+        "give it (docs/limits.md); choose smaller settings"
     )
 
 
-def check_memory(needed: int, what: str) -> None:
+def check_memory(
+    needed: int, what: str, budget: int = MEMORY_BUDGET, holder: str = "a 24 GB machine"
+) -> None:
     """``memory_problem`` as a ``ValueError`` (inside a pydantic validator: an error naming the config)."""
-    problem = memory_problem(needed, what)
+    problem = memory_problem(needed, what, budget, holder)
     if problem is not None:
         raise ValueError(problem)

@@ -97,7 +97,9 @@ def test_checkpoint_header_nested_deeply(tmp_path: Path) -> None:
         load_model(path)
 
 
-def _cli_refuses(capsys: pytest.CaptureFixture[str], args: list[str], needle: str, lines_before: int = 0) -> None:
+def _cli_refuses(
+    capsys: pytest.CaptureFixture[str], args: list[str], needle: str, lines_before: int = 0
+) -> None:
     """``progport ARGS`` exits 2 with one ``error:`` line (after ``lines_before`` progress lines)."""
     with pytest.raises(SystemExit) as ended:
         main(args)
@@ -126,7 +128,8 @@ def test_run_folder_files_nested_deeply_through_the_cli(
     experiment = tmp_path / "experiment"
     experiment.mkdir()
     (experiment / "experiment.json").write_text(DEEP)
-    _cli_refuses(capsys, ["experiment", "zero-shot", "--out", str(experiment)], "experiment.json: not a progport")
+    args = ["experiment", "zero-shot", "--out", str(experiment)]
+    _cli_refuses(capsys, args, "experiment.json: not a progport")
     demos = tmp_path / "demos" / "packing-shapes-train"
     demos.mkdir(parents=True)
     (demos / "progress.json").write_text(DEEP)
@@ -139,4 +142,5 @@ def test_the_demos_summary_line_is_strict_json() -> None:
 
     line = DemoSummary("packing-shapes", "train", 0, 0, math.nan, math.inf).as_json()
     parsed = _strict(line)
-    assert isinstance(parsed, dict) and parsed["mean_reward"] is None and parsed["seconds_per_episode"] is None
+    assert isinstance(parsed, dict)
+    assert parsed["mean_reward"] is None and parsed["seconds_per_episode"] is None

@@ -17,7 +17,7 @@ from progport.backends.grounding.learned.config import TrainConfig as GroundingT
 from progport.cli import main
 from progport.core.limits import MEMORY_BUDGET
 from progport.errors import ConfigError
-from progport.pipeline.training.run import check_training_memory
+from progport.pipeline.training.run import check_training_memory, training_budget
 
 DEEP = "[" * 50_000 + "]" * 50_000  # 50,000 nested levels: json.loads raised RecursionError
 
@@ -211,8 +211,8 @@ def test_threads_and_grounding_eval_episodes_are_bounded(
 ) -> None:
     """Found beside issue 27: --threads 100000 exhausted memory in thread stacks (an ImportError traceback
     while demos were generated); grounding eval --episodes 1e11 printed a demos line before failing."""
-    refused(capsys, ["train", "--tasks", "packing-shapes", "--out", str(tmp_path / "t"), "--threads", "100000"],
-            "--threads must be at most 256")  # fmt: skip
+    args = ["train", "--tasks", "packing-shapes", "--out", str(tmp_path / "t"), "--threads", "100000"]
+    refused(capsys, args, "--threads must be at most 256")
     args = ["grounding", "train", "--tasks", "packing-shapes", "--out", str(tmp_path / "g")]
     refused(capsys, [*args, "--threads", "100000"], "--threads")
     args = ["grounding", "eval", "--out", str(tmp_path / "e"), "--split", "val", "--episodes", "99999999999"]
@@ -226,6 +226,14 @@ def test_a_cuda_index_past_the_machines_gpus(capsys: pytest.CaptureFixture[str])
     there raised a CUDA RuntimeError traceback."""
     count = torch.cuda.device_count()
     for index in (count, 99999999999999999999):
-        args = ["run", "packing-shapes", "--action", "transporter", "--device", f"cuda:{index}", "--episodes", "1"]
+        device = ["--device", f"cuda:{index}", "--episodes", "1"]
+        args = ["run", "packing-shapes", "--action", "transporter", *device]
         refused(capsys, args, f"cuda:{index}", f"this machine has {count} CUDA GPU(s)")
     assert resolve_device(f"cuda:{count - 1}").index == count - 1
+
+
+def test_the_budget_is_the_gpus_own_memory_on_cuda() -> None:
+    assert training_budget("cpu") == (MEMORY_BUDGET, "a 24 GB machine")
+    if torch.cuda.is_available():  # a training on the GPU keeps its activations there
+        budget, holder = training_budget("cuda:0")
+        assert budget == int(0.9 * torch.cuda.get_device_properties(0).total_memory) and "cuda:0" in holder

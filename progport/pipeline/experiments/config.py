@@ -104,4 +104,4 @@ class ExperimentConfig(Section):
 
         chosen = get_profile(self.profile)
         model = chosen.model.replace(**self.overrides)
-        check_training_memory(model, self.batch_size or chosen.train.batch_size)
+        check_training_memory(model, self.batch_size or chosen.train.batch_size, self.device)

@@ -15,7 +15,7 @@ from pydantic import Field, field_validator, model_validator
 
 from progport.core.limits import MAX_BATCH, MAX_DEMOS, MAX_ITERATIONS, MAX_SEED, check_memory
 from progport.errors import ConfigError, DataError
-from progport.pipeline.training.run import DemoRunConfig, check_state_file
+from progport.pipeline.training.run import DemoRunConfig, check_state_file, training_budget
 
 if TYPE_CHECKING:
     from progport.backends.grounding.learned.config import NetConfig, TrainConfig
@@ -65,7 +65,8 @@ class GroundingTrainRunConfig(DemoRunConfig):
     def _fits_in_memory(self) -> GroundingTrainRunConfig:
         train = self.train_config()
         needed = self.net_config().training_bytes(train.batch_size, train.concepts_per_image)
-        check_memory(needed, f"training this network at --batch {train.batch_size}")
+        budget, holder = training_budget(self.device)
+        check_memory(needed, f"training this network at --batch {train.batch_size}", budget, holder)
         return self
 
     def train_config(self) -> TrainConfig:

@@ -19,12 +19,14 @@ from typing import TYPE_CHECKING, Any
 from pydantic import Field, field_validator, model_validator
 
 from progport.core.limits import (
+    GIB,
     MAX_BATCH,
     MAX_DEMOS,
     MAX_ITERATIONS,
     MAX_SEED,
     MAX_THREADS,
     MAX_WORKERS,
+    MEMORY_BUDGET,
     memory_problem,
 )
 from progport.errors import ConfigError, DataError
@@ -80,9 +82,11 @@ class TrainRunConfig(DemoRunConfig):
     seed: int = Field(default=0, ge=0, le=MAX_SEED)
     device: str = "cpu"
     resume: bool = False
-    nproc: int = Field(default=1, ge=1, le=MAX_WORKERS)  # DDP processes on this machine (the global batch stays batch_size)
+    # DDP processes on this machine (the global batch stays batch_size)
+    nproc: int = Field(default=1, ge=1, le=MAX_WORKERS)
     precision: str = Field(default="auto", pattern=r"^(auto|fp32|bf16)$")  # auto: bf16 on CUDA if supported
-    loader_workers: int | None = Field(default=None, ge=0, le=MAX_WORKERS)  # DataLoader workers (None: 2 on CUDA, 0 on CPU)
+    # DataLoader workers (None: 2 on CUDA, 0 on CPU)
+    loader_workers: int | None = Field(default=None, ge=0, le=MAX_WORKERS)
     # pooled lets a task with long episodes, like separating-small-piles, dominate a multi-task run
     sampling: Sampling = "per-task"
     # TransporterConfig fields set over the profile's (``--model FIELD=VALUE``)
@@ -129,7 +133,7 @@ class TrainRunConfig(DemoRunConfig):
             changes["batch_size"] = self.batch_size
         settings = dict(self.overrides) | ({} if self.rotations is None else {"n_rotations": self.rotations})
         train, model = chosen.train.replace(**changes), chosen.model.replace(**settings)
-        check_training_memory(model, train.batch_size)
+        check_training_memory(model, train.batch_size, self.device)
         return train, model
 
     def batch(self) -> int:
@@ -139,11 +143,29 @@ class TrainRunConfig(DemoRunConfig):
         return self.batch_size or get_profile(self.profile).train.batch_size
 
 
-def check_training_memory(model: TransporterConfig, batch: int) -> None:
+def check_training_memory(model: TransporterConfig, batch: int, device: str = "cpu") -> None:
     """Refuse (one ConfigError) a training whose step is estimated not to fit in memory, before any work."""
-    problem = memory_problem(model.training_bytes(batch), f"training this model at batch {batch}")
+    budget, holder = training_budget(device)
+    needed = model.training_bytes(batch)
+    problem = memory_problem(needed, f"training this model at batch {batch}", budget, holder)
     if problem is not None:
         raise ConfigError(problem)
+
+
+def training_budget(device: str) -> tuple[int, str]:
+    """What a training step on ``device`` may take, and what gives it: ``MEMORY_BUDGET`` of this machine
+    on the CPU, 90% of the GPU's own memory on CUDA (the activations live there)."""
+    if device == "cpu":
+        return MEMORY_BUDGET, "a 24 GB machine"
+    import torch
+
+    from progport.backends.device import resolve_device
+
+    where = resolve_device(device)
+    if where.type != "cuda":
+        return MEMORY_BUDGET, "a 24 GB machine"
+    total = torch.cuda.get_device_properties(where).total_memory
+    return int(0.9 * total), f"{where} ({total / GIB:.0f} GiB)"
 
 
 def split_tasks(text: str) -> list[str]:

@@ -50,24 +50,28 @@ def test_outside_area_counts_the_footprint_beyond_the_place_map_per_rotation() -
 
 
 def test_a_round_footprint_keeps_a_margin_from_the_rim_where_the_box_leaves_room() -> None:
+    """Geometry at a slack of 1.5 px (the disc's one-pixel tip may lie over the rim)."""
     hat = _disc((8, 8), 4.0)
     pick = torch.tensor([[8, 8]])
     margin = torch.tensor([CORNER_REACH])
     roomy, tight = _rectangle(10, 10, 24, 24), _rectangle(10, 10, 9, 9)
-    fits_roomy = fitting_places(hat, roomy, pick, margin, CONFIG)[0, 0]
+    fits_roomy = fitting_places(hat, roomy, pick, margin, CONFIG, slack=1.5)[0, 0]
     rows, cols = torch.nonzero(fits_roomy, as_tuple=True)
     # radius 4 plus the 0.41 x radius margin (2 px): centres at least 6 px in from the rim
     assert int(rows.min()) >= 10 + 6 and int(rows.max()) <= 33 - 6
     assert int(cols.min()) >= 10 + 6 and int(cols.max()) <= 33 - 6
     # without a margin the disc may touch the rim, and its one-pixel tip (within the slack) lie over it
-    bare = torch.nonzero(fitting_places(hat, roomy, pick, torch.zeros(1), CONFIG)[0, 0], as_tuple=True)
+    bare = torch.nonzero(fitting_places(hat, roomy, pick, torch.zeros(1), CONFIG, slack=1.5)[0, 0], as_tuple=True)
     assert int(bare[0].min()) == 10 + 4 - 1
+    # at the default slack (0.5 px, chosen on val) the tip may not lie over the rim
+    strict = torch.nonzero(fitting_places(hat, roomy, pick, torch.zeros(1), CONFIG)[0, 0], as_tuple=True)
+    assert int(strict[0].min()) == 10 + 4
     # in a box no larger than the disc's square no margin fits: the bare footprint is asked for
-    fits_tight = fitting_places(hat, tight, pick, margin, CONFIG)[0, 0]
+    fits_tight = fitting_places(hat, tight, pick, margin, CONFIG, slack=1.5)[0, 0]
     # (the centre, or a pixel off it with the disc's one-pixel tip over the rim, within the slack)
     assert torch.nonzero(fits_tight).tolist() == [[13, 14], [14, 13], [14, 14], [14, 15], [15, 14]]
     # where nothing fits at all, nothing is marked
-    assert not fitting_places(hat, _rectangle(10, 10, 5, 5), pick, margin, CONFIG).any()
+    assert not fitting_places(hat, _rectangle(10, 10, 5, 5), pick, margin, CONFIG, slack=1.5).any()
 
 
 def test_fit_logits_moves_the_maximum_into_a_fitting_place_only_where_asked_and_possible() -> None:

@@ -21,7 +21,8 @@ from torch import Tensor
 from progport.backends.action.transporter.config import TransporterConfig
 from progport.backends.action.transporter.place import correlate_fft, instance_region, rotated_crops
 
-FIT_SLACK_PX = 1.5  # model pixels of the footprint that may fall outside the place map (edge rounding)
+FIT_SLACK_PX = 0.5  # model pixels of the footprint that may fall outside the place map (edge rounding;
+# chosen on val by `progport select`, docs/measurements/2026-12-24-protocol.md)
 STEPS = (1.0, 0.5, 0.0)  # shares of a sample's margin tried in turn
 
 

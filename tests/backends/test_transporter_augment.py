@@ -68,7 +68,7 @@ def test_zero_sigma_is_the_identity() -> None:
 
 def test_targets_stay_inside_the_margin_even_for_huge_perturbations() -> None:
     batch = SyntheticKitting(CONFIG)(np.random.default_rng(2), 16)
-    config = TrainConfig(rotation_sigma_deg=180.0, translation_sigma=2.0, augment_margin=3)
+    config = TrainConfig(rotation_sigma_deg=180.0, translation_sigma=1.0, augment_margin=3)  # the largest allowed
     out = augment(batch, torch.Generator().manual_seed(1), config)
     for pixels in (out.pick_pixel, out.place_pixel):
         assert (pixels[:, 0] >= 3).all() and (pixels[:, 0] < CONFIG.height - 3).all()

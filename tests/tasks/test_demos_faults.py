@@ -35,7 +35,7 @@ GOOD = {"task": TASK, "split": "train", "format_version": 2}
         ("[]", "not a JSON object"),
         ('{"task": ', "unreadable progress file"),
         (b"\xff\xfe{}", "unreadable progress file"),
-        ("[" * 100_000, "unreadable progress file"),  # deeper than the JSON parser recurses
+        ("[" * 100_000, "progress file: JSON nested more than 64 levels deep"),  # refused before parsing
         (json.dumps({**GOOD, "attempts": [0, 2]}), "'attempts' is not an object"),
         (json.dumps({**GOOD, "attempts": {"x": 1.0}}), "attempt 'x'"),
         (json.dumps({**GOOD, "attempts": {"0": None}}), "attempt '0': None"),

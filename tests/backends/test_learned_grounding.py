@@ -305,7 +305,7 @@ def test_contrast_scores_a_word_against_the_seen_words_of_its_kind(
 ) -> None:
     model = trainer(samples, encoder, tmp_path, 2).run().model_path
     plain = create_grounding("learned", {"checkpoint": model, "snap": False, "contrast": []})
-    rival = create_grounding("learned", {"checkpoint": model, "snap": False})  # shapes contrast by default
+    rival = create_grounding("learned", {"checkpoint": model, "snap": False, "contrast": ["shape"]})
     seen = {w for w in samples.vocabulary if word_kinds().get(w) == "shape"}
     assert len(seen) >= 3 and rival.grounder.rivals("square") == sorted(seen - {"square"})  # type: ignore[attr-defined]
     assert rival.grounder.rivals("hexagon") == sorted(seen) and rival.grounder.rivals("block") == []  # type: ignore[attr-defined]

@@ -26,8 +26,9 @@ class LearnedOptions(BaseModel):
     """``checkpoint`` (file or run folder; None: the shipped model), ``device``, ``scene_map``, cache size,
     ``snap``: average each mask over the observation's RGB-D segments (``grounding.segments``),
     ``flip_average``: average the network's logits over the four flips it was trained with, and
-    ``contrast``: word kinds (``color``, ``shape``; shapes by default) whose words are scored against
-    the seen words of their kind (a softmax, not a sigmoid), so confusable shapes compete."""
+    ``contrast``: word kinds (``color``, ``shape``; none by default) whose words are scored against
+    the seen words of their kind (a softmax, not a sigmoid), so confusable shapes compete. The
+    defaults are chosen on val by ``progport select`` (docs/measurements/2026-12-24-protocol.md)."""
 
     model_config = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False)
 
@@ -37,7 +38,7 @@ class LearnedOptions(BaseModel):
     image_cache_size: int = Field(default=8, ge=0, le=1024)
     snap: bool = True
     flip_average: bool = False
-    contrast: tuple[str, ...] = ("shape",)
+    contrast: tuple[str, ...] = ()
 
     @field_validator("contrast")
     @classmethod

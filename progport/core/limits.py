@@ -1,4 +1,4 @@
-"""Upper bounds on sizes and counts, derived from the machine progport is sized for (24 GB, 2 cores).
+"""Upper bounds on sizes and counts: the memory of the machine it runs on, and counts sized for a 24 GB, 2-core one.
 
 A setting that passes these still has to fit: the model configs estimate the memory a training step
 needs from their settings (``TransporterConfig.training_bytes``, ``NetConfig.training_bytes``) and
@@ -8,12 +8,35 @@ every bound and where it comes from.
 
 from __future__ import annotations
 
+import os
+from pathlib import Path
 from typing import Final
 
 GIB: Final = 1 << 30
-# 24 GB of memory less what the interpreter, torch, the simulator and the data of a run hold besides the
-# network's training step (about 3 GB measured on the paper profile).
-MEMORY_BUDGET: Final = 20 * GIB
+# What the interpreter, torch, the simulator and the data of a run hold besides the network's training
+# step (about 3 GB measured on the paper profile), kept out of the budget.
+RESERVE: Final = 4 * GIB
+
+
+def machine_memory() -> int:
+    """Bytes of memory this process may use: the physical memory, or a smaller cgroup limit (a container)."""
+    try:
+        total = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
+    except (ValueError, OSError, AttributeError):  # not a POSIX system: the machine progport is sized for
+        total = 24 * GIB
+    try:
+        limit = Path("/sys/fs/cgroup/memory.max").read_text().strip()
+        if limit.isdigit():
+            total = min(total, int(limit))
+    except OSError:
+        pass
+    return total
+
+
+# The memory a training step may take on the CPU: this machine's less the reserve (on the 24 GB machine
+# progport is sized for, about 19.5 GiB), so a larger machine takes larger settings.
+MEMORY_BUDGET: Final = max(GIB, machine_memory() - RESERVE)
+MACHINE: Final = f"this machine ({machine_memory() / GIB:.0f} GiB)"
 
 MAX_EPISODES: Final = 100_000  # episodes of one run or evaluation cell (the val/test splits hold 5000)
 MAX_DEMOS: Final = 100_000  # demonstrations per task (the paper trains on at most 1000)
@@ -25,7 +48,7 @@ MAX_SEED: Final = 2**32 - 1  # numpy and torch seeds
 
 
 def memory_problem(
-    needed: int, what: str, budget: int = MEMORY_BUDGET, holder: str = "a 24 GB machine"
+    needed: int, what: str, budget: int = MEMORY_BUDGET, holder: str = MACHINE
 ) -> str | None:
     """Why a ``what`` estimated to need ``needed`` bytes cannot run on ``holder`` (over ``budget``), or
     None."""
@@ -38,7 +61,7 @@ def memory_problem(
 
 
 def check_memory(
-    needed: int, what: str, budget: int = MEMORY_BUDGET, holder: str = "a 24 GB machine"
+    needed: int, what: str, budget: int = MEMORY_BUDGET, holder: str = MACHINE
 ) -> None:
     """``memory_problem`` as a ``ValueError`` (inside a pydantic validator: an error naming the config)."""
     problem = memory_problem(needed, what, budget, holder)

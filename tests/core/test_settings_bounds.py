@@ -15,7 +15,7 @@ from progport.backends.device import resolve_device
 from progport.backends.grounding.learned.config import NetConfig
 from progport.backends.grounding.learned.config import TrainConfig as GroundingTrainConfig
 from progport.cli import main
-from progport.core.limits import MEMORY_BUDGET
+from progport.core.limits import MACHINE, MEMORY_BUDGET
 from progport.errors import ConfigError
 from progport.pipeline.training.run import check_training_memory, training_budget
 
@@ -83,7 +83,7 @@ def test_a_grounding_training_over_the_memory_budget_is_refused(
 ) -> None:
     wide = "widths=[1024,1024,1024,1024,1024,1024,1024,1024]"
     args = ["grounding", "train", "--tasks", "packing-shapes", "--out", str(tmp_path / "run")]
-    refused(capsys, [*args, "--net", wide, "--batch", "1000"], "GiB", "24 GB", "docs/limits.md")
+    refused(capsys, [*args, "--net", wide, "--batch", "1000"], "GiB", "this machine (", "docs/limits.md")
     assert not (tmp_path / "run").exists()
 
 
@@ -233,7 +233,7 @@ def test_a_cuda_index_past_the_machines_gpus(capsys: pytest.CaptureFixture[str])
 
 
 def test_the_budget_is_the_gpus_own_memory_on_cuda() -> None:
-    assert training_budget("cpu") == (MEMORY_BUDGET, "a 24 GB machine")
+    assert training_budget("cpu") == (MEMORY_BUDGET, MACHINE)
     if torch.cuda.is_available():  # a training on the GPU keeps its activations there
         budget, holder = training_budget("cuda:0")
         assert budget == int(0.9 * torch.cuda.get_device_properties(0).total_memory) and "cuda:0" in holder

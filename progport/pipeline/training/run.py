@@ -20,6 +20,7 @@ from pydantic import Field, field_validator, model_validator
 
 from progport.core.limits import (
     GIB,
+    MACHINE,
     MAX_BATCH,
     MAX_DEMOS,
     MAX_ITERATIONS,
@@ -156,14 +157,14 @@ def training_budget(device: str) -> tuple[int, str]:
     """What a training step on ``device`` may take, and what gives it: ``MEMORY_BUDGET`` of this machine
     on the CPU, 90% of the GPU's own memory on CUDA (the activations live there)."""
     if device == "cpu":
-        return MEMORY_BUDGET, "a 24 GB machine"
+        return MEMORY_BUDGET, MACHINE
     import torch
 
     from progport.backends.device import resolve_device
 
     where = resolve_device(device)
     if where.type != "cuda":
-        return MEMORY_BUDGET, "a 24 GB machine"
+        return MEMORY_BUDGET, MACHINE
     total = torch.cuda.get_device_properties(where).total_memory
     return int(0.9 * total), f"{where} ({total / GIB:.0f} GiB)"
 

@@ -14,10 +14,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from progport.core import vocabulary as vocab
 from progport.dsl.program import Call, action, filters, relation
 from progport.registry import Registry
 from progport.tasks import instructions as ins
+from progport.tasks.instructions import covering_slots, slot_values
 
 
 @dataclass(frozen=True)
@@ -151,38 +151,6 @@ def _packing_nested_prepositions(s: Slots) -> Call:
     return _do("pack", noun_phrase(s["shape"]), place)
 
 
-def slot_values(task: str, split: str) -> dict[str, tuple[str, ...]]:
-    """The fillers of each slot of ``task``'s template in ``split``."""
-    colors = vocab.colors_for(split)
-    shapes = vocab.shapes_for(split)
-    pairs = tuple(f"{a} and {b}" for a, b in itertools.permutations(colors, 2))
-    table: dict[str, tuple[str, ...]] = {
-        "colors": colors + pairs,
-        "obj": vocab.objects_for(split),
-        "block_color": colors,
-        "square_color": colors,
-        "pick_color": colors,
-        "place_color": colors,
-        "color": colors,
-        "direction": ins.ROPE_DIRECTIONS,
-        "shape": shapes,
-        "ref": shapes,
-        "ref2": shapes,
-        "loc": ("", *(f"{loc} " for loc in ins.LOCATIONS)) if task == "assembling-kits" else ins.LOCATIONS,
-        "hanoi_loc": ins.HANOI_LOCATIONS,
-        "rel": ins.RELATIONS,
-        "rel2": ins.RELATIONS,
-    }
-    names = _slot_names(ins.TEMPLATES[task])
-    return {name: table[name] for name in names}
-
-
-def _slot_names(template: str) -> list[str]:
-    import string
-
-    return [field for _, field, _, _ in string.Formatter().parse(template) if field]
-
-
 def make_sentence(task: str, slots: Slots) -> TemplateSentence:
     """Fill ``task``'s template and build its expected program."""
     text = ins.TEMPLATES[task].format(**slots)
@@ -194,10 +162,7 @@ def make_sentence(task: str, slots: Slots) -> TemplateSentence:
 def covering_sentences(split: str = "train") -> Iterator[TemplateSentence]:
     """For every task, sentences that together use every filler of every slot at least once."""
     for task in ins.TEMPLATES:
-        values = slot_values(task, split)
-        rounds = max((len(v) for v in values.values()), default=1)
-        for k in range(rounds):
-            slots = {name: vals[(k + 3 * i) % len(vals)] for i, (name, vals) in enumerate(values.items())}
+        for slots in covering_slots(task, split):
             yield make_sentence(task, slots)
 
 

@@ -3,7 +3,8 @@
 Camera poses and intrinsics follow CLIPort (fx = fy = 450, cx = 320, cy = 240; front, left and right
 cameras 0.75 m high). Each depth image is back-projected, points inside the workspace are splatted
 on the 3.125 mm grid keeping the highest, and the views are fused: colour = mean over the views
-that saw the cell, height = max. Segmentation comes from the near-orthographic top-down camera, as
+that saw the cell, height = max (``progport.core.heightmap``, the one implementation, which a real
+robot's code calls too). Segmentation comes from the near-orthographic top-down camera, as
 CLIPort takes it from its near-orthographic oracle camera.
 """
 
@@ -15,7 +16,8 @@ from typing import Any
 
 import numpy as np
 
-from progport.core import workspace as ws
+from progport.core.heightmap import CameraView, Intrinsics, fuse_heightmap, splat_view
+from progport.core.heightmap import fuse as fuse_splats
 from progport.tasks.render import RENDERERS, Frame, Renderer, top_down
 
 
@@ -69,45 +71,21 @@ def render_view(
     return color, metric, pose
 
 
+def view_of(color: np.ndarray, depth: np.ndarray, pose: np.ndarray, cam: CameraConfig) -> CameraView:
+    """A rendered view as the library's calibrated ``CameraView`` (fx = fy = focal, centre in pixels)."""
+    return CameraView(color, depth, Intrinsics(cam.focal, cam.focal, cam.centre[0], cam.centre[1]), pose)
+
+
 def heightmap_from_view(
     color: np.ndarray, depth: np.ndarray, pose: np.ndarray, cam: CameraConfig
 ) -> tuple[np.ndarray, np.ndarray]:
     """Back-project one view and splat it on the grid, keeping the highest point per cell."""
-    rows, cols = depth.shape
-    px, py = np.meshgrid(np.arange(cols, dtype=np.float64), np.arange(rows, dtype=np.float64))
-    x = (px - cam.centre[0]) * depth / cam.focal
-    y = (py - cam.centre[1]) * depth / cam.focal
-    pts = np.stack([x, y, depth], axis=-1).reshape(-1, 3) @ pose[:3, :3].T + pose[:3, 3]
-    cols_rgb = color.reshape(-1, 3)
-    valid = (
-        (pts[:, 0] >= ws.X_MIN)
-        & (pts[:, 0] < ws.X_MAX)
-        & (pts[:, 1] >= ws.Y_MIN)
-        & (pts[:, 1] < ws.Y_MAX)
-        & (pts[:, 2] >= ws.Z_MIN - 1e-3)  # the table top lies at z = 0 up to depth-buffer noise
-        & (pts[:, 2] < ws.Z_MAX)
-    )
-    pts, cols_rgb = pts[valid], cols_rgb[valid]
-    order = np.argsort(pts[:, 2], kind="stable")
-    pts, cols_rgb = pts[order], cols_rgb[order]
-    u = np.clip(np.floor((pts[:, 1] - ws.Y_MIN) / ws.PIXEL_SIZE).astype(np.int64), 0, ws.HEIGHT - 1)
-    v = np.clip(np.floor((pts[:, 0] - ws.X_MIN) / ws.PIXEL_SIZE).astype(np.int64), 0, ws.WIDTH - 1)
-    hmap = np.zeros((ws.HEIGHT, ws.WIDTH), dtype=np.float32)
-    cmap = np.zeros((ws.HEIGHT, ws.WIDTH, 3), dtype=np.uint8)
-    hmap[u, v] = np.maximum(pts[:, 2] - ws.Z_MIN, 0.0)
-    cmap[u, v] = cols_rgb
-    return hmap, cmap
+    return splat_view(view_of(color, depth, pose, cam))
 
 
 def fuse(heightmaps: list[np.ndarray], colormaps: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
     """CLIPort's fusion: colour = mean over views that saw the cell, height = max over views."""
-    cmaps = np.stack(colormaps).astype(np.float32)
-    valid = cmaps.sum(axis=3) > 0
-    repeat = valid.sum(axis=0)
-    repeat[repeat == 0] = 1
-    cmap = np.round(cmaps.sum(axis=0) / repeat[..., None]).astype(np.uint8)
-    hmap = np.max(np.stack(heightmaps), axis=0).astype(np.float32)
-    return cmap, hmap
+    return fuse_splats(heightmaps, colormaps)
 
 
 @RENDERERS.register("cliport")
@@ -118,12 +96,7 @@ class CliportRenderer(Renderer):
 
     def render(self, client: Any) -> Frame:
         kwargs = self.lighting.kwargs()
-        heights, colors = [], []
-        for cam in REALSENSE_VIEWS:
-            color, depth, pose = render_view(client, cam, kwargs)
-            hmap, cmap = heightmap_from_view(color, depth, pose, cam)
-            heights.append(hmap)
-            colors.append(cmap)
-        cmap, hmap = fuse(heights, colors)
+        views = [view_of(*render_view(client, cam, kwargs), cam) for cam in REALSENSE_VIEWS]
+        cmap, hmap = fuse_heightmap(views)
         ids = top_down(client, self.lighting).bodies
         return Frame(cmap, hmap, ids)

@@ -68,7 +68,9 @@ class CameraView:
 
     def __post_init__(self) -> None:
         if self.rgb.ndim != 3 or self.rgb.shape[2] != 3 or self.rgb.dtype != np.uint8:
-            raise DataError(f"rgb has shape {self.rgb.shape} dtype {self.rgb.dtype}; expected (h, w, 3) uint8")
+            raise DataError(
+                f"rgb has shape {self.rgb.shape} dtype {self.rgb.dtype}; expected (h, w, 3) uint8"
+            )
         if self.depth.shape != self.rgb.shape[:2] or self.depth.dtype.kind != "f":
             raise DataError(
                 f"depth has shape {self.depth.shape} dtype {self.depth.dtype}; expected float metres "
@@ -98,7 +100,9 @@ def grid_shape(bounds: npt.ArrayLike, pixel_size: float) -> tuple[int, int]:
     rows = int(np.round((b[1, 1] - b[1, 0]) / pixel_size))
     cols = int(np.round((b[0, 1] - b[0, 0]) / pixel_size))
     if rows < 1 or cols < 1 or rows * cols > MAX_CELLS:
-        raise DataError(f"bounds and pixel size {pixel_size} give a {rows}x{cols} grid; at most {MAX_CELLS} cells")
+        raise DataError(
+            f"bounds and pixel size {pixel_size} give a {rows}x{cols} grid; at most {MAX_CELLS} cells"
+        )
     return rows, cols
 
 

@@ -50,5 +50,14 @@ def write_views(views: list[CameraView], folder: Path) -> list[str]:
         k = view.intrinsics
         fields = {"fx": k.fx, "fy": k.fy, "cx": k.cx, "cy": k.cy}
         camera.write_text(json.dumps({**fields, "camera_to_world": view.camera_to_world.tolist()}))
-        args += ["--rgb", str(rgb), "--depth", str(depth), "--intrinsics", str(camera), "--extrinsics", str(camera)]
+        args += [
+            "--rgb",
+            str(rgb),
+            "--depth",
+            str(depth),
+            "--intrinsics",
+            str(camera),
+            "--extrinsics",
+            str(camera),
+        ]
     return args

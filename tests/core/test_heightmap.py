@@ -133,7 +133,9 @@ def test_bad_inputs_are_refused_with_what_was_wrong() -> None:
 def scene(tmp_path_factory: pytest.TempPathFactory) -> Iterator[TabletopEnv]:
     from progport.tasks.env import TabletopEnv
 
-    env = TabletopEnv("put-blocks-in-bowls", renderer="cliport", cache_dir=str(tmp_path_factory.mktemp("cache")))
+    env = TabletopEnv(
+        "put-blocks-in-bowls", renderer="cliport", cache_dir=str(tmp_path_factory.mktemp("cache"))
+    )
     env.reset(seed=3)
     yield env
     env.close()

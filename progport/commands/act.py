@@ -5,7 +5,8 @@ length limits: exit 2, as ``parse``), the image (rescaled by its bit depth: 16-b
 257, float in [0, 1] or [0, 255], alpha dropped; other modes refused, ``progport.io.images``), and
 the arrays, whose dtype and shape are read from the .npy header before their data. Heights are
 metres within ``MAX_HEIGHT_M`` of the table. A sentence that does not parse is a JSON record with
-``"ok": false`` and exit 1.
+``"ok": false`` and exit 1. The policy is the public ``progport.Policy`` (``progport.pipeline.api``);
+the printed record is its ``Decision.to_json()`` (docs/real-robot.md, "The act JSON").
 """
 
 from __future__ import annotations
@@ -53,8 +54,8 @@ def register(app: typer.Typer) -> None:
         lexicon: Path | None = opt.lexicon_option(),
     ) -> None:
         """Parse the instruction, ground it on the given heightmap and print the chosen action as JSON."""
-        from progport.pipeline.rollout.build import build_policy
-        from progport.pipeline.rollout.policy import ParseFailure, ProgramPolicy
+        from progport.pipeline.api import Policy
+        from progport.pipeline.rollout.policy import ParseFailure
 
         instruction = checked_instruction(instruction)
         if viz is not None:
@@ -71,13 +72,12 @@ def register(app: typer.Typer) -> None:
             lexicon=lexicon,
         )
         obs, privileged = load_heightmap_observation(rgb, depth, segm, instruction)
-        policy = build_policy(config)
-        if isinstance(policy, ProgramPolicy):
-            parsed = policy.parses.parse(instruction)
-            if parsed.program is None:
-                error = parsed.failure.to_json() if parsed.failure else {"message": "no reading"}
-                typer.echo(jsonfile.dumps({"instruction": instruction, "ok": False, "error": error}))
-                raise typer.Exit(1)
+        policy = Policy.from_config(config)
+        parsed = policy.parse(instruction)
+        if parsed is not None and parsed.program is None:
+            error = parsed.failure.to_json() if parsed.failure else {"message": "no reading"}
+            typer.echo(jsonfile.dumps({"instruction": instruction, "ok": False, "error": error}))
+            raise typer.Exit(1)
         try:
             decision = policy.decide(obs, privileged)
         except ParseFailure as err:  # pragma: no cover - parsed above
@@ -85,8 +85,9 @@ def register(app: typer.Typer) -> None:
         if viz is not None:
             from progport.pipeline.viz.step_figure import write_step_figure
 
-            write_step_figure(viz, obs, decision.program_text, decision.trace, decision.result)
-        typer.echo(jsonfile.dumps(action_json(instruction, decision)))
+            step = decision.step
+            write_step_figure(viz, obs, step.program_text, step.trace, step.result)
+        typer.echo(jsonfile.dumps(decision.to_json()))
 
 
 def checked_instruction(text: str) -> str:
@@ -100,25 +101,6 @@ def checked_instruction(text: str) -> str:
     if problem is not None:
         raise ConfigError(f"the instruction: {problem}")
     return text
-
-
-def action_json(instruction: str, decision: Any) -> dict[str, Any]:
-    """The JSON record of one chosen action (a sentence-reading backend has no program: empty text)."""
-    from progport.core import workspace
-
-    result = decision.result
-    poses = {}
-    for key, pose in (("pose0", result.action.pose0), ("pose1", result.action.pose1)):
-        u, v = workspace.xy_to_pix(pose.x, pose.y)
-        poses[key] = {"x": pose.x, "y": pose.y, "yaw": pose.yaw, "pixel": [int(u), int(v)]}
-    return {
-        "instruction": instruction,
-        "ok": True,
-        "program_text": decision.program_text,
-        "novel_words": [w.word for w in decision.parsed.novel_words] if decision.parsed else [],
-        "primitive": result.action.primitive,
-        **poses,
-    }
 
 
 def load_heightmap_observation(

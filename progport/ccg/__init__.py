@@ -7,7 +7,6 @@ from progport.ccg.categories import (
     Category,
     Functor,
     format_category,
-    parse_category,
 )
 from progport.ccg.lexicon import (
     LexicalEntry,
@@ -27,7 +26,8 @@ from progport.ccg.results import (
     Reading,
     UnknownWord,
 )
-from progport.ccg.semantics import Term, format_term, parse_term
+from progport.ccg.semantics import Term, format_term
+from progport.ccg.syntax import parse_category, parse_term
 
 __all__ = [
     "CONJ",

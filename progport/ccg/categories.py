@@ -111,10 +111,3 @@ BUILTIN_PRIMITIVES = frozenset({CONJ.name, EMPTY.name})
 def format_category(cat: Category) -> str:
     """The text form of a category (complex sub-categories in parentheses)."""
     return str(cat)
-
-
-def parse_category(text: str) -> Category:
-    """Read a category such as ``(S/PP)/NP`` or ``S/PP/NP`` (slashes associate to the left)."""
-    from progport.ccg.syntax import read_category
-
-    return read_category(text)

@@ -470,10 +470,3 @@ def _fmt(term: Term, scope: list[str], consts: set[str]) -> str:
     if not isinstance(head, Var):
         head_text = f"({head_text})"
     return f"{head_text}({', '.join(_fmt(a, scope, consts) for a in args)})"
-
-
-def parse_term(text: str) -> Term:
-    """Read a term such as ``lambda x. filter(x, red)`` (see ``progport.ccg.syntax``)."""
-    from progport.ccg.syntax import read_term
-
-    return read_term(text)

@@ -501,6 +501,19 @@ def read_term(text: str, allow_slot: bool = True) -> Term:
         raise fail(failure.args[0], failure.pos, text, None) from None
 
 
+def parse_category(text: str) -> Category:
+    """Read a category such as ``(S/PP)/NP`` or ``S/PP/NP`` (slashes associate to the left).
+
+    Reading lives here, not in ``categories``, which the reader imports (no circle).
+    """
+    return read_category(text)
+
+
+def parse_term(text: str) -> Term:
+    """Read a term such as ``lambda x. filter(x, red)`` (the names are resolved as in a lexicon)."""
+    return read_term(text)
+
+
 def read_statements(text: str, source: str | None = None) -> list[Statement]:
     """Parse a lexicon file into its statements (names inside terms are resolved by the loader).
 

@@ -78,12 +78,12 @@ def register(app: typer.Typer) -> None:
         --action cliport-clip embeds it with CLIP's text tower and adds CLIP relevance maps.
         """
         from progport.backends.action.transporter.config import profile as get_profile
+        from progport.pipeline.training.launch import train
         from progport.pipeline.training.run import (
             TrainRunConfig,
             check_run_folder,
             check_threads,
             split_tasks,
-            train,
         )
 
         check_threads(threads)

@@ -1,26 +1,11 @@
 """The text form of programs: ``do(goal(filter(scene(), red), filter(scene(), box), in), pack)``.
 
-Constants print as bare words; a name that is not a plain word (spaces, punctuation) prints as a
-JSON string literal so that ``parse_program(format_program(p)) == p`` always holds.
+The functions live in ``progport.dsl.program`` beside the nodes they print (``Call.__str__`` uses
+them, and a printer that imported the nodes back made a circle); this module keeps their import path.
 """
 
 from __future__ import annotations
 
-import json
-import re
+from progport.dsl.program import format_constant, format_program
 
-from progport.dsl.program import Call, Constant
-
-_PLAIN = re.compile(r"\w+")
-
-
-def format_constant(name: str) -> str:
-    """A constant's name as written in program text (quoted only when needed)."""
-    return name if _PLAIN.fullmatch(name) else json.dumps(name, ensure_ascii=False)
-
-
-def format_program(node: Call | Constant) -> str:
-    """The one-line text form of a program or sub-program."""
-    if isinstance(node, Constant):
-        return format_constant(node.name)
-    return f"{node.op}({', '.join(format_program(a) for a in node.args)})"
+__all__ = ["format_constant", "format_program"]

@@ -2,10 +2,17 @@
 
 A ``Program`` is a ``Call`` (normally rooted at ``do`` or ``action_concat``); its arguments are
 calls or ``Constant`` leaves (a concept, relation or action word with its DSL type).
+
+The text form (``str(call)``, ``format_program``) lives here with the nodes it prints, so that nodes
+and printer import no circle: ``do(goal(filter(scene(), red), filter(scene(), box), in), pack)``.
+Constants print as bare words; a name that is not a plain word (spaces, punctuation) prints as a
+JSON string literal so that ``parse_program(format_program(p)) == p`` always holds.
 """
 
 from __future__ import annotations
 
+import json
+import re
 from collections.abc import Iterator
 from dataclasses import dataclass, field
 
@@ -45,8 +52,6 @@ class Call:
         return self._hash
 
     def __str__(self) -> str:
-        from progport.dsl.printer import format_program
-
         return format_program(self)
 
     def walk(self) -> Iterator[Call]:
@@ -67,6 +72,20 @@ class Call:
 
 Program = Call
 """A whole program is its root call."""
+
+_PLAIN = re.compile(r"\w+")
+
+
+def format_constant(name: str) -> str:
+    """A constant's name as written in program text (quoted only when needed)."""
+    return name if _PLAIN.fullmatch(name) else json.dumps(name, ensure_ascii=False)
+
+
+def format_program(node: Call | Constant) -> str:
+    """The one-line text form of a program or sub-program."""
+    if isinstance(node, Constant):
+        return format_constant(node.name)
+    return f"{node.op}({', '.join(format_program(a) for a in node.args)})"
 Node = Call | Constant
 
 

@@ -13,7 +13,7 @@ from typing import TYPE_CHECKING
 from progport.registry import Registry
 
 if TYPE_CHECKING:
-    from progport.tasks.base import Task
+    from progport.tasks.task import Task
 
 
 class TaskRegistry(Registry["type[Task]"]):

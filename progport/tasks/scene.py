@@ -26,7 +26,7 @@ from progport.tasks.assets.cache import AssetCache
 from progport.tasks.geometry import Pose, Region, Vec3, make_pose, quat_yaw
 
 if TYPE_CHECKING:
-    from progport.tasks.base import Goal
+    from progport.tasks.goals import Goal
     from progport.tasks.world import World
 
 VIRTUAL_ID_START = 1000

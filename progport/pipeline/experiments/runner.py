@@ -218,7 +218,7 @@ def ensure_model(training: Training, config: ExperimentConfig, log: Log) -> bool
     As ``progport train`` would: missing demos on ``config.workers`` local processes.
     """
     from progport.executors import ExecutorConfig
-    from progport.pipeline.training.run import train
+    from progport.pipeline.training.launch import train
 
     run_config = model_to_train(training, config, log)
     if run_config is None:

@@ -2,8 +2,8 @@
 
 ``train_run`` is what ``progport train`` does: generate missing demonstrations, ground every step
 with the chosen backend (program execution only, no action module), train Q_pick/Q_place, and
-record the run's configuration next to its checkpoints. ``train`` adds the processes: one, ``nproc``
-DDP ranks spawned here, or this process as one rank of a ``torchrun`` launch (``ddp.py``).
+record the run's configuration next to its checkpoints. ``launch.train`` adds the processes: one,
+``nproc`` DDP ranks spawned there, or this process as one rank of a ``torchrun`` launch (``ddp.py``).
 """
 
 from __future__ import annotations
@@ -45,7 +45,7 @@ if TYPE_CHECKING:
 
     from progport.backends.action.transporter.config import TrainConfig, TransporterConfig
     from progport.backends.grounding.maskclip.config import MaskCLIPConfig
-    from progport.executors import Executor, ExecutorConfig
+    from progport.executors import Executor
     from progport.pipeline.training.sample_bank import RecordedStep, Relevance, SampleBank
 
 Log = Callable[[str], None]
@@ -281,49 +281,6 @@ def ensure_all_demos(
         folder, _ = ensure_demos(task, config.demos, config.data_dir, config.workers, executor=executor)
         folders.append(folder)
     return folders
-
-
-def train(
-    config: TrainRunConfig,
-    log: Log,
-    executor: ExecutorConfig | None = None,
-    threads: int | None = None,
-    command: str = "train",
-) -> dict[str, Any] | None:
-    """``progport train``: on one process, ``config.nproc`` spawned ranks, or as a torchrun rank.
-
-    Returns the summary to print (None on torchrun ranks other than 0, which print nothing). The run
-    folder is locked throughout (``run_lock``; by rank 0 or the launcher of the ranks): a second run
-    on it fails at once. ``command`` names the command that holds it (for the second run's message).
-    """
-    from progport.executors import ExecutorConfig, open_executor
-    from progport.pipeline.training.ddp import (
-        check_processes,
-        launch,
-        process_group,
-        torchrun_world,
-        under_torchrun,
-    )
-
-    check_processes(config.nproc, config.device, config.batch())
-    check_train_config(config)  # before the lock makes the folder
-    where = executor or ExecutorConfig(workers=config.workers)
-    if config.nproc > 1:
-        with run_lock(config, command):
-            return launch(config, log, where, threads)
-    set_threads(threads)
-    if not under_torchrun():
-        with run_lock(config, command), open_executor(where) as pool:
-            return train_run(config, log, pool)
-    rank, world, local_rank = torchrun_world()
-    if threads is None:
-        set_threads(max(1, (os.cpu_count() or 1) // int(os.environ.get("LOCAL_WORLD_SIZE", world))))
-    with process_group(config.device, rank, world, local_rank):
-        if rank != 0:
-            train_run(config, lambda _line: None)
-            return None
-        with run_lock(config, command), open_executor(where) as pool:
-            return train_run(config, log, pool)
 
 
 def run_lock(config: DemoRunConfig, command: str) -> AbstractContextManager[None]:

@@ -1,15 +1,18 @@
-"""Typed configuration of the learned grounding: the network and its training run."""
+"""Typed configuration of the learned grounding: the network, its training run and the backend's options."""
 
 from __future__ import annotations
 
 import math
 from itertools import pairwise
+from pathlib import Path
 
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
+from progport.backends.grounding.objectness import SCENE_MAPS
 from progport.backends.text.minilm import DIMENSION
 from progport.core import workspace
 from progport.core.limits import MAX_BATCH, MAX_ITERATIONS, MAX_SEED, check_memory
+from progport.core.vocabulary import word_kinds
 
 # Prompt templates averaged into one embedding per concept (as MaskCLIP ensembles CLIP's prompts).
 TEMPLATES: tuple[str, ...] = ("{}", "a {}.", "a photo of a {}.", "there is a {} in the scene.")
@@ -122,3 +125,37 @@ class TrainConfig(BaseModel):
     positive_weight: float = Field(default=5.0, gt=0, le=1000)  # BCE weight of object pixels (they are few)
     save_every: int = Field(default=250, ge=1, le=MAX_ITERATIONS)
     seed: int = Field(default=0, ge=0, le=MAX_SEED)
+
+
+class LearnedOptions(BaseModel):
+    """``checkpoint`` (file or run folder; None: the shipped model), ``device``, ``scene_map``, cache size,
+    ``snap``: average each mask over the observation's RGB-D segments (``grounding.segments``),
+    ``flip_average``: average the network's logits over the four flips it was trained with, and
+    ``contrast``: word kinds (``color``, ``shape``; none by default) whose words are scored against
+    the seen words of their kind (a softmax, not a sigmoid), so confusable shapes compete. The
+    defaults are chosen on val by ``progport select`` (docs/measurements/2026-12-24-protocol.md)."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False)
+
+    checkpoint: Path | None = None
+    device: str = "cpu"
+    scene_map: str = "uniform"
+    image_cache_size: int = Field(default=8, ge=0, le=1024)
+    snap: bool = True
+    flip_average: bool = False
+    contrast: tuple[str, ...] = ()
+
+    @field_validator("contrast")
+    @classmethod
+    def _known_kinds(cls, value: tuple[str, ...]) -> tuple[str, ...]:
+        known = sorted(set(word_kinds().values()))
+        unknown = [kind for kind in value if kind not in known]
+        if unknown:
+            raise ValueError(f"unknown word kind {unknown[0]!r} (known: {', '.join(known)})")
+        return tuple(dict.fromkeys(value))
+
+    @field_validator("scene_map")
+    @classmethod
+    def _known_map(cls, value: str) -> str:
+        SCENE_MAPS.get(value)
+        return value

@@ -14,7 +14,7 @@ import torch.nn.functional as F
 
 from progport.backends.device import resolve_device
 from progport.backends.grounding.learned import checkpoint
-from progport.backends.grounding.learned.backend import LearnedOptions
+from progport.backends.grounding.learned.config import LearnedOptions
 from progport.backends.grounding.learned.model import GroundingNet
 from progport.backends.grounding.learned.samples import network_input
 from progport.backends.grounding.segments import rgbd_segments, snap

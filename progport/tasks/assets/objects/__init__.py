@@ -14,7 +14,7 @@ from progport.tasks.assets.objects import (
     tools,
     toys,
 )
-from progport.tasks.assets.objects.spec import HOUSEHOLD_OBJECTS, ObjectSpec, household_object, object_spec
+from progport.tasks.assets.objects.spec import HOUSEHOLD_OBJECTS, ObjectSpec, household_object
 
 __all__ = [
     "HOUSEHOLD_OBJECTS",
@@ -30,3 +30,12 @@ __all__ = [
     "tools",
     "toys",
 ]
+
+
+def object_spec(name: str) -> ObjectSpec:
+    """The spec of household object ``name`` (unknown names raise ``UnknownNameError`` with the choices).
+
+    Here, where every builder module is imported (so registered), not in ``spec``, which would have
+    to import this package back.
+    """
+    return HOUSEHOLD_OBJECTS.get(name)

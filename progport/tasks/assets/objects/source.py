@@ -16,8 +16,9 @@ from typing import Protocol
 
 from progport.core.vocabulary import objects_for
 from progport.tasks.assets.cache import AssetCache
+from progport.tasks.assets.objects import object_spec
 from progport.tasks.assets.objects.slots import Slot
-from progport.tasks.assets.objects.spec import name_color, name_concepts, object_spec
+from progport.tasks.assets.objects.spec import name_color, name_concepts
 from progport.tasks.assets.objects.user_meshes import (
     MeshFolder,
     mesh_folder_from_env,

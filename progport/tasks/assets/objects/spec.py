@@ -77,10 +77,3 @@ def household_object(
         return build
 
     return register
-
-
-def object_spec(name: str) -> ObjectSpec:
-    """The spec of household object ``name`` (unknown names raise ``UnknownNameError`` with the choices)."""
-    import progport.tasks.assets.objects  # noqa: F401  (registers every built-in builder)
-
-    return HOUSEHOLD_OBJECTS.get(name)

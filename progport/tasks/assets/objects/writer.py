@@ -18,8 +18,8 @@ from PIL import Image
 
 from progport.errors import ConfigError
 from progport.tasks.assets.cache import AssetCache
+from progport.tasks.assets.objects import object_spec
 from progport.tasks.assets.objects.parts import RGB, Part
-from progport.tasks.assets.objects.spec import object_spec
 from progport.tasks.assets.urdf import (
     Contact,
     Link,

@@ -11,14 +11,17 @@ from __future__ import annotations
 import math
 from abc import abstractmethod
 from dataclasses import dataclass
+from typing import ClassVar
 
 import numpy as np
 
 from progport.core.records import Action, Privileged, SE2Pose
+from progport.core.vocabulary import colors_for
 from progport.tasks.assets.blocks import BlockSpec, block_urdf
 from progport.tasks.assets.zones import ZONE_SIZE, zone_urdf
 from progport.tasks.base import Goal, Task
 from progport.tasks.geometry import Pose, Region, make_pose, quat_yaw
+from progport.tasks.instructions import TEMPLATES
 from progport.tasks.reward import zone_fractions
 from progport.tasks.scene import Scene
 
@@ -99,6 +102,34 @@ class PileTask(Task):
 
     def oracle(self, scene: Scene, privileged: Privileged) -> Action | None:
         return sweep_action(scene, scene.goals[0])
+
+
+class ColorPileTask(PileTask):
+    """The pile tasks named by colour (small and large piles): three distinct colours, zones anywhere.
+
+    Subclasses set ``block`` and ``count``; the instruction fills the task's template with the
+    block colour and the target zone's colour.
+    """
+
+    block: ClassVar[BlockSpec]
+    count: ClassVar[int]
+
+    def layout(self, scene: Scene) -> PileLayout:
+        block, zone_a, zone_b = (str(c) for c in scene.rng.choice(colors_for(scene.split), 3, replace=False))
+        return PileLayout(self.block, self.count, block, (zone_a, zone_b))
+
+    def zone_poses(self, scene: Scene) -> tuple[Pose, Pose]:
+        first = scene.random_pose(ZONE_FOOTPRINT, z=0.0, margin=ZONE_MARGIN)
+        return first, scene.random_pose(ZONE_FOOTPRINT, z=0.0, margin=ZONE_MARGIN)
+
+    def target_and_instruction(
+        self, scene: Scene, zones: tuple[int, int], layout: PileLayout
+    ) -> tuple[int, str]:
+        target = int(scene.rng.integers(2))
+        text = TEMPLATES[self.id].format(
+            block_color=layout.block_color, square_color=layout.zone_colors[target]
+        )
+        return target, text
 
 
 def scatter_blocks(scene: Scene, layout: PileLayout) -> list[int]:

@@ -1,5 +1,5 @@
 # progport benchmark lexicon: every instruction template of the 16 benchmark tasks
-# (progport/tasks/instructions.py) with the train-split vocabulary of progport/tasks/vocabulary.py.
+# (progport/tasks/instructions.py) with the train-split vocabulary of progport/core/vocabulary.py.
 #
 # It contains no word that occurs only in test-split names (orange, purple, pink, white, letters
 # E/L/M, ring, hexagon, heart, hammer, lion, ...): those reach the parser through syntactic

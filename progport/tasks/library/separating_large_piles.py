@@ -4,14 +4,11 @@ from __future__ import annotations
 
 from progport.tasks.assets.blocks import LARGE_BLOCK
 from progport.tasks.base import register_task
-from progport.tasks.instructions import TEMPLATES
-from progport.tasks.library.separating_small_piles import SeparatingSmallPiles
-from progport.tasks.piles import PileLayout
-from progport.tasks.scene import Scene
+from progport.tasks.piles import ColorPileTask
 
 
 @register_task
-class SeparatingLargePiles(SeparatingSmallPiles):
+class SeparatingLargePiles(ColorPileTask):
     """Push the pile of 15 large blocks into the square of the named colour.
 
     Task Description: as separating-small-piles with 15 blocks of 2.2 cm that are 6x heavier and have
@@ -24,12 +21,3 @@ class SeparatingLargePiles(SeparatingSmallPiles):
     id = "separating-large-piles"
     block = LARGE_BLOCK
     count = 15
-
-    def target_and_instruction(
-        self, scene: Scene, zones: tuple[int, int], layout: PileLayout
-    ) -> tuple[int, str]:
-        target = int(scene.rng.integers(2))
-        text = TEMPLATES[self.id].format(
-            block_color=layout.block_color, square_color=layout.zone_colors[target]
-        )
-        return target, text

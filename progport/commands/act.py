@@ -167,14 +167,9 @@ def _load_npy(path: Path, what: str, shape: tuple[int, int], kinds: str, must: s
     (a memory map) before its data is read, so a huge or wrong file is refused without loading it."""
     import numpy as np
 
-    try:
-        array = np.load(path, mmap_mode="r", allow_pickle=False)
-    except (OSError, ValueError, EOFError) as err:
-        raise DataError(f"--{what} {path}: cannot read the array ({err})") from None
-    if not isinstance(array, np.ndarray):
-        raise DataError(f"--{what} {path}: expected one .npy array, found an .npz archive")
-    if array.dtype.kind not in kinds or array.dtype.fields is not None:
-        raise DataError(f"--{what} {path}: {must}, not dtype {array.dtype}")
+    from progport.io.arrays import map_npy
+
+    array = map_npy(path, f"--{what} {path}", kinds, must)
     _check_shape(f"--{what}", array.shape, shape)
     try:
         return np.array(array)

@@ -25,6 +25,7 @@ import numpy as np
 from progport.core import workspace as ws
 from progport.core.heightmap import CameraView, Intrinsics, check_pose, fuse_heightmap, grid_shape
 from progport.errors import ConfigError, DataError
+from progport.io.arrays import map_npy
 
 MAX_CAMERA_FILE: Final = 1 << 20  # bytes: a camera file is a few hundred
 MAX_IMAGE_PIXELS: Final = 4096 * 4096
@@ -88,14 +89,7 @@ def read_depth(path: Path, scale: float) -> np.ndarray:
     """``path``'s (h, w) depth array in metres (its values times ``scale``); dtype and shape are read
     from the .npy header first. 0, negative and NaN mean no reading; +-inf and huge values are refused."""
     where = f"--depth {path}"
-    try:
-        array = np.load(path, mmap_mode="r", allow_pickle=False)
-    except (OSError, ValueError, EOFError) as err:
-        raise DataError(f"{where}: cannot read the array ({err})") from None
-    if not isinstance(array, np.ndarray):
-        raise DataError(f"{where}: expected one .npy array, found an .npz archive")
-    if array.dtype.kind not in "fiu" or array.dtype.fields is not None:
-        raise DataError(f"{where}: depth must be real numbers, not dtype {array.dtype}")
+    array = map_npy(path, where, "fiu", "depth must be real numbers")
     if array.ndim != 2 or array.size == 0 or array.size > MAX_IMAGE_PIXELS:
         raise DataError(f"{where}: depth has shape {array.shape}; expected (rows, cols) of one image")
     metres = np.array(array, dtype=np.float64) * scale

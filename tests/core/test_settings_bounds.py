@@ -8,32 +8,18 @@ from pathlib import Path
 
 import pytest
 import torch
+from cli_checks import refused
 
 from progport.backends.action.transporter.config import PROFILES, TransporterConfig, profile
 from progport.backends.action.transporter.model import build_model
 from progport.backends.device import resolve_device
 from progport.backends.grounding.learned.config import NetConfig
 from progport.backends.grounding.learned.config import TrainConfig as GroundingTrainConfig
-from progport.cli import main
 from progport.core.limits import MACHINE, MEMORY_BUDGET
 from progport.errors import ConfigError
 from progport.pipeline.training.run import check_training_memory, training_budget
 
 DEEP = "[" * 50_000 + "]" * 50_000  # 50,000 nested levels: json.loads raised RecursionError
-
-
-def refused(capsys: pytest.CaptureFixture[str], args: list[str], *needles: str) -> str:
-    """Run ``progport ARGS`` in this process; it must exit 2 with one ``error:`` line holding ``needles``."""
-    with pytest.raises(SystemExit) as ended:
-        main(args)
-    err = capsys.readouterr().err
-    assert ended.value.code == 2, err
-    assert "Traceback" not in err, err
-    lines = [line for line in err.splitlines() if line.strip()]
-    assert len(lines) == 1 and lines[0].startswith("error: "), err
-    for needle in needles:
-        assert needle in lines[0], lines[0]
-    return lines[0]
 
 
 @pytest.fixture(autouse=True)

@@ -12,6 +12,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from cli_checks import refused
 from PIL import Image
 
 from progport.cli import main
@@ -33,20 +34,6 @@ def views(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Views]:
     args = write_views(oblique_views(env.world.client, env.renderer.lighting), root / "cams")
     yield args, env.observation
     env.close()
-
-
-def refused(capsys: pytest.CaptureFixture[str], args: list[str], *needles: str) -> str:
-    """Run ``progport ARGS`` in this process; it must exit 2 with one ``error:`` line holding ``needles``."""
-    with pytest.raises(SystemExit) as ended:
-        main(args)
-    err = capsys.readouterr().err
-    assert ended.value.code == 2, err
-    assert "Traceback" not in err, err
-    lines = [line for line in err.splitlines() if line.strip()]
-    assert len(lines) == 1 and lines[0].startswith("error: "), err
-    for needle in needles:
-        assert needle in lines[0], lines[0]
-    return lines[0]
 
 
 def test_the_command_writes_the_benchmarks_heightmap_which_act_reads(views: Views, tmp_path: Path) -> None:

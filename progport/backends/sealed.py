@@ -112,6 +112,21 @@ def _metadata(path: Path, data: bytes, form: str) -> tuple[int, dict[str, str]]:
     return size, meta
 
 
+def file_format(path: Path) -> str | None:
+    """The ``format`` tag of a sealed file (e.g. ``progport-grounding``), read from its header only, so a
+    command can pick the reader; None for anything unreadable (the reader then says what is wrong)."""
+    try:
+        with path.open("rb") as handle:
+            size = int.from_bytes(handle.read(8), "little")
+            if not 0 < size <= MAX_HEADER:
+                return None
+            meta = json.loads(handle.read(size).decode("utf-8")).get("__metadata__")
+    except (OSError, ValueError, AttributeError, RecursionError):
+        return None
+    form = meta.get("format") if isinstance(meta, dict) else None
+    return form if isinstance(form, str) else None
+
+
 def read_tensors(path: Path, form: str, kind: str) -> tuple[dict[str, Tensor], dict[str, Any]]:
     """Read and verify a file written by ``write_tensors``; any corruption raises DataError naming it."""
     try:

@@ -76,11 +76,18 @@ def register(app: typer.Typer) -> None:
         run: Path | None = typer.Argument(
             None, help="Run folder or checkpoint (default: the shipped model)."
         ),
-        split: str = typer.Option("test", "--split", help="Split to score: train, val or test."),
+        split: str = typer.Option("test", "--split", help="Split to score: train, val, test or heldout."),
         tasks: str | None = typer.Option(
             None, "--tasks", help="Tasks (default: the run's, where they have the split)."
         ),
         episodes: int = typer.Option(5, "--episodes", min=1, help="Demonstrations per task to score."),
+        seed: int | None = typer.Option(
+            None,
+            "--seed",
+            min=0,
+            help="First episode seed, a seed of --split (episodes are 2 apart, the oracle's, played here); "
+            "default: the split's demos folder.",
+        ),
         out: Path | None = typer.Option(
             None, "--out", help="Where the mask grid goes (default: RUN/eval-SPLIT)."
         ),
@@ -97,7 +104,7 @@ def register(app: typer.Typer) -> None:
             raise ConfigError(f"--split must be one of {', '.join(SPLITS)}, got {split!r}")
         from progport.tasks.seeds import episode_seeds
 
-        episode_seeds(split, episodes)  # more than the split has seeds (or than a run may have): refused now
+        episode_seeds(split, episodes, seed)  # another split's seed, or too many episodes: refused now
         if run is not None:
             from progport.backends.grounding.learned.checkpoint import resolve
 
@@ -117,19 +124,23 @@ def register(app: typer.Typer) -> None:
 
         result = grounding_eval(
             run, split, chosen, episodes, data if data is not None else folder / "demos", folder, device,
-            lambda line: typer.echo(line, err=True),
+            lambda line: typer.echo(line, err=True), first_seed=seed,
         )  # fmt: skip
         if as_json:
             typer.echo(jsonfile.dumps(result))
             return
-        typer.echo(f"{result['checkpoint']} on {split}: {result['observations']} observations")
+        typer.echo(
+            f"{result['checkpoint']} on {split}: {result['observations']} observations; "
+            "IoU pooled over them, then the mean of per-observation IoUs with its 95% interval"
+        )
         for row in result["concepts"]:
             tag = "seen  " if row["seen"] else "UNSEEN"
             extra = (
                 f"  nearest {row['nearest_seen']}  grounds as {row['grounded_as']}" if not row["seen"] else ""
             )
             typer.echo(
-                f"  {tag} {row['concept']:<24} IoU {row['iou']:.3f}  ({row['observations']} obs){extra}"
+                f"  {tag} {row['concept']:<24} IoU {row['iou']:.3f}  ({row['observations']} obs)  "
+                f"mean {row['iou_mean']:.3f} [{row['iou_ci95'][0]:.3f}, {row['iou_ci95'][1]:.3f}]{extra}"
             )
         typer.echo(
             f"mean IoU: seen {result['seen_miou']}, unseen {result['unseen_miou']}; masks: {result['picture']}"

@@ -14,6 +14,9 @@ import typer
 from progport.commands import _options as opt
 from progport.io import jsonfile
 
+GROUNDING_FILE = "grounding.safetensors"  # where --stamp writes the chosen learned grounding
+STAMPED = ("stamped", "stamped_grounding")  # the --json keys of the files --stamp wrote
+
 
 def _option_sets(values: list[str] | None) -> list[list[str]]:
     """``--grounding-options "a=1;b=2"`` (repeated): one FIELD=VALUE list per candidate ("" = defaults)."""
@@ -59,7 +62,8 @@ def register(app: typer.Typer) -> None:
         stamp: bool = typer.Option(
             False,
             "--stamp",
-            help="Also write OUT/model.safetensors: the chosen action checkpoint with what selected it.",
+            help="Also write OUT/model.safetensors (the chosen --checkpoint) and/or OUT/grounding.safetensors "
+            "(the chosen --grounding-checkpoint), each with what selected it.",
         ),
         device: str = opt.device_option(),
         lexicon: Path | None = opt.lexicon_option(),
@@ -148,9 +152,10 @@ def register(app: typer.Typer) -> None:
                 f"{k}={','.join(v) if isinstance(v, list) else v}" for k, v in describes.items() if v
             )
             candidates.append(Candidate(label or "default", config, describes))
-        if stamp and checkpoints == [None]:
+        if stamp and checkpoints == [None] and groundings == [None]:
             raise ConfigError(
-                "--stamp needs the candidates' --checkpoint (the shipped model is not rewritten)"
+                "--stamp needs the candidates' --checkpoint or --grounding-checkpoint (the shipped models "
+                "are not rewritten)"
             )
         console = Console(stderr=True)
         with folder_lock(out, "select"):  # one selection at a time per --out
@@ -173,19 +178,27 @@ def register(app: typer.Typer) -> None:
             command = shlex.join(["progport", *sys.argv[1:]]) if sys.argv[1:2] == ["select"] else ""
             payload = write_selection(out, best, scored, task_list, split, episodes, seed, command)
             if stamp:
-                from progport.backends.action.transporter.model_io import load_model, save_model
-
-                chosen = best.candidate.describes["checkpoint"]
-                model, metadata = load_model(chosen)
                 record = selected_by(best, scored, task_list, episode_seeds(split, episodes, seed))
-                save_model(out / "model.safetensors", model, {**metadata, "selected_by": record})
-                payload["stamped"] = str(out / "model.safetensors")
+                chosen = best.candidate.describes
+                if "checkpoint" in chosen:
+                    from progport.backends.action.transporter.model_io import load_model, save_model
+
+                    model, metadata = load_model(chosen["checkpoint"])
+                    save_model(out / "model.safetensors", model, {**metadata, "selected_by": record})
+                    payload["stamped"] = str(out / "model.safetensors")
+                if "grounding_checkpoint" in chosen:
+                    from progport.backends.grounding.learned import checkpoint as learned
+
+                    loaded = learned.load(chosen["grounding_checkpoint"])
+                    learned.save(out / GROUNDING_FILE, loaded.net, loaded.embeddings,
+                                 {**loaded.metadata, "selected_by": record})  # fmt: skip
+                    payload["stamped_grounding"] = str(out / GROUNDING_FILE)
         if as_json:
             typer.echo(
                 jsonfile.dumps(
                     {
                         k: payload[k]
-                        for k in ("split", "seeds", "tasks", "chosen", "score", "stamped")
+                        for k in ("split", "seeds", "tasks", "chosen", "score", *STAMPED)
                         if k in payload
                     }
                 )

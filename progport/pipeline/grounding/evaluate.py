@@ -4,12 +4,19 @@ Every concept word present in an observation is grounded from pixels and thresho
 accumulated over all observations (intersection over union of the pixel sums). Words the checkpoint
 was not trained on are *unseen*: for each, its nearest seen words by text embedding, and the scene
 concept its prediction overlaps most (what the model actually grounds), are reported.
+
+Each concept also gets a 95% interval whose unit is one observation: the concept's IoU in each
+observation that shows it is a sample, and the interval is their mean +- 1.96 standard errors
+(``progport.pipeline.evaluation.stats.interval``; ``iou_mean``, ``iou_stderr``, ``iou_ci95``). The
+pooled ``iou`` above weights observations by their pixel counts, so it can lie off the interval's
+centre. With a first seed the episodes are the oracle's on ``episode_seeds(split, n, seed)`` (played
+here, every one kept); without, the first ``n`` demonstrations of the split's demos folder.
 """
 
 from __future__ import annotations
 
 from collections import Counter
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -29,6 +36,7 @@ class ConceptScore:
     union: int = 0
     observations: int = 0
     grounded_as: Counter[str] = field(default_factory=Counter)
+    per_observation: list[float] = field(default_factory=list)  # the interval's samples
 
     @property
     def iou(self) -> float:
@@ -37,6 +45,35 @@ class ConceptScore:
 
 def _mean(values: list[float]) -> float | None:
     return round(float(np.mean(values)), 4) if values else None
+
+
+def iou_interval(ious: list[float]) -> dict[str, Any]:
+    """Mean, standard error and 95% interval of per-observation IoUs (in [0, 1]), 4 decimals."""
+    from progport.pipeline.evaluation.stats import interval
+
+    spread = interval([100.0 * x for x in ious])  # the helper works in percent, clipped to [0, 100]
+    return {
+        "iou_mean": round(spread.mean / 100.0, 4),
+        "iou_stderr": None if spread.stderr is None else round(spread.stderr / 100.0, 4),
+        "iou_ci95": [round(spread.low / 100.0, 4), round(spread.high / 100.0, 4)],
+    }
+
+
+def seeded_observations(tasks: list[str], split: str, seeds: list[int]) -> Iterator[Any]:
+    """(Observation, Privileged) of every step of the oracle's episode on each seed, task by task."""
+    from progport.tasks.env import TabletopEnv
+    from progport.tasks.oracle_run import run_oracle
+
+    for task in tasks:
+        env = TabletopEnv(task, split=split)
+        try:
+            for seed in seeds:
+                episode = run_oracle(env, seed, record=True).episode
+                assert episode is not None  # record=True always gives one
+                for t in range(episode.steps):
+                    yield episode.observation(t), episode.privileged(t)
+        finally:
+            env.close()
 
 
 def grounding_eval(
@@ -48,16 +85,19 @@ def grounding_eval(
     out_dir: Path,
     device: str,
     log: Log,
+    first_seed: int | None = None,
 ) -> dict[str, Any]:
-    """Score the checkpoint (None: the shipped one) on ``episodes`` demos per task; write the mask grid."""
+    """Score the checkpoint (None: the shipped one) on ``episodes`` demos per task (from ``first_seed``,
+    a seed of ``split``, when given: the oracle's episodes on those seeds); write the mask grid."""
     from progport.backends.grounding.learned.backend import LearnedOptions
     from progport.backends.grounding.learned.grounder import LearnedGrounder
     from progport.backends.grounding.learned.samples import concept_masks
     from progport.backends.text.concepts import concept_phrase
     from progport.io.atomic import atomic_write_bytes
     from progport.pipeline.grounding.train import demo_observations
-    from progport.pipeline.training.demos_source import ensure_demos
+    from progport.pipeline.training.demos_source import demo_provenance, ensure_demos
     from progport.tasks.registry import get_task
+    from progport.tasks.seeds import episode_seeds, seed_span
 
     grounder = LearnedGrounder.from_options(LearnedOptions(checkpoint=checkpoint, device=device))
     metadata = grounder.metadata
@@ -65,14 +105,22 @@ def grounding_eval(
     chosen = (
         tasks if tasks is not None else [t for t in metadata.get("tasks", []) if split in get_task(t).splits]
     )
-    folders = []
-    for task in chosen:
-        log(f"demos: {task} {split} x{episodes} in {data_dir}")
-        folders.append(ensure_demos(task, episodes, data_dir, split=split)[0])
+    if first_seed is not None:
+        seeds = episode_seeds(split, episodes, first_seed)
+        log(f"episodes: {', '.join(chosen)} {split} seeds {seeds[0]}..{seeds[-1]} (oracle, played here)")
+        observations = seeded_observations(chosen, split, seeds)
+        used = {task: seed_span(seeds) for task in chosen}
+    else:
+        folders = []
+        for task in chosen:
+            log(f"demos: {task} {split} x{episodes} in {data_dir}")
+            folders.append(ensure_demos(task, episodes, data_dir, split=split)[0])
+        observations = demo_observations(folders, episodes)
+        used = demo_provenance(chosen, folders, episodes, split)["seeds"]
     scores: dict[str, ConceptScore] = {}
     grid: list[tuple[np.ndarray, list[tuple[str, np.ndarray, float]]]] = []
     count = 0
-    for obs, privileged in demo_observations(folders, episodes):
+    for obs, privileged in observations:
         truths = concept_masks(privileged)
         words = sorted(truths)
         predictions = grounder.ground_many(obs, words) >= 0.5 if words else np.zeros((0, 1, 1), dtype=bool)
@@ -89,7 +137,8 @@ def grounding_eval(
                            for other, mask in truths.items() if not np.array_equal(mask, truth)}  # fmt: skip
                 best = max(overlap, key=lambda w: overlap[w]) if overlap else None
                 score.grounded_as[best if best is not None and overlap[best] > 0 else "(nothing)"] += 1
-            shown.append((word, predicted, inter / union if union else 0.0))
+            score.per_observation.append(inter / union if union else 0.0)
+            shown.append((word, predicted, score.per_observation[-1]))
         if len(grid) < GRID_ROWS and count % 3 == 0:
             grid.append((obs.rgb, shown[:GRID_CONCEPTS]))
         count += 1
@@ -101,7 +150,8 @@ def grounding_eval(
     for word in sorted(scores):
         score = scores[word]
         row: dict[str, Any] = {"concept": word, "seen": word in seen, "iou": round(score.iou, 4),
-                               "observations": score.observations}  # fmt: skip
+                               "observations": score.observations,
+                               **iou_interval(score.per_observation)}  # fmt: skip
         if word not in seen and seen_list:
             similarity = seen_table @ grounder.embedder([word])[0]
             order = np.argsort(-similarity)[:3]
@@ -116,6 +166,8 @@ def grounding_eval(
         "split": split,
         "tasks": chosen,
         "episodes": episodes,
+        "seeds": used,
+        "interval_unit": "observation",
         "observations": count,
         "seen_miou": _mean([scores[w].iou for w in seen_words]),
         "unseen_miou": _mean([scores[w].iou for w in unseen_words]),

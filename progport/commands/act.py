@@ -5,7 +5,10 @@ length limits: exit 2, as ``parse``), the image (rescaled by its bit depth: 16-b
 257, float in [0, 1] or [0, 255], alpha dropped; other modes refused, ``progport.io.images``), and
 the arrays, whose dtype and shape are read from the .npy header before their data. Heights are
 metres within ``MAX_HEIGHT_M`` of the table. A sentence that does not parse is a JSON record with
-``"ok": false`` and exit 1. The policy is the public ``progport.Policy`` (``progport.pipeline.api``);
+``"ok": false`` and exit 1; a word nothing in the scene matches (``"reason": "nothing-matches"``) or a
+concept grounded below ``--min-confidence`` (``"reason": "abstained"``) is a JSON record with exit
+``EXIT_NOT_ACTED`` (3), never 2, the code of bad input. ``--viz`` draws the picture in every case, with
+every mask computed before a failing step. The policy is the public ``progport.Policy`` (``progport.pipeline.api``);
 the printed record is its ``Decision.to_json()`` (docs/real-robot.md, "The act JSON").
 """
 
@@ -25,6 +28,10 @@ MAX_HEIGHT_M = 10.0
 workspace is well within it, and float16 copies of heights (the learned grounding's input)
 overflow only at 65504."""
 
+EXIT_NOT_ACTED = 3
+"""Exit code of a decision not to act: nothing in the scene matches a word, or ``--min-confidence``
+abstained (0 acted, 1 no parse, 2 bad input or a goal no action module carries out)."""
+
 
 def register(app: typer.Typer) -> None:
     """Add ``progport act`` to the app."""
@@ -43,24 +50,34 @@ def register(app: typer.Typer) -> None:
         segm: Path | None = typer.Option(
             None, "--segm", help="Optional object-id map (.npy, int): privileged groundings' scene()."
         ),
-        grounding: str | None = opt.grounding_option("maskclip"),
+        grounding: str | None = opt.grounding_option("learned"),
         action: str = opt.action_option("heuristic"),
         checkpoint: Path | None = opt.checkpoint_option(),
         clip_checkpoint: Path | None = opt.clip_checkpoint_option(),
         grounding_checkpoint: Path | None = opt.grounding_checkpoint_option(),
         grounding_option: list[str] | None = opt.grounding_settings_option(),
         device: str = opt.device_option(),
-        viz: Path | None = typer.Option(None, "--viz", help="Write the step picture to this PNG."),
+        viz: Path | None = typer.Option(
+            None, "--viz", help="Write the step picture to this PNG (also when it does not act)."
+        ),
         lexicon: Path | None = opt.lexicon_option(),
+        min_confidence: float | None = typer.Option(
+            None,
+            "--min-confidence",
+            help="Abstain (JSON, exit 3) when a grounded concept's mask peaks below this (0-1; 0: never). "
+            "Default: the grounding's calibrated threshold (learned 0.5; others 0), docs/real-robot.md.",
+        ),
     ) -> None:
         """Parse the instruction, ground it on the given heightmap and print the chosen action as JSON."""
-        from progport.pipeline.api import Policy
+        from progport.dsl.executor import NothingMatches
+        from progport.pipeline.api import Abstained, Policy, checked_min_confidence, nothing_matches_json
         from progport.pipeline.rollout.policy import ParseFailure
 
         instruction = checked_instruction(instruction)
+        threshold = None if min_confidence is None else checked_min_confidence(min_confidence)
         if viz is not None:
             opt.check_output_file(viz, "--viz")
-        grounding = opt.chosen_grounding(grounding, action, "maskclip")
+        grounding = opt.chosen_grounding(grounding, action, "learned")
         config = opt.run_config(
             grounding=grounding,
             action=action,
@@ -76,18 +93,38 @@ def register(app: typer.Typer) -> None:
         parsed = policy.parse(instruction)
         if parsed is not None and parsed.program is None:
             error = parsed.failure.to_json() if parsed.failure else {"message": "no reading"}
+            _picture(viz, obs, "", None, None, f"no reading: {error.get('message', '')}")
             typer.echo(jsonfile.dumps({"instruction": instruction, "ok": False, "error": error}))
             raise typer.Exit(1)
+        program_text = (parsed.program_text or "") if parsed is not None else ""
         try:
-            decision = policy.decide(obs, privileged)
+            chosen = policy.default_min_confidence if threshold is None else threshold
+            decision = policy.decide(obs, privileged, chosen)
         except ParseFailure as err:  # pragma: no cover - parsed above
             raise DataError(str(err)) from None
-        if viz is not None:
-            from progport.pipeline.viz.step_figure import write_step_figure
-
-            step = decision.step
-            write_step_figure(viz, obs, step.program_text, step.trace, step.result)
+        except NothingMatches as err:
+            _picture(viz, obs, program_text, err.trace, None, f"not acted on: {err}")
+            typer.echo(jsonfile.dumps(nothing_matches_json(instruction, program_text, err)))
+            raise typer.Exit(EXIT_NOT_ACTED) from None
+        except Abstained as err:
+            step = err.decision.step
+            _picture(viz, obs, step.program_text, step.trace, step.result, f"not acted on: {err}")
+            typer.echo(jsonfile.dumps(err.to_json()))
+            raise typer.Exit(EXIT_NOT_ACTED) from None
+        step = decision.step
+        _picture(viz, obs, step.program_text, step.trace, step.result, "")
         typer.echo(jsonfile.dumps(decision.to_json()))
+
+
+def _picture(viz: Path | None, obs: Any, program_text: str, trace: Any, result: Any, note: str) -> None:
+    """Write the step picture to ``viz`` (when given): the masks in ``trace``, the action if any, and
+    ``note`` (why it did not act) under the instruction."""
+    if viz is None:
+        return
+    from progport.pipeline.viz.step_figure import write_step_figure
+
+    title = f"{obs.instruction}\n{note}" if note else ""
+    write_step_figure(viz, obs, program_text, trace, result, title)
 
 
 def checked_instruction(text: str) -> str:

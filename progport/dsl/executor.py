@@ -34,7 +34,24 @@ class ExecutionError(ProgportError):
 
 
 class EmptyGroundingError(ProgportError):
-    """A module produced an empty mask (the executor adds which node it was)."""
+    """A module produced an empty mask (the executor adds which node it was); ``word``: the concept or
+    relation that matched nothing (None for a span)."""
+
+    def __init__(self, message: str, word: str | None = None) -> None:
+        super().__init__(message)
+        self.word = word
+
+
+class NothingMatches(ExecutionError):
+    """Nothing in the scene matches a word: which ``word``, the failing ``step`` (its program text) and
+    its ``path``, and the ``trace`` of every module computed before it (for pictures)."""
+
+    def __init__(self, message: str, word: str | None, step: str, path: str, trace: Trace) -> None:
+        super().__init__(message)
+        self.word = word
+        self.step = step
+        self.path = path
+        self.trace = trace
 
 
 @dataclass(frozen=True)
@@ -115,14 +132,14 @@ def _filter(ctx: Context, objects: ObjectSet, concept: str) -> ObjectSet:
     else:
         result = ObjectSet(np.minimum(objects.mask, ctx.ground(concept)))
     if result.empty:
-        raise EmptyGroundingError(f"nothing in the scene matches {concept!r}")
+        raise EmptyGroundingError(f"nothing in the scene matches {concept!r}", concept)
     return result
 
 
 def _relate(ctx: Context, objects: ObjectSet, reference: ObjectSet, relation: str) -> ObjectSet:
     result = spatial.relate(objects, reference, relation)
     if result.empty:
-        raise EmptyGroundingError(f"no object is {relation!r} of the reference")
+        raise EmptyGroundingError(f"no object is {relation!r} of the reference", relation)
     return result
 
 
@@ -177,7 +194,8 @@ class _NodeNamingInterpreter(Interpreter):
         try:
             return super()._eval(node, context, path, trace)
         except EmptyGroundingError as err:
-            raise ExecutionError(f"{format_program(node)} (at {path}): {err}") from None
+            step = format_program(node)
+            raise NothingMatches(f"{step} (at {path}): {err}", err.word, step, path, trace) from None
 
 
 class ProgramExecutor:

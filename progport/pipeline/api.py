@@ -12,16 +12,18 @@ from __future__ import annotations
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
+from types import MappingProxyType
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from progport.core import workspace
 from progport.core.records import Observation, Privileged
-from progport.errors import ConfigError
+from progport.errors import ConfigError, ProgportError
 
 if TYPE_CHECKING:
     from progport.ccg.results import ParseResult
+    from progport.dsl.executor import NothingMatches
     from progport.dsl.interpreter import Trace
     from progport.pipeline.config import RunConfig
     from progport.pipeline.rollout import policy as rollout
@@ -29,6 +31,16 @@ if TYPE_CHECKING:
 MAX_HEIGHT_M = 10.0
 """Bound on heights (metres above or below the table), as ``progport act --depth``: larger values are
 millimetres or a sensor's no-data code, not metres."""
+
+CALIBRATED_MIN_CONFIDENCE: Mapping[str, float] = MappingProxyType({"learned": 0.5})
+"""Per grounding, ``Policy.act``'s and ``progport act``'s default ``min_confidence``, calibrated by
+``benchmarks/abstention.py`` (docs/real-robot.md, "Abstention"); 0 (never abstain) for the others,
+whose mask peaks were not calibrated."""
+
+
+def default_min_confidence(grounding: str | None) -> float:
+    """The calibrated default threshold of ``grounding`` (0: off where none was calibrated)."""
+    return CALIBRATED_MIN_CONFIDENCE.get(grounding or "", 0.0)
 
 
 @dataclass(frozen=True)
@@ -98,6 +110,53 @@ class Decision:
         }
 
 
+class Abstained(ProgportError):
+    """``act`` refused to act: grounded concept ``word`` (at program ``step``) peaked at ``peak``, below
+    ``min_confidence``. ``decision`` is the action it would have taken (for pictures and logs)."""
+
+    def __init__(self, word: str, step: str, peak: float, min_confidence: float, decision: Decision) -> None:
+        super().__init__(
+            f"abstained: {word!r} peaks at {peak:.3g}, below --min-confidence {min_confidence:g} (at {step})"
+        )
+        self.word, self.step, self.peak, self.min_confidence = word, step, peak, min_confidence
+        self.decision = decision
+
+    def to_json(self) -> dict[str, Any]:
+        """The record ``progport act`` prints when it abstains (exit 3, docs/real-robot.md)."""
+        decision = self.decision
+        return {
+            "instruction": decision.instruction,
+            "ok": False,
+            "reason": "abstained",
+            "abstained": {
+                "word": self.word, "step": self.step, "peak": self.peak, "min_confidence": self.min_confidence
+            },
+            "program_text": decision.program_text,
+            "novel_words": list(decision.novel_words),
+            "confidence": {name: c.to_json() for name, c in decision.confidence.items()},
+        }
+
+
+def nothing_matches_json(instruction: str, program_text: str, err: NothingMatches) -> dict[str, Any]:
+    """The record ``progport act`` prints when nothing in the scene matches a word (exit 3)."""
+    return {
+        "instruction": instruction,
+        "ok": False,
+        "reason": "nothing-matches",
+        "word": err.word,
+        "step": err.step,
+        "message": str(err),
+        "program_text": program_text,
+    }
+
+
+def checked_min_confidence(value: Any) -> float:
+    """``min_confidence`` as a float in [0, 1] (0: never abstain), else one ConfigError."""
+    if isinstance(value, bool) or not isinstance(value, int | float) or not 0.0 <= float(value) <= 1.0:
+        raise ConfigError(f"min_confidence: expected a number in [0, 1] (a mask peak), got {value!r:.40}")
+    return float(value)
+
+
 @dataclass(frozen=True)
 class Policy:
     """A loaded ProgramPort policy (parser + grounding + action module, or a sentence-reading backend)."""
@@ -143,6 +202,20 @@ class Policy:
 
         return cls(build_policy(config))
 
+    @property
+    def grounding(self) -> str | None:
+        """The grounding backend's name (None for a backend that reads the sentence itself)."""
+        from progport.pipeline.rollout.policy import ProgramPolicy
+
+        if isinstance(self.inner, ProgramPolicy):
+            return str(self.inner.executor.grounding.name)
+        return None
+
+    @property
+    def default_min_confidence(self) -> float:
+        """The threshold ``act`` uses when given none (``default_min_confidence`` of its grounding)."""
+        return default_min_confidence(self.grounding)
+
     def parse(self, instruction: str) -> ParseResult | None:
         """The parse ``act`` would use (None for a backend that reads the sentence itself)."""
         from progport.pipeline.rollout.policy import ProgramPolicy
@@ -152,17 +225,36 @@ class Policy:
         return None
 
     def act(
-        self, rgb: np.ndarray, height: np.ndarray, instruction: str, privileged: Privileged | None = None
+        self,
+        rgb: np.ndarray,
+        height: np.ndarray,
+        instruction: str,
+        privileged: Privileged | None = None,
+        min_confidence: float | None = None,
     ) -> Decision:
         """The action for a top-down heightmap: ``rgb`` (320, 160, 3) uint8, ``height`` (320, 160)
         metres above the table (finite, within +-10 m), ``instruction`` text. Bad inputs are a
         ConfigError; an instruction without a reading raises ``ParseFailure``, a step nothing
-        matches or no action fits another ``ExecutionError`` (all ``ProgportError``)."""
-        return self.decide(checked_observation(rgb, height, instruction), privileged)
+        matches ``NothingMatches``, no action fits another ``ExecutionError``, and a grounded
+        concept peaking below ``min_confidence`` (0-1; 0: never; None: the grounding's calibrated
+        default, ``default_min_confidence``) ``Abstained`` (all ``ProgportError``)."""
+        threshold = (
+            self.default_min_confidence if min_confidence is None else checked_min_confidence(min_confidence)
+        )
+        return self.decide(checked_observation(rgb, height, instruction), privileged, threshold)
 
-    def decide(self, obs: Observation, privileged: Privileged | None = None) -> Decision:
-        """``act`` on an ``Observation`` already checked (simulated, or read by ``progport act``)."""
-        return decision_of(obs.instruction, self.inner.decide(obs, privileged))
+    def decide(
+        self, obs: Observation, privileged: Privileged | None = None, min_confidence: float = 0.0
+    ) -> Decision:
+        """``act`` on an ``Observation`` already checked (simulated, or read by ``progport act``); it
+        abstains only when given a ``min_confidence`` above 0."""
+        decision = decision_of(obs.instruction, self.inner.decide(obs, privileged))
+        trace = decision.step.trace
+        if min_confidence > 0.0 and trace is not None:
+            for word, step, conf in concept_steps(trace):
+                if conf.peak < min_confidence:
+                    raise Abstained(word, step, conf.peak, min_confidence, decision)
+        return decision
 
 
 def checked_observation(rgb: Any, height: Any, instruction: Any) -> Observation:
@@ -259,10 +351,16 @@ def grounded_masks(trace: Trace) -> dict[str, np.ndarray]:
 
 def concept_confidences(trace: Trace) -> dict[str, Confidence]:
     """Each ``filter`` call's concept word -> the confidence of the mask it produced, in program order."""
+    return {word: conf for word, _, conf in concept_steps(trace)}
+
+
+def concept_steps(trace: Trace) -> list[tuple[str, str, Confidence]]:
+    """(concept key, the filter call's program text, its confidence) per ``filter`` call, in program order."""
     from progport.dsl.objects import ObjectSet, support
+    from progport.dsl.printer import format_program
     from progport.dsl.program import Constant
 
-    found: dict[str, Confidence] = {}
+    found: dict[str, tuple[str, str, Confidence]] = {}
     seen: set[Any] = set()
     for entry in trace:
         if entry.node.op != "filter" or not isinstance(entry.value, ObjectSet) or entry.path in seen:
@@ -275,12 +373,12 @@ def concept_confidences(trace: Trace) -> dict[str, Confidence]:
             n += 1
             key = f"{word}@{n}"
         mask = entry.value.mask
-        found[key] = Confidence(
+        found[key] = (key, format_program(entry.node), Confidence(
             peak=float(mask.max()) if mask.size else 0.0,
             area=int(support(mask).sum()),
             mass=float(mask.sum(dtype=np.float64)),
-        )
-    return found
+        ))
+    return list(found.values())
 
 
 def _pose(pose: Any) -> Pose:

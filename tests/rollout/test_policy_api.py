@@ -57,8 +57,8 @@ def test_api_gives_the_same_action_as_act_with_confidences(
 def test_a_made_up_word_nothing_matches_is_a_progport_error_naming_it(
     policy: progport.Policy, tmp_path: Path
 ) -> None:
-    """Until abstention exists (issue 30 item 3, later work) a concept nothing matches is an error
-    naming the word and the step, never a traceback-only failure or a silent action."""
+    """A concept nothing matches is an error (``NothingMatches``) naming the word and the step, never a
+    traceback-only failure or a silent action (``progport act``: a JSON record, exit 3)."""
     obs, _, _ = heightmap_files("put-blocks-in-bowls", 10001, tmp_path)
     text = obs.instruction.replace(" block", " zorp block", 1)
     assert text != obs.instruction

@@ -76,10 +76,14 @@ def test_run_unknown_task_is_one_line(progport: Runner, tmp_path: Path) -> None:
 def test_act_on_files_from_a_simulated_observation(progport: Runner, tmp_path: Path) -> None:
     obs, privileged, files = heightmap_files("put-blocks-in-bowls", 10001, tmp_path)
     np.save(tmp_path / "segm.npy", privileged.segm)
-    # Without scene metadata the oracle cannot ground anything: a clear error naming the module.
+    # Without scene metadata the oracle cannot ground anything: a JSON "nothing-matches" record naming
+    # the word, exit 3 (not 2, the bad-input code; issue 30 item 3), never a traceback.
     done = progport("act", obs.instruction, *files, "--segm", str(tmp_path / "segm.npy"), "--grounding", "oracle",
                     cache=tmp_path)  # fmt: skip
-    assert done.returncode == 2 and "nothing in the scene matches" in done.stderr
+    assert done.returncode == 3, done.stderr
+    record = json.loads(done.stdout)
+    assert record["ok"] is False and record["reason"] == "nothing-matches" and record["word"]
+    assert "nothing in the scene matches" in record["message"] and "Traceback" not in done.stderr
     bad = tmp_path / "small.npy"
     np.save(bad, np.zeros((10, 10), np.float32))
     done = progport(

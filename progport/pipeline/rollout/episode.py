@@ -67,7 +67,7 @@ def run_episode(env: TabletopEnv, policy: Policy, seed: int, viz_dir: Path | Non
             action_failures += int(isinstance(err, ActionFailure))
             errors.append(f"step {step}: {err}")
             if path is not None:  # the step that failed is the one a user wants to look at
-                _write_figure(path, obs, f"{obs.instruction}\nfailed: {err}")
+                _write_figure(path, obs, f"{obs.instruction}\nfailed: {err}", failure=err)
             break
         if path is not None:
             _write_figure(path, obs, "", decision)
@@ -92,12 +92,17 @@ def run_episode(env: TabletopEnv, policy: Policy, seed: int, viz_dir: Path | Non
     )
 
 
-def _write_figure(path: Path, obs: Observation, title: str, decision: Decision | None = None) -> None:
-    """The step's picture: with its ``decision`` (program, masks, action), else the scene alone."""
+def _write_figure(
+    path: Path, obs: Observation, title: str, decision: Decision | None = None, failure: Exception | None = None
+) -> None:
+    """The step's picture: with its ``decision`` (program, masks, action); for a ``failure`` where nothing
+    matched, the masks computed before the failing step; else the scene alone."""
+    from progport.dsl.executor import NothingMatches
     from progport.pipeline.viz.step_figure import write_step_figure
 
     if decision is None:
-        write_step_figure(path, obs, "", None, None, title)
+        trace = failure.trace if isinstance(failure, NothingMatches) else None
+        write_step_figure(path, obs, "", trace, None, title)
         return
     write_step_figure(path, obs, decision.program_text, decision.trace, decision.result, title)
 

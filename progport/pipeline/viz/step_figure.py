@@ -74,21 +74,30 @@ def step_figure_png(
     flat[0].set_title("scene", fontsize=8)
     if result is not None:
         flat[0].plot(
-            *_marker(result.action.pose0.x, result.action.pose0.y), "o", mfc="none", mec="lime", ms=10
-        )
-        flat[0].plot(*_marker(result.action.pose1.x, result.action.pose1.y), "x", color="red", ms=10, mew=2)
+            *_marker(result.action.pose0.x, result.action.pose0.y), "o", mfc="none", mec="lime", ms=10,
+            label="pick (push: start)",
+        )  # fmt: skip
+        flat[0].plot(
+            *_marker(result.action.pose1.x, result.action.pose1.y), "x", color="red", ms=10, mew=2,
+            label="place (push: end)",
+        )  # fmt: skip
+        flat[0].legend(loc="lower left", fontsize=6, framealpha=0.8)
     for ax, (label, mask) in zip(flat[1:], masks, strict=False):
         ax.imshow(rgb, alpha=0.35)
-        ax.imshow(_view(mask), cmap="magma", alpha=0.75, vmin=0.0, vmax=1.0)
-        ax.set_title("\n".join(textwrap.wrap(label, 48)[:3]), fontsize=6)
+        shown = ax.imshow(_view(mask), cmap="magma", alpha=0.75, vmin=0.0, vmax=1.0)
+        fig.colorbar(shown, ax=ax, fraction=0.046, pad=0.02).ax.tick_params(labelsize=5)
+        peak = float(mask.max()) if mask.size else 0.0
+        ax.set_title("\n".join([*textwrap.wrap(label, 48)[:3], f"peak {peak:.2f}"]), fontsize=6)
     if result is not None:
         place = result.place_scores.max(axis=0) if result.place_scores.ndim == 3 else result.place_scores
         for ax, scores, name, pose, style in (
             (flat[1 + len(masks)], result.pick_scores, "pick", result.action.pose0, "o"),
             (flat[2 + len(masks)], place, "place", result.action.pose1, "x"),
         ):
-            ax.imshow(_view(scores), cmap="viridis")
-            ax.plot(*_marker(pose.x, pose.y), style, color="red", ms=10, mew=2, mfc="none")
+            shown = ax.imshow(_view(scores), cmap="viridis")
+            fig.colorbar(shown, ax=ax, fraction=0.046, pad=0.02).ax.tick_params(labelsize=5)
+            ax.plot(*_marker(pose.x, pose.y), style, color="red", ms=10, mew=2, mfc="none", label=f"chosen {name}")
+            ax.legend(loc="lower left", fontsize=6, framealpha=0.8)
             ax.set_title(
                 f"{name} scores ({pose.x:.3f}, {pose.y:.3f}, {math.degrees(pose.yaw):.0f} deg)", fontsize=7
             )

@@ -75,6 +75,8 @@ def test_train_resume_eval_and_run_with_a_learned_grounding(progport: Runner, tm
     scored = last_json(progport("grounding", "eval", str(run), "--split", "test", "--episodes", "1", "--json",
                                 cache=cache))  # fmt: skip
     assert scored["split"] == "test" and scored["tasks"] == ["packing-shapes"] and scored["observations"] == 1
+    assert scored["seeds"]["packing-shapes"]["split"] == "test"  # the demos' seeds (issue 28)
+    assert all(len(row["iou_ci95"]) == 2 for row in scored["concepts"])
     rows = {row["concept"]: row for row in scored["concepts"]}
     assert rows["box"]["seen"] and 0.0 <= rows["box"]["iou"] <= 1.0
     unseen = [row for row in rows.values() if not row["seen"]]

@@ -19,11 +19,11 @@ import numpy as np
 
 from progport.core import workspace
 from progport.core.records import Observation, Privileged
+from progport.dsl.executor import NothingMatches
 from progport.errors import ConfigError, ProgportError
 
 if TYPE_CHECKING:
     from progport.ccg.results import ParseResult
-    from progport.dsl.executor import NothingMatches
     from progport.dsl.interpreter import Trace
     from progport.pipeline.config import RunConfig
     from progport.pipeline.rollout import policy as rollout

@@ -133,3 +133,20 @@ def test_api_nothing_matches_names_the_word_and_keeps_the_masks_before(
     assert "filter" in computed  # at least filter(scene(), block) ran before filter(..., zorp) failed
     masks = [entry.value.mask for entry in err.trace if entry.node.op == "filter"]
     assert all(m.shape == (320, 160) and np.isfinite(m).all() for m in masks)
+
+
+def test_run_viz_of_a_step_nothing_matches_shows_the_masks_before(
+    policy: progport.Policy, tmp_path: Path
+) -> None:
+    """``run --viz`` draws a failed grounding step with the masks computed before it, not the scene alone."""
+    from progport.core.records import Observation
+    from progport.pipeline.rollout.episode import _write_figure
+
+    obs, _, _ = heightmap_files(TASK, SEED, tmp_path)
+    text = obs.instruction.replace(" block", " zorp block", 1)
+    with pytest.raises(NothingMatches) as caught:
+        policy.act(obs.rgb, obs.height, text)
+    shown = Observation(obs.rgb, obs.height, text)
+    _write_figure(tmp_path / "fail.png", shown, f"{text}\nfailed: {caught.value}", failure=caught.value)
+    _write_figure(tmp_path / "scene.png", shown, f"{text}\nfailed: other", failure=ValueError("other"))
+    assert _png_size(tmp_path / "fail.png")[0] > _png_size(tmp_path / "scene.png")[0]

@@ -60,14 +60,14 @@ def main(argv: Sequence[str] | None = None) -> int:
     start = time.perf_counter()
     policy = progport.Policy.load(grounding=args.grounding, action=args.action)
     load_s = time.perf_counter() - start
-    start = time.perf_counter()
-    first = policy.act(obs.rgb, obs.height, obs.instruction)
+    start = time.perf_counter()  # min_confidence 0: time the decision, never abstain
+    first = policy.act(obs.rgb, obs.height, obs.instruction, min_confidence=0.0)
     warmup_s = time.perf_counter() - start
 
     times_ms = []
     for _ in range(args.repeats):
         start = time.perf_counter()
-        decision = policy.act(obs.rgb, obs.height, obs.instruction)
+        decision = policy.act(obs.rgb, obs.height, obs.instruction, min_confidence=0.0)
         times_ms.append((time.perf_counter() - start) * 1000.0)
         if decision.pick != first.pick or decision.place != first.place:
             print("error: the same observation gave a different action", file=sys.stderr)

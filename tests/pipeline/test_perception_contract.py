@@ -212,9 +212,11 @@ def test_act_on_files_equals_the_simulated_policy(
         create_action("heuristic"),
     )
     expected = decide(policy, obs, real).result.action
+    # --min-confidence 0: the contract is the same action; the learned default (0.5) would abstain here,
+    # "heart" being a test-only word it grounds weakly (peak 0.15; docs/real-robot.md, "Abstention")
     done = subprocess.run(
         [sys.executable, "-m", "progport.cli", "act", obs.instruction, "--rgb", str(tmp_path / "rgb.png"),
-         "--depth", str(tmp_path / "depth.npy"), "--grounding", backend, *flags],
+         "--depth", str(tmp_path / "depth.npy"), "--grounding", backend, "--min-confidence", "0", *flags],
         capture_output=True, text=True, timeout=300, env={**os.environ, "OMP_NUM_THREADS": "1"},
     )  # fmt: skip
     assert done.returncode == 0, done.stderr

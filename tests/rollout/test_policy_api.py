@@ -25,6 +25,17 @@ def policy() -> progport.Policy:
 
 
 @pytest.mark.slow
+def _close(a: object, b: object) -> bool:
+    """``a == b``, floats compared to 1e-5 relative (1e-6 absolute), everything else exactly."""
+    if isinstance(a, float) or isinstance(b, float):
+        return isinstance(a, (int, float)) and isinstance(b, (int, float)) and a == pytest.approx(b, rel=1e-5, abs=1e-6)
+    if isinstance(a, dict) and isinstance(b, dict):
+        return a.keys() == b.keys() and all(_close(a[k], b[k]) for k in a)
+    if isinstance(a, list) and isinstance(b, list):
+        return len(a) == len(b) and all(_close(x, y) for x, y in zip(a, b, strict=True))
+    return a == b
+
+
 def test_api_gives_the_same_action_as_act_with_confidences(
     policy: progport.Policy, progport: Runner, tmp_path: Path
 ) -> None:
@@ -34,8 +45,10 @@ def test_api_gives_the_same_action_as_act_with_confidences(
                     cache=tmp_path)  # fmt: skip
     assert done.returncode == 0, done.stderr
     record = json.loads(done.stdout)
-    # the files round-trip exactly (PNG, .npy), so the CLI's JSON is the API's record
-    assert record == json.loads(json.dumps(decision.to_json()))
+    # the files round-trip exactly (PNG, .npy), so the CLI's JSON is the API's record: the same keys,
+    # pixels and words; scores and poses equal up to float rounding (torch's kernels may sum in another
+    # order with another thread count in the other process: about 1e-7 seen)
+    assert _close(record, json.loads(json.dumps(decision.to_json())))
     for key in ("instruction", "ok", "program_text", "novel_words", "primitive", "pose0", "pose1"):
         assert key in record  # the keys external scripts read today
     assert record["pose0"]["pixel"] == list(decision.pick.pixel)

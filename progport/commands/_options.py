@@ -239,6 +239,10 @@ def field_settings(
     return settings
 
 
+def threads_option() -> Any:
+    return typer.Option(None, "--threads", min=1, help="CPU threads for torch (1 is fastest on a busy machine).")
+
+
 def workers_option(what: str) -> Any:
     return typer.Option(
         None, "--workers", help=f"Parallel workers for {what} (default 1; with a Ray cluster, all its CPUs)."

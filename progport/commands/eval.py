@@ -27,9 +27,7 @@ def register(app: typer.Typer) -> None:
         ),
         grounding: str | None = opt.grounding_option("gt"),
         device: str = opt.device_option(),
-        threads: int | None = typer.Option(
-            None, "--threads", min=1, help="CPU threads for torch (1 is fastest on a busy machine)."
-        ),
+        threads: int | None = opt.threads_option(),
         clip_checkpoint: Path | None = opt.clip_checkpoint_option(),
         grounding_checkpoint: Path | None = opt.grounding_checkpoint_option(),
         grounding_option: list[str] | None = opt.grounding_settings_option(),

@@ -81,7 +81,7 @@ def register(app: typer.Typer) -> None:
         ),
         seed: int = typer.Option(0, "--seed", min=0, help="Training seed of every model."),
         device: str = opt.device_option(),
-        threads: int | None = typer.Option(None, "--threads", min=1, help="CPU threads for torch."),
+        threads: int | None = opt.threads_option(),
         workers: int | None = opt.workers_option("demos, trainings and evaluation episodes"),
         executor: str = opt.executor_option(),
         ray_address: str | None = opt.ray_address_option(),

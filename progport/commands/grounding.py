@@ -28,7 +28,7 @@ def register(app: typer.Typer) -> None:
         batch: int = typer.Option(8, "--batch", min=1, help="Observations per iteration."),
         seed: int = typer.Option(0, "--seed", min=0, help="Training seed (init, sampling, flips)."),
         device: str = opt.device_option(),
-        threads: int | None = typer.Option(None, "--threads", min=1, help="CPU threads for torch."),
+        threads: int | None = opt.threads_option(),
         data: Path | None = typer.Option(None, "--data", help="Demonstrations folder (default: RUN/demos)."),
         workers: int = typer.Option(1, "--workers", min=1, help="Processes for generating missing demos."),
         resume: bool = typer.Option(False, "--resume", help="Continue the run in --out."),

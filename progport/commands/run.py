@@ -40,6 +40,7 @@ def register(app: typer.Typer) -> None:
         renderer: str = typer.Option("fast", "--renderer", help=opt.RENDERER_HELP),
         lexicon: Path | None = opt.lexicon_option(),
         workers: int | None = opt.workers_option("episodes"),
+        threads: int | None = opt.threads_option(),
         executor: str = opt.executor_option(),
         ray_address: str | None = opt.ray_address_option(),
     ) -> None:
@@ -52,12 +53,14 @@ def register(app: typer.Typer) -> None:
         from progport.pipeline.rollout.build import build_policy
         from progport.pipeline.rollout.episode import EpisodeResult, score
         from progport.pipeline.rollout.units import EpisodeJob, adopt, play_episodes, release
+        from progport.pipeline.training.run import set_threads
         from progport.tasks.seeds import episode_seeds, seed_span
 
         opt.check_output_folder(viz, "--viz")
         opt.check_cache_dir()
         seeds = episode_seeds(split, episodes, seed)  # a seed of another split is refused up front
         where = opt.executor_config(executor, workers, ray_address)
+        set_threads(threads)
         grounding = opt.chosen_grounding(grounding, action, "oracle")
         config = opt.run_config(
             grounding=grounding,
@@ -81,7 +84,9 @@ def register(app: typer.Typer) -> None:
         if pool.kind == "serial":
             adopt(config, policy)  # episodes run in this process, on the policy just built
         parallel = pool.kind != "serial"
-        jobs = [EpisodeJob(config, s, viz=viz is not None, threads=1 if parallel else None) for s in seeds]
+        jobs = [
+            EpisodeJob(config, s, viz=viz is not None, threads=(threads or 1) if parallel else None) for s in seeds
+        ]
         try:
             with Progress(
                 TextColumn("[bold]{task.description}"),

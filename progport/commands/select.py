@@ -67,9 +67,7 @@ def register(app: typer.Typer) -> None:
         ),
         device: str = opt.device_option(),
         lexicon: Path | None = opt.lexicon_option(),
-        threads: int | None = typer.Option(
-            None, "--threads", min=1, help="CPU threads for torch (1 is fastest on a busy machine)."
-        ),
+        threads: int | None = opt.threads_option(),
         workers: int | None = opt.workers_option("episodes"),
         executor: str = opt.executor_option(),
         ray_address: str | None = opt.ray_address_option(),

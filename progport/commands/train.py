@@ -37,9 +37,7 @@ def register(app: typer.Typer) -> None:
             None, "--rotations", min=1, help="Place rotation bins over 360 degrees (default: the profile's)."
         ),
         device: str = opt.device_option(),
-        threads: int | None = typer.Option(
-            None, "--threads", min=1, help="CPU threads for torch (1 is fastest on a busy machine)."
-        ),
+        threads: int | None = opt.threads_option(),
         data: Path | None = typer.Option(None, "--data", help="Demonstrations folder (default: RUN/demos)."),
         workers: int = typer.Option(1, "--workers", min=1, help="Processes for generating missing demos."),
         resume: bool = typer.Option(False, "--resume", help="Continue the run in --out."),

@@ -201,6 +201,7 @@ def test_threads_and_grounding_eval_episodes_are_bounded(
     refused(capsys, args, "--threads must be at most 256")
     args = ["grounding", "train", "--tasks", "packing-shapes", "--out", str(tmp_path / "g")]
     refused(capsys, [*args, "--threads", "100000"], "--threads")
+    refused(capsys, ["run", "packing-shapes", "--threads", "100000"], "--threads must be at most 256")
     args = ["grounding", "eval", "--out", str(tmp_path / "e"), "--split", "val", "--episodes", "99999999999"]
     refused(capsys, args, "episodes")
     assert not any((tmp_path / name).exists() for name in ("t", "g", "e"))

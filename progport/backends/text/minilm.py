@@ -74,7 +74,9 @@ class MiniLMEncoder:
         verify_weights(source)
         os.environ.setdefault("HF_HUB_OFFLINE", "1")  # nothing is ever fetched: the folder is complete
         from sentence_transformers import SentenceTransformer
+        from transformers.utils import logging as hf_logging
 
+        hf_logging.disable_progress_bar()  # its "Loading weights" bar would sit among progport's own output
         model = SentenceTransformer(str(source), device=device, local_files_only=True)
         model.eval()
         return cls(model, device)

@@ -4,7 +4,7 @@ Everything is checked before the model is built: the instruction (valid UTF-8, w
 length limits: exit 2, as ``parse``), the image (rescaled by its bit depth: 16-bit grey divided by
 257, float in [0, 1] or [0, 255], alpha dropped; other modes refused, ``progport.io.images``), and
 the arrays, whose dtype and shape are read from the .npy header before their data. Heights are
-metres within ``MAX_HEIGHT_M`` of the table. A sentence that does not parse is a JSON record with
+metres within ``progport.core.workspace.MAX_HEIGHT_M`` of the table. A sentence that does not parse is a JSON record with
 ``"ok": false`` and exit 1; a word nothing in the scene matches (``"reason": "nothing-matches"``) or a
 concept grounded below ``--min-confidence`` (``"reason": "abstained"``) is a JSON record with exit
 ``EXIT_NOT_ACTED`` (3), never 2, the code of bad input. ``--viz`` draws the picture in every case, with
@@ -22,11 +22,6 @@ import typer
 from progport.commands import _options as opt
 from progport.errors import ConfigError, DataError
 from progport.io import jsonfile
-
-MAX_HEIGHT_M = 10.0
-"""Bound on ``--depth`` heights (metres above or below the table): a real heightmap of the
-workspace is well within it, and float16 copies of heights (the learned grounding's input)
-overflow only at 65504."""
 
 EXIT_NOT_ACTED = 3
 """Exit code of a decision not to act: nothing in the scene matches a word, or ``--min-confidence``
@@ -188,6 +183,8 @@ def _load_rgb(path: Path, shape: tuple[int, int]) -> Any:
 def _check_heights(path: Path, heights: Any) -> None:
     """Refuse heights beyond ``MAX_HEIGHT_M`` (millimetres, or a sensor's no-data code, not metres)."""
     import numpy as np
+
+    from progport.core.workspace import MAX_HEIGHT_M
 
     if heights.size == 0:
         return

@@ -21,6 +21,10 @@ Z_MAX: Final = 0.28
 PIXEL_SIZE: Final = 0.003125
 HEIGHT: Final = 320  # rows (y)
 WIDTH: Final = 160  # columns (x)
+# Bound on heights given as input (metres above or below the table): a real heightmap of the workspace
+# is well within it; larger values are millimetres or a sensor's no-data code (and float16 copies of
+# heights, the learned grounding's input, overflow at 65504).
+MAX_HEIGHT_M: Final = 10.0
 BOUNDS: Final = np.array([[X_MIN, X_MAX], [Y_MIN, Y_MAX], [Z_MIN, Z_MAX]], dtype=np.float64)
 
 

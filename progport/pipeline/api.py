@@ -28,10 +28,6 @@ if TYPE_CHECKING:
     from progport.pipeline.config import RunConfig
     from progport.pipeline.rollout import policy as rollout
 
-MAX_HEIGHT_M = 10.0
-"""Bound on heights (metres above or below the table), as ``progport act --depth``: larger values are
-millimetres or a sensor's no-data code, not metres."""
-
 CALIBRATED_MIN_CONFIDENCE: Mapping[str, float] = MappingProxyType({"learned": 0.5})
 """Per grounding, ``Policy.act``'s and ``progport act``'s default ``min_confidence``, calibrated by
 ``benchmarks/abstention.py`` (docs/real-robot.md, "Abstention"); 0 (never abstain) for the others,
@@ -276,9 +272,9 @@ def checked_observation(rgb: Any, height: Any, instruction: Any) -> Observation:
         bad = int((~np.isfinite(heights)).sum())
         raise ConfigError(f"height: {bad} values are NaN or infinite (or beyond float32); fill them first")
     extreme = float(np.abs(heights).max())
-    if extreme > MAX_HEIGHT_M:
+    if extreme > workspace.MAX_HEIGHT_M:
         raise ConfigError(
-            f"height: values must be metres within +-{MAX_HEIGHT_M:g} m of the table, found {extreme:g} "
+            f"height: values must be metres within +-{workspace.MAX_HEIGHT_M:g} m of the table, found {extreme:g} "
             "(millimetres? divide by 1000)"
         )
     return Observation(np.ascontiguousarray(rgb), heights, instruction)
@@ -389,14 +385,12 @@ def _pose(pose: Any) -> Pose:
 def _score_at(scores: np.ndarray, pixel: tuple[int, int]) -> float | None:
     """The score map's value at ``pixel`` (clamped into the map); for per-rotation maps, the best
     rotation's there (the one the module chose)."""
-    grid = np.asarray(scores, dtype=np.float64)
-    if grid.ndim == 3:
-        grid = grid.max(axis=0)
-    if grid.ndim != 2 or grid.size == 0:
+    grid = np.asarray(scores)
+    if grid.ndim not in (2, 3) or grid.size == 0:
         return None
-    row = min(max(pixel[0], 0), grid.shape[0] - 1)
-    col = min(max(pixel[1], 0), grid.shape[1] - 1)
-    value = float(grid[row, col])
+    row = min(max(pixel[0], 0), grid.shape[-2] - 1)
+    col = min(max(pixel[1], 0), grid.shape[-1] - 1)
+    value = float(np.max(grid[..., row, col]))  # one pixel read, not a float64 copy of every rotation
     return value if np.isfinite(value) else None
 
 

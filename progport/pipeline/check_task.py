@@ -119,10 +119,9 @@ def check_task(task: str, seeds: int = 3, cache_dir: str | None = None) -> TaskR
     from progport.tasks.registry import get_task
     from progport.tasks.seeds import split_seed
 
-    get_task(task)  # an unknown id fails here, before any work
+    first = get_task(task).splits[0]  # an unknown id fails here, before any work
     if not 1 <= seeds <= MAX_CHECK_SEEDS:
         raise ConfigError(f"--seeds must be between 1 and {MAX_CHECK_SEEDS}, got {seeds}")
-    first = get_task(task).splits[0]
     checks = (
         check_instructions(task),
         check_determinism(task, split_seed(first, 0), cache_dir),

@@ -13,7 +13,8 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from progport.commands.act import MAX_HEIGHT_M, load_heightmap_observation
+from progport.commands.act import load_heightmap_observation
+from progport.core.workspace import MAX_HEIGHT_M
 from progport.errors import DataError
 from progport.io.images import read_rgb
 

@@ -12,6 +12,7 @@ from pathlib import Path
 
 from progport.io import jsonfile
 from progport.io.atomic import atomic_open, atomic_write_text
+from progport.pipeline.evaluation.stats import Z95
 from progport.pipeline.experiments.config import ExperimentConfig
 from progport.pipeline.experiments.paper import paper_numbers
 from progport.pipeline.experiments.plan import Unavailable
@@ -83,7 +84,7 @@ def _ci95(row: ResultRow) -> list[float] | None:
 
 def _half_width(row: ResultRow) -> str:
     """`` ± 9.7``: half the 95% interval (nothing without a standard error)."""
-    return "" if row.stderr is None else f" ± {1.96 * row.stderr:.1f}"
+    return "" if row.stderr is None else f" ± {Z95 * row.stderr:.1f}"
 
 
 def _series(row: ResultRow) -> tuple[str, str, str]:

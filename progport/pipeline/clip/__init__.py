@@ -1,0 +1,1 @@
+"""Pretraining a small CLIP of progport's own: its captioned-image corpus (``progport clip corpus``)."""

@@ -62,7 +62,7 @@ def _digest(folder: Path) -> str:
 
 
 def bench_demos(task: str, n: int, root: Path, skip_ray: bool) -> list[DemoRow]:
-    from progport.executors import ExecutorConfig, open_executor
+    from progport.runners import PoolConfig, open_pool
     from progport.tasks.demos import DemoConfig, generate
 
     cache = os.environ.get("PROGPORT_CACHE")
@@ -72,9 +72,9 @@ def bench_demos(task: str, n: int, root: Path, skip_ray: bool) -> list[DemoRow]:
     for kind, workers in kinds:
         config = DemoConfig(task=task, split="train", n=n, out=root / f"{kind}{workers}", cache_dir=cache)
         opened = time.perf_counter()
-        with open_executor(ExecutorConfig(kind=kind, workers=workers)) as pool:
+        with open_pool(PoolConfig(kind=kind, workers=workers)) as pool:
             started = time.perf_counter()
-            summary = generate(config, executor=pool)
+            summary = generate(config, pool=pool)
             seconds = time.perf_counter() - started
         digest = _digest(config.folder)
         reference = reference or digest

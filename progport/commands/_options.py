@@ -250,10 +250,10 @@ def workers_option(what: str) -> Any:
 
 
 def executor_config(executor: str, workers: int | None, ray_address: str | None) -> Any:
-    """The checked ``ExecutorConfig`` of ``--executor``/``--workers``/``--ray-address`` (nothing started yet)."""
-    from progport.executors import ExecutorConfig
+    """The checked ``PoolConfig`` of ``--executor``/``--workers``/``--ray-address`` (nothing started yet)."""
+    from progport.runners import PoolConfig
 
-    config = ExecutorConfig(kind=executor, workers=workers, address=ray_address)
+    config = PoolConfig(kind=executor, workers=workers, address=ray_address)
     config.check()
     return config
 

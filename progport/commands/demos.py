@@ -38,7 +38,7 @@ def register(app: typer.Typer) -> None:
         from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
         from progport.commands._options import check_cache_dir, check_output_folder
-        from progport.executors import open_executor
+        from progport.runners import open_pool
         from progport.tasks.demos import DemoConfig, folder_lock, generate
         from progport.tasks.render import renderer_class
 
@@ -59,7 +59,7 @@ def register(app: typer.Typer) -> None:
         )
         with (
             folder_lock(config.folder),
-            open_executor(where) as pool,
+            open_pool(where) as pool,
             Progress(*columns, console=console, transient=as_json) as bar,
         ):
             job = bar.add_task("episodes", total=n, attempts=0)

@@ -50,7 +50,6 @@ def register(app: typer.Typer) -> None:
         from progport.backends.action.transporter.backend import checkpoint_action
         from progport.backends.action.transporter.model_io import resolve_checkpoint
         from progport.errors import ConfigError
-        from progport.executors import open_executor
         from progport.pipeline.evaluation.episode_log import EpisodeLog, fingerprints, log_name
         from progport.pipeline.evaluation.evaluate import evaluate_episodes
         from progport.pipeline.evaluation.stats import summarize
@@ -58,6 +57,7 @@ def register(app: typer.Typer) -> None:
         from progport.pipeline.rollout.build import build_policy
         from progport.pipeline.rollout.episode import EpisodeResult, score
         from progport.pipeline.training.run import set_threads, split_tasks
+        from progport.runners import open_pool
         from progport.tasks.seeds import episode_seeds, seed_span
 
         folder = out if out is not None else (run if run.is_dir() else run.parent) / "eval"
@@ -93,7 +93,7 @@ def register(app: typer.Typer) -> None:
         column = grounding or "none"  # the results key of a run that reads the instruction itself
         log = EpisodeLog(folder / log_name(column, split), *fingerprints(config, resolve_checkpoint(run), split))
         console = Console(stderr=True)
-        with open_executor(where) as pool, Progress(console=console, transient=as_json) as bar:
+        with open_pool(where) as pool, Progress(console=console, transient=as_json) as bar:
             jobs = {task: bar.add_task(task, total=episodes) for task in task_list}
 
             def advance(task: str, _result: EpisodeResult) -> None:
@@ -106,7 +106,7 @@ def register(app: typer.Typer) -> None:
                 split,
                 episodes,
                 advance,
-                executor=pool,
+                pool=pool,
                 log=log,
                 threads=threads,
                 first_seed=seed,

@@ -110,11 +110,11 @@ def register(app: typer.Typer) -> None:
 
         from progport.backends.action.transporter.config import profile as get_profile
         from progport.errors import ConfigError
-        from progport.executors import open_executor
         from progport.pipeline.experiments.config import ExperimentConfig
         from progport.pipeline.experiments.runner import check_folder, run_experiment
         from progport.pipeline.experiments.tables import TABLES
         from progport.pipeline.training.run import set_threads
+        from progport.runners import open_pool
         from progport.tasks.seeds import episode_seeds
 
         spec = TABLES.get(table)
@@ -179,7 +179,7 @@ def register(app: typer.Typer) -> None:
         set_threads(threads)
         console = Console(stderr=True)
         command = shlex.join(["progport", *sys.argv[1:]]) if sys.argv[1:2] == ["experiment"] else ""
-        with open_executor(where) as pool, Progress(console=console, transient=as_json) as progress:
+        with open_pool(where) as pool, Progress(console=console, transient=as_json) as progress:
 
             def bar(label: str, total: int) -> Callable[[], None]:
                 job = progress.add_task(label, total=total)
@@ -191,7 +191,7 @@ def register(app: typer.Typer) -> None:
                 lambda line: console.print(line, highlight=False),
                 bar,
                 command,
-                executor=pool,
+                pool=pool,
                 threads=threads,
             )
         if as_json:

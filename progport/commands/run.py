@@ -48,12 +48,12 @@ def register(app: typer.Typer) -> None:
         from rich.console import Console
         from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
-        from progport.executors import open_executor
         from progport.pipeline.evaluation.stats import summarize
         from progport.pipeline.rollout.build import build_policy
         from progport.pipeline.rollout.episode import EpisodeResult, score
         from progport.pipeline.rollout.units import EpisodeJob, adopt, play_episodes, release
         from progport.pipeline.training.run import set_threads
+        from progport.runners import open_pool
         from progport.tasks.seeds import episode_seeds, seed_span
 
         opt.check_output_folder(viz, "--viz")
@@ -80,7 +80,7 @@ def register(app: typer.Typer) -> None:
         results: list[EpisodeResult] = []
         started = time.perf_counter()
         console = Console(stderr=True)
-        pool = open_executor(where)
+        pool = open_pool(where)
         if pool.kind == "serial":
             adopt(config, policy)  # episodes run in this process, on the policy just built
         parallel = pool.kind != "serial"

@@ -85,7 +85,6 @@ def register(app: typer.Typer) -> None:
         from rich.progress import Progress
 
         from progport.errors import ConfigError
-        from progport.executors import open_executor
         from progport.io.lock import folder_lock
         from progport.pipeline.config import RunConfig
         from progport.pipeline.evaluation.select import (
@@ -97,6 +96,7 @@ def register(app: typer.Typer) -> None:
             write_selection,
         )
         from progport.pipeline.training.run import set_threads, split_tasks
+        from progport.runners import open_pool
         from progport.tasks.seeds import episode_seeds
 
         check_selection_split(split)  # before anything else: one line, no work
@@ -157,7 +157,7 @@ def register(app: typer.Typer) -> None:
             )
         console = Console(stderr=True)
         with folder_lock(out, "select"):  # one selection at a time per --out
-            with open_executor(where) as pool, Progress(console=console, transient=as_json) as bar:
+            with open_pool(where) as pool, Progress(console=console, transient=as_json) as bar:
                 bars = [bar.add_task(c.label, total=episodes * len(task_list)) for c in candidates]
                 best, scored = select(
                     candidates,
@@ -168,7 +168,7 @@ def register(app: typer.Typer) -> None:
                     on_score=lambda s: console.print(
                         f"{s.candidate.label}: mean {s.mean:.1f} {s.scores}", highlight=False
                     ),
-                    executor=pool,
+                    pool=pool,
                     logs=lambda i, c, ckpt: candidate_log(out, i, c, split, ckpt),
                     on_episode=lambda i, _task: bar.advance(bars[i]),
                     threads=threads,

@@ -42,7 +42,7 @@ MAX_EPISODES: Final = 100_000  # episodes of one run or evaluation cell (the val
 MAX_DEMOS: Final = 100_000  # demonstrations per task (the paper trains on at most 1000)
 MAX_ITERATIONS: Final = 10_000_000  # training iterations (the paper's profile: 200k)
 MAX_BATCH: Final = 1024  # samples per training step (the memory estimate bounds it further)
-MAX_WORKERS: Final = 256  # processes of one executor (a 2-core machine gains nothing past a few)
+MAX_WORKERS: Final = 256  # processes of one work pool (a 2-core machine gains nothing past a few)
 MAX_THREADS: Final = 256  # torch CPU threads (100000 exhausted memory in thread stacks)
 MAX_SEED: Final = 2**32 - 1  # numpy and torch seeds
 

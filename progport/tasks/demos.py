@@ -3,11 +3,11 @@
 Seeds follow ``progport.tasks.seeds``; an attempt is kept only if its total reward exceeds 0.99.
 ``progress.json`` in the output folder records every attempted seed and its reward (written
 atomically after each attempt), so an interrupted run resumes where it stopped and reports the same
-attempt counts. Attempts are units of work (``progport.executors``: this process, a local process
+attempt counts. Attempts are units of work (``progport.runners``: this process, a local process
 pool or Ray workers, each with its own env); a worker returns the episode's bytes and this process
 writes them (atomically, as each attempt finishes), so a worker that dies leaves no partial file and
 is simply run again. The kept episodes are the first ``n`` successes in seed order, whatever ran
-where, so the saved files do not depend on the number of workers or on the executor.
+where, so the saved files do not depend on the number of workers or on the work pool.
 
 One run at a time per folder: ``generate`` holds an exclusive ``flock`` on ``.demos.lock`` inside it
 (a second run fails at once naming the folder; the lock goes with the process, even on kill -9).
@@ -32,9 +32,9 @@ import numpy as np
 from progport.core.limits import MAX_DEMOS, MAX_WORKERS
 from progport.core.vocabulary import vocabulary_of
 from progport.errors import ConfigError, DataError
-from progport.executors import Executor, ExecutorConfig, open_executor
 from progport.io import jsonfile, lock
 from progport.io.atomic import atomic_write_bytes, atomic_write_text
+from progport.runners import PoolConfig, WorkPool, open_pool
 from progport.tasks.dataset import (
     READABLE_VERSIONS,
     Episode,
@@ -282,19 +282,19 @@ def folder_lock(folder: Path) -> AbstractContextManager[None]:
 def generate(
     config: DemoConfig,
     on_progress: Callable[[int, int], None] | None = None,
-    executor: Executor[Any, Any] | None = None,
+    pool: WorkPool[Any, Any] | None = None,
 ) -> DemoSummary:
     """Generate (or resume) the dataset; ``on_progress(successes, attempts)`` is called as results arrive.
 
-    Attempts run on ``executor`` (default: this process, or a local pool of ``config.workers``), which
+    Attempts run on ``pool`` (default: this process, or a local pool of ``config.workers``), which
     stays open for the caller's next use. Holds the folder's lock throughout (see ``folder_lock``): a
     second run on it fails at once.
     """
     config.folder.mkdir(parents=True, exist_ok=True)
     with folder_lock(config.folder):
-        if executor is not None:
-            return _generate_locked(config, on_progress, executor)
-        with open_executor(ExecutorConfig(workers=config.workers)) as own:
+        if pool is not None:
+            return _generate_locked(config, on_progress, pool)
+        with open_pool(PoolConfig(workers=config.workers)) as own:
             return _generate_locked(config, on_progress, own)
 
 
@@ -306,7 +306,7 @@ def _out_of_seeds(config: DemoConfig, done: int) -> ConfigError:
 
 
 def _generate_locked(
-    config: DemoConfig, on_progress: Callable[[int, int], None] | None, executor: Executor[Any, Any]
+    config: DemoConfig, on_progress: Callable[[int, int], None] | None, pool: WorkPool[Any, Any]
 ) -> DemoSummary:
     for pattern in (".episode-*.tmp", f".{PROGRESS}.*.tmp"):  # left by a killed run (kill -9)
         for stale in config.folder.glob(pattern):
@@ -330,7 +330,7 @@ def _generate_locked(
     if on_progress is not None:
         done, tried, _ = progress.prefix()
         on_progress(done, tried)
-    _run_attempts(config, progress, record, executor)
+    _run_attempts(config, progress, record, pool)
     _drop_extras(config, progress, keep=existing, on_disk=on_disk)
     if config.gif:
         write_missing_gifs(config, progress)
@@ -347,7 +347,7 @@ def _generate_locked(
 
 
 def _run_attempts(
-    config: DemoConfig, progress: Progress, record: Callable[[Attempt], None], executor: Executor[Any, Any]
+    config: DemoConfig, progress: Progress, record: Callable[[Attempt], None], pool: WorkPool[Any, Any]
 ) -> None:
     """Attempt the unrecorded seeds in seed order, ``2 * slots`` in flight, until n successes are known.
 
@@ -367,7 +367,7 @@ def _run_attempts(
                 yield seed
 
     unit = functools.partial(run_attempt, config)
-    with closing(executor.map(unit, unrecorded(), in_flight=2 * executor.slots)) as results:
+    with closing(pool.map(unit, unrecorded(), in_flight=2 * pool.slots)) as results:
         for _, outcome in results:
             record(outcome)
             if progress.prefix()[0] >= config.n:

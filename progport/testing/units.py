@@ -1,4 +1,4 @@
-"""Work units for the executor tests: they must be importable by pool and Ray workers alike."""
+"""Work units for the work-pool tests (``progport.runners``): they must be importable by pool and Ray workers alike."""
 
 from __future__ import annotations
 
@@ -39,7 +39,7 @@ class DieOnce:
 
 @dataclass(frozen=True)
 class AlwaysDie:
-    """Kills its worker every time (the executor must give up after its retries)."""
+    """Kills its worker every time (the pool must give up after its retries)."""
 
     def __call__(self, x: int) -> int:
         os._exit(17)

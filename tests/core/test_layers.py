@@ -13,6 +13,7 @@ import pytest
 ROOT = Path(__file__).resolve().parents[2]
 HELPERS = {
     "progport", "progport.errors", "progport.registry", "progport.io", "progport.requirements", "progport.executors",
+    "progport.runners",
 }  # fmt: skip
 
 PROBE = """

@@ -18,7 +18,7 @@ from typing import Any
 import pytest
 
 from progport.errors import ConfigError
-from progport.executors import ExecutorConfig, PoolExecutor, RayExecutor, WorkerLost, open_executor
+from progport.runners import PoolConfig, ProcessPool, RayPool, WorkerLost, open_pool
 from progport.tasks.demos import DemoConfig, generate
 from progport.testing.units import AlwaysDie, DieOnce, refuse_three, square
 
@@ -50,8 +50,8 @@ def _files(folder: Path) -> dict[str, bytes]:
 def test_ray_tasks_rerun_dead_workers_and_hand_errors_back(cluster: dict[str, Any], tmp_path: Path) -> None:
     import ray
 
-    with open_executor(ExecutorConfig(kind="ray", retries=2)) as pool:
-        assert isinstance(pool, RayExecutor) and pool.slots == 2  # the instance's CPUs
+    with open_pool(PoolConfig(kind="ray", retries=2)) as pool:
+        assert isinstance(pool, RayPool) and pool.slots == 2  # the instance's CPUs
         assert sorted(pool.map(square, range(6))) == [(i, i * i) for i in range(6)]
         assert sorted(pool.map(DieOnce(tmp_path), range(2))) == [(0, 0), (1, 1)]
         with pytest.raises(ConfigError, match="three is not allowed"):
@@ -61,7 +61,7 @@ def test_ray_tasks_rerun_dead_workers_and_hand_errors_back(cluster: dict[str, An
 
 @pytest.mark.slow
 def test_ray_gives_up_on_a_unit_that_always_kills_its_worker(cluster: dict[str, Any]) -> None:
-    with open_executor(ExecutorConfig(kind="ray", retries=1)) as pool, pytest.raises(WorkerLost):
+    with open_pool(PoolConfig(kind="ray", retries=1)) as pool, pytest.raises(WorkerLost):
         list(pool.map(AlwaysDie(), [3]))
 
 
@@ -71,8 +71,8 @@ def local_demos(cluster: dict[str, Any], tmp_path_factory: pytest.TempPathFactor
     config = DemoConfig(
         task=TASK, split="train", n=4, out=tmp_path_factory.mktemp("local"), cache_dir=cluster["cache"]
     )
-    with PoolExecutor(2) as pool:
-        assert generate(config, executor=pool).episodes == 4
+    with ProcessPool(2) as pool:
+        assert generate(config, pool=pool).episodes == 4
     return config.folder
 
 
@@ -81,14 +81,14 @@ def test_demos_on_ray_are_byte_identical_and_resume(
 ) -> None:
     config = DemoConfig(task=TASK, split="train", n=4, out=tmp_path, cache_dir=cluster["cache"])
     seen: list[tuple[int, int]] = []
-    with open_executor(ExecutorConfig(kind="ray", workers=2)) as pool:
+    with open_pool(PoolConfig(kind="ray", workers=2)) as pool:
         summary = generate(config, lambda done, tried: seen.append((done, tried)), pool)
         assert summary.episodes == 4 and seen[-1] == (4, summary.attempts)
         assert _files(config.folder) == _files(local_demos)
         # As after a killed driver: progress.json lists an attempt whose episode file is gone.
         kept = sorted(config.folder.glob("episode-*.npz"))
         kept[-1].unlink()
-        assert generate(config, executor=pool).episodes == 4
+        assert generate(config, pool=pool).episodes == 4
     assert _files(config.folder) == _files(local_demos)
 
 

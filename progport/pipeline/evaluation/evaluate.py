@@ -1,10 +1,10 @@
 """Evaluate a policy on the episodes of one split for several tasks: the loop behind ``progport eval``.
 
 Every (task, seed) episode is a unit of work (``progport.pipeline.rollout.units``) run on the given
-executor (default: this process, one after the other), so the episodes of all tasks share the
+work pool (default: this process, one after the other), so the episodes of all tasks share the
 workers. With an ``EpisodeLog`` each finished episode is recorded as it arrives and the episodes
 already recorded are not played again. Scores are computed from the results in seed order, so they
-are the same on any executor.
+are the same on any pool.
 """
 
 from __future__ import annotations
@@ -12,12 +12,12 @@ from __future__ import annotations
 from collections.abc import Callable, Sequence
 from typing import Any
 
-from progport.executors import Executor
 from progport.pipeline.config import EnvSection, RunConfig
 from progport.pipeline.evaluation.episode_log import EpisodeLog
 from progport.pipeline.rollout.episode import EpisodeResult, score
 from progport.pipeline.rollout.policy import Policy
 from progport.pipeline.rollout.units import EpisodeJob, adopt, play_episodes, release
+from progport.runners import WorkPool
 from progport.tasks.seeds import episode_seeds
 
 EpisodeHook = Callable[[str, EpisodeResult], None]
@@ -31,14 +31,14 @@ def evaluate_tasks(
     episodes: int,
     on_episode: EpisodeHook | None = None,
     *,
-    executor: Executor[Any, Any] | None = None,
+    pool: WorkPool[Any, Any] | None = None,
     log: EpisodeLog | None = None,
     threads: int | None = None,
     first_seed: int | None = None,
 ) -> dict[str, float]:
     """Score (mean reward x100, 2 decimals) per task over ``episode_seeds(split, episodes, first_seed)``.
 
-    ``policy`` plays the episodes run in this process; workers of a parallel ``executor`` build
+    ``policy`` plays the episodes run in this process; workers of a parallel ``pool`` build
     their own from ``config`` (with ``threads`` torch threads each, default 1).
     """
     played = evaluate_episodes(
@@ -48,7 +48,7 @@ def evaluate_tasks(
         split,
         episodes,
         on_episode,
-        executor=executor,
+        pool=pool,
         log=log,
         threads=threads,
         first_seed=first_seed,
@@ -64,7 +64,7 @@ def evaluate_episodes(
     episodes: int,
     on_episode: EpisodeHook | None = None,
     *,
-    executor: Executor[Any, Any] | None = None,
+    pool: WorkPool[Any, Any] | None = None,
     log: EpisodeLog | None = None,
     threads: int | None = None,
     first_seed: int | None = None,
@@ -72,7 +72,7 @@ def evaluate_episodes(
     """Every task's episode results in seed order (``evaluate_tasks`` without the averaging)."""
     seeds = episode_seeds(split, episodes, first_seed)
     renderer = config.env.renderer if config.env is not None else "fast"
-    pool = executor if executor is not None else Executor()
+    pool = pool if pool is not None else WorkPool()
     parallel = pool.kind != "serial"
     known: dict[tuple[str, int], EpisodeResult] = {}
     jobs: list[EpisodeJob] = []

@@ -17,7 +17,6 @@ from typing import Any
 
 from progport.backends.action.transporter.model_io import resolve_checkpoint
 from progport.errors import ConfigError
-from progport.executors import Executor
 from progport.io.atomic import atomic_write_text
 from progport.pipeline.config import RunConfig
 from progport.pipeline.evaluation.episode_log import EpisodeLog, fingerprints, log_name
@@ -25,6 +24,7 @@ from progport.pipeline.evaluation.evaluate import evaluate_episodes
 from progport.pipeline.evaluation.stats import EpisodeSummary, summarize
 from progport.pipeline.rollout.build import build_policy
 from progport.pipeline.rollout.episode import score
+from progport.runners import WorkPool
 from progport.tasks.seeds import episode_seeds, seed_span
 
 FORMAT = "progport-selection"
@@ -80,14 +80,14 @@ def select(
     first_seed: int | None = None,
     on_score: Callable[[Scored], None] | None = None,
     *,
-    executor: Executor[Any, Any] | None = None,
+    pool: WorkPool[Any, Any] | None = None,
     logs: Callable[[int, Candidate, Path | None], EpisodeLog] | None = None,
     on_episode: Callable[[int, str], None] | None = None,
     threads: int | None = None,
 ) -> tuple[Scored, list[Scored]]:
     """Play every candidate on the same ``episodes`` seeds of ``split`` for each task; (best, all).
 
-    Episodes run on ``executor`` (default: this process); ``logs(i, candidate, checkpoint)`` gives
+    Episodes run on ``pool`` (default: this process); ``logs(i, candidate, checkpoint)`` gives
     candidate ``i``'s episode log (``checkpoint``: the file its action module loaded, if any) (recorded as they finish, so a killed selection resumes); ``on_episode(i, task)`` is
     called as each episode of candidate ``i`` arrives (for a progress bar).
     """
@@ -110,7 +110,7 @@ def select(
             split,
             episodes,
             hook,
-            executor=executor,
+            pool=pool,
             log=logs(index, candidate, loaded) if logs is not None else None,
             threads=threads,
             first_seed=first_seed,

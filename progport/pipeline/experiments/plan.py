@@ -56,7 +56,7 @@ class Training:
             out=folder,
             demos=self.demos,
             data=config.data_dir,
-            workers=1,  # where its demos are generated is the experiment's executor, not the model's
+            workers=1,  # where its demos are generated is the experiment's work pool, not the model's
             action=action,
             grounding=self.grounding,
             clip=clip,

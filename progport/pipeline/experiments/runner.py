@@ -4,13 +4,13 @@ Every stage resumes: a model whose folder holds a finished checkpoint is reused 
 continues from its state), every evaluation appends to an episode log that a rerun continues, and
 ``results.*`` are rewritten atomically after each model's evaluation.
 
-Everything runs on one executor (``progport.executors``). On the default one (this process) the
+Everything runs on one work pool (``progport.runners``). On the default one (this process) the
 models are trained one after the other here, each generating its missing demos first. On a parallel
 one (a local pool or Ray) this process first generates every missing demo folder (attempts on the
 workers), then each model still to train is one unit (``train_unit``: one model folder, trained or
 continued by the worker, which writes its checkpoints there; on a multi-node cluster ``--out``,
 ``--data`` and ``--models`` must be on a shared file system), and evaluation episodes are units too.
-A model's bytes depend on its seed (and its torch threads), never on the executor or the workers.
+A model's bytes depend on its seed (and its torch threads), never on the work pool or the workers.
 """
 
 from __future__ import annotations
@@ -24,7 +24,6 @@ from pathlib import Path
 from typing import Any
 
 from progport.errors import ConfigError
-from progport.executors import Executor, Resources
 from progport.io import jsonfile
 from progport.io.atomic import atomic_write_text
 from progport.io.lock import folder_lock
@@ -44,6 +43,7 @@ from progport.pipeline.experiments.plan import (
 from progport.pipeline.experiments.report import ResultRow, write_results
 from progport.pipeline.experiments.tables import TableSpec
 from progport.pipeline.training.run import TrainRunConfig
+from progport.runners import Resources, WorkPool
 
 Log = Callable[[str], None]
 EpisodeBar = Callable[[str, int], Callable[[], None]]  # (label, total) -> advance-by-one
@@ -104,15 +104,15 @@ def run_experiment(
     log: Log,
     bar: EpisodeBar,
     command: str = "",
-    executor: Executor[Any, Any] | None = None,
+    pool: WorkPool[Any, Any] | None = None,
     threads: int | None = None,
 ) -> ExperimentResult:
     """Train and evaluate everything ``config`` names, writing ``DIR/results.{json,md,png}`` as rows finish.
 
-    Demos, trainings and evaluation episodes run on ``executor`` (default: this process, in turn);
+    Demos, trainings and evaluation episodes run on ``pool`` (default: this process, in turn);
     its workers use ``threads`` torch threads each (default 1).
     """
-    pool = executor if executor is not None else Executor()
+    pool = pool if pool is not None else WorkPool()
     check_folder(config)
     for section in (*config.groundings, config.gt):
         check_options("grounding", section)
@@ -141,7 +141,7 @@ def train_models(
     trainings: list[Training],
     config: ExperimentConfig,
     log: Log,
-    pool: Executor[Any, Any],
+    pool: WorkPool[Any, Any],
     threads: int | None = None,
 ) -> tuple[int, int]:
     """Every model trained or reused (see the module docstring); returns (trained now, reused).
@@ -180,7 +180,7 @@ def train_models(
 
 
 def ensure_experiment_demos(
-    trainings: list[Training], config: ExperimentConfig, log: Log, pool: Executor[Any, Any]
+    trainings: list[Training], config: ExperimentConfig, log: Log, pool: WorkPool[Any, Any]
 ) -> None:
     """Every training task's demos (the largest count any model needs), generated on ``pool`` where missing."""
     from progport.pipeline.training.demos_source import ensure_demos
@@ -191,7 +191,7 @@ def ensure_experiment_demos(
             needed[task] = max(needed.get(task, 0), training.demos)
     for task, count in needed.items():
         log(f"demos: {task} x{count} in {config.data_dir}")
-        ensure_demos(task, count, config.data_dir, config.workers, executor=pool)
+        ensure_demos(task, count, config.data_dir, config.workers, pool=pool)
 
 
 def model_to_train(training: Training, config: ExperimentConfig, log: Log) -> TrainRunConfig | None:
@@ -217,13 +217,13 @@ def ensure_model(training: Training, config: ExperimentConfig, log: Log) -> bool
 
     As ``progport train`` would: missing demos on ``config.workers`` local processes.
     """
-    from progport.executors import ExecutorConfig
     from progport.pipeline.training.launch import train
+    from progport.runners import PoolConfig
 
     run_config = model_to_train(training, config, log)
     if run_config is None:
         return False
-    where = ExecutorConfig(workers=config.workers)
+    where = PoolConfig(workers=config.workers)
     train(run_config, lambda line: log(f"  {line}"), where, command="experiment")
     return True
 
@@ -258,12 +258,12 @@ def evaluate_group(
     config: ExperimentConfig,
     spec: TableSpec,
     bar: EpisodeBar,
-    executor: Executor[Any, Any] | None = None,
+    pool: WorkPool[Any, Any] | None = None,
     threads: int | None = None,
 ) -> list[ResultRow]:
     """Evaluate one model with one grounding on each cell's task; a rerun plays only missing episodes.
 
-    The episodes run on ``executor`` (default: this process), workers with ``threads`` torch threads.
+    The episodes run on ``pool`` (default: this process), workers with ``threads`` torch threads.
     """
     from progport.backends.action.transporter.model_io import load_model, resolve_checkpoint
     from progport.pipeline.evaluation.episode_log import EpisodeLog, fingerprints, log_name
@@ -300,7 +300,7 @@ def evaluate_group(
             config.split,
             config.episodes,
             _hook(advance),
-            executor=executor,
+            pool=pool,
             log=episodes_log,
             threads=threads,
             first_seed=config.first_seed,

@@ -1,4 +1,4 @@
-"""Episodes as units of work for an executor (``progport.executors``): ``run`` and ``eval`` on many workers.
+"""Episodes as units of work for a work pool (``progport.runners``): ``run`` and ``eval`` on many workers.
 
 An ``EpisodeJob`` says everything one episode needs (the run configuration with its env section,
 the seed, whether to draw the per-step pictures), so it plays the same in any process: a worker
@@ -7,8 +7,8 @@ pictures are rendered into a private temporary folder and come back as bytes wit
 only the process that asked for them writes them into the ``--viz`` folder (atomically), so a worker
 that dies leaves nothing half-written there.
 
-``play_episodes`` runs jobs on an executor and returns the results in job order, whatever order
-they finished in, so scores (sums in seed order) are bit-identical on any executor.
+``play_episodes`` runs jobs on a work pool and returns the results in job order, whatever order
+they finished in, so scores (sums in seed order) are bit-identical on any pool.
 """
 
 from __future__ import annotations
@@ -22,11 +22,11 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from progport.executors import Executor
 from progport.io.atomic import atomic_write_bytes, inside
 from progport.pipeline.config import RunConfig
 from progport.pipeline.rollout.episode import EpisodeResult, run_episode
 from progport.pipeline.rollout.policy import Policy
+from progport.runners import WorkPool
 from progport.tasks.env import TabletopEnv
 
 ENVS_KEPT = 2  # envs a worker keeps open (eval visits the tasks one after the other)
@@ -104,7 +104,7 @@ def release() -> None:
 
 
 def play(job: EpisodeJob) -> EpisodeOutcome:
-    """Play ``job`` in this process (any process): the unit every executor runs."""
+    """Play ``job`` in this process (any process): the unit every pool runs."""
     if job.threads is not None:
         import torch
 
@@ -121,14 +121,14 @@ def play(job: EpisodeJob) -> EpisodeOutcome:
 
 def play_episodes(
     jobs: Sequence[EpisodeJob],
-    executor: Executor[Any, Any],
+    pool: WorkPool[Any, Any],
     viz_dir: Path | None = None,
     on_result: Callable[[EpisodeJob, EpisodeResult], None] | None = None,
 ) -> list[EpisodeResult]:
     """Every job's result, in job order; ``on_result`` sees each as it finishes; pictures go to ``viz_dir``."""
     results: dict[int, EpisodeResult] = {}
     numbered: Iterable[tuple[int, EpisodeJob]] = enumerate(jobs)
-    with closing(executor.map(_play_numbered, numbered)) as finished:
+    with closing(pool.map(_play_numbered, numbered)) as finished:
         for (index, job), outcome in finished:
             if viz_dir is not None:
                 for name, data in outcome.figures:

@@ -1,7 +1,7 @@
 """Training on several processes with PyTorch DistributedDataParallel: ``--nproc N`` or ``torchrun``.
 
 ``progport train --nproc N`` first makes sure the demonstrations exist (in this process, on the
-chosen executor), then spawns N rank processes on this machine, each joining one process group
+chosen work pool), then spawns N rank processes on this machine, each joining one process group
 (gloo on CPU, nccl on CUDA with one GPU per rank, ``cuda:<local rank>``) and running ``train_run``;
 the trainer splits every global batch over the ranks (``trainer.Trainer``) and only rank 0 writes
 the run folder. Under ``torchrun`` (``RANK``/``WORLD_SIZE``/``LOCAL_RANK`` set) ``progport train``

@@ -12,8 +12,8 @@ from pathlib import Path
 from typing import Any
 
 from progport.errors import DataError
-from progport.executors import Executor
 from progport.pipeline.training.sample_bank import RecordedStep
+from progport.runners import WorkPool
 from progport.tasks.dataset import Dataset
 from progport.tasks.demos import DemoConfig, DemoSummary, generate
 
@@ -24,7 +24,7 @@ def ensure_demos(
     data_dir: Path,
     workers: int = 1,
     on_progress: Callable[[int, int], None] | None = None,
-    executor: Executor[Any, Any] | None = None,
+    pool: WorkPool[Any, Any] | None = None,
     split: str = "train",
 ) -> tuple[Path, DemoSummary | None]:
     """The folder holding at least ``n`` ``split`` episodes of ``task`` (generated or completed as needed).
@@ -35,7 +35,7 @@ def ensure_demos(
     config = DemoConfig(task=task, split=split, n=n, out=data_dir, workers=workers)
     if config.folder.is_dir() and len(Dataset(config.folder)) >= n:
         return config.folder, None
-    return config.folder, generate(config, on_progress, executor)
+    return config.folder, generate(config, on_progress, pool)
 
 
 def demo_steps(folder: Path, n: int) -> Iterator[RecordedStep]:

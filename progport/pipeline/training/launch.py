@@ -37,7 +37,7 @@ from progport.pipeline.training.run import (
 )
 
 if TYPE_CHECKING:
-    from progport.executors import ExecutorConfig
+    from progport.runners import PoolConfig
 
 FAILED_GRACE_S = 30.0  # after one rank fails, how long the others get to fail or finish on their own
 
@@ -45,7 +45,7 @@ FAILED_GRACE_S = 30.0  # after one rank fails, how long the others get to fail o
 def train(
     config: TrainRunConfig,
     log: Log,
-    executor: ExecutorConfig | None = None,
+    pool_config: PoolConfig | None = None,
     threads: int | None = None,
     command: str = "train",
 ) -> dict[str, Any] | None:
@@ -55,17 +55,17 @@ def train(
     folder is locked throughout (``run_lock``; by rank 0 or the launcher of the ranks): a second run
     on it fails at once. ``command`` names the command that holds it (for the second run's message).
     """
-    from progport.executors import ExecutorConfig, open_executor
+    from progport.runners import PoolConfig, open_pool
 
     check_processes(config.nproc, config.device, config.batch())
     check_train_config(config)  # before the lock makes the folder
-    where = executor or ExecutorConfig(workers=config.workers)
+    where = pool_config or PoolConfig(workers=config.workers)
     if config.nproc > 1:
         with run_lock(config, command):
             return launch(config, log, where, threads)
     set_threads(threads)
     if not under_torchrun():
-        with run_lock(config, command), open_executor(where) as pool:
+        with run_lock(config, command), open_pool(where) as pool:
             return train_run(config, log, pool)
     rank, world, local_rank = torchrun_world()
     if threads is None:
@@ -74,7 +74,7 @@ def train(
         if rank != 0:
             train_run(config, lambda _line: None)
             return None
-        with run_lock(config, command), open_executor(where) as pool:
+        with run_lock(config, command), open_pool(where) as pool:
             return train_run(config, log, pool)
 
 
@@ -127,12 +127,12 @@ def _stderr_after_demos(line: str) -> None:
 
 
 def launch(
-    config: TrainRunConfig, log: Log, executor: ExecutorConfig | None = None, threads: int | None = None
+    config: TrainRunConfig, log: Log, pool_config: PoolConfig | None = None, threads: int | None = None
 ) -> dict[str, Any]:
     """Train ``config`` on ``config.nproc`` local ranks; returns rank 0's summary (see the module docstring)."""
-    from progport.executors import ExecutorConfig, open_executor
+    from progport.runners import PoolConfig, open_pool
 
-    with open_executor(executor or ExecutorConfig(workers=config.workers)) as pool:
+    with open_pool(pool_config or PoolConfig(workers=config.workers)) as pool:
         ensure_all_demos(config, log, pool)
     context = multiprocessing.get_context("spawn")
     queue = context.SimpleQueue()

@@ -45,8 +45,8 @@ if TYPE_CHECKING:
 
     from progport.backends.action.transporter.config import TrainConfig, TransporterConfig
     from progport.backends.grounding.maskclip.config import MaskCLIPConfig
-    from progport.executors import Executor
     from progport.pipeline.training.sample_bank import RecordedStep, Relevance, SampleBank
+    from progport.runners import WorkPool
 
 Log = Callable[[str], None]
 
@@ -270,15 +270,15 @@ def precision_for(precision: str, device: str) -> str:
 
 
 def ensure_all_demos(
-    config: DemoRunConfig, log: Log, executor: Executor[Any, Any] | None = None
+    config: DemoRunConfig, log: Log, pool: WorkPool[Any, Any] | None = None
 ) -> list[Path]:
-    """The demonstration folder of every task, generated (on ``executor``) where missing."""
+    """The demonstration folder of every task, generated (on ``pool``) where missing."""
     from progport.pipeline.training.demos_source import ensure_demos
 
     folders = []
     for task in config.tasks:
         log(f"demos: {task} x{config.demos} in {config.data_dir}")
-        folder, _ = ensure_demos(task, config.demos, config.data_dir, config.workers, executor=executor)
+        folder, _ = ensure_demos(task, config.demos, config.data_dir, config.workers, pool=pool)
         folders.append(folder)
     return folders
 
@@ -299,10 +299,10 @@ def check_train_config(config: TrainRunConfig) -> tuple[TrainConfig, Transporter
     return settings
 
 
-def train_run(config: TrainRunConfig, log: Log, pool: Executor[Any, Any] | None = None) -> dict[str, Any]:
+def train_run(config: TrainRunConfig, log: Log, pool: WorkPool[Any, Any] | None = None) -> dict[str, Any]:
     """Run the training of ``config`` in this process (one rank when ``torch.distributed`` is initialised).
 
-    Rank 0 generates missing demonstrations (on the executor ``pool``) while the other ranks wait; every rank
+    Rank 0 generates missing demonstrations (on the work pool ``pool``) while the other ranks wait; every rank
     grounds the same samples; the trainer splits each batch over the ranks and rank 0 writes.
     """
     from progport.backends.action.transporter.trainer import train as run_training

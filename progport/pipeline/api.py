@@ -230,7 +230,7 @@ class Policy:
     ) -> Decision:
         """The action for a top-down heightmap: ``rgb`` (320, 160, 3) uint8, ``height`` (320, 160)
         metres above the table (finite, within +-10 m), ``instruction`` text. Bad inputs are a
-        ConfigError; an instruction without a reading raises ``ParseFailure``, a step nothing
+        ConfigError; an instruction without a reading raises ``InstructionNotUnderstood``, a step nothing
         matches ``NothingMatches``, no action fits another ``ExecutionError``, and a grounded
         concept peaking below ``min_confidence`` (0-1; 0: never; None: the grounding's calibrated
         default, ``default_min_confidence``) ``Abstained`` (all ``ProgportError``)."""

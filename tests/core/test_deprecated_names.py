@@ -28,3 +28,46 @@ def test_executors_is_an_alias_of_runners_and_warns() -> None:
     assert old.WorkerLost is runners.WorkerLost and old.Resources is runners.Resources
     with old.open_executor(old.ExecutorConfig()) as pool:  # the old spelling still runs work
         assert isinstance(pool, runners.WorkPool) and list(pool.map(abs, [-2])) == [(-2, 2)]
+
+
+def test_the_policy_exception_is_instruction_not_understood_and_parse_failure_warns() -> None:
+    import pickle
+
+    import progport
+    from progport.ccg import ParseFailure
+    from progport.dsl.executor import ExecutionError
+    from progport.pipeline.rollout import policy
+
+    assert progport.InstructionNotUnderstood is policy.InstructionNotUnderstood
+    assert issubclass(policy.InstructionNotUnderstood, ExecutionError)
+    with pytest.warns(DeprecationWarning, match="catch InstructionNotUnderstood"):
+        old = policy.ParseFailure
+    assert old is policy.InstructionNotUnderstood and old is not ParseFailure  # one ParseFailure: the parser's
+    failure = ParseFailure("unknown word 'blorp'")
+    err = pickle.loads(pickle.dumps(policy.InstructionNotUnderstood("cannot parse 'blorp': x", failure)))
+    assert str(err) == "cannot parse 'blorp': x" and err.failure == failure
+    with pytest.raises(AttributeError):
+        _ = policy.NoSuchName  # type: ignore[attr-defined]
+
+
+def test_program_policy_raises_instruction_not_understood_with_the_parsers_failure() -> None:
+    """A sentence with no reading: the policy's exception carries the parser's ``ParseFailure``."""
+    import numpy as np
+
+    from progport.backends.action import create_action
+    from progport.backends.grounding import create_grounding
+    from progport.ccg import Parser
+    from progport.ccg.results import ParseFailure
+    from progport.core.records import Observation
+    from progport.dsl.executor import ProgramExecutor
+    from progport.pipeline.rollout.parsing import InstructionCache
+    from progport.pipeline.rollout.policy import InstructionNotUnderstood, ProgramPolicy
+
+    policy = ProgramPolicy(
+        InstructionCache(Parser()), ProgramExecutor(create_grounding("oracle")), create_action("heuristic")
+    )
+    obs = Observation(np.zeros((320, 160, 3), np.uint8), np.zeros((320, 160), np.float32), "blorp the zyx")
+    with pytest.raises(InstructionNotUnderstood, match=r"^cannot parse 'blorp the zyx': ") as caught:
+        policy.decide(obs)
+    assert isinstance(caught.value.failure, ParseFailure)
+    assert str(caught.value) == f"cannot parse 'blorp the zyx': {caught.value.failure.message}"

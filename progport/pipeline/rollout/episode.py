@@ -15,7 +15,7 @@ from pathlib import Path
 from progport.core.records import Observation, observation_from_gym, privileged_from_gym
 from progport.errors import ProgportError
 from progport.io.atomic import inside
-from progport.pipeline.rollout.policy import ActionFailure, Decision, ParseFailure, Policy
+from progport.pipeline.rollout.policy import ActionFailure, Decision, InstructionNotUnderstood, Policy
 from progport.tasks.env import TabletopEnv
 
 SUCCESS = 0.99  # an episode with at least this total reward is a success (as the demos count them)
@@ -62,8 +62,8 @@ def run_episode(env: TabletopEnv, policy: Policy, seed: int, viz_dir: Path | Non
         try:
             decision = policy.decide(obs, privileged_from_gym(obs_dict, info), repeat)
         except ProgportError as err:  # a parse or execution failure ends the episode
-            parse_failures += int(isinstance(err, ParseFailure))
-            exec_failures += int(not isinstance(err, ParseFailure))
+            parse_failures += int(isinstance(err, InstructionNotUnderstood))
+            exec_failures += int(not isinstance(err, InstructionNotUnderstood))
             action_failures += int(isinstance(err, ActionFailure))
             errors.append(f"step {step}: {err}")
             if path is not None:  # the step that failed is the one a user wants to look at

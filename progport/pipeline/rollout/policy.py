@@ -8,10 +8,12 @@ The same ``decide`` serves simulated episodes (``progport run``/``eval``) and a 
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass
-from typing import Protocol
+from typing import Any, Protocol
 
 from progport.backends.action.base import ActionBackend, ActionRequest, ActionResult
+from progport.ccg.results import ParseFailure as ParserFailure  # not ``ParseFailure`` here: see __getattr__
 from progport.ccg.results import ParseResult
 from progport.core.records import Observation, Privileged
 from progport.dsl.executor import ExecutionError, Plan, ProgramExecutor
@@ -20,8 +22,34 @@ from progport.errors import ProgportError
 from progport.pipeline.rollout.parsing import InstructionCache
 
 
-class ParseFailure(ExecutionError):
-    """The instruction has no reading (the message says why)."""
+class InstructionNotUnderstood(ExecutionError):
+    """The instruction has no reading: the message says why, ``failure`` is the parser's own account.
+
+    ``failure`` is the ``progport.ccg.ParseFailure`` of the parse (None when the parser gave none).
+    This exception was ``ParseFailure``, the name of the parser's result; the old name still resolves
+    here, with a ``DeprecationWarning`` (``__getattr__`` below).
+    """
+
+    def __init__(self, message: str, failure: ParserFailure | None = None) -> None:
+        super().__init__(message)
+        self.failure = failure
+
+    def __reduce__(self) -> tuple[Any, ...]:
+        """Pickled with its ``failure`` (it may cross from a pool worker to the caller)."""
+        return type(self), (str(self), self.failure)
+
+
+def __getattr__(name: str) -> Any:
+    """``ParseFailure``, the deprecated name of ``InstructionNotUnderstood``, with a warning."""
+    if name == "ParseFailure":
+        warnings.warn(
+            "progport.pipeline.rollout.policy.ParseFailure is deprecated: catch InstructionNotUnderstood "
+            "(progport.InstructionNotUnderstood); ParseFailure is the parser's result (progport.ccg.ParseFailure)",
+            DeprecationWarning,
+            stacklevel=2,
+        )
+        return InstructionNotUnderstood
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 class ActionFailure(ExecutionError):
@@ -79,7 +107,7 @@ class ProgramPolicy:
         parsed = self.parses.parse(obs.instruction)
         if parsed.program is None:
             reason = parsed.failure.message if parsed.failure is not None else "no reading"
-            raise ParseFailure(f"cannot parse {obs.instruction!r}: {reason}")
+            raise InstructionNotUnderstood(f"cannot parse {obs.instruction!r}: {reason}", parsed.failure)
         execution = self.executor.execute(parsed.program, obs, privileged)
         if not isinstance(execution.value, Plan):
             raise ExecutionError(f"{parsed.program_text} does not denote a plan")

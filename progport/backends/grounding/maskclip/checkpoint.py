@@ -20,14 +20,26 @@ from progport.io import jsonfile
 from progport.io.atomic import atomic_write_bytes
 
 ARCHITECTURE_KEY: Final = "progport.open_clip_config"
+PROVENANCE_KEY: Final = "progport.provenance"  # how the weights were made (JSON), for `model info`
 
 
-def save_clip_checkpoint(model: torch.nn.Module, path: str | Path, architecture: dict[str, Any]) -> None:
-    """Write ``model``'s state dict to ``path`` (.safetensors, atomically) with ``architecture`` as metadata."""
-    state = {key: value.detach().cpu().contiguous() for key, value in model.state_dict().items()}
-    atomic_write_bytes(
-        path, save(state, metadata={ARCHITECTURE_KEY: json.dumps(architecture, sort_keys=True)})
-    )
+def save_clip_checkpoint(
+    model: torch.nn.Module,
+    path: str | Path,
+    architecture: dict[str, Any],
+    provenance: dict[str, Any] | None = None,
+    dtype: torch.dtype = torch.float32,
+) -> None:
+    """Write ``model``'s state dict to ``path`` (.safetensors, atomically) with ``architecture`` (and
+    ``provenance``) as metadata; floating tensors in ``dtype`` (half precision halves a shipped file)."""
+    state = {
+        key: (value.to(dtype) if value.is_floating_point() else value).detach().cpu().contiguous()
+        for key, value in model.state_dict().items()
+    }
+    metadata = {ARCHITECTURE_KEY: json.dumps(architecture, sort_keys=True)}
+    if provenance is not None:
+        metadata[PROVENANCE_KEY] = json.dumps(provenance, sort_keys=True)
+    atomic_write_bytes(path, save(state, metadata=metadata))
 
 
 def read_architecture(path: Path) -> dict[str, Any] | None:

@@ -83,7 +83,9 @@ class MaskCLIPConfig(BaseModel):
     @field_validator("pretrained")
     @classmethod
     def _local_file(cls, value: str | None) -> str | None:
-        if value is not None and not Path(value).expanduser().is_file():
+        from progport.backends.grounding.maskclip.builtin import is_builtin
+
+        if value is not None and not is_builtin(value) and not Path(value).expanduser().is_file():
             raise ValueError(
                 f"pretrained {value!r} is not a local file, and progport never downloads weights: pass a "
                 f"local checkpoint path (--clip-checkpoint PATH or ${CHECKPOINT_ENV})"

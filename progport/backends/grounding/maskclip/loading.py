@@ -25,6 +25,12 @@ from safetensors import SafetensorError
 from torch import nn
 
 from progport.backends.device import resolve_device
+from progport.backends.grounding.maskclip.builtin import (
+    WEIGHTS_DIR,
+    builtin_available,
+    builtin_path,
+    is_builtin,
+)
 from progport.backends.grounding.maskclip.checkpoint import read_architecture
 from progport.backends.grounding.maskclip.config import CHECKPOINT_ENV, RN50, VIT_B16, MaskCLIPConfig
 from progport.backends.grounding.maskclip.openai_archive import (
@@ -64,21 +70,36 @@ def missing_weights_message(model_name: str) -> str:
     """The error shown when no weights were given: how to give them."""
     return (
         f"MaskCLIP needs CLIP weights: pass --clip-checkpoint PATH or set {CHECKPOINT_ENV} "
-        f"(a .safetensors/.pt/.pth/.bin state dict or an OpenAI TorchScript .pt of {model_name}); "
+        f"(a .safetensors/.pt/.pth/.bin state dict or an OpenAI TorchScript .pt of {model_name}, or 'builtin' "
+        "for progport's pretrained stand-in); "
         "progport never downloads them (a pretrained tag such as 'openai' is refused)"
     )
 
 
-def resolve_weights(config: MaskCLIPConfig, environ: Mapping[str, str] | None = None) -> WeightsSource:
-    """The checkpoint option, else the pretrained option (a local file), else the environment variable;
-    none is a ConfigError."""
+def resolve_weights(
+    config: MaskCLIPConfig, environ: Mapping[str, str] | None = None, builtin: Path = WEIGHTS_DIR
+) -> WeightsSource:
+    """The checkpoint option, else the pretrained option (a local file), else the environment variable,
+    else the stand-in shipped in ``builtin`` (with a notice); ``builtin`` as a value names the stand-in.
+    None of them: ConfigError."""
     env = os.environ if environ is None else environ
-    if config.checkpoint is not None:
-        return WeightsSource("checkpoint", str(config.checkpoint), "option checkpoint")
-    if config.pretrained is not None:
-        return WeightsSource("checkpoint", config.pretrained, "option pretrained")
-    if env.get(CHECKPOINT_ENV, "").strip():
-        return WeightsSource("checkpoint", env[CHECKPOINT_ENV].strip(), f"${CHECKPOINT_ENV}")
+    given = [
+        (str(config.checkpoint) if config.checkpoint is not None else None, "option checkpoint"),
+        (config.pretrained, "option pretrained"),
+        (env.get(CHECKPOINT_ENV, "").strip() or None, f"${CHECKPOINT_ENV}"),
+    ]
+    for value, origin in given:
+        if value is not None:
+            if is_builtin(value):
+                return WeightsSource("checkpoint", str(builtin_path(builtin)), f"{origin} (the builtin stand-in)")
+            return WeightsSource("checkpoint", value, origin)
+    if builtin_available(builtin):
+        log.warning(
+            "MaskCLIP: no CLIP weights given (--clip-checkpoint or $%s); using the builtin stand-in pretrained by "
+            "progport (docs/vl-pretraining.md), not OpenAI's CLIP",
+            CHECKPOINT_ENV,
+        )
+        return WeightsSource("checkpoint", str(builtin_path(builtin)), "the builtin stand-in (no weights given)")
     raise ConfigError(missing_weights_message(config.clip_model))
 
 
@@ -146,7 +167,10 @@ def read_state_dict(path: Path) -> dict[str, torch.Tensor]:
             raise DataError(
                 f"CLIP checkpoint {path}: entry {key!r} is a {type(value).__name__}, not a tensor"
             )
-    return state
+        if value.is_floating_point() and not bool(torch.isfinite(value).all()):
+            raise DataError(f"CLIP checkpoint {path}: entry {key!r} holds non-finite values")
+    # half-precision files (the shipped stand-in, OpenAI's fp16 weights) run in float32 on the CPU
+    return {key: value.float() if value.is_floating_point() else value for key, value in state.items()}
 
 
 def load_state_into(model: nn.Module, state: dict[str, torch.Tensor], path: Path, label: str) -> None:

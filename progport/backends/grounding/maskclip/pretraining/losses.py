@@ -1,0 +1,59 @@
+"""The stand-in's objectives: CLIP's image-caption contrast and a region-caption contrast on the dense map.
+
+The region term is what dense CLIP variants add: the value-path features are averaged over each
+object's mask (and over the background), normalised, and scored against every distinct region caption
+in the batch; the object's own caption is the target. Captions that are also true of the region (the
+kind alone when its colour is named elsewhere, a synonym) are left out of its softmax rather than
+pushed away, since they are not wrong.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import torch
+import torch.nn.functional as F
+
+
+@dataclass(frozen=True)
+class Regions:
+    """R regions of a batch: whose image, which object id in its mask (0: background), which caption.
+
+    ``allowed`` (R, C) is False where caption c is also true of region r but is not its target.
+    """
+
+    image: torch.Tensor  # (R,) long
+    object_id: torch.Tensor  # (R,) long
+    caption: torch.Tensor  # (R,) long, index into the batch's distinct region captions
+    allowed: torch.Tensor  # (R, C) bool
+
+
+def contrastive_loss(image: torch.Tensor, text: torch.Tensor, logit_scale: torch.Tensor) -> torch.Tensor:
+    """Symmetric InfoNCE of (B, D) unit image and caption embeddings, pairs on the diagonal (CLIP's loss)."""
+    logits = logit_scale * image @ text.T
+    target = torch.arange(image.shape[0], device=image.device)
+    return 0.5 * (F.cross_entropy(logits, target) + F.cross_entropy(logits.T, target))
+
+
+def region_weights(masks: torch.Tensor, regions: Regions, grid: tuple[int, int]) -> torch.Tensor:
+    """(R, gh*gw) share of each grid cell covered by each region's pixels, rows summing to 1."""
+    one_hot = (masks[regions.image] == regions.object_id[:, None, None]).float()[:, None]
+    cover = F.adaptive_avg_pool2d(one_hot, grid).flatten(1)
+    return cover / cover.sum(dim=1, keepdim=True).clamp_min(1e-6)
+
+
+def pooled_regions(dense: torch.Tensor, masks: torch.Tensor, regions: Regions) -> torch.Tensor:
+    """(R, D) unit features: each region's mask-weighted mean of the (B, D, gh, gw) dense map."""
+    grid = (dense.shape[-2], dense.shape[-1])
+    weights = region_weights(masks, regions, grid)
+    cells = dense.flatten(2)[regions.image]  # (R, D, gh*gw)
+    return F.normalize(torch.einsum("rdn,rn->rd", cells, weights), dim=-1)
+
+
+def region_loss(
+    dense: torch.Tensor, masks: torch.Tensor, regions: Regions, captions: torch.Tensor, logit_scale: torch.Tensor
+) -> torch.Tensor:
+    """Cross-entropy of each region against the batch's (C, D) unit region-caption embeddings."""
+    features = pooled_regions(dense, masks, regions)
+    logits = (logit_scale * features @ captions.T).masked_fill(~regions.allowed, float("-inf"))
+    return F.cross_entropy(logits, regions.caption)

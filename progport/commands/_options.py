@@ -206,10 +206,10 @@ def net_settings(pairs: list[str] | None) -> dict[str, Any]:
 
 
 def training_settings(pairs: list[str] | None) -> dict[str, Any]:
-    """``--training FIELD=VALUE`` pairs -> {field: value} of the learned grounding's TrainConfig fields."""
-    from progport.backends.grounding.learned.config import TrainConfig
+    """``--training FIELD=VALUE`` pairs -> {field: value} of the learned grounding's GroundingTrainConfig fields."""
+    from progport.backends.grounding.learned.config import GroundingTrainConfig
 
-    return field_settings(pairs, "--training", "training", TrainConfig.model_fields, "negatives=3")
+    return field_settings(pairs, "--training", "training", GroundingTrainConfig.model_fields, "negatives=3")
 
 
 def field_settings(

@@ -104,7 +104,7 @@ def train_synthetic(rank: int, world: int, spec: dict[str, Any]) -> dict[str, An
     """
     import numpy as np
 
-    from progport.backends.action.transporter.config import TrainConfig, TransporterConfig
+    from progport.backends.action.transporter.config import TransporterConfig, TransporterTrainConfig
     from progport.backends.action.transporter.trainer import Trainer
     from progport.pipeline.training.sample_bank import SampleBank
     from progport.testing.synthetic_transporter import SyntheticKitting
@@ -114,7 +114,7 @@ def train_synthetic(rank: int, world: int, spec: dict[str, Any]) -> dict[str, An
     source: Any = synthetic
     if spec.get("source", "plain") == "bank":
         source = SampleBank(config, synthetic(np.random.default_rng(1234), int(spec.get("bank_size", 16))))
-    schedule = TrainConfig(
+    schedule = TransporterTrainConfig(
         iterations=int(spec["iterations"]),
         batch_size=int(spec.get("batch_size", 4)),
         checkpoint_every=int(spec.get("checkpoint_every", 2)),

@@ -19,7 +19,7 @@ from progport.backends.action.cliport_clip import (
 )
 from progport.backends.action.transporter.backend import checkpoint_action
 from progport.backends.action.transporter.batch import TransporterBatch
-from progport.backends.action.transporter.config import TrainConfig, TransporterConfig, profile
+from progport.backends.action.transporter.config import TransporterConfig, TransporterTrainConfig, profile
 from progport.backends.action.transporter.model import build_model
 from progport.backends.action.transporter.model_io import load_model, save_model
 from progport.backends.action.transporter.preprocess import map_input
@@ -122,7 +122,7 @@ def test_shapes_and_the_relevance_map_is_read(towers: ClipTowers, tiny: Transpor
 
 def test_loss_decreases_on_a_tiny_set(towers: ClipTowers, tiny: TransporterConfig, tmp_path: Path) -> None:
     bank = SampleBank(tiny, clip_batch(tiny, towers, 8, seed=0))
-    config = TrainConfig(
+    config = TransporterTrainConfig(
         iterations=40, batch_size=4, lr=2e-3, log_every=5, checkpoint_every=40, augment=False
     )
     trainer = Trainer(tiny, config, bank, tmp_path / "run", progress=False)

@@ -12,7 +12,7 @@ from safetensors.torch import load_file
 
 from progport.backends.action.cliport import cliport_model_config, primitive_prototypes
 from progport.backends.action.transporter.batch import TransporterBatch
-from progport.backends.action.transporter.config import TrainConfig, TransporterConfig, profile
+from progport.backends.action.transporter.config import TransporterConfig, TransporterTrainConfig, profile
 from progport.backends.action.transporter.model import build_model
 from progport.backends.action.transporter.model_io import load_model, save_model, summarize
 from progport.backends.action.transporter.trainer import Trainer, train
@@ -24,7 +24,7 @@ BASE = TransporterConfig(
     height=48, width=32, n_rotations=4, crop_size=8, widths=(8, 16), blocks_per_level=1, embed_dim=4
 )
 TINY = cliport_model_config(BASE).replace(sentence_dim=8)
-QUICK = TrainConfig(iterations=6, batch_size=2, checkpoint_every=3, log_every=2, seed=5)
+QUICK = TransporterTrainConfig(iterations=6, batch_size=2, checkpoint_every=3, log_every=2, seed=5)
 
 
 @dataclass(frozen=True)
@@ -80,7 +80,7 @@ def test_batches_must_match_the_conditioning() -> None:
 
 
 def test_loss_decreases_on_a_tiny_set(tmp_path: Path) -> None:
-    config = TrainConfig(
+    config = TransporterTrainConfig(
         iterations=40, batch_size=4, lr=2e-3, log_every=5, checkpoint_every=40, augment=False
     )
     trainer = Trainer(TINY, config, SentenceKitting(TINY), tmp_path / "run", progress=False)

@@ -14,7 +14,7 @@ import torch
 from progport.backends import sealed
 from progport.backends.grounding import GROUNDING, create_grounding
 from progport.backends.grounding.learned import checkpoint
-from progport.backends.grounding.learned.config import NetConfig, TrainConfig
+from progport.backends.grounding.learned.config import GroundingTrainConfig, NetConfig
 from progport.backends.grounding.learned.model import GroundingNet
 from progport.backends.grounding.learned.samples import SampleSet, concept_masks, make_sample, pool
 from progport.backends.grounding.learned.trainer import (
@@ -66,7 +66,7 @@ def samples(states: list[tuple[Observation, Privileged]]) -> SampleSet:
 def trainer(
     samples: SampleSet, encoder: MiniLMEncoder, out: Path, iterations: int, **settings: float
 ) -> GroundingTrainer:
-    config = TrainConfig(iterations=iterations, batch_size=2, concepts_per_image=4, learning_rate=1e-2,
+    config = GroundingTrainConfig(iterations=iterations, batch_size=2, concepts_per_image=4, learning_rate=1e-2,
                          save_every=3, **settings)  # fmt: skip
     embed = lambda words: prompt_embeddings(encoder.encode, words, TINY.templates)  # noqa: E731
     return GroundingTrainer(samples, embed, TINY, config, out, progress=False)
@@ -115,7 +115,7 @@ def test_pool_is_a_block_mean() -> None:
 
 def test_batches_depend_on_seed_and_iteration_only(samples: SampleSet) -> None:
     table = np.eye(len(samples.vocabulary), DIMENSION, dtype=np.float32)
-    config = TrainConfig(batch_size=3, concepts_per_image=4)
+    config = GroundingTrainConfig(batch_size=3, concepts_per_image=4)
     first, again = draw_batch(samples, table, config, 7), draw_batch(samples, table, config, 7)
     assert all(torch.equal(getattr(first, f), getattr(again, f)) for f in ("rgb", "height", "text", "target"))
     assert not torch.equal(first.target, draw_batch(samples, table, config, 8).target)
@@ -133,7 +133,7 @@ def test_absent_negatives_follow_text_similarity(samples: SampleSet) -> None:
     assert negative_affinity(table, 0.0) is None
     near = negative_affinity(table, 0.02)
     assert near is not None and near.shape == (len(vocabulary),) * 2
-    config = TrainConfig(concepts_per_image=len(present) + 3, negatives=3)
+    config = GroundingTrainConfig(concepts_per_image=len(present) + 3, negatives=3)
     rng = np.random.default_rng(0)
     closeness = near[vocabulary.index(anchor)]
     drawn = [choose_concepts(rng, anchor, present, samples, config, closeness) for _ in range(10)]
@@ -146,7 +146,7 @@ def test_absent_negatives_follow_text_similarity(samples: SampleSet) -> None:
     )
     uniform = [w for _ in range(10) for w in choose_concepts(rng, anchor, present, samples, config)[-3:]]
     assert uniform.count(twin) < 10 and set(uniform) <= set(absent)
-    hard = TrainConfig(batch_size=3, concepts_per_image=4, negative_temperature=0.05)
+    hard = GroundingTrainConfig(batch_size=3, concepts_per_image=4, negative_temperature=0.05)
     first = draw_batch(samples, table, hard, 7, negative_affinity(table, 0.05))
     again = draw_batch(samples, table, hard, 7, negative_affinity(table, 0.05))
     assert torch.equal(first.target, again.target) and torch.equal(first.text, again.text)
@@ -158,7 +158,7 @@ def test_focus_draws_the_worst_grounded_words_as_anchors(
     table = np.eye(len(samples.vocabulary), DIMENSION, dtype=np.float32)
     focus = np.full(len(samples.vocabulary), 1e-9)
     focus[3] = 1.0
-    config = TrainConfig(batch_size=6, concepts_per_image=4)
+    config = GroundingTrainConfig(batch_size=6, concepts_per_image=4)
     assert draw_batch(samples, table, config, 0, focus=focus).anchors == (3,) * 6
     assert len(set(draw_batch(samples, table, config, 0).anchors)) > 1
     run = trainer(samples, encoder, tmp_path, 4, anchor_focus=1.0)
@@ -198,7 +198,7 @@ def test_resume_with_other_settings_is_refused(
 ) -> None:
     trainer(samples, encoder, tmp_path, 3).run()
     other = GroundingTrainer(samples, lambda w: np.zeros((len(w), DIMENSION), np.float32), TINY,
-                             TrainConfig(iterations=6, batch_size=4), tmp_path, progress=False)  # fmt: skip
+                             GroundingTrainConfig(iterations=6, batch_size=4), tmp_path, progress=False)  # fmt: skip
     with pytest.raises(ConfigError, match="different train"):
         other.resume()
 
@@ -207,7 +207,7 @@ def test_fine_tuning_starts_from_a_checkpoint_and_records_it(
     samples: SampleSet, encoder: MiniLMEncoder, tmp_path: Path
 ) -> None:
     start = trainer(samples, encoder, tmp_path / "start", 3).run().model_path
-    config = TrainConfig(iterations=2, batch_size=2, concepts_per_image=4, negative_temperature=0.1)
+    config = GroundingTrainConfig(iterations=2, batch_size=2, concepts_per_image=4, negative_temperature=0.1)
     embed = lambda words: prompt_embeddings(encoder.encode, words, TINY.templates)  # noqa: E731
     tuned = GroundingTrainer(samples, embed, TINY, config, tmp_path / "tuned", progress=False, init=start)
     for name, value in checkpoint.load(start).net.state_dict().items():
@@ -367,7 +367,7 @@ def test_a_non_finite_loss_stops_training_and_keeps_the_last_state(
     first non-finite loss and the last state written stays as it was."""
     trainer(samples, encoder, tmp_path, 6).run(until=3)
     state, model = (tmp_path / STATE_FILE).read_bytes(), (tmp_path / checkpoint.MODEL_FILE).read_bytes()
-    config = TrainConfig(iterations=6, batch_size=2, concepts_per_image=4, learning_rate=1e-2, save_every=3)
+    config = GroundingTrainConfig(iterations=6, batch_size=2, concepts_per_image=4, learning_rate=1e-2, save_every=3)
     broken = lambda words: np.full((len(words), DIMENSION), np.nan, np.float32)  # noqa: E731
     rest = GroundingTrainer(samples, broken, TINY, config, tmp_path, progress=False)
     rest.resume()

@@ -9,7 +9,7 @@ from hypothesis import strategies as st
 
 from progport.backends.action.transporter.augment import augment, move_pixels
 from progport.backends.action.transporter.batch import TransporterBatch
-from progport.backends.action.transporter.config import TrainConfig, TransporterConfig
+from progport.backends.action.transporter.config import TransporterConfig, TransporterTrainConfig
 from progport.testing.synthetic_transporter import SyntheticKitting
 
 CONFIG = TransporterConfig(
@@ -31,7 +31,7 @@ def _marked_batch(seed: int, b: int = 6) -> TransporterBatch:
 @given(seed=st.integers(0, 10_000))
 def test_targets_move_with_the_image_and_maps(seed: int) -> None:
     batch = _marked_batch(seed)
-    out = augment(batch, torch.Generator().manual_seed(seed), TrainConfig(rotation_sigma_deg=60.0))
+    out = augment(batch, torch.Generator().manual_seed(seed), TransporterTrainConfig(rotation_sigma_deg=60.0))
     for i in range(batch.size):
         u, v = out.pick_pixel[i].tolist()
         assert out.image[i, 0, u, v] > 0.5
@@ -47,7 +47,7 @@ def test_targets_move_with_the_image_and_maps(seed: int) -> None:
 
 def test_augmentation_is_seeded_by_the_generator_alone() -> None:
     batch = _marked_batch(3)
-    config = TrainConfig()
+    config = TransporterTrainConfig()
     a = augment(batch, torch.Generator().manual_seed(5), config)
     b = augment(batch, torch.Generator().manual_seed(5), config)
     c = augment(batch, torch.Generator().manual_seed(6), config)
@@ -59,7 +59,7 @@ def test_augmentation_is_seeded_by_the_generator_alone() -> None:
 def test_zero_sigma_is_the_identity() -> None:
     batch = SyntheticKitting(CONFIG)(np.random.default_rng(1), 3)
     out = augment(
-        batch, torch.Generator().manual_seed(0), TrainConfig(rotation_sigma_deg=0.0, translation_sigma=0.0)
+        batch, torch.Generator().manual_seed(0), TransporterTrainConfig(rotation_sigma_deg=0.0, translation_sigma=0.0)
     )
     torch.testing.assert_close(out.image, batch.image, atol=1e-4, rtol=1e-4)
     torch.testing.assert_close(out.place_map, batch.place_map, atol=1e-5, rtol=1e-5)
@@ -68,7 +68,7 @@ def test_zero_sigma_is_the_identity() -> None:
 
 def test_targets_stay_inside_the_margin_even_for_huge_perturbations() -> None:
     batch = SyntheticKitting(CONFIG)(np.random.default_rng(2), 16)
-    config = TrainConfig(rotation_sigma_deg=180.0, translation_sigma=1.0, augment_margin=3)  # the largest allowed
+    config = TransporterTrainConfig(rotation_sigma_deg=180.0, translation_sigma=1.0, augment_margin=3)  # the largest allowed
     out = augment(batch, torch.Generator().manual_seed(1), config)
     for pixels in (out.pick_pixel, out.place_pixel):
         assert (pixels[:, 0] >= 3).all() and (pixels[:, 0] < CONFIG.height - 3).all()

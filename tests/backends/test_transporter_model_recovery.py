@@ -9,7 +9,7 @@ from pathlib import Path
 import pytest
 import torch
 
-from progport.backends.action.transporter.config import TrainConfig, TransporterConfig
+from progport.backends.action.transporter.config import TransporterConfig, TransporterTrainConfig
 from progport.backends.action.transporter.model_io import MODEL_FILE, load_model
 from progport.backends.action.transporter.train_state import STATE_FILE
 from progport.backends.action.transporter.trainer import train
@@ -18,7 +18,7 @@ from progport.testing.synthetic_transporter import SyntheticKitting
 TINY = TransporterConfig(
     height=48, width=32, n_rotations=4, crop_size=8, widths=(8, 16), blocks_per_level=1, embed_dim=4
 )
-QUICK = TrainConfig(iterations=4, batch_size=2, checkpoint_every=2, log_every=2, seed=3)
+QUICK = TransporterTrainConfig(iterations=4, batch_size=2, checkpoint_every=2, log_every=2, seed=3)
 
 
 @pytest.fixture(scope="module")

@@ -11,7 +11,12 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from progport.backends.action.transporter.batch import TransporterBatch
-from progport.backends.action.transporter.config import PROFILES, TrainConfig, TransporterConfig, profile
+from progport.backends.action.transporter.config import (
+    PROFILES,
+    TransporterConfig,
+    TransporterTrainConfig,
+    profile,
+)
 from progport.backends.action.transporter.inference import argmax_place, bin_to_yaw, yaw_to_bin
 from progport.backends.action.transporter.model import build_model
 from progport.backends.action.transporter.networks import DecoderStage, FiLM
@@ -330,7 +335,7 @@ def test_bad_configs_name_the_field() -> None:
     with pytest.raises(ConfigError, match=r"profile\.json: colour"):
         TransporterConfig.from_dict({"colour": 1}, source="profile.json")
     with pytest.raises(ConfigError, match="lr"):
-        TrainConfig(lr=1e-3).replace(lr=-1.0)
+        TransporterTrainConfig(lr=1e-3).replace(lr=-1.0)
     with pytest.raises(ConfigError, match="did you mean 'cpu-small'"):
         profile("cpu-smal")
 

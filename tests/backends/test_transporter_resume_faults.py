@@ -11,7 +11,7 @@ import pytest
 import torch
 from safetensors.torch import load_file
 
-from progport.backends.action.transporter.config import TrainConfig, TransporterConfig
+from progport.backends.action.transporter.config import TransporterConfig, TransporterTrainConfig
 from progport.backends.action.transporter.model_io import load_model
 from progport.backends.action.transporter.trainer import read_metrics, train
 from progport.errors import DataError
@@ -21,7 +21,7 @@ from progport.testing.synthetic_transporter import SignallingSource, SyntheticKi
 TINY = TransporterConfig(
     height=48, width=32, n_rotations=4, crop_size=8, widths=(8, 16), blocks_per_level=1, embed_dim=4
 )
-QUICK = TrainConfig(iterations=6, batch_size=2, checkpoint_every=3, log_every=2, seed=11)
+QUICK = TransporterTrainConfig(iterations=6, batch_size=2, checkpoint_every=3, log_every=2, seed=11)
 
 
 def _rows(run: Path) -> list[dict[str, str]]:

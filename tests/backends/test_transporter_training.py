@@ -13,7 +13,7 @@ import pytest
 import torch
 
 from progport.backends.action.transporter.batch import TransporterBatch
-from progport.backends.action.transporter.config import TrainConfig, TransporterConfig
+from progport.backends.action.transporter.config import TransporterConfig, TransporterTrainConfig
 from progport.backends.action.transporter.inference import infer
 from progport.backends.action.transporter.loss import place_loss, transporter_loss
 from progport.backends.action.transporter.model_io import load_model, write_tensors
@@ -25,7 +25,7 @@ from progport.testing.synthetic_transporter import SignallingSource, SyntheticKi
 TINY = TransporterConfig(
     height=48, width=32, n_rotations=4, crop_size=8, widths=(8, 16), blocks_per_level=1, embed_dim=4
 )
-QUICK = TrainConfig(iterations=6, batch_size=2, checkpoint_every=3, log_every=2, seed=11)
+QUICK = TransporterTrainConfig(iterations=6, batch_size=2, checkpoint_every=3, log_every=2, seed=11)
 
 
 def test_loss_is_the_cross_entropy_of_the_expert_cells() -> None:
@@ -60,7 +60,7 @@ def test_loss_is_the_cross_entropy_of_the_expert_cells() -> None:
 def test_loss_decreases_on_a_tiny_synthetic_set(tmp_path: Path) -> None:
     # Without grounding maps the model must find the red piece and its hole from the pixels alone.
     source = SyntheticKitting(TINY, distractors=1, use_maps=False)
-    config = TrainConfig(
+    config = TransporterTrainConfig(
         iterations=40, batch_size=4, lr=2e-3, log_every=5, checkpoint_every=40, augment=False
     )
     trainer = Trainer(TINY, config, source, tmp_path / "run", progress=False)
@@ -76,7 +76,7 @@ def test_model_learns_pick_place_and_rotation_on_synthetic_kitting(tmp_path: Pat
     # About 30 s on two idle cores: the held-out scenes need the right pixel and the right rotation bin.
     config = TINY.replace(height=64, width=32, crop_size=16, widths=(8, 16, 32), correlation="fft")
     source = SyntheticKitting(config)
-    schedule = TrainConfig(
+    schedule = TransporterTrainConfig(
         iterations=150, batch_size=8, lr=2e-3, log_every=10, checkpoint_every=150, augment=False
     )
     result = train(config, schedule, source, tmp_path / "run", progress=False)
@@ -149,14 +149,14 @@ def test_existing_runs_are_not_overwritten_and_resume_checks_settings(tmp_path: 
 
 
 def test_cooldown_lowers_the_learning_rate_linearly_over_the_last_iterations() -> None:
-    schedule = TrainConfig(iterations=10, lr=1e-3, cooldown=4)
+    schedule = TransporterTrainConfig(iterations=10, lr=1e-3, cooldown=4)
     rates = [schedule.lr_at(i) for i in range(10)]
     assert rates[:6] == [1e-3] * 6
     assert rates[6:] == pytest.approx([1e-3, 7.5e-4, 5e-4, 2.5e-4])
-    assert all(TrainConfig(iterations=10, lr=1e-3).lr_at(i) == 1e-3 for i in range(10))
-    assert TrainConfig.from_dict({"iterations": 10}).cooldown == 0  # runs saved before the field: constant
+    assert all(TransporterTrainConfig(iterations=10, lr=1e-3).lr_at(i) == 1e-3 for i in range(10))
+    assert TransporterTrainConfig.from_dict({"iterations": 10}).cooldown == 0  # runs saved before the field: constant
     with pytest.raises(ConfigError, match="cooldown must lie between 0 and the 10 iterations, got 11"):
-        TrainConfig(iterations=10).replace(cooldown=11)
+        TransporterTrainConfig(iterations=10).replace(cooldown=11)
 
 
 def test_the_trainer_steps_with_the_scheduled_rate_and_logs_it(tmp_path: Path) -> None:

@@ -71,3 +71,21 @@ def test_program_policy_raises_instruction_not_understood_with_the_parsers_failu
         policy.decide(obs)
     assert isinstance(caught.value.failure, ParseFailure)
     assert str(caught.value) == f"cannot parse 'blorp the zyx': {caught.value.failure.message}"
+
+
+@pytest.mark.parametrize(
+    ("module", "new"),
+    [
+        ("progport.backends.action.transporter.config", "TransporterTrainConfig"),
+        ("progport.backends.grounding.learned.config", "GroundingTrainConfig"),
+    ],
+)
+def test_train_config_is_a_deprecated_alias_in_each_module(module: str, new: str) -> None:
+    """Two ``TrainConfig`` classes became two names; the old one imports (``from ... import``) and warns."""
+    loaded = importlib.import_module(module)
+    with pytest.warns(DeprecationWarning, match=f"TrainConfig is deprecated: use {new}"):
+        exec(f"from {module} import TrainConfig as old", namespace := {})
+    assert namespace["old"] is getattr(loaded, new)
+    assert namespace["old"]().model_dump() == getattr(loaded, new)().model_dump()
+    with pytest.raises(AttributeError):
+        _ = loaded.NoSuchName

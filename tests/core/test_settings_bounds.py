@@ -13,8 +13,7 @@ from cli_checks import refused
 from progport.backends.action.transporter.config import PROFILES, TransporterConfig, profile
 from progport.backends.action.transporter.model import build_model
 from progport.backends.device import resolve_device
-from progport.backends.grounding.learned.config import NetConfig
-from progport.backends.grounding.learned.config import TrainConfig as GroundingTrainConfig
+from progport.backends.grounding.learned.config import GroundingTrainConfig, NetConfig
 from progport.core.limits import MACHINE, MEMORY_BUDGET
 from progport.errors import ConfigError
 from progport.pipeline.training.run import check_training_memory, training_budget

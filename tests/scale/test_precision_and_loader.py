@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 import torch
 
-from progport.backends.action.transporter.config import TrainConfig, TransporterConfig
+from progport.backends.action.transporter.config import TransporterConfig, TransporterTrainConfig
 from progport.backends.action.transporter.model_io import read_tensors
 from progport.backends.action.transporter.trainer import Trainer
 from progport.errors import ConfigError
@@ -18,7 +18,7 @@ from progport.testing.ddp import TINY
 from progport.testing.synthetic_transporter import SyntheticKitting
 
 CONFIG = TransporterConfig(**TINY)
-SCHEDULE = TrainConfig(iterations=6, batch_size=4, checkpoint_every=3, log_every=1, seed=3, lr=2e-3)
+SCHEDULE = TransporterTrainConfig(iterations=6, batch_size=4, checkpoint_every=3, log_every=1, seed=3, lr=2e-3)
 
 
 @pytest.fixture(scope="module")

@@ -18,11 +18,11 @@ from progport.errors import ConfigError, DataError
 from progport.pipeline.training.run import DemoRunConfig, check_state_file, training_budget
 
 if TYPE_CHECKING:
-    from progport.backends.grounding.learned.config import NetConfig, TrainConfig
+    from progport.backends.grounding.learned.config import GroundingTrainConfig, NetConfig
 
 Log = Callable[[str], None]
 CONFIG_FILE = "grounding-config.json"
-OWN_FLAGS = {"iterations": "--iters", "batch_size": "--batch", "seed": "--seed"}  # TrainConfig fields
+OWN_FLAGS = {"iterations": "--iters", "batch_size": "--batch", "seed": "--seed"}  # GroundingTrainConfig fields
 
 
 class GroundingTrainRunConfig(DemoRunConfig):
@@ -36,7 +36,7 @@ class GroundingTrainRunConfig(DemoRunConfig):
     resume: bool = False
     # NetConfig fields set over the defaults (``--net FIELD=VALUE``)
     net: dict[str, Any] = Field(default_factory=dict)
-    # TrainConfig fields set over the defaults (``--training FIELD=VALUE``), bar those with their own flag
+    # GroundingTrainConfig fields set over the defaults (``--training FIELD=VALUE``), bar those with their own flag
     training: dict[str, Any] = Field(default_factory=dict)
     init: Path | None = None  # a learned-grounding checkpoint to start from (``--init``)
 
@@ -51,14 +51,14 @@ class GroundingTrainRunConfig(DemoRunConfig):
     @field_validator("training")
     @classmethod
     def _training_settings(cls, value: dict[str, Any]) -> dict[str, Any]:
-        from progport.backends.grounding.learned.config import TrainConfig
+        from progport.backends.grounding.learned.config import GroundingTrainConfig
 
         flagged = sorted(set(value) & set(OWN_FLAGS))
         if flagged:
             raise ValueError(
                 f"set {', '.join(OWN_FLAGS[f] for f in flagged)} with its own flag, not --training"
             )
-        TrainConfig(**value)
+        GroundingTrainConfig(**value)
         return value
 
     @model_validator(mode="after")
@@ -69,11 +69,11 @@ class GroundingTrainRunConfig(DemoRunConfig):
         check_memory(needed, f"training this network at --batch {train.batch_size}", budget, holder)
         return self
 
-    def train_config(self) -> TrainConfig:
+    def train_config(self) -> GroundingTrainConfig:
         """The optimisation of this run: its flags and ``--training`` settings over the defaults."""
-        from progport.backends.grounding.learned.config import TrainConfig
+        from progport.backends.grounding.learned.config import GroundingTrainConfig
 
-        return TrainConfig(
+        return GroundingTrainConfig(
             iterations=self.iterations, batch_size=self.batch_size, seed=self.seed, **self.training
         )
 

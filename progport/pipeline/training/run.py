@@ -43,7 +43,7 @@ from progport.pipeline.config import (
 if TYPE_CHECKING:
     import numpy as np
 
-    from progport.backends.action.transporter.config import TrainConfig, TransporterConfig
+    from progport.backends.action.transporter.config import TransporterConfig, TransporterTrainConfig
     from progport.backends.grounding.maskclip.config import MaskCLIPConfig
     from progport.pipeline.training.sample_bank import RecordedStep, Relevance, SampleBank
     from progport.runners import WorkPool
@@ -115,7 +115,7 @@ class TrainRunConfig(DemoRunConfig):
 
         return MaskCLIPConfig(**{**(self.clip or {}), "device": device})
 
-    def settings(self) -> tuple[TrainConfig, TransporterConfig]:
+    def settings(self) -> tuple[TransporterTrainConfig, TransporterConfig]:
         """The profile's training and model configs with this run's changes (a bad one: one ConfigError)."""
         from progport.backends.action.transporter.config import profile as get_profile
 
@@ -290,7 +290,7 @@ def run_lock(config: DemoRunConfig, command: str) -> AbstractContextManager[None
     return folder_lock(config.out, command)
 
 
-def check_train_config(config: TrainRunConfig) -> tuple[TrainConfig, TransporterConfig]:
+def check_train_config(config: TrainRunConfig) -> tuple[TransporterTrainConfig, TransporterConfig]:
     """Refuse, before any work, a bad setting, grounding or option; returns the training and model configs."""
     settings = config.settings()
     check_grounding_section(config.action, config.grounding)

@@ -16,7 +16,7 @@ import torch.nn.functional as F
 from torch import Tensor
 
 from progport.backends.action.transporter.batch import TransporterBatch
-from progport.backends.action.transporter.config import TrainConfig
+from progport.backends.action.transporter.config import TransporterTrainConfig
 
 TRIES = 8
 
@@ -43,7 +43,7 @@ def move_pixels(pixels: Tensor, theta: Tensor, shift: Tensor, height: int, width
 
 
 def draw_candidates(
-    generator: torch.Generator, size: int, width: int, config: TrainConfig
+    generator: torch.Generator, size: int, width: int, config: TransporterTrainConfig
 ) -> tuple[Tensor, Tensor]:
     """The candidate rotations (TRIES, B) and shifts (TRIES, B, 2) of a batch of ``size`` samples.
 
@@ -56,7 +56,7 @@ def draw_candidates(
 
 
 def choose_perturbation(
-    batch: TransporterBatch, theta: Tensor, shift: Tensor, config: TrainConfig
+    batch: TransporterBatch, theta: Tensor, shift: Tensor, config: TransporterTrainConfig
 ) -> Perturbation:
     """Each sample's first candidate that keeps both its target pixels ``augment_margin`` inside the image."""
     b = batch.size
@@ -74,7 +74,7 @@ def choose_perturbation(
 
 
 def sample_perturbation(
-    batch: TransporterBatch, generator: torch.Generator, config: TrainConfig
+    batch: TransporterBatch, generator: torch.Generator, config: TransporterTrainConfig
 ) -> Perturbation:
     """Draw one perturbation per sample that keeps both target pixels ``augment_margin`` inside the image."""
     theta, shift = draw_candidates(generator, batch.size, int(batch.image.shape[-1]), config)
@@ -111,6 +111,6 @@ def apply_perturbation(batch: TransporterBatch, perturbation: Perturbation) -> T
     )
 
 
-def augment(batch: TransporterBatch, generator: torch.Generator, config: TrainConfig) -> TransporterBatch:
+def augment(batch: TransporterBatch, generator: torch.Generator, config: TransporterTrainConfig) -> TransporterBatch:
     """A randomly SE(2)-perturbed copy of ``batch`` (``generator`` is a CPU torch.Generator)."""
     return apply_perturbation(batch, sample_perturbation(batch, generator, config))

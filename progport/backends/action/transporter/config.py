@@ -7,6 +7,7 @@ so that a useful policy trains on two CPU cores within an hour.
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass
 from typing import Any, Literal
 
@@ -241,8 +242,12 @@ class TransporterConfig(_Frozen):
         return self.relations.index(word) + 1 if word in self.relations else 0
 
 
-class TrainConfig(_Frozen):
-    """Imitation training: AdamW (paper lr 2e-4), batch, iterations, checkpoints and SE(2) augmentation."""
+class TransporterTrainConfig(_Frozen):
+    """Imitation training: AdamW (paper lr 2e-4), batch, iterations, checkpoints and SE(2) augmentation.
+
+    Named apart from the learned grounding's ``GroundingTrainConfig``; the old name ``TrainConfig``
+    still imports from here, with a ``DeprecationWarning``.
+    """
 
     iterations: int = Field(default=200_000, le=MAX_ITERATIONS)
     batch_size: int = Field(default=8, le=MAX_BATCH)
@@ -277,7 +282,7 @@ class TrainConfig(_Frozen):
         return value
 
     @model_validator(mode="after")
-    def _cooldown_fits(self) -> TrainConfig:
+    def _cooldown_fits(self) -> TransporterTrainConfig:
         if not 0 <= self.cooldown <= self.iterations:
             raise ValueError(
                 f"cooldown must lie between 0 and the {self.iterations} iterations, got {self.cooldown}"
@@ -302,12 +307,12 @@ class Profile:
 
     name: str
     model: TransporterConfig
-    train: TrainConfig
+    train: TransporterTrainConfig
 
 
 PROFILES: Registry[Profile] = Registry("transporter profile")
 
-PROFILES.add("paper", Profile("paper", TransporterConfig(), TrainConfig()))
+PROFILES.add("paper", Profile("paper", TransporterConfig(), TransporterTrainConfig()))
 PROFILES.add(
     "cpu-small",
     Profile(
@@ -322,7 +327,7 @@ PROFILES.add(
             embed_dim=16,
             correlation="fft",
         ),
-        TrainConfig(iterations=3000, batch_size=4, checkpoint_every=250),
+        TransporterTrainConfig(iterations=3000, batch_size=4, checkpoint_every=250),
     ),
 )
 
@@ -330,3 +335,15 @@ PROFILES.add(
 def profile(name: str) -> Profile:
     """The profile registered as ``name`` (unknown names list the valid ones)."""
     return PROFILES.get(name)
+
+
+def __getattr__(name: str) -> Any:
+    """``TrainConfig``, the deprecated name of ``TransporterTrainConfig``, with a warning."""
+    if name == "TrainConfig":
+        warnings.warn(
+            "progport.backends.action.transporter.config.TrainConfig is deprecated: use TransporterTrainConfig",
+            DeprecationWarning,
+            stacklevel=2,
+        )
+        return TransporterTrainConfig
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -43,7 +43,7 @@ from progport.backends.action.transporter.augment import (
     draw_candidates,
 )
 from progport.backends.action.transporter.batch import IndexedSource, SampleSource, TransporterBatch
-from progport.backends.action.transporter.config import TrainConfig, TransporterConfig
+from progport.backends.action.transporter.config import TransporterConfig, TransporterTrainConfig
 from progport.backends.action.transporter.loader import BatchLoader
 from progport.backends.action.transporter.loss import transporter_loss
 from progport.backends.action.transporter.model import TransporterNet, build_model
@@ -97,7 +97,7 @@ class Trainer:
     def __init__(
         self,
         model_config: TransporterConfig,
-        train_config: TrainConfig,
+        train_config: TransporterTrainConfig,
         source: SampleSource,
         out_dir: str | Path,
         *,
@@ -176,10 +176,10 @@ class Trainer:
             raise ConfigError(
                 f"cannot resume {self.out_dir}: the model config differs from the saved one in {', '.join(fields)}"
             )
-        saved_train = TrainConfig.from_dict(run["train"], source=f"{state_path} (train config)")
+        saved_train = TransporterTrainConfig.from_dict(run["train"], source=f"{state_path} (train config)")
         changed = {
             name
-            for name in TrainConfig.model_fields
+            for name in TransporterTrainConfig.model_fields
             if getattr(saved_train, name) != getattr(self.config, name) and name not in RESUMABLE_CHANGES
         }
         if changed:
@@ -193,7 +193,7 @@ class Trainer:
         if self.writer:
             self._write_metrics_file(self.history)
 
-    def _check_schedule(self, saved: TrainConfig) -> None:
+    def _check_schedule(self, saved: TransporterTrainConfig) -> None:
         """Refuse new ``--iters``/``--cooldown`` that would rewrite the learning rate of iterations already done."""
         done = self.counters.iteration
         new = self.config
@@ -505,7 +505,7 @@ def loss_curve_png(history: list[dict[str, float]]) -> bytes:
 
 def train(
     model_config: TransporterConfig,
-    train_config: TrainConfig,
+    train_config: TransporterTrainConfig,
     source: SampleSource,
     out_dir: str | Path,
     *,

@@ -3,8 +3,10 @@
 from __future__ import annotations
 
 import math
+import warnings
 from itertools import pairwise
 from pathlib import Path
+from typing import Any
 
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
@@ -102,8 +104,12 @@ class NetConfig(BaseModel):
         return self
 
 
-class TrainConfig(BaseModel):
-    """Optimisation of one grounding training run (deterministic given ``seed``)."""
+class GroundingTrainConfig(BaseModel):
+    """Optimisation of one grounding training run (deterministic given ``seed``).
+
+    Named apart from the Transporter's ``TransporterTrainConfig``; the old name ``TrainConfig`` still
+    imports from here, with a ``DeprecationWarning``.
+    """
 
     model_config = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False)  # NaN/inf: refused
 
@@ -159,3 +165,15 @@ class LearnedOptions(BaseModel):
     def _known_map(cls, value: str) -> str:
         SCENE_MAPS.get(value)
         return value
+
+
+def __getattr__(name: str) -> Any:
+    """``TrainConfig``, the deprecated name of ``GroundingTrainConfig``, with a warning."""
+    if name == "TrainConfig":
+        warnings.warn(
+            "progport.backends.grounding.learned.config.TrainConfig is deprecated: use GroundingTrainConfig",
+            DeprecationWarning,
+            stacklevel=2,
+        )
+        return GroundingTrainConfig
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

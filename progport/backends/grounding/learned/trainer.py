@@ -24,7 +24,7 @@ from pydantic import ValidationError
 from progport.backends import sealed
 from progport.backends.device import resolve_device
 from progport.backends.grounding.learned import checkpoint
-from progport.backends.grounding.learned.config import NetConfig, TrainConfig
+from progport.backends.grounding.learned.config import GroundingTrainConfig, NetConfig
 from progport.backends.grounding.learned.model import GroundingNet
 from progport.backends.grounding.learned.samples import SampleSet
 from progport.backends.progress import progress_bar
@@ -74,7 +74,7 @@ def choose_concepts(
     anchor: str,
     present: list[str],
     samples: SampleSet,
-    config: TrainConfig,
+    config: GroundingTrainConfig,
     closeness: np.ndarray | None = None,
 ) -> list[str]:
     """``concepts_per_image`` words: ``anchor``, other present ones (rarer ones likelier), then absent ones
@@ -104,7 +104,7 @@ def choose_concepts(
 def draw_batch(
     samples: SampleSet,
     table: np.ndarray,
-    config: TrainConfig,
+    config: GroundingTrainConfig,
     iteration: int,
     affinity: np.ndarray | None = None,
     focus: np.ndarray | None = None,
@@ -143,18 +143,18 @@ def draw_batch(
 
 
 def comparable_train_settings(saved: Any) -> Any:
-    """A saved ``TrainConfig`` dump with newer fields at their defaults and without ``iterations`` (a
+    """A saved ``GroundingTrainConfig`` dump with newer fields at their defaults and without ``iterations`` (a
     resumed run may go on for more or fewer): what a resume must match."""
     if not isinstance(saved, dict):
         return saved
     try:
-        filled = TrainConfig(**saved).model_dump(mode="json")
+        filled = GroundingTrainConfig(**saved).model_dump(mode="json")
     except ValidationError:
         return saved
     return {k: v for k, v in filled.items() if k != "iterations"}
 
 
-def learning_rate(config: TrainConfig, iteration: int) -> float:
+def learning_rate(config: GroundingTrainConfig, iteration: int) -> float:
     """Cosine decay from ``learning_rate`` to 5% of it over ``iterations`` (a function of the step alone)."""
     progress = min(1.0, iteration / max(1, config.iterations))
     return config.learning_rate * (0.05 + 0.95 * 0.5 * (1.0 + math.cos(math.pi * progress)))
@@ -206,7 +206,7 @@ class GroundingTrainer:
         samples: SampleSet,
         embed: Embed,
         net_config: NetConfig,
-        config: TrainConfig,
+        config: GroundingTrainConfig,
         out: Path,
         device: str = "cpu",
         metadata: dict[str, Any] | None = None,

@@ -385,3 +385,14 @@ def check_cache_dir() -> None:
     from progport.tasks.assets.cache import ENV_VAR, default_cache_dir
 
     check_output_folder(default_cache_dir(), f"${ENV_VAR}")
+
+
+def min_confidence_option(answer: str = "JSON, exit 3") -> Any:
+    """``--min-confidence`` of ``act`` and ``serve`` (``answer``: what abstaining gives); None when not
+    given (the grounding's calibrated default)."""
+    return typer.Option(
+        None,
+        "--min-confidence",
+        help=f"Abstain ({answer}) when a grounded concept's mask peaks below this (0-1; 0: never). "
+        "Default: the grounding's calibrated threshold (learned 0.5; others 0), docs/real-robot.md.",
+    )

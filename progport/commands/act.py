@@ -9,7 +9,8 @@ metres within ``progport.core.workspace.MAX_HEIGHT_M`` of the table. A sentence 
 concept grounded below ``--min-confidence`` (``"reason": "abstained"``) is a JSON record with exit
 ``EXIT_NOT_ACTED`` (3), never 2, the code of bad input. ``--viz`` draws the picture in every case, with
 every mask computed before a failing step. The policy is the public ``progport.Policy`` (``progport.pipeline.api``);
-the printed record is its ``Decision.to_json()`` (docs/real-robot.md, "The act JSON").
+the printed record is ``progport.pipeline.outcome.act_outcome``'s, which ``POST /act`` of ``progport serve``
+returns too (docs/real-robot.md, "The act JSON").
 """
 
 from __future__ import annotations
@@ -56,17 +57,11 @@ def register(app: typer.Typer) -> None:
             None, "--viz", help="Write the step picture to this PNG (also when it does not act)."
         ),
         lexicon: Path | None = opt.lexicon_option(),
-        min_confidence: float | None = typer.Option(
-            None,
-            "--min-confidence",
-            help="Abstain (JSON, exit 3) when a grounded concept's mask peaks below this (0-1; 0: never). "
-            "Default: the grounding's calibrated threshold (learned 0.5; others 0), docs/real-robot.md.",
-        ),
+        min_confidence: float | None = opt.min_confidence_option(),
     ) -> None:
         """Parse the instruction, ground it on the given heightmap and print the chosen action as JSON."""
-        from progport.dsl.executor import NothingMatches
-        from progport.pipeline.api import Abstained, Policy, checked_min_confidence, nothing_matches_json
-        from progport.pipeline.rollout.policy import ParseFailure
+        from progport.pipeline.api import Policy, checked_min_confidence
+        from progport.pipeline.outcome import act_outcome
 
         instruction = checked_instruction(instruction)
         threshold = None if min_confidence is None else checked_min_confidence(min_confidence)
@@ -85,30 +80,11 @@ def register(app: typer.Typer) -> None:
         )
         obs, privileged = load_heightmap_observation(rgb, depth, segm, instruction)
         policy = Policy.from_config(config)
-        parsed = policy.parse(instruction)
-        if parsed is not None and parsed.program is None:
-            error = parsed.failure.to_json() if parsed.failure else {"message": "no reading"}
-            _picture(viz, obs, "", None, None, f"no reading: {error.get('message', '')}")
-            typer.echo(jsonfile.dumps({"instruction": instruction, "ok": False, "error": error}))
-            raise typer.Exit(1)
-        program_text = (parsed.program_text or "") if parsed is not None else ""
-        try:
-            chosen = policy.default_min_confidence if threshold is None else threshold
-            decision = policy.decide(obs, privileged, chosen)
-        except ParseFailure as err:  # pragma: no cover - parsed above
-            raise DataError(str(err)) from None
-        except NothingMatches as err:
-            _picture(viz, obs, program_text, err.trace, None, f"not acted on: {err}")
-            typer.echo(jsonfile.dumps(nothing_matches_json(instruction, program_text, err)))
-            raise typer.Exit(EXIT_NOT_ACTED) from None
-        except Abstained as err:
-            step = err.decision.step
-            _picture(viz, obs, step.program_text, step.trace, step.result, f"not acted on: {err}")
-            typer.echo(jsonfile.dumps(err.to_json()))
-            raise typer.Exit(EXIT_NOT_ACTED) from None
-        step = decision.step
-        _picture(viz, obs, step.program_text, step.trace, step.result, "")
-        typer.echo(jsonfile.dumps(decision.to_json()))
+        outcome = act_outcome(policy, obs, privileged, threshold)  # the record POST /act returns too
+        _picture(viz, obs, outcome.program_text, outcome.trace, outcome.result, outcome.note)
+        typer.echo(jsonfile.dumps(outcome.record))
+        if outcome.kind != "acted":
+            raise typer.Exit(1 if outcome.kind == "no-parse" else EXIT_NOT_ACTED)
 
 
 def _picture(viz: Path | None, obs: Any, program_text: str, trace: Any, result: Any, note: str) -> None:

@@ -31,28 +31,40 @@ def read_rgb(path: Path, shape: tuple[int, int], flag: str = "--rgb") -> Any:
     """The image at ``path`` as an (H, W, 3) uint8 array; its size is checked against ``shape``
     (rows, columns) from the header, before any pixel is decoded. Damage, a wrong size or a mode
     that cannot be mapped onto 8-bit colours is a ``DataError`` naming ``flag`` and the file."""
+    return _read(path, shape, f"{flag} {path}")
+
+
+def read_rgb_bytes(data: bytes, shape: tuple[int, int], where: str) -> Any:
+    """``read_rgb`` of an image file's bytes (sent over HTTP to ``progport serve``); errors start with ``where``."""
+    import io
+
+    return _read(io.BytesIO(data), shape, where)
+
+
+def _read(source: Any, shape: tuple[int, int], where: str) -> Any:
+    """The image in ``source`` (a path or a binary file) as (H, W, 3) uint8; see ``read_rgb``."""
     from PIL import Image, UnidentifiedImageError
 
     try:
-        with Image.open(path) as image:
+        with Image.open(source) as image:
             width, height = image.size
             if (height, width) != shape:
                 raise DataError(
-                    f"{flag} {path}: image is {width}x{height} pixels; a heightmap image is "
+                    f"{where}: image is {width}x{height} pixels; a heightmap image is "
                     f"{shape[1]}x{shape[0]} (width x height)"
                 )
             frames = getattr(image, "n_frames", 1)
             if frames != 1:
-                raise DataError(f"{flag} {path}: the image has {frames} frames; give one still image")
+                raise DataError(f"{where}: the image has {frames} frames; give one still image")
             turned = image.getexif().get(_ORIENTATION, 1)
             if turned != 1:
                 raise DataError(
-                    f"{flag} {path}: EXIF orientation {turned} turns or mirrors the image when shown; "
+                    f"{where}: EXIF orientation {turned} turns or mirrors the image when shown; "
                     "save the pixels the right way up without it"
                 )
-            return _as_rgb8(image, f"{flag} {path}")
+            return _as_rgb8(image, where)
     except (OSError, UnidentifiedImageError, Image.DecompressionBombError, ValueError) as err:
-        raise DataError(f"{flag} {path}: cannot read the RGB image ({err})") from None
+        raise DataError(f"{where}: cannot read the RGB image ({err})") from None
 
 
 def _as_rgb8(image: Any, where: str) -> Any:

@@ -208,6 +208,12 @@ class Policy:
         return None
 
     @property
+    def action(self) -> str:
+        """The action backend's name (both pipeline policies hold their ``action`` backend)."""
+        backend = getattr(self.inner, "action", None)
+        return str(getattr(backend, "name", type(self.inner).__name__))
+
+    @property
     def default_min_confidence(self) -> float:
         """The threshold ``act`` uses when given none (``default_min_confidence`` of its grounding)."""
         return default_min_confidence(self.grounding)

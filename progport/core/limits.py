@@ -45,6 +45,9 @@ MAX_BATCH: Final = 1024  # samples per training step (the memory estimate bounds
 MAX_WORKERS: Final = 256  # processes of one work pool (a 2-core machine gains nothing past a few)
 MAX_THREADS: Final = 256  # torch CPU threads (100000 exhausted memory in thread stacks)
 MAX_SEED: Final = 2**32 - 1  # numpy and torch seeds
+MAX_CORPUS_IMAGES: Final = 10_000_000  # images of one `clip corpus` (pretraining wants 50k-200k)
+CORPUS_IMAGE_SIZES: Final = (64, 224)  # `clip corpus --size`: a small CLIP's input sizes
+MAX_CORPUS_SHARD: Final = 10_000  # images per corpus shard (a shard is built in memory)
 
 
 def memory_problem(

@@ -161,10 +161,15 @@ def write_shard(directory: Path, index: int, items: Sequence[CorpusItem]) -> Sha
     entry (an interrupted run) is regenerated or checked again on resume.
     """
     npz, jsonl = encode_shard(items)
+    return write_encoded_shard(directory, index, npz, jsonl, len(items))
+
+
+def write_encoded_shard(directory: Path, index: int, npz: bytes, jsonl: bytes, count: int) -> ShardEntry:
+    """``write_shard`` of bytes ``encode_shard`` made (in a worker process, so the writer only writes)."""
     npz_path, jsonl_path = shard_paths(directory, index)
     atomic_write_bytes(npz_path, npz)
     atomic_write_bytes(jsonl_path, jsonl)
-    return ShardEntry(index=index, count=len(items), sha256=shard_checksum(npz, jsonl))
+    return ShardEntry(index=index, count=count, sha256=shard_checksum(npz, jsonl))
 
 
 def read_manifest(path: Path) -> CorpusManifest:

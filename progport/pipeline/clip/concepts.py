@@ -1,0 +1,126 @@
+"""The corpus's concept inventory: colour names with values and object kinds with their name variants.
+
+Wider than the benchmark's: every benchmark colour plus the XKCD colour survey's 949 names (as
+matplotlib ships them), the 12 geometric kit shapes, the letters A-Z and digits 0-9, simple colourable
+primitives (block, bowl, box, cylinder) and every household object. ``inventory(exclude_split="test")``
+leaves out every concept unseen in the benchmark's train split (the control corpus): test-only
+colours and every XKCD name with a word starting with one of them, test-only shapes (and their
+letters), and the test objects.
+"""
+
+from __future__ import annotations
+
+import re
+import string
+from dataclasses import dataclass
+from typing import Final, Literal
+
+from progport.core import vocabulary
+
+Family = Literal["shape", "letter", "digit", "primitive", "object"]
+RGB = tuple[int, int, int]
+
+GEOMETRIC_SHAPES: Final = tuple(s for s in vocabulary.SHAPES if not s.startswith("letter "))
+PRIMITIVES: Final = ("block", "bowl", "box", "cylinder")
+_VARIANTS: Final[dict[str, tuple[str, ...]]] = {
+    "block": ("block", "cube"),
+    "box": ("box", "container"),
+    "bowl": ("bowl",),
+    "cylinder": ("cylinder",),
+}
+_WORD: Final = re.compile(r"[a-z]+")
+# XKCD survey names left out of captions a model learns from (crude words; the colours stay as others).
+CRUDE_WORDS: Final = frozenset({"shit", "piss", "poo", "poop", "puke", "vomit", "barf", "booger"})
+
+
+@dataclass(frozen=True)
+class Kind:
+    """An object kind: its concept name (a region caption's ``kind``), family and caption name variants.
+
+    ``colourable`` kinds are drawn white and tinted with a colour of the inventory; the others (the
+    household objects) keep their own colours, which their names carry.
+    """
+
+    name: str
+    family: Family
+    variants: tuple[str, ...]
+
+    @property
+    def colourable(self) -> bool:
+        return self.family != "object"
+
+
+@dataclass(frozen=True)
+class Inventory:
+    """Colours (name -> RGB; benchmark names first) and kinds a corpus draws from, and what was left out."""
+
+    colours: dict[str, RGB]
+    benchmark_colours: tuple[str, ...]
+    kinds: tuple[Kind, ...]
+    excluded_words: tuple[str, ...]
+
+    def kind(self, name: str) -> Kind:
+        return next(k for k in self.kinds if k.name == name)
+
+
+def letter_kind(char: str) -> str:
+    """The concept name of a letter, as the benchmark names its kit letters: "letter Q shape"."""
+    return f"letter {char} shape"
+
+
+def _all_kinds() -> tuple[Kind, ...]:
+    kinds = [Kind(name, "shape", (name, f"{name} shape")) for name in GEOMETRIC_SHAPES]
+    kinds += [
+        Kind(letter_kind(c), "letter", (f"letter {c}", f"letter {c} shape", c)) for c in string.ascii_uppercase
+    ]
+    kinds += [Kind(f"digit {d}", "digit", (f"digit {d}", f"number {d}", d)) for d in string.digits]
+    kinds += [Kind(name, "primitive", _VARIANTS[name]) for name in PRIMITIVES]
+    kinds += [Kind(name, "object", (name,)) for name in (*vocabulary.TRAIN_OBJECTS, *vocabulary.TEST_OBJECTS)]
+    return tuple(kinds)
+
+
+def xkcd_colours() -> dict[str, RGB]:
+    """The XKCD colour survey's names and sRGB values (matplotlib's table, ``xkcd:`` prefix dropped),
+    less the names with a ``CRUDE_WORDS`` word."""
+    from matplotlib._color_data import XKCD_COLORS
+
+    table = {name: str(value) for name, value in XKCD_COLORS.items()}  # "#rrggbb" strings
+    return {
+        name.removeprefix("xkcd:"): (int(hex_[1:3], 16), int(hex_[3:5], 16), int(hex_[5:7], 16))
+        for name, hex_ in table.items()
+        if not CRUDE_WORDS & set(_WORD.findall(name))
+    }
+
+
+def mentions(text: str, word: str) -> bool:
+    """Whether a word of ``text`` starts with ``word`` ("pinkish red" mentions "pink"; "spring" not "ring")."""
+    return any(w.startswith(word) for w in _WORD.findall(text.lower()))
+
+
+def unseen_concepts() -> tuple[tuple[str, ...], tuple[str, ...], tuple[str, ...]]:
+    """Colours, shapes and objects of the benchmark's test split that its train split never shows."""
+    colours = tuple(c for c in vocabulary.TEST_COLORS if c not in vocabulary.TRAIN_COLORS)
+    shapes = tuple(s for s in vocabulary.TEST_SHAPES if s not in vocabulary.TRAIN_SHAPES)
+    objects = tuple(o for o in vocabulary.TEST_OBJECTS if o not in vocabulary.TRAIN_OBJECTS)
+    return colours, shapes, objects
+
+
+def inventory(exclude_split: Literal["test"] | None = None) -> Inventory:
+    """The concepts a corpus draws from; with ``exclude_split="test"`` without any test-only concept."""
+    kinds = _all_kinds()
+    benchmark = dict(vocabulary.COLORS)
+    xkcd = {name: rgb for name, rgb in xkcd_colours().items() if name not in benchmark}
+    excluded: tuple[str, ...] = ()
+    if exclude_split == "test":
+        colours, shapes, objects = unseen_concepts()
+        excluded = (*colours, *shapes, *objects)
+        single = tuple(w for w in excluded if " " not in w)  # colour and shape words, prefix-matched
+        benchmark = {c: rgb for c, rgb in benchmark.items() if c not in colours}
+        xkcd = {c: rgb for c, rgb in xkcd.items() if not any(mentions(c, w) for w in single)}
+        kinds = tuple(k for k in kinds if k.name not in shapes and k.name not in objects)
+    return Inventory(
+        colours={**benchmark, **xkcd},
+        benchmark_colours=tuple(benchmark),
+        kinds=kinds,
+        excluded_words=excluded,
+    )

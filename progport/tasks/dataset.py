@@ -46,6 +46,9 @@ from progport.io.atomic import atomic_open
 FORMAT_VERSION = 3
 READABLE_VERSIONS = (1, 2, 3)  # version 1: the checksum covers the arrays, not the metadata
 HEIGHT_SCALE = 1e-4  # metres per height unit (0.1 mm; the workspace is 0.28 m tall)
+# in a folder of episodes imported from a user's recordings (``progport demos import``): what it holds;
+# such a folder is never completed with simulated episodes
+IMPORT_MANIFEST = "import.json"
 ARRAYS = ("rgb", "height", "segm", "pick_target", "place_target", "actions", "rewards")
 ZIP_DATE = (1980, 1, 1, 0, 0, 0)
 DEFLATE_MAX_RATIO = 1032  # deflate expands n bytes to at most about 1032 n: bounds member sizes

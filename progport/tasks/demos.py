@@ -36,6 +36,7 @@ from progport.io import jsonfile, lock
 from progport.io.atomic import atomic_write_bytes, atomic_write_text
 from progport.runners import PoolConfig, WorkPool, open_pool
 from progport.tasks.dataset import (
+    IMPORT_MANIFEST,
     READABLE_VERSIONS,
     Episode,
     encode,
@@ -279,6 +280,15 @@ def folder_lock(folder: Path) -> AbstractContextManager[None]:
     return lock.folder_lock(folder, "demos", LOCK)
 
 
+def check_not_imported(config: DemoConfig) -> None:
+    """Refuse to generate into a folder of imported demonstrations (``progport demos import``)."""
+    if (config.out / IMPORT_MANIFEST).exists():
+        raise ConfigError(
+            f"{config.out} holds imported demonstrations ({IMPORT_MANIFEST}); simulated episodes are never "
+            "added to them: generate into another folder"
+        )
+
+
 def generate(
     config: DemoConfig,
     on_progress: Callable[[int, int], None] | None = None,
@@ -288,8 +298,10 @@ def generate(
 
     Attempts run on ``pool`` (default: this process, or a local pool of ``config.workers``), which
     stays open for the caller's next use. Holds the folder's lock throughout (see ``folder_lock``): a
-    second run on it fails at once.
+    second run on it fails at once. A folder of imported demonstrations (``IMPORT_MANIFEST``) is refused:
+    simulated episodes would take the imported ones' file names.
     """
+    check_not_imported(config)
     config.folder.mkdir(parents=True, exist_ok=True)
     with folder_lock(config.folder):
         if pool is not None:

@@ -7,11 +7,11 @@ what exists.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
 from typing import Any
 
-from progport.errors import DataError
+from progport.errors import ConfigError, DataError
 from progport.pipeline.training.sample_bank import RecordedStep
 from progport.runners import WorkPool
 from progport.tasks.dataset import Dataset
@@ -36,6 +36,39 @@ def ensure_demos(
     if config.folder.is_dir() and len(Dataset(config.folder)) >= n:
         return config.folder, None
     return config.folder, generate(config, on_progress, pool)
+
+
+def check_imported_demos(data_dir: Path, tasks: Sequence[str], n: int, grounding: str | None) -> None:
+    """Before any work: a folder of imported demonstrations (``progport demos import``) holds ``n`` train
+    episodes of every task (it is never completed with simulated ones) and ``grounding`` needs no
+    simulator masks (imported episodes have none). Nothing to check for a folder of simulated demos."""
+    from progport.pipeline.demos_import import imported
+
+    record = imported(data_dir)
+    if record is None:
+        return
+    if record.get("complete") is not True:
+        raise DataError(
+            f"--data {data_dir}: its import did not finish; rerun `progport demos import` with the same folder"
+        )
+    for task in tasks:
+        folder = data_dir / f"{task}-train"
+        have = len(Dataset(folder)) if folder.is_dir() else 0
+        if have < n:
+            raise ConfigError(
+                f"--data {data_dir} holds {have} imported train episodes of {task}, --demos {n} asked for; "
+                f"pass --demos {have} or fewer (imported demonstrations are not completed with simulated ones)"
+                if have
+                else f"--data {data_dir} holds imported demonstrations but none of {task} (train split)"
+            )
+    if grounding is not None:
+        from progport.backends.grounding.base import GROUNDING, PrivilegedGrounding
+
+        if issubclass(GROUNDING.get(grounding), PrivilegedGrounding):
+            raise ConfigError(
+                f"--grounding {grounding} needs the simulator's masks, which imported demonstrations "
+                f"(--data {data_dir}) do not have; train with --grounding learned (or maskclip)"
+            )
 
 
 def demo_steps(folder: Path, n: int) -> Iterator[RecordedStep]:

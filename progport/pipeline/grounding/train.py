@@ -91,6 +91,13 @@ def check_grounding_run_folder(config: GroundingTrainRunConfig) -> None:
     from progport.io import jsonfile
 
     check_state_file(config.out / STATE_FILE, config.resume, "a grounding run")
+    from progport.pipeline.demos_import import imported
+
+    if imported(config.data_dir) is not None:
+        raise ConfigError(
+            f"--data {config.data_dir} holds imported demonstrations, which have no simulator masks to learn "
+            "a grounding from; train the action modules on them (`progport train --grounding learned`)"
+        )
     if config.init is not None:
         from progport.backends.grounding.learned.checkpoint import load_start
 

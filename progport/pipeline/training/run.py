@@ -296,6 +296,10 @@ def check_train_config(config: TrainRunConfig) -> tuple[TransporterTrainConfig, 
     check_grounding_section(config.action, config.grounding)
     check_options("grounding", config.grounding)
     check_fixed_settings(config)
+    from progport.pipeline.training.demos_source import check_imported_demos
+
+    grounding = config.grounding.name if config.grounding is not None else None
+    check_imported_demos(config.data_dir, config.tasks, config.demos, grounding)
     return settings
 
 

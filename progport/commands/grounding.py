@@ -143,5 +143,12 @@ def register(app: typer.Typer) -> None:
                 f"mean {row['iou_mean']:.3f} [{row['iou_ci95'][0]:.3f}, {row['iou_ci95'][1]:.3f}]{extra}"
             )
         typer.echo(
-            f"mean IoU: seen {result['seen_miou']}, unseen {result['unseen_miou']}; masks: {result['picture']}"
+            f"mean IoU: seen {result['seen_miou']}{_bracket(result['seen_miou_ci95'])}, "
+            f"unseen {result['unseen_miou']}{_bracket(result['unseen_miou_ci95'])} "
+            f"(95% intervals over concepts); masks: {result['picture']}"
         )
+
+
+def _bracket(interval: list[float] | None) -> str:
+    """`` [0.412, 0.587]``, or nothing without an interval."""
+    return "" if interval is None else f" [{interval[0]:.3f}, {interval[1]:.3f}]"

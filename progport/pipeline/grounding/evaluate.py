@@ -9,7 +9,9 @@ Each concept also gets a 95% interval whose unit is one observation: the concept
 observation that shows it is a sample, and the interval is their mean +- 1.96 standard errors
 (``progport.pipeline.evaluation.stats.interval``; ``iou_mean``, ``iou_stderr``, ``iou_ci95``). The
 pooled ``iou`` above weights observations by their pixel counts, so it can lie off the interval's
-centre. With a first seed the episodes are the oracle's on ``episode_seeds(split, n, seed)`` (played
+centre. ``seen_miou`` and ``unseen_miou``, means over concepts, carry ``seen_miou_ci95`` and
+``unseen_miou_ci95``, whose unit is one concept (``miou_interval_unit``). With a first seed
+the episodes are the oracle's on ``episode_seeds(split, n, seed)`` (played
 here, every one kept); without, the first ``n`` demonstrations of the split's demos folder.
 """
 
@@ -57,6 +59,12 @@ def iou_interval(ious: list[float]) -> dict[str, Any]:
         "iou_stderr": None if spread.stderr is None else round(spread.stderr / 100.0, 4),
         "iou_ci95": [round(spread.low / 100.0, 4), round(spread.high / 100.0, 4)],
     }
+
+
+def miou_interval(ious: list[float]) -> list[float] | None:
+    """The 95% interval of a mean IoU over concepts, each concept's pooled IoU one sample (``iou_interval``:
+    mean +- 1.96 standard errors, in [0, 1]); None without a concept, as the mean is."""
+    return iou_interval(ious)["iou_ci95"] if ious else None
 
 
 def seeded_observations(tasks: list[str], split: str, seeds: list[int]) -> Iterator[Any]:
@@ -171,6 +179,9 @@ def grounding_eval(
         "observations": count,
         "seen_miou": _mean([scores[w].iou for w in seen_words]),
         "unseen_miou": _mean([scores[w].iou for w in unseen_words]),
+        "seen_miou_ci95": miou_interval([scores[w].iou for w in seen_words]),
+        "unseen_miou_ci95": miou_interval([scores[w].iou for w in unseen_words]),
+        "miou_interval_unit": "concept",
         "seen_concepts": len(seen_words),
         "unseen_concepts": len(unseen_words),
         "concepts": rows,

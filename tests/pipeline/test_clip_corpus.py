@@ -5,6 +5,10 @@ from __future__ import annotations
 import json
 import re
 import shutil
+import signal
+import subprocess
+import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -303,3 +307,29 @@ def test_cli_refuses_a_corpus_too_large_for_the_disk(tmp_path: Path, capsys: pyt
     if n >= limits.MAX_CORPUS_IMAGES:
         pytest.skip("this disk holds the largest corpus")
     refused(capsys, ["clip", "corpus", "--out", str(tmp_path / "c"), "--n", str(n), "--size", "224"], "GiB free")
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM])
+def test_a_signal_stops_after_a_shard_and_the_rerun_finishes_the_same_bytes(tmp_path: Path, signum: int) -> None:
+    out = tmp_path / "stopped"
+    args = ["clip", "corpus", "--out", str(out), "--n", "400", "--size", "64", "--shard-size", "20", "--json"]
+    run = subprocess.Popen([sys.executable, "-m", "progport.cli", *args], stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline and run.poll() is None:
+        if (out / MANIFEST).exists() and read_manifest(out).shards:
+            break
+        time.sleep(0.01)
+    run.send_signal(signum)
+    _, err = run.communicate(timeout=60)
+    assert run.returncode == 128 + signum, err
+    assert "Traceback" not in err
+    reader = CorpusReader(out)
+    assert 0 < reader.shard_count < 20 and not reader.complete
+    for index in range(reader.shard_count):
+        reader.read_shard(index)  # every listed shard is whole
+    generate_corpus(CorpusConfig.build(out=out, n=400, size=64, shard_size=20))
+    whole = tmp_path / "whole"
+    generate_corpus(CorpusConfig.build(out=whole, n=400, size=64, shard_size=20))
+    assert _files(out) == _files(whole)
+    assert (out / MANIFEST).read_bytes() == (whole / MANIFEST).read_bytes()

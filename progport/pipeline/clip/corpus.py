@@ -262,11 +262,16 @@ def _generate_locked(config: CorpusConfig, bar: ProgressBar) -> CorpusSummary:
     started = time.monotonic()
     chosen = inventory(config.exclude_split)
     atlas = sprites.atlas_file(chosen.kinds)
-    kept = _kept_shards(config, _manifest(config, atlas, {}))
+    empty = _manifest(config, atlas, {})
+    kept = _kept_shards(config, empty)
     shards = dict(kept)
+
+    def manifest() -> str:
+        return empty.model_copy(update={"shards": tuple(shards[i] for i in sorted(shards))}).to_json()
+
     missing = [i for i in range(config.planned_shards) if i not in shards]
     check_room(config, sum(config.shard_count(i) for i in missing))
-    atomic_write_text(config.out / MANIFEST, _manifest(config, atlas, shards).to_json())
+    atomic_write_text(config.out / MANIFEST, manifest())
     done = sum(e.count for e in shards.values())
     jobs = (
         ShardJob(atlas, config.exclude_split, config.size, config.seed, i, config.shard_count(i)) for i in missing
@@ -278,7 +283,7 @@ def _generate_locked(config: CorpusConfig, bar: ProgressBar) -> CorpusSummary:
         for job, (npz, jsonl) in pool.map(make_shard, jobs):
             with stop.protect():
                 shards[job.index] = write_encoded_shard(config.out, job.index, npz, jsonl, job.count)
-                atomic_write_text(config.out / MANIFEST, _manifest(config, atlas, shards).to_json())
+                atomic_write_text(config.out / MANIFEST, manifest())
             generated += job.count
             done += job.count
             progress(done)

@@ -4,7 +4,7 @@ Every episode is played by ``progport.pipeline.rollout.episode.run_episode`` (th
 ``progport run``) with the policy ``build_policy`` makes for ``--grounding gt --action transporter``,
 so the episode proceeds exactly as in evaluation and its score equals ``progport run``'s for that
 seed. Two thin wrappers watch it: before each step the policy wrapper also asks the env's scripted
-expert (``TabletopEnv.oracle_action``, the demos' expert) what it would do on the same state; the env
+expert (``TabletopEnv.demonstrator_action``, the demos' expert) what it would do on the same state; the env
 wrapper records the reward and where the moved object really went. The benchmark reads privileged
 state (scene poses, goals, masks) for that; the model sees only what it sees in ``progport run``.
 
@@ -363,7 +363,7 @@ class WatchedPolicy:
             watch.steps.append({"task": watch.task, "seed": watch.seed, "step": env.steps, "error": str(err)})
             raise
         assert privileged is not None and env.tracker is not None
-        expert = env.oracle_action()
+        expert = env.demonstrator_action()
         goal = env.tracker.goal
         model = decision.result.action
         rec: dict[str, Any] = {

@@ -69,7 +69,7 @@ def measure(task: str, split: str, episodes: int, cache_dir: str | None) -> Task
         recorder.observe(env.current())
         total, n = 0.0, 0
         while True:
-            action = env.oracle_action()
+            action = env.demonstrator_action()
             if action is None:
                 break
             t = time.perf_counter()

@@ -49,10 +49,10 @@ def register(app: typer.Typer) -> None:
         env = TabletopEnv(task, split=chosen, renderer=renderer)
         try:
             if gif:
+                from progport.tasks.demonstrator_run import run_demonstrator
                 from progport.tasks.demos import write_gif
-                from progport.tasks.oracle_run import run_oracle
 
-                result = run_oracle(env, seed, record=True)
+                result = run_demonstrator(env, seed, record=True)
                 assert result.episode is not None
                 write_gif(out.with_suffix(".gif"), result.episode, scale=scale)
                 typer.echo(

@@ -97,14 +97,14 @@ def check_determinism(task: str, seed: int, cache_dir: str | None = None) -> Che
 
 def check_oracle(task: str, seeds: int, cache_dir: str | None = None) -> Check:
     """Run the scripted demonstrator on the first ``seeds`` seeds of the task's first split."""
+    from progport.tasks.demonstrator_run import run_demonstrator
     from progport.tasks.env import TabletopEnv
-    from progport.tasks.oracle_run import run_oracle
     from progport.tasks.seeds import split_seed
 
     env = TabletopEnv(task, cache_dir=cache_dir)
     try:
         split = env.config.split_name
-        failed = [s for s in (split_seed(split, i) for i in range(seeds)) if not run_oracle(env, s).success]
+        failed = [s for s in (split_seed(split, i) for i in range(seeds)) if not run_demonstrator(env, s).success]
     finally:
         env.close()
     rate = (seeds - len(failed)) / seeds

@@ -4,8 +4,8 @@ A task file holds one class registered with ``@register_task``. Its ``build(scen
 (``scene.add``), virtual parts (``scene.add_virtual``), goals (``scene.add_goal``) and the instruction,
 using only ``scene.rng`` for randomness, so an episode depends on (task, split, seed) alone. The env
 (``progport.tasks.env.TabletopEnv``) renders observations, executes actions with the robot and turns
-goal progress into rewards; the generic scripted oracle (``progport.tasks.oracle``) solves most goals,
-and a task overrides ``oracle`` only when it needs its own strategy.
+goal progress into rewards; the generic scripted demonstrator (``progport.tasks.demonstrator``) solves
+most goals, and a task overrides its ``oracle`` hook only when it needs its own strategy.
 
 This module is the API a task file imports; ``Goal`` lives in ``tasks/goals.py`` and ``Task`` in
 ``tasks/task.py`` (both re-exported here), so the scene, the registry and this module import no circle.

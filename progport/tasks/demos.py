@@ -151,10 +151,10 @@ class Attempt:
 
 def run_attempt(config: DemoConfig, seed: int) -> Attempt:
     """Run the oracle on ``seed`` (in any process) and return the result with the files' bytes; writes nothing."""
-    from progport.tasks.oracle_run import run_oracle
+    from progport.tasks.demonstrator_run import run_demonstrator
 
     env = _env(config.task, config.split, config.renderer, config.cache_dir)
-    result = run_oracle(env, seed, record=True)
+    result = run_demonstrator(env, seed, record=True)
     if result.success and result.episode is not None:
         gif = gif_bytes(result.episode) if config.gif else None
         return Attempt(seed, result.total_reward, result.steps, encode(result.episode), gif)

@@ -13,6 +13,7 @@ workspace, wrong primitive) end the step without moving and say why in ``info["i
 from __future__ import annotations
 
 import math
+import warnings
 from dataclasses import dataclass
 from typing import Any
 
@@ -25,7 +26,7 @@ from progport.core.records import Action, Observation, Privileged, SE2Pose
 from progport.errors import ConfigError
 from progport.tasks.assets.cache import AssetCache
 from progport.tasks.base import Task
-from progport.tasks.oracle import pick_place_action, push_action
+from progport.tasks.demonstrator import pick_place_action, push_action
 from progport.tasks.registry import get_task
 from progport.tasks.render import Frame, create_renderer
 from progport.tasks.reward import GoalTracker
@@ -228,10 +229,21 @@ class TabletopEnv(gymnasium.Env[ObsDict, np.ndarray]):
         truncated = self.config.step_limit and not terminated and self.steps >= self.scene.max_steps
         return self._obs_dict(), reward, terminated, truncated, {**self._info(), **extra}
 
+    def demonstrator_action(self) -> Action | None:
+        """The scripted demonstrator's action for the current state (the task's ``oracle`` hook, else the
+        generic demonstrator, ``progport.tasks.demonstrator``)."""
+        return self._demonstrator_action("demonstrator_action")
+
     def oracle_action(self) -> Action | None:
-        """The scripted expert's action for the current state (task-specific oracle or the generic one)."""
+        """Deprecated name of ``demonstrator_action`` (warns; "oracle" is the grounding backend's name)."""
+        warnings.warn(
+            "TabletopEnv.oracle_action() is deprecated: call demonstrator_action()", DeprecationWarning, stacklevel=2
+        )
+        return self._demonstrator_action("oracle_action")
+
+    def _demonstrator_action(self, called: str) -> Action | None:
         if self.scene is None or self.tracker is None or self.privileged is None or self.frame is None:
-            raise ConfigError("call reset() before oracle_action()")
+            raise ConfigError(f"call reset() before {called}()")
         action = self.task.oracle(self.scene, self.privileged)
         if action is not None:
             return action

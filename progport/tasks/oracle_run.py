@@ -1,49 +1,18 @@
-"""Running the scripted oracle for one episode, optionally recording it for a dataset or a GIF."""
+"""Deprecated: ``progport.tasks.demonstrator_run`` (``run_oracle`` is ``run_demonstrator``). Importing this warns."""
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import warnings
 
-from progport.tasks.dataset import Episode, EpisodeRecorder
-from progport.tasks.env import TabletopEnv
+from progport.tasks.demonstrator_run import SUCCESS_THRESHOLD, RolloutResult, run_demonstrator
 
-SUCCESS_THRESHOLD = 0.99  # CLIPort keeps demonstrations whose total reward exceeds this
+warnings.warn(
+    "progport.tasks.oracle_run is deprecated: import progport.tasks.demonstrator_run "
+    "(run_oracle -> run_demonstrator)",
+    DeprecationWarning,
+    stacklevel=2,
+)
 
+run_oracle = run_demonstrator
 
-@dataclass(frozen=True)
-class RolloutResult:
-    """Outcome of one oracle episode: total reward, steps, and the recording (if asked for)."""
-
-    seed: int
-    total_reward: float
-    steps: int
-    episode: Episode | None
-
-    @property
-    def success(self) -> bool:
-        """Whether the episode would be kept as a demonstration (total reward > 0.99)."""
-        return self.total_reward > SUCCESS_THRESHOLD
-
-
-def run_oracle(env: TabletopEnv, seed: int, record: bool = False) -> RolloutResult:
-    """Reset ``env`` to ``seed`` and let the oracle act until the episode ends (or it has no action)."""
-    env.reset(seed=seed)
-    recorder = (
-        EpisodeRecorder(env.task.id, env.config.split_name, seed, env.config.renderer) if record else None
-    )
-    if recorder is not None:
-        recorder.observe(env.current())
-    total, steps = 0.0, 0
-    while True:
-        action = env.oracle_action()
-        if action is None:
-            break
-        _obs, reward, terminated, truncated, _info = env.step(action)
-        total += reward
-        steps += 1
-        if recorder is not None:
-            recorder.act(action, reward)
-            recorder.observe(env.current())
-        if terminated or truncated:
-            break
-    return RolloutResult(seed, total, steps, recorder.episode() if recorder is not None else None)
+__all__ = ["SUCCESS_THRESHOLD", "RolloutResult", "run_oracle"]

@@ -89,3 +89,38 @@ def test_train_config_is_a_deprecated_alias_in_each_module(module: str, new: str
     assert namespace["old"]().model_dump() == getattr(loaded, new)().model_dump()
     with pytest.raises(AttributeError):
         _ = loaded.NoSuchName
+
+
+@pytest.mark.parametrize(
+    ("old", "new", "names"),
+    [
+        ("progport.tasks.oracle", "progport.tasks.demonstrator", {"pick_place_action": "pick_place_action"}),
+        ("progport.tasks.oracle_run", "progport.tasks.demonstrator_run", {"run_oracle": "run_demonstrator"}),
+    ],
+)
+def test_demonstrator_modules_keep_their_oracle_aliases(old: str, new: str, names: dict[str, str]) -> None:
+    """The scripted demonstrator's old module names import (and warn); "oracle" is the grounding's name."""
+    current = importlib.import_module(new)
+    with pytest.warns(DeprecationWarning, match=f"{old} is deprecated: import {new}"):
+        module = fresh_import(old)
+    for was, now in names.items():
+        assert getattr(module, was) is getattr(current, now)
+
+
+def test_env_oracle_action_is_the_demonstrator_action_and_warns() -> None:
+    """Same action from both names on the same state; the old name warns, and keeps its error text."""
+    from progport.errors import ConfigError
+    from progport.tasks.env import TabletopEnv
+
+    env = TabletopEnv("put-blocks-in-bowls", split="test")
+    try:
+        with pytest.raises(ConfigError, match=r"^call reset\(\) before demonstrator_action\(\)$"):
+            env.demonstrator_action()
+        with pytest.warns(DeprecationWarning), pytest.raises(ConfigError, match=r"before oracle_action\(\)$"):
+            env.oracle_action()
+        env.reset(seed=10001)
+        action = env.demonstrator_action()
+        with pytest.warns(DeprecationWarning, match=r"call demonstrator_action\(\)"):
+            assert env.oracle_action() == action
+    finally:
+        env.close()

@@ -18,9 +18,9 @@ from typer.testing import CliRunner
 from progport.cli import build_app
 from progport.errors import DataError
 from progport.tasks.dataset import Dataset, Episode, encode, episode_name, load_episode, save_episode
+from progport.tasks.demonstrator_run import run_demonstrator
 from progport.tasks.demos import DemoConfig, generate
 from progport.tasks.env import TabletopEnv
-from progport.tasks.oracle_run import run_oracle
 
 MakeEnv = Callable[..., TabletopEnv]
 TASK = "put-blocks-in-bowls"
@@ -28,7 +28,7 @@ TASK = "put-blocks-in-bowls"
 
 @pytest.fixture(scope="module")
 def episode(make_env: MakeEnv) -> Episode:
-    result = run_oracle(make_env(TASK, "test"), 10001, record=True)
+    result = run_demonstrator(make_env(TASK, "test"), 10001, record=True)
     assert result.success and result.episode is not None
     return result.episode
 
@@ -50,7 +50,7 @@ def test_round_trip(episode: Episode, tmp_path: Path) -> None:
 
 
 def test_encoding_is_byte_identical(episode: Episode, make_env: MakeEnv) -> None:
-    again = run_oracle(make_env(TASK, "test"), 10001, record=True).episode
+    again = run_demonstrator(make_env(TASK, "test"), 10001, record=True).episode
     assert again is not None
     assert encode(episode) == encode(again)
 

@@ -23,8 +23,8 @@ from hypothesis import strategies as st
 
 from progport.errors import DataError
 from progport.tasks.dataset import ARRAYS, Episode, encode, load_episode
+from progport.tasks.demonstrator_run import run_demonstrator
 from progport.tasks.env import TabletopEnv
-from progport.tasks.oracle_run import run_oracle
 
 MakeEnv = Callable[..., TabletopEnv]
 FIELDS = ("task", "split", "seed", "renderer", "primitives", "instructions", "objects", "extra")
@@ -32,7 +32,7 @@ FIELDS = ("task", "split", "seed", "renderer", "primitives", "instructions", "ob
 
 @pytest.fixture(scope="module")
 def episode(make_env: MakeEnv) -> Episode:
-    result = run_oracle(make_env("packing-shapes", "test"), 10001, record=True)
+    result = run_demonstrator(make_env("packing-shapes", "test"), 10001, record=True)
     assert result.success and result.episode is not None
     return result.episode
 

@@ -105,7 +105,7 @@ def test_oracle_solves_in_seven_moves(env: TabletopEnv, attempt: int) -> None:
     env.reset(seed=split_seed("test", attempt))
     total, steps, terminated = 0.0, 0, False
     while not terminated and steps < 14:
-        action = env.oracle_action()
+        action = env.demonstrator_action()
         assert action is not None
         _, reward, terminated, _, info = env.step(action)
         total += reward

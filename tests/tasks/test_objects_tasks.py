@@ -82,7 +82,7 @@ def run_oracle(env: TabletopEnv, seed: int) -> float:
     env.reset(seed=seed)
     info: dict[str, object] = {}
     for _ in range(env.scene.max_steps if env.scene else 0):
-        action = env.oracle_action()
+        action = env.demonstrator_action()
         if action is None:
             break
         _, _, terminated, truncated, info = env.step(action)

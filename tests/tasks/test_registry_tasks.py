@@ -13,8 +13,8 @@ import numpy as np
 import pytest
 
 from progport.core import vocabulary
+from progport.tasks.demonstrator_run import run_demonstrator
 from progport.tasks.env import TabletopEnv
-from progport.tasks.oracle_run import run_oracle
 from progport.tasks.registry import get_task, task_names
 from progport.tasks.seeds import split_seed
 from progport.testing.sim import reset_state
@@ -106,7 +106,7 @@ def test_oracle_solves_two_test_seeds_within_reward_bounds(task: str, make_env: 
         _, info = reset_state(env, seed)
         total = 0.0
         for _ in range(info["max_steps"]):
-            action = env.oracle_action()
+            action = env.demonstrator_action()
             assert action is not None, f"seed {seed}: the oracle gave up with total {total:.3f}"
             _, reward, terminated, truncated, info = env.step(action)
             assert "invalid_action" not in info, info["invalid_action"]
@@ -122,7 +122,7 @@ def test_oracle_solves_two_test_seeds_within_reward_bounds(task: str, make_env: 
 
 def test_rollout_records_consistent_episode(make_env: MakeEnv) -> None:
     """Recording is task-independent; one fast task covers it."""
-    result = run_oracle(make_env("put-blocks-in-bowls", "test"), ORACLE_SEEDS[0], record=True)
+    result = run_demonstrator(make_env("put-blocks-in-bowls", "test"), ORACLE_SEEDS[0], record=True)
     assert result.episode is not None
     assert result.episode.rgb.shape[0] == result.steps + 1
     assert result.episode.total_reward == pytest.approx(result.total_reward)

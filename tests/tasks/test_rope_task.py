@@ -111,7 +111,7 @@ def test_oracle_aligns_the_rope_in_a_few_moves(env: TabletopEnv, attempt: int) -
     env.reset(seed=split_seed("test", attempt))
     total, steps, terminated = 0.0, 0, False
     while not terminated and steps < 20:
-        action = env.oracle_action()
+        action = env.demonstrator_action()
         assert action is not None
         _, reward, terminated, _, info = env.step(action)
         assert "invalid_action" not in info

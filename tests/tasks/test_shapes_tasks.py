@@ -106,7 +106,7 @@ def _relate(items: list[ObjectInfo], refs: list[ObjectInfo], relation: str) -> l
 def _run_oracle(env: TabletopEnv, seed: int) -> float:
     env.reset(seed=seed)
     total = 0.0
-    while (action := env.oracle_action()) is not None:
+    while (action := env.demonstrator_action()) is not None:
         _, reward, terminated, truncated, info = env.step(action)
         assert "invalid_action" not in info
         total += reward

@@ -69,14 +69,14 @@ def miou_interval(ious: list[float]) -> list[float] | None:
 
 def seeded_observations(tasks: list[str], split: str, seeds: list[int]) -> Iterator[Any]:
     """(Observation, Privileged) of every step of the oracle's episode on each seed, task by task."""
+    from progport.tasks.demonstrator_run import run_demonstrator
     from progport.tasks.env import TabletopEnv
-    from progport.tasks.oracle_run import run_oracle
 
     for task in tasks:
         env = TabletopEnv(task, split=split)
         try:
             for seed in seeds:
-                episode = run_oracle(env, seed, record=True).episode
+                episode = run_demonstrator(env, seed, record=True).episode
                 assert episode is not None  # record=True always gives one
                 for t in range(episode.steps):
                     yield episode.observation(t), episode.privileged(t)

@@ -10,10 +10,10 @@ from progport.core.records import Action, Privileged
 from progport.core.vocabulary import colors_for
 from progport.tasks.assets.hanoi import RINGS, StandSpec, peg_points, ring_urdf, stand_urdf, tower_bottoms
 from progport.tasks.base import Goal, Task, register_task
+from progport.tasks.demonstrator import place_action
 from progport.tasks.geometry import disc_polygon, make_pose
 from progport.tasks.instructions import HANOI_LOCATIONS, TEMPLATES
 from progport.tasks.library._careful_pick_place import CarefulMotion, CarefulPickPlace
-from progport.tasks.oracle import place_action
 from progport.tasks.primitives import MotionPrimitive
 from progport.tasks.scene import Scene
 

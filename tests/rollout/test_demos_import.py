@@ -136,6 +136,13 @@ def _file(key: str, write: Callable[[Path], None]) -> Callable[[Path, list[dict[
     return change
 
 
+def _link_out(folder: Path, lines: list[dict[str, Any]]) -> None:
+    outside = folder.parent / "outside.png"
+    shutil.copy(folder / lines[1]["rgb"], outside)
+    (folder / lines[1]["rgb"]).unlink()
+    (folder / lines[1]["rgb"]).symlink_to(outside)
+
+
 def _duplicate(_: Path, lines: list[dict[str, Any]]) -> None:
     lines[1]["episode"] = lines[0]["episode"]
 
@@ -154,6 +161,7 @@ BAD = {
     "missing file": (_set("rgb", "nowhere/rgb.png"), "no such file"),
     "dot-dot path": (_set("height", "../outside.npy"), "must be a path inside"),
     "absolute path": (_set("height", "/etc/passwd"), "must be a path inside"),
+    "link leading out": (_link_out, "leads outside"),
     "outside the workspace": (_pick([0.9, 0.1]), "outside the workspace"),
     "millimetres": (_pick([500.0, 10.0]), "outside the workspace"),
     "non-finite pose": (_pick(None, float("nan")), "must be finite"),
@@ -235,3 +243,33 @@ def test_train_on_imported_demonstrations(folders: dict[str, Path], progport: Ru
                     "--out", str(run / "more"), cache=folders["cache"])  # fmt: skip
     assert more.returncode == 2 and "pass --demos 2 or fewer" in more.stderr
     assert not (run / "gt").exists() and not (run / "more").exists()
+
+
+def test_grounding_train_and_an_unfinished_import_are_refused_before_work(
+    folders: dict[str, Path], capsys: pytest.CaptureFixture[str], tmp_path: Path
+) -> None:
+    data = folders["imported"]
+    grounding = ["grounding", "train", "--tasks", TASK, "--demos", "2", "--data", str(data)]
+    refused(capsys, [*grounding, "--out", str(tmp_path / "g")], "no simulator masks")
+    unfinished = tmp_path / "unfinished"
+    shutil.copytree(data, unfinished)
+    record = json.loads((unfinished / "import.json").read_text())
+    (unfinished / "import.json").write_text(json.dumps({**record, "complete": False}))
+    train = ["train", "--tasks", TASK, "--demos", "2", "--grounding", "learned", "--data", str(unfinished)]
+    refused(capsys, [*train, "--out", str(tmp_path / "t")], "import did not finish")
+    assert not (tmp_path / "g").exists() and not (tmp_path / "t").exists()
+
+
+def test_quaternion_and_z_are_read_as_the_stored_yaw(folders: dict[str, Path], tmp_path: Path) -> None:
+    from progport.pipeline.demos_import import import_demos
+
+    folder = _copy(folders["folder"], tmp_path / "folder")
+    lines = _lines(folder)
+    half = 0.25  # a rotation of 0.5 rad about +z
+    lines[0]["place"] = {"position": [*lines[0]["place"]["position"], 0.02],
+                         "rotation": [0.0, 0.0, float(np.sin(half)), float(np.cos(half))]}  # fmt: skip
+    _write(folder, lines)
+    import_demos(folder, tmp_path / "out")
+    episode = Dataset(tmp_path / "out" / f"{TASK}-train")[0]
+    assert episode.actions[0, 5] == pytest.approx(0.5, abs=1e-12)
+    assert episode.actions[0, 3:5].tolist() == lines[0]["place"]["position"][:2]

@@ -101,10 +101,15 @@ def convex_hull(region: np.ndarray) -> np.ndarray:
     if len(points) < 3 or np.linalg.matrix_rank(points - points[0]) < 2:
         return _segment(region, points)  # collinear pixels: the hull is the segment between the extremes
     hull = ConvexHull(points)
-    rows, cols = np.indices(region.shape)
-    grid = np.stack([rows.ravel(), cols.ravel()], axis=1).astype(np.float64)
+    # only the points' bounding box can hold hull pixels (a pixel outside it lies a whole pixel or more
+    # beyond one facet: the equations' normals are unit), so only it is tested: the same pixels, fewer sums
+    (top, left), (bottom, right) = points.min(axis=0).astype(int), points.max(axis=0).astype(int) + 1
+    rows, cols = np.indices((bottom - top, right - left))
+    grid = np.stack([rows.ravel() + top, cols.ravel() + left], axis=1).astype(np.float64)
     inside = np.all(grid @ hull.equations[:, :2].T + hull.equations[:, 2] <= 1e-9, axis=1)
-    return inside.reshape(region.shape) | region
+    filled = region.copy()
+    filled[top:bottom, left:right] |= inside.reshape(bottom - top, right - left)
+    return filled
 
 
 def _segment(region: np.ndarray, points: np.ndarray) -> np.ndarray:

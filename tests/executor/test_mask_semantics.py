@@ -227,3 +227,27 @@ def test_spatial_selection_and_action_on_weak_soft_maps() -> None:
     action = create_action("heuristic").act(ActionRequest.for_step(obs, step)).action
     assert 150 <= ws.xy_to_pix(action.pose0.x, action.pose0.y)[0] < 170
     assert 20 <= ws.xy_to_pix(action.pose1.x, action.pose1.y)[0] < 100
+
+
+def test_convex_hull_tests_only_the_bounding_box_and_fills_the_same_pixels() -> None:
+    """``convex_hull`` tests the pixels of its points' bounding box only (the serving latency, issue 30
+    item 5): the very pixels the half-plane test over the whole image fills."""
+    from scipy.spatial import ConvexHull
+
+    from progport.dsl.objects import convex_hull
+
+    rng = np.random.default_rng(7)
+    rows, cols = np.indices((64, 48))
+    for _ in range(200):
+        region = np.zeros((64, 48), bool)
+        for _ in range(int(rng.integers(1, 4))):
+            r, c, h, w = rng.integers(0, 64), rng.integers(0, 48), rng.integers(2, 20), rng.integers(2, 20)
+            region |= (rows - r) ** 2 / h**2 + (cols - c) ** 2 / w**2 <= 1
+        region &= rng.random(region.shape) < 0.6
+        points = np.argwhere(region).astype(np.float64)
+        if len(points) < 3 or np.linalg.matrix_rank(points - points[0]) < 2:
+            continue
+        equations = ConvexHull(points).equations
+        grid = np.stack([rows.ravel(), cols.ravel()], axis=1).astype(np.float64)
+        whole = np.all(grid @ equations[:, :2].T + equations[:, 2] <= 1e-9, axis=1).reshape(region.shape)
+        assert np.array_equal(convex_hull(region), whole | region)

@@ -20,6 +20,7 @@ import statistics
 import sys
 import time
 from collections.abc import Sequence
+from typing import Any
 
 
 def percentile(values: Sequence[float], q: float) -> float:
@@ -29,6 +30,35 @@ def percentile(values: Sequence[float], q: float) -> float:
     low = int(position)
     high = min(low + 1, len(ordered) - 1)
     return ordered[low] + (ordered[high] - ordered[low]) * (position - low)
+
+
+def scene(task: str, seed: int) -> Any:
+    """The first observation of test episode ``seed`` of ``task`` (an ``Observation``)."""
+    from progport.tasks.env import TabletopEnv
+
+    env = TabletopEnv(task, split="test")
+    try:
+        env.reset(seed=seed)
+        obs, _ = env.current()
+    finally:
+        env.close()
+    return obs
+
+
+def time_decisions(policy: Any, obs: Any, repeats: int) -> tuple[float, list[float]]:
+    """(seconds of the first ``policy.act``, milliseconds of each of ``repeats`` more), min_confidence 0
+    (time the decision, never abstain); a repeat choosing another action is a RuntimeError."""
+    start = time.perf_counter()
+    first = policy.act(obs.rgb, obs.height, obs.instruction, min_confidence=0.0)
+    warmup_s = time.perf_counter() - start
+    times_ms = []
+    for _ in range(repeats):
+        start = time.perf_counter()
+        decision = policy.act(obs.rgb, obs.height, obs.instruction, min_confidence=0.0)
+        times_ms.append((time.perf_counter() - start) * 1000.0)
+        if decision.pick != first.pick or decision.place != first.place:
+            raise RuntimeError("the same observation gave a different action")
+    return warmup_s, times_ms
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -48,30 +78,16 @@ def main(argv: Sequence[str] | None = None) -> int:
     torch.set_num_threads(1)
 
     import progport
-    from progport.tasks.env import TabletopEnv
 
-    env = TabletopEnv(args.task, split="test")
-    try:
-        env.reset(seed=args.seed)
-        obs, _ = env.current()
-    finally:
-        env.close()
-
+    obs = scene(args.task, args.seed)
     start = time.perf_counter()
     policy = progport.Policy.load(grounding=args.grounding, action=args.action)
     load_s = time.perf_counter() - start
-    start = time.perf_counter()  # min_confidence 0: time the decision, never abstain
-    first = policy.act(obs.rgb, obs.height, obs.instruction, min_confidence=0.0)
-    warmup_s = time.perf_counter() - start
-
-    times_ms = []
-    for _ in range(args.repeats):
-        start = time.perf_counter()
-        decision = policy.act(obs.rgb, obs.height, obs.instruction, min_confidence=0.0)
-        times_ms.append((time.perf_counter() - start) * 1000.0)
-        if decision.pick != first.pick or decision.place != first.place:
-            print("error: the same observation gave a different action", file=sys.stderr)
-            return 1
+    try:
+        warmup_s, times_ms = time_decisions(policy, obs, args.repeats)
+    except RuntimeError as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 1
     record = {
         "grounding": args.grounding,
         "action": args.action,

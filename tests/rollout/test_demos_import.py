@@ -237,6 +237,9 @@ def test_train_on_imported_demonstrations(folders: dict[str, Path], progport: Ru
     assert done.returncode == 0, done.stderr
     summary = json.loads(done.stdout.strip().splitlines()[-1])
     assert summary["samples"] == 2 and summary["skipped_steps"] == 0 and (run / "model.safetensors").is_file()
+    record = json.loads((folders["imported"] / "import.json").read_text())
+    assert summary["trained_on"]["source"] == "import"
+    assert summary["trained_on"]["input_sha256"] == record["input_sha256"]
     gt = progport(*common, "--grounding", "gt", "--out", str(run / "gt"), cache=folders["cache"])
     assert gt.returncode == 2 and gt.stderr.count("\n") == 1 and "--grounding learned" in gt.stderr
     more = progport(*common[:3], "--demos", "5", *common[5:], "--grounding", "learned",

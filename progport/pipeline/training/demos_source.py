@@ -88,12 +88,18 @@ def demo_steps(folder: Path, n: int) -> Iterator[RecordedStep]:
 
 def demo_provenance(tasks: list[str], folders: list[Path], n: int, split: str = "train") -> dict[str, Any]:
     """What a model trained on: the split, its vocabulary and, per task, the seeds of the first ``n``
-    episodes of each folder (read from the file names; recorded in every checkpoint's metadata)."""
+    episodes of each folder (read from the file names; recorded in every checkpoint's metadata); for
+    imported demonstrations also ``source: import`` and the input's SHA-256."""
     from progport.core.vocabulary import vocabulary_of
+    from progport.pipeline.demos_import import imported
     from progport.tasks.seeds import seed_span
 
     seeds = {}
     for task, folder in zip(tasks, folders, strict=True):
         numbers = [int(path.stem.split("-")[-1]) for path in Dataset(folder).files[:n]]
         seeds[task] = seed_span(numbers)
-    return {"split": split, "vocabulary": vocabulary_of(split), "seeds": seeds}
+    found: dict[str, Any] = {"split": split, "vocabulary": vocabulary_of(split), "seeds": seeds}
+    record = imported(folders[0].parent) if folders else None
+    if record is not None:
+        found |= {"source": record.get("source"), "input_sha256": record.get("input_sha256")}
+    return found

@@ -15,7 +15,7 @@ from heapq import heapify, heappop, heappush
 from progport.ccg.bootstrap import NovelSense
 from progport.ccg.categories import Category, Functor
 from progport.ccg.lexicon import LexicalEntry
-from progport.ccg.rules import Match, Rule, TypeOracle
+from progport.ccg.rules import GrammarTypes, Match, Rule
 from progport.ccg.semantics import App, Const, Lam, Op, Term
 
 Key = tuple[Category, Term]
@@ -151,7 +151,7 @@ class MatchCache:
     MAX_ENTRIES = 200_000
     MAX_SIGNATURES = 20_000
 
-    def __init__(self, rules: Sequence[Rule], grammar: TypeOracle) -> None:
+    def __init__(self, rules: Sequence[Rule], grammar: GrammarTypes) -> None:
         self.rules = tuple(rules)
         self.grammar = grammar
         self.memo: dict[tuple[Category, Category, bool], tuple[Match, ...]] = {}
@@ -402,9 +402,13 @@ class Chart:
                 end = start + 1
                 rows[start][end], sizes[(start, end)], signatures[start][end] = shared
 
-    def add_lexical(self, start: int, end: int, sense: Sense) -> None:
-        """Seed the chart with one lexical (or bootstrapped) sense over ``[start, end)``."""
-        cat = self.matcher.category(sense.category)
+    def add_lexical(self, start: int, end: int, sense: Sense, category: Category | None = None) -> None:
+        """Seed the chart with one lexical (or bootstrapped) sense over ``[start, end)``.
+
+        ``category``: the sense's category as it occurs here (with the number of its noun,
+        ``N[pl]``), if not the sense's own.
+        """
+        cat = self.matcher.category(sense.category if category is None else category)
         if self.useful is not None and (start, end, cat) not in self.useful:
             return
         by_meaning = self.rows[start].setdefault(end, {}).setdefault(cat, {})

@@ -16,7 +16,7 @@ from functools import cached_property
 from importlib import resources
 from pathlib import Path
 
-from progport.ccg.categories import BUILTIN_PRIMITIVES, CONJ, EMPTY, Category
+from progport.ccg.categories import BUILTIN_PRIMITIVES, CONJ, EMPTY, NUMBERS, Category
 from progport.ccg.semantics import NOTHING, Const, Term, abstract_word, action_constants, fill_word, normalize
 from progport.ccg.semtypes import SemType, SemTypeError, category_type, check_type
 from progport.ccg.syntax import (
@@ -43,6 +43,8 @@ from progport.dsl.types import DslType
 from progport.errors import DataError, ProgportError
 
 START = "S"
+NUMBER_FEATURE = "num"
+"""``category N[num] : Object`` declares that N carries a number (``N[sg]``, ``N[pl]``)."""
 _WORD = re.compile(r"\w+")
 
 
@@ -121,9 +123,11 @@ class Lexicon:
         primitives: Mapping[str, SemType],
         families: Mapping[str, Family],
         path: str = "<memory>",
+        numbered: frozenset[str] = frozenset(),
     ) -> None:
         self.entries = tuple(entries)
         self.primitives = dict(primitives)
+        self.numbered = numbered  # primitive categories with a number feature (declared ``[num]``)
         self.families = dict(families)
         self.path = path
         index: dict[str, list[LexicalEntry]] = {}
@@ -234,6 +238,7 @@ class _Loader:
         self.source = source
         self.errors: list[str] = []
         self.primitives: dict[str, SemType] = {}
+        self.numbered: set[str] = set()
         self.families: dict[str, Family] = {}
         self.entries: list[LexicalEntry] = []
         self.seen: dict[tuple[tuple[str, ...], Category, Term], SourceRef] = {}
@@ -266,7 +271,7 @@ class _Loader:
             raise LexiconError(self.errors)
         if not self.entries:
             raise LexiconError([f"{self.source}: the lexicon has no entries"])
-        return Lexicon(self.entries, self.primitives, self.families, self.source)
+        return Lexicon(self.entries, self.primitives, self.families, self.source, frozenset(self.numbered))
 
     def declare(self, st: CategoryDecl) -> None:
         if st.name in BUILTIN_PRIMITIVES:
@@ -275,6 +280,14 @@ class _Loader:
             self.error(f"category {st.name} is declared twice", st.pos)
         else:
             self.primitives[st.name] = st.semtype
+            if st.feature == NUMBER_FEATURE:
+                self.numbered.add(st.name)
+            elif st.feature is not None:
+                self.error(
+                    f"unknown feature [{st.feature}] of category {st.name} (the only one is [{NUMBER_FEATURE}]: "
+                    f"a number, {', '.join(NUMBERS)})",
+                    st.feature_pos or st.pos,
+                )
 
     def category(self, raw: RawCategory, allow_conj: bool = False) -> Category | None:
         prims = category_primitives(raw)
@@ -293,6 +306,16 @@ class _Loader:
                 hint = f"; did you mean {close[0]!r}?" if close else ""
                 valid = ", ".join(sorted(self.primitives)) or "none"
                 self.error(f"undeclared category {prim.name!r}{hint} (declared: {valid})", prim.pos)
+                ok = False
+            elif prim.feature is not None and (prim.name not in self.numbered or prim.feature not in NUMBERS):
+                how = (
+                    f"one of {', '.join(NUMBERS)}"
+                    if prim.name in self.numbered
+                    else f"none: declare 'category {prim.name}[{NUMBER_FEATURE}] : ...' for a number"
+                )
+                self.error(
+                    f"category {prim.name} has no feature [{prim.feature}] (its features: {how})", prim.pos
+                )
                 ok = False
         return build_category(raw) if ok else None
 

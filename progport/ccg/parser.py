@@ -12,7 +12,7 @@ from __future__ import annotations
 from dataclasses import dataclass, replace
 
 from progport.ccg.bootstrap import BootstrapModel, NovelSense
-from progport.ccg.categories import AtomicCategory, Category, Functor
+from progport.ccg.categories import PLURAL, SINGULAR, AtomicCategory, Category, Functor
 from progport.ccg.chart import (
     DEFAULT_MAX_CHART_ITEMS,
     Cell,
@@ -39,10 +39,10 @@ from progport.ccg.results import (
     Reading,
     UnknownWord,
 )
-from progport.ccg.rules import DEFAULT_RULES, TypeOracle, build_rules
+from progport.ccg.rules import DEFAULT_RULES, GrammarTypes, build_rules
 from progport.ccg.semantics import Term, action_constants
 from progport.ccg.semtypes import SemType, SemTypeError
-from progport.ccg.tokens import surface_and_lemmas
+from progport.ccg.tokens import is_plural, surface_and_lemmas
 from progport.ccg.tokens import words as split_words
 from progport.dsl.program import Call
 from progport.dsl.types import DslType
@@ -102,7 +102,7 @@ def _final_result(cat: Category) -> Category:
     return cat
 
 
-class _Grammar(TypeOracle):
+class _Grammar(GrammarTypes):
     """Semantic types of categories under the parser's lexicon."""
 
     def __init__(self, lexicon: Lexicon) -> None:
@@ -110,6 +110,9 @@ class _Grammar(TypeOracle):
 
     def semtype(self, cat: Category) -> SemType:
         return self.lexicon.semtype(cat)
+
+    def numbered(self, name: str) -> bool:
+        return name in self.lexicon.numbered
 
 
 class Parser:
@@ -126,8 +129,9 @@ class Parser:
         self._known_words = self.lexicon.words
         self._programs: dict[Term, Call] = {}  # memo of meaning -> program conversions
         self._builder = ProgramBuilder(self._programs, right_nest=True)  # chains nested to the right
-        # read-only one-word lexical cells: (cell, items, signature)
-        self._word_cells: dict[str, tuple[Cell, int, Signature]] = {}
+        # read-only one-word lexical cells: (cell, items, signature), of a singular and a plural word
+        self._word_cells: tuple[dict[str, tuple[Cell, int, Signature]], ...] = ({}, {})
+        self._numbered: dict[tuple[Category, bool], Category] = {}  # (category, plural) -> with number
         self._single: dict[str, tuple[LexicalEntry, ...]] = {}
         self._phrases_by_first: dict[str, tuple[LexicalEntry, ...]] = {}
         for entry in self.lexicon:
@@ -140,14 +144,35 @@ class Parser:
                 for word in phrase.split():
                     in_phrases.setdefault(word, set()).add(phrase)
         self._in_phrases = {word: tuple(sorted(found)) for word, found in in_phrases.items()}
-        self._word_syntax: dict[str, Signature] = {}  # a word's one-word categories (syntax pass)
+        # a word's one-word categories (syntax pass), singular and plural
+        self._word_syntax: tuple[dict[str, Signature], ...] = ({}, {})
         self._novel_senses: dict[tuple[str, int], NovelSense] = {}  # (word, template index) -> sense
-        cats = {self.matcher.category(t.category): None for t in self.model.templates}
-        self._template_categories = self.matcher.signature_of(tuple(cats))  # an unknown word's
+        self._template_categories = tuple(  # an unknown word's, singular and plural
+            self.matcher.signature_of(
+                tuple({self.number(t.category, plural): None for t in self.model.templates})
+            )
+            for plural in (False, True)
+        )
 
     def known(self, word: str) -> bool:
         """True when some lexicon entry contains ``word``."""
         return word in self._known_words
+
+    def number(self, category: Category, plural: bool) -> Category:
+        """``category`` as a word of that number has it: a primitive with number (``N``) becomes
+        ``N[sg]`` or ``N[pl]``, anything else stays (canonical, memoised)."""
+        key = (category, plural)
+        found = self._numbered.get(key)
+        if found is None:
+            found = category
+            if (
+                isinstance(category, AtomicCategory)
+                and category.feature is None
+                and category.name in self.lexicon.numbered
+            ):
+                found = AtomicCategory(category.name, PLURAL if plural else SINGULAR)
+            found = self._numbered[key] = self.matcher.category(found)
+        return found
 
     def parse(self, text: str, nbest: int = 1) -> ParseResult:
         """Parse one instruction; ``nbest`` distinct programs at most, best first."""
@@ -178,10 +203,11 @@ class Parser:
             return ParseResult(
                 text, surface, failure=ParseFailure("empty instruction: no words after removing punctuation")
             )
+        plural = tuple(map(is_plural, surface, words))
         phrases, covered = self._phrases(words)
         if len(words) > cfg.max_words:  # fragments only, from a chart of short spans
             entries = self._lexical(words)[0]
-            fragments = self._chart(words, entries, covered, bootstrap=False)
+            fragments = self._chart(words, entries, covered, bootstrap=False, plural=plural)
             fragments.fill(budget, max_width=cfg.fragment_width)
             too_long = f"instruction too long: {len(words)} words (at most {cfg.max_words})"
             failure = self._failure(fragments, words, surface, covered, too_long)
@@ -198,9 +224,9 @@ class Parser:
         entries = phrases  # all that _chart needs without pruning (one-word senses: shared cells)
         if cfg.prune_with_syntax and bootstrap:  # candidates multiply the chart: prune by syntax first
             entries = self._lexical(words)[0]
-            useful, complete = self._useful(words, entries, covered, bootstrap, budget)
+            useful, complete = self._useful(words, entries, covered, bootstrap, budget, plural)
         if complete and (useful is None or useful):
-            chart = self._chart(words, entries, covered, bootstrap, useful)
+            chart = self._chart(words, entries, covered, bootstrap, useful, plural)
             complete = chart.fill(budget)
             readings = self._readings(chart, surface, nbest)
             if readings:
@@ -218,11 +244,11 @@ class Parser:
         # of its small extra budget, the lexicon's own senses (the chart just filled when it was that)
         extra = max(cfg.max_chart_items // 4, 1)
         if bootstrap:
-            chart = self._chart(words, self._lexical(words)[0], covered, bootstrap=True)
+            chart = self._chart(words, self._lexical(words)[0], covered, bootstrap=True, plural=plural)
             if not chart.fill(WorkBudget(extra)):
                 chart = None
         if chart is None:
-            chart = self._chart(words, self._lexical(words)[0], covered, bootstrap=False)
+            chart = self._chart(words, self._lexical(words)[0], covered, bootstrap=False, plural=plural)
             chart.fill(WorkBudget(extra))
         reason = (
             None
@@ -235,16 +261,22 @@ class Parser:
 
     # --- chart ---------------------------------------------------------------------------------
 
-    def chart(self, words: tuple[str, ...], bootstrap: bool = True, prune: bool = False) -> Chart:
+    def chart(
+        self,
+        words: tuple[str, ...],
+        bootstrap: bool = True,
+        prune: bool = False,
+        plural: tuple[bool, ...] | None = None,
+    ) -> Chart:
         """A filled chart for lemmatised ``words`` (unpruned by default; for inspection and tests).
 
-        The syntax pass and the chart share one budget of ``max_chart_items``; ``chart.exhausted``
-        tells whether the chart stopped on it.
+        ``plural``: which words were plurals (default: none). The syntax pass and the chart share
+        one budget of ``max_chart_items``; ``chart.exhausted`` tells whether the chart stopped on it.
         """
         budget = WorkBudget(self.config.max_chart_items)
         entries, covered = self._lexical(words)
-        useful = self._useful(words, entries, covered, bootstrap, budget)[0] if prune else None
-        chart = self._chart(words, entries, covered, bootstrap, useful)
+        useful = self._useful(words, entries, covered, bootstrap, budget, plural)[0] if prune else None
+        chart = self._chart(words, entries, covered, bootstrap, useful, plural)
         chart.fill(budget)
         return chart
 
@@ -294,31 +326,43 @@ class Parser:
         covered: list[bool],
         bootstrap: bool,
         useful: Useful | None = None,
+        plural: tuple[bool, ...] | None = None,
     ) -> Chart:
+        """The chart of ``words`` seeded with their senses; a sense of a nominal with number gets
+        the number of its (last) word, ``plural[i]`` (default: singular)."""
         chart = Chart(len(words), self.matcher, self.limits, useful)
+        if plural is None:
+            plural = (False,) * len(words)
+        number = self.number
         if useful is None:  # share prebuilt one-word cells; add phrases
             built = self._word_cells
-            chart.share_cells([built.get(word) or self._word_cell(word) for word in words])
+            chart.share_cells(
+                [
+                    built[many].get(word) or self._word_cell(word, many)
+                    for word, many in zip(words, plural, strict=True)
+                ]
+            )
             for start, end, entry in entries:
                 if end - start > 1:
-                    chart.add_lexical(start, end, entry)
+                    chart.add_lexical(start, end, entry, number(entry.category, plural[end - 1]))
         else:  # a word's prebuilt cell when the syntax pass keeps all its senses, else the kept ones
             shared = {}
             for i, word in enumerate(words):
-                cell = self._word_cells.get(word) or self._word_cell(word)
+                cell = self._word_cells[plural[i]].get(word) or self._word_cell(word, plural[i])
                 if cell is not None and all((i, i + 1, cat) in useful for cat in cell[2].categories):
                     shared[i] = cell
             chart.share_cells([shared.get(i) for i in range(len(words))])
             for start, end, entry in entries:
                 if end - start > 1 or start not in shared:
-                    chart.add_lexical(start, end, entry)
+                    chart.add_lexical(start, end, entry, number(entry.category, plural[end - 1]))
         if bootstrap:
             for i, word in enumerate(words):
                 if covered[i]:
                     continue
                 for index, template in enumerate(self.model.templates):  # only those the syntax allows
-                    if useful is None or (i, i + 1, template.category) in useful:
-                        chart.add_lexical(i, i + 1, self._novel_sense(word, index))
+                    category = number(template.category, plural[i])
+                    if useful is None or (i, i + 1, category) in useful:
+                        chart.add_lexical(i, i + 1, self._novel_sense(word, index), category)
         return chart
 
     def _novel_sense(self, word: str, index: int) -> NovelSense:
@@ -330,21 +374,22 @@ class Parser:
                 self._novel_senses[(word, index)] = found
         return found
 
-    def _word_cell(self, word: str) -> tuple[Cell, int, Signature] | None:
-        """The one-word lexical cell of ``word``, its size and signature (built once; None when no
-        single-word sense)."""
-        found = self._word_cells.get(word)
+    def _word_cell(self, word: str, plural: bool = False) -> tuple[Cell, int, Signature] | None:
+        """The one-word lexical cell of ``word`` (a plural or not), its size and signature (built
+        once; None when no single-word sense)."""
+        built = self._word_cells[plural]
+        found = built.get(word)
         if found is None:
             senses = self._single.get(word)
             if not senses:
                 return None
             scratch = Chart(1, self.matcher, self.limits)
             for entry in senses:
-                scratch.add_lexical(0, 1, entry)
+                scratch.add_lexical(0, 1, entry, self.number(entry.category, plural))
             cell = scratch.rows[0][1]
             found = (cell, scratch.sizes[(0, 1)], self.matcher.signature(cell))
-            if len(self._word_cells) < 100_000:
-                self._word_cells[word] = found
+            if len(built) < 100_000:
+                built[word] = found
         return found
 
     def _useful(
@@ -354,27 +399,31 @@ class Parser:
         covered: list[bool],
         bootstrap: bool,
         budget: WorkBudget,
+        plural: tuple[bool, ...] | None = None,
     ) -> tuple[Useful, bool]:
+        if plural is None:
+            plural = (False,) * len(words)
         syntax = SyntaxChart(len(words), self.matcher)
         for start, end, entry in entries:
             if end - start > 1:
-                syntax.add(start, end, entry.category)
+                syntax.add(start, end, self.number(entry.category, plural[end - 1]))
         for i, word in enumerate(words):  # one-word senses: all categories of a word at once
             if word in self._single:
-                syntax.seed(i, i + 1, self._word_categories(word))
+                syntax.seed(i, i + 1, self._word_categories(word, plural[i]))
             elif bootstrap and not covered[i]:
-                syntax.seed(i, i + 1, self._template_categories)
+                syntax.seed(i, i + 1, self._template_categories[plural[i]])
         complete = syntax.fill(budget)
         return syntax.useful(self.start), complete
 
-    def _word_categories(self, word: str) -> Signature:
-        """The categories of the one-word senses of a lexicon ``word`` (memoised)."""
-        found = self._word_syntax.get(word)
+    def _word_categories(self, word: str, plural: bool = False) -> Signature:
+        """The categories of the one-word senses of a lexicon ``word`` (a plural or not; memoised)."""
+        built = self._word_syntax[plural]
+        found = built.get(word)
         if found is None:
-            cats = {self.matcher.category(entry.category) for entry in self._single[word]}
+            cats = {self.number(entry.category, plural) for entry in self._single[word]}
             found = self.matcher.signature_of(tuple(cats))
-            if len(self._word_syntax) < 100_000:
-                self._word_syntax[word] = found
+            if len(built) < 100_000:
+                built[word] = found
         return found
 
     def _roots(self, chart: Chart) -> list[Item]:

@@ -48,6 +48,8 @@ TERMINAL_NAMES = {
     "_COMMA": "','",
     "_LPAR": "'('",
     "_RPAR": "')'",
+    "_LSQB": "'['",
+    "_RSQB": "']'",
     "_NL": "end of line",
 }
 
@@ -136,10 +138,11 @@ RawTerm = RawName | RawString | RawSlot | RawLam | RawApply
 
 @dataclass(frozen=True)
 class RawPrim:
-    """A primitive category name with its position."""
+    """A primitive category name with its position (and feature value, ``N[sg]``)."""
 
     name: str
     pos: Pos
+    feature: str | None = None
 
 
 @dataclass(frozen=True)
@@ -160,11 +163,13 @@ RawCategory = RawPrim | RawFunctor
 
 @dataclass(frozen=True)
 class CategoryDecl:
-    """``category NAME : Type``."""
+    """``category NAME : Type`` (``category NAME[num] : Type``: it has a number feature)."""
 
     name: str
     semtype: SemType
     pos: Pos
+    feature: str | None = None
+    feature_pos: Pos | None = None
 
 
 @dataclass(frozen=True)
@@ -233,8 +238,12 @@ class _ToStatements(Transformer[Token, Any]):
         return list(statements)
 
     @v_args(meta=True, inline=True)
-    def category_decl(self, meta: Meta, name: Token, semtype: SemType) -> CategoryDecl:
-        return CategoryDecl(str(name), semtype, _pos(meta))
+    def category_decl(self, meta: Meta, name: Token, *rest: Any) -> CategoryDecl:
+        feature: tuple[str, Pos] | None = rest[0] if len(rest) == 2 else None
+        semtype: SemType = rest[-1]
+        if feature is None:
+            return CategoryDecl(str(name), semtype, _pos(meta))
+        return CategoryDecl(str(name), semtype, _pos(meta), feature[0], feature[1])
 
     def semtype(self, first: SemType, rest: SemType | None = None) -> SemType:
         return first if rest is None else Arrow(first, rest)
@@ -286,8 +295,11 @@ class _ToStatements(Transformer[Token, Any]):
             cat = RawFunctor(cat, slash, arg, _pos(slash_tok))
         return cat
 
-    def prim(self, name: Token) -> RawPrim:
-        return RawPrim(str(name), _pos(name))
+    def prim(self, name: Token, feature: tuple[str, Pos] | None = None) -> RawPrim:
+        return RawPrim(str(name), _pos(name), None if feature is None else feature[0])
+
+    def feature(self, tok: Token) -> tuple[str, Pos]:
+        return str(tok), _pos(tok)
 
     @v_args(meta=True, inline=True)
     def lam(self, meta: Meta, name: Token, body: RawTerm) -> RawLam:
@@ -435,7 +447,7 @@ def fail(message: str, pos: Pos, text: str, source: str | None) -> CcgSyntaxErro
 def build_category(raw: RawCategory) -> Category:
     """Category from raw syntax (primitive names are checked by the lexicon loader)."""
     if isinstance(raw, RawPrim):
-        return AtomicCategory(raw.name)
+        return AtomicCategory(raw.name, raw.feature)
     return Functor(build_category(raw.result), raw.slash, build_category(raw.arg))
 
 

@@ -9,6 +9,9 @@ signs, emoji variation selectors) and zero-width joiners stay inside the token t
 The lemmatiser is driven by the lexicon: a word the lexicon knows is kept (``glass``, ``scissors``);
 otherwise suffix rules propose singulars and the first one the lexicon knows wins; an unknown
 word loses a plain plural ``-s`` (``hammers`` -> ``hammer``) but never ``-ss``/``-us``/``-is``.
+A word whose lemma differs from its surface form was a plural (``is_plural``): the parser gives
+its noun senses that number (``N[pl]``), which tells "the black and white sneakers" (black ones
+and white ones) from "the black and white sneaker" (one object with both colours).
 """
 
 from __future__ import annotations
@@ -155,6 +158,12 @@ def lemmatize(word: str, known: Callable[[str], bool]) -> str:
         if word.endswith(suffix):
             return word[: -len(suffix)] + repl
     return word[:-1]
+
+
+def is_plural(surface: str, lemma: str) -> bool:
+    """Whether a word was a plural: the lemmatiser made it singular (``sneakers`` -> ``sneaker``);
+    a word the lexicon knows as it is (``glass``, ``scissors``) is singular."""
+    return surface != lemma
 
 
 def surface_and_lemmas(

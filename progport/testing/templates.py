@@ -36,17 +36,21 @@ BUILDERS: Registry[Builder] = Registry("instruction template")
 _SPATIAL_RELATIONS = {"left of": "left", "right of": "right"}
 
 
-def noun_phrase(name: str) -> Call:
+def noun_phrase(name: str, plural: bool = False) -> Call:
     """Filters of a (multi-word) name, head noun innermost: "letter R shape" -> shape, r, letter.
 
-    "with" carries no concept; "A and B rest" is the union of "A rest" and "B rest".
+    "with" carries no concept. "A and B rest" names one object that is both before a singular head
+    ("red and black flashlight": flashlight, black, red, as if the modifiers were stacked) and, when
+    ``plural`` ("red and blue blocks"), the union of "A rest" and "B rest".
     """
     words = [w.lower() for w in name.split() if w.lower() != "with"]
-    if "and" in words:
+    if "and" in words and plural:
         i = words.index("and")
         left, right, rest = words[:i], words[i + 1 : i + 2], words[i + 2 :]
-        return Call("obj_union", (noun_phrase(" ".join(left + rest)), noun_phrase(" ".join(right + rest))))
-    return filters(*reversed(words))
+        return Call(
+            "obj_union", (noun_phrase(" ".join(left + rest), True), noun_phrase(" ".join(right + rest), True))
+        )
+    return filters(*reversed([w for w in words if w != "and"]))
 
 
 def _modified(words: Sequence[str], base: Call) -> Call:
@@ -63,7 +67,7 @@ BROWN_BOX = filters("box", "brown")
 
 @BUILDERS.register("packing-boxes-pairs")
 def _packing_boxes_pairs(s: Slots) -> Call:
-    return _do("pack", noun_phrase(f"{s['colors']} block"), BROWN_BOX)
+    return _do("pack", noun_phrase(f"{s['colors']} block", plural=True), BROWN_BOX)  # "... blocks"
 
 
 @BUILDERS.register("packing-objects-seq")

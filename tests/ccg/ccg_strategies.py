@@ -7,7 +7,11 @@ from hypothesis import strategies as st
 from progport.ccg.categories import AtomicCategory, Category, Functor
 from progport.ccg.semantics import App, Const, Lam, Op, Term, Var
 
-primitives = st.sampled_from(["S", "NP", "N", "PP", "conj", "X1", "Ünï"]).map(AtomicCategory)
+primitives = st.builds(
+    AtomicCategory,
+    st.sampled_from(["S", "NP", "N", "PP", "conj", "X1", "Ünï"]),
+    st.sampled_from([None, None, "sg", "pl"]),  # features: N[sg], N[pl]
+)
 categories: st.SearchStrategy[Category] = st.recursive(
     primitives,
     lambda inner: st.builds(Functor, inner, st.sampled_from(["/", "\\"]), inner),

@@ -219,26 +219,25 @@ REGRESSIONS: tuple[Paraphrase, ...] = (
         "pack the heart, the star, the flower and the circle into the brown box",
         _do("pack", _union(filters("heart"), STAR, filters("flower"), filters("circle")), BROWN_BOX),
     ),
-    # colour compounds describe one object: by the benchmark's convention (the template oracle's
-    # noun_phrase, "green and yellow striped towel") one filter chain per colour, joined by obj_union,
-    # which selects exactly the object that has both colours (each chain selects it)
+    # colour compounds before a singular noun describe one object that has both colours: one filter
+    # chain, as if the colours were stacked (the template oracle's noun_phrase, "green and yellow
+    # striped towel"); before a plural noun they are the union ("the black and white sneakers")
     Paraphrase(
         "colour compounds",
         "pack the black and white sneaker in the brown box",
-        _do("pack", _union(filters("sneaker", "black"), filters("sneaker", "white")), BROWN_BOX),
+        _do("pack", filters("sneaker", "white", "black"), BROWN_BOX),
     ),
     Paraphrase(
         "colour compounds",
         "pack the heart, the green and yellow striped towel and the star into the brown box",
         _do(
-            "pack",
-            _union(
-                filters("heart"),
-                _union(filters("towel", "striped", "green"), filters("towel", "striped", "yellow")),
-                STAR,
-            ),
-            BROWN_BOX,
+            "pack", _union(filters("heart"), filters("towel", "striped", "yellow", "green"), STAR), BROWN_BOX
         ),
+    ),
+    Paraphrase(
+        "colour compounds",
+        "pack the black and white sneakers in the brown box",
+        _do("pack", _union(filters("sneaker", "black"), filters("sneaker", "white")), BROWN_BOX),
     ),
     # several goals under one verb: one do with two goals
     Paraphrase(

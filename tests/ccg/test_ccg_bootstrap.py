@@ -8,8 +8,9 @@ import pytest
 
 from progport.ccg import Parser, ParserConfig, lexicon_from_text
 from progport.ccg.bootstrap import BootstrapModel
+from progport.ccg.categories import bare
 from progport.ccg.semantics import constants
-from progport.ccg.tokens import Token, tokenize
+from progport.ccg.tokens import Token, is_plural, tokenize
 from progport.ccg.tokens import words as split_words
 from progport.dsl.program import Call, Constant
 from progport.testing.templates import TemplateSentence, covering_sentences
@@ -59,16 +60,26 @@ def test_nonce_substitution_renames_the_constant(
 ) -> None:
     original = parser.parse(sentence.text)
     assert original.derivation is not None
-    words = [w.lemma for w in _tokens(parser, sentence.text)]
+    tokens = _tokens(parser, sentence.text)
+    words = [w.lemma for w in tokens]
     nonce = next(n for n in NONCES if n not in words)
-    replaced = " ".join(nonce if w == word else w for w in words)
+    # the other words as written and the nonce with the word's number ("blocks" -> "daxs"): the
+    # number of a noun decides between readings ("the red and blue blocks" is two sets of blocks)
+    replaced = " ".join(
+        (nonce + ("s" if is_plural(t.surface, t.lemma) else "")) if t.lemma == word else t.surface
+        for t in tokens
+    )
     result = parser.parse(replaced, nbest=3)
     assert result.ok, (replaced, result.failure)
     assert result.program == _rename(sentence.program, word, nonce), replaced
     assert result.margin is None or result.margin > 0
     learned = {w.position: w.category for w in result.novel_words if w.word == nonce}
-    expected = {leaf.start: str(leaf.category) for leaf in original.derivation.leaves() if leaf.text == word}
-    assert learned == expected  # the bootstrapped category is the original word's category
+    # the bootstrapped category is the original word's category (its sense's: the chart's has the
+    # word's number, N[sg])
+    expected = {
+        leaf.start: str(bare(leaf.category)) for leaf in original.derivation.leaves() if leaf.text == word
+    }
+    assert learned == expected
 
 
 def _tokens(parser: Parser, text: str) -> list[Token]:

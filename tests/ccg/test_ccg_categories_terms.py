@@ -9,7 +9,7 @@ from ccg_strategies import categories, closed_terms
 from hypothesis import given, settings
 
 from progport.ccg import format_category, format_term, parse_category, parse_term
-from progport.ccg.categories import AtomicCategory, Category, Functor
+from progport.ccg.categories import AtomicCategory, Category, Functor, bare, unifies, with_feature
 from progport.ccg.semantics import (
     App,
     Const,
@@ -50,6 +50,18 @@ def test_category_reading_and_printing(text: str, expected: Category) -> None:
     assert parse_category(str(expected)) == expected
     if text != "S/PP/NP":
         assert str(expected) == text
+
+
+def test_features_read_print_and_unify() -> None:
+    """``N[sg]``/``N[pl]``: the number of a nominal (issue 27 item 17d); a category without the
+    feature unifies with either value, two different values never do."""
+    sg, pl = AtomicCategory("N", "sg"), AtomicCategory("N", "pl")
+    half = parse_category("N[pl]\\N")
+    assert half == Functor(pl, "\\", N) and str(half) == "N[pl]\\N" and sg != N and hash(sg) != hash(pl)
+    assert unifies(N, sg) and unifies(sg, N) and unifies(pl, pl) and not unifies(sg, pl)
+    modifier, singular, plural = Functor(N, "/", N), Functor(sg, "/", sg), Functor(pl, "/", pl)
+    assert unifies(modifier, singular) and not unifies(plural, Functor(sg, "/", N))
+    assert bare(singular) == modifier and with_feature(modifier, "pl") == plural
 
 
 def test_category_errors_have_positions() -> None:

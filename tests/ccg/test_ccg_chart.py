@@ -23,16 +23,21 @@ VOCAB = [
 Derivation = tuple[Category, Term, float]
 
 
-def _all_derivations(parser: Parser, words: tuple[str, ...]) -> dict[tuple[int, int], list[Derivation]]:
+def _all_derivations(
+    parser: Parser, words: tuple[str, ...], plural: tuple[bool, ...] | None = None
+) -> dict[tuple[int, int], list[Derivation]]:
     """Every derivation of every span as an explicit list, by recursion over all split points.
 
     Nothing is packed or merged: each derivation is listed once per way of building it, so counts
     and best scores come out of plain enumeration (span lists are memoised, their contents are not).
+    A noun's sense has the number of its (last) word, ``plural`` (default: singular), as in the chart.
     """
     n = len(words)
+    many = plural or (False,) * n
     lexical: dict[tuple[int, int], list[Derivation]] = defaultdict(list)
     for start, end, sense in parser.lexical_senses(words):
-        lexical[(start, end)].append((sense.category, sense.semantics, sense.log_weight))
+        category = parser.number(sense.category, many[end - 1])
+        lexical[(start, end)].append((category, sense.semantics, sense.log_weight))
     grammar = parser.matcher.grammar
 
     memo: dict[tuple[int, int], list[Derivation]] = {}
@@ -66,9 +71,9 @@ def _summaries(derivations: list[Derivation]) -> dict[tuple[Category, Term], tup
     return out
 
 
-def _check(parser: Parser, words: tuple[str, ...]) -> None:
-    chart = parser.chart(words)
-    for span, derivations in _all_derivations(parser, words).items():
+def _check(parser: Parser, words: tuple[str, ...], plural: tuple[bool, ...] | None = None) -> None:
+    chart = parser.chart(words, plural=plural)
+    for span, derivations in _all_derivations(parser, words, plural).items():
         expected = _summaries(derivations)
         cell = chart.cell(*span)
         got = {key: (item.count, item.score) for key, item in cell.items()}
@@ -100,6 +105,17 @@ def test_chart_equals_brute_force_on_right_branching_phrases(parser: Parser) -> 
         "all the pile of red block",
     ]:
         _check(parser, tuple(text.split()))
+
+
+def test_chart_equals_brute_force_with_plural_nouns(parser: Parser) -> None:
+    """Singular and plural heads ("red and blue block(s)", issue 27 item 17d) read differently;
+    the chart agrees with enumeration either way."""
+    for text, plural in [
+        ("red and blue block", (False, False, False, True)),
+        ("pack the red and blue block into the box", (False,) * 5 + (True,) + (False,) * 3),
+        ("the red block and blue box", (False, False, True, False, False, True)),
+    ]:
+        _check(parser, tuple(text.split()), plural)
 
 
 def test_right_branching_derivation_is_found(parser: Parser) -> None:

@@ -83,6 +83,12 @@ def test_shipped_lexicon_senses(lexicon: Lexicon) -> None:
             "x.lex:4:12: unknown DSL operation 'filtr'; did you mean 'filter'?",
         ),
         (HEADER + "category T : Obj\n", "x.lex:4:14: unknown DSL type 'Obj'"),
+        (HEADER + "category T[sex] : Object\n", "x.lex:4:12: unknown feature [sex] of category T"),
+        (HEADER + "red := N[sg] : filter(scene(), red)\n", "x.lex:4:8: category N has no feature [sg]"),
+        (
+            "category S : Plan\ncategory N[num] : Object\nred := N[du] : filter(scene(), red)\n",
+            "x.lex:3:8: category N has no feature [du] (its features: one of sg, pl)",
+        ),
     ],
 )
 def test_load_errors_name_file_line_column(text: str, fragment: str) -> None:

@@ -12,7 +12,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from progport.ccg import Parser
+from progport.ccg import Parser, lexicon_from_text
+from progport.ccg.lexicon import default_lexicon_path
 from progport.core import vocabulary
 from progport.dsl.program import Call, action, filters, relation
 from progport.testing.templates import noun_phrase
@@ -115,13 +116,92 @@ def test_noun_synonyms_are_the_benchmark_words(parser: Parser, word: str) -> Non
 
 
 def test_colour_compounds_share_the_noun_like_the_household_names(parser: Parser) -> None:
-    """ "the black and white sneaker" is one noun phrase: the head noun is shared by both colours,
-    as in the train object "red and black flashlight" (the benchmark's convention, noun_phrase)."""
+    """ "the black and white sneaker" is ONE object with both colours (issue 27 item 17d; it was the
+    union of black sneakers and white sneakers): the colours apply in a chain, as stacked modifiers
+    do ("the black white sneaker"), as in the train object "red and black flashlight"
+    (the benchmark's convention, noun_phrase)."""
     sneaker = parser.parse("pack the black and white sneaker in the brown box", nbest=3)
     flashlight = parser.parse("pack the red and black flashlight in the brown box", nbest=3)
+    chain = filters("sneaker", "white", "black")
+    assert noun_phrase("black and white sneaker") == chain
     assert flashlight.program == _do("pack", noun_phrase("red and black flashlight"), BOX, "in")
+    assert flashlight.program == _do("pack", filters("flashlight", "black", "red"), BOX, "in")
     assert sneaker.ok and len(sneaker.readings) == 1
-    assert sneaker.program == _do("pack", noun_phrase("black and white sneaker"), BOX, "in")
+    assert sneaker.program == _do("pack", chain, BOX, "in")
+    assert sneaker.program == parser.parse("pack the black white sneaker in the brown box").program
+    towel = parser.parse("pack the green and yellow striped towel in the brown box", nbest=3)
+    assert towel.ok and len(towel.readings) == 1
+    assert towel.program == _do("pack", filters("towel", "striped", "yellow", "green"), BOX, "in")
+
+
+def test_colour_compounds_before_a_plural_noun_are_the_union(parser: Parser) -> None:
+    """ "the black and white sneakers" keeps the distributive reading (black ones and white ones):
+    the number of the head noun, read off its surface form, decides (issue 27 item 17d)."""
+    sneakers = parser.parse("pack the black and white sneakers in the brown box", nbest=3)
+    union = Call("obj_union", (filters("sneaker", "black"), filters("sneaker", "white")))
+    assert sneakers.ok and len(sneakers.readings) == 1
+    assert sneakers.program == _do("pack", union, BOX, "in")
+    assert noun_phrase("black and white sneaker", plural=True) == union
+    blocks = parser.parse("pack all the red and blue blocks into the brown box", nbest=3)
+    assert blocks.ok and len(blocks.readings) == 1
+    assert blocks.program == _do("pack", noun_phrase("red and blue block", plural=True), BOX, "in")
+
+
+def test_coordinated_noun_phrases_stay_two_objects(parser: Parser) -> None:
+    """ "the red block and white sneaker" coordinates two nominals, each with its own colour: every
+    reading is a union of blocks and sneakers, never one object, and the intended bracketing is one
+    of them (issue 27 item 17d)."""
+    result = parser.parse("pack the red block and white sneaker in the brown box", nbest=5)
+    two = Call("obj_union", (filters("block", "red"), filters("sneaker", "white")))
+    assert result.ok
+    programs = [reading.program for reading in result.readings]
+    assert _do("pack", two, BOX, "in") in programs
+    for program in programs:
+        assert "obj_union(" in str(program), program
+
+
+def test_a_lexicon_without_number_keeps_the_union() -> None:
+    """Number is the lexicon's to declare (``category N[num]``): without it nothing is numbered,
+    the rule intersection never applies and coordinated modifiers are the union, as before."""
+    text = default_lexicon_path().read_text(encoding="utf-8")
+    plain = (
+        text.replace("category N[num] : Object", "category N : Object")
+        .replace("N[sg]", "N")
+        .replace("N[pl]", "N")
+    )
+    parser = Parser(lexicon_from_text(plain, "plain.lex"))
+    assert not parser.lexicon.numbered
+    result = parser.parse("pack the black and white sneaker in the brown box", nbest=3)
+    union = Call("obj_union", (filters("sneaker", "black"), filters("sneaker", "white")))
+    assert result.ok and result.program == _do("pack", union, BOX, "in")
+
+
+@pytest.mark.xfail(strict=True, reason="known: a near tie with 'red' over both nominals (equal scores)")
+def test_coordinated_noun_phrases_prefer_their_own_modifiers(parser: Parser) -> None:
+    """The intended bracketing of "the red block and white sneaker" should win clearly over "red"
+    distributed over "block and white sneaker"; both use the same senses, so today they tie."""
+    result = parser.parse("pack the red block and white sneaker in the brown box", nbest=3)
+    two = Call("obj_union", (filters("block", "red"), filters("sneaker", "white")))
+    assert result.program == _do("pack", two, BOX, "in") and not result.near_tie
+
+
+@pytest.mark.parametrize(
+    ("phrase", "expected"),
+    [
+        ("the box that is black and white", filters("box", "white", "black")),
+        (
+            "the boxes that are black and white",
+            Call("obj_union", (filters("box", "black"), filters("box", "white"))),
+        ),
+        ("the black, white and red sneaker", filters("sneaker", "red", "white", "black")),
+    ],
+)
+def test_colour_compounds_agree_in_number(parser: Parser, phrase: str, expected: Call) -> None:
+    """A predicate after "is" holds of one object, after "are" of each (a relative clause's verb
+    agrees like the head noun); a comma list of colours before a singular noun is one chain too."""
+    result = parser.parse(f"pack {phrase} in the brown box", nbest=3)
+    assert result.ok and result.program == _do("pack", expected, BOX, "in"), result.failure
+    assert not result.near_tie
 
 
 def _parse_cli(*args: str, cwd: Path) -> subprocess.CompletedProcess[str]:

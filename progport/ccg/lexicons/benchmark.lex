@@ -10,7 +10,11 @@
 #     noun innermost: "toy school bus" -> filter(filter(filter(scene(), bus), school), toy);
 #   * "the", "a"/"an" (article), "all", "pile of", "objects", "with", "from", "of" carry no concept;
 #     generic head nouns ("the blue objects", "every thing") are scene();
-#   * "and" (or a comma) between modifiers or noun phrases is obj_union; "and", "then", "and then"
+#   * "and" (or a comma) between noun phrases is obj_union, and so is it between modifiers of a
+#     plural noun ("the black and white sneakers": black ones and white ones); before a singular noun
+#     the modifiers hold of one object, like stacked ones: "the black and white sneaker" is
+#     filter(filter(filter(scene(), sneaker), white), black), as "the black white sneaker" would be
+#     (the rules coordination and intersection, progport/ccg/rules.py); "and", "then", "and then"
 #     between clauses are action_concat; "V A in B and C in D" is one do with two goals,
 #     "V A in B, C in D and E in F" one with three;
 #   * the action constant is the verb (in "pick X and place it in Y" the place verb's, put);
@@ -22,7 +26,9 @@
 # --- primitive categories and their semantic types ---------------------------------------------
 category S    : Plan              # an instruction
 category NP   : Object            # a noun phrase with a determiner: "the brown box"
-category N    : Object            # a nominal: "brown box", "letter R shape"
+# a nominal: "brown box", "letter R shape"; [num]: it has a number, N[sg] or N[pl], which the parser
+# reads off the head noun's surface form ("sneaker", "sneakers") and a modifier N/N passes on
+category N[num] : Object
 category NR   : Object            # a nominal with a relative phrase: "brown box left of the star"
 category PP   : Object -> Goal    # a goal phrase, waiting for the object to move: "into the brown box"
 category PPF  : Object            # align's "from" phrase: "from front left tip"
@@ -95,8 +101,11 @@ and, "," := ((GOALS3\NP)\PP)/GOALS : lambda g. lambda p. lambda a. lambda k. g(l
 
 # --- location phrases after the noun: "the box on the right", "the box that is green",
 # --- "the box which is / to the left of the star" --------------------------------------------
-"on the", "to the", "that is", "which is" := (NR\N)/(N/N) : lambda a. lambda x. a(x)
-"that s", "which s", "that are", "which are" := (NR\N)/(N/N) : lambda a. lambda x. a(x)  # "that's green"
+"on the", "to the" := (NR\N)/(N/N) : lambda a. lambda x. a(x)
+# after "is" a predicate holds of one object, after "are" of each: "the box that is black and white"
+# is one box with both colours, "the boxes that are black and white" the black ones and the white ones
+"that is", "which is", "that s", "which s" := (NR\N)/(N[sg]/N[sg]) : lambda a. lambda x. a(x)  # "that's green"
+"that are", "which are" := (NR\N)/(N[pl]/N[pl]) : lambda a. lambda x. a(x)
 "to the", "on the" := ((NR\N)/PPOF)/((NR\N)/PPOF) : lambda r. r
 "that is", "which is" := (NR\N)/(NR\N) : lambda r. r   # "that is on the right", "which is left of X"
 "that s", "which s", "that are", "which are" := (NR\N)/(NR\N) : lambda r. r

@@ -24,6 +24,7 @@ def register(app: typer.Typer) -> None:
         help="Demonstrations: `progport demos TASK --n N --out OUT` (generate) writes oracle episodes; "
         "`demos import DIR --out DATA` stores your own recorded ones for `progport train --data DATA`; "
         "`demos export SRC --out DIR` writes episodes in the folder format import reads.",
+        short_help="Generate oracle demonstrations; import or export your own.",
     )
     app.add_typer(demos_app, name="demos")
 

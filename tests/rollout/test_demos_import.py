@@ -276,3 +276,16 @@ def test_quaternion_and_z_are_read_as_the_stored_yaw(folders: dict[str, Path], t
     episode = Dataset(tmp_path / "out" / f"{TASK}-train")[0]
     assert episode.actions[0, 5] == pytest.approx(0.5, abs=1e-12)
     assert episode.actions[0, 3:5].tolist() == lines[0]["place"]["position"][:2]
+
+
+def test_an_interrupted_import_is_completed_by_a_rerun(folders: dict[str, Path], tmp_path: Path) -> None:
+    from progport.pipeline.demos_import import import_demos
+
+    out = tmp_path / "out"
+    shutil.copytree(folders["imported"], out)
+    record = json.loads((out / "import.json").read_text())
+    (out / "import.json").write_text(json.dumps({**record, "complete": False}))  # as a killed run leaves it
+    (out / f"{TASK}-train" / "episode-000002.npz").unlink()
+    assert import_demos(folders["folder"], out)["written"] == 1
+    assert json.loads((out / "import.json").read_text())["complete"] is True
+    assert len(Dataset(out / f"{TASK}-train")) == 2

@@ -124,3 +124,14 @@ def test_env_oracle_action_is_the_demonstrator_action_and_warns() -> None:
             assert env.oracle_action() == action
     finally:
         env.close()
+
+
+def test_type_oracle_is_grammar_types_and_warns() -> None:
+    """The parser's ``TypeOracle`` (the semantic types a grammar gives its categories) is ``GrammarTypes``."""
+    from progport.ccg import rules
+    from progport.ccg.parser import Parser
+
+    with pytest.warns(DeprecationWarning, match="TypeOracle is deprecated: use GrammarTypes"):
+        old = rules.TypeOracle  # type: ignore[attr-defined]
+    assert old is rules.GrammarTypes
+    assert isinstance(Parser().matcher.grammar, rules.GrammarTypes)  # what the chart asks for types

@@ -3,14 +3,15 @@
 The cover is found by dynamic programming over the chart's non-empty spans (a token no entry
 covers is a fragment of its own), so every token is accounted for, in time linear in the number of
 cells. For the first adjacent pair of fragments the explanation says which rule was closest and
-what category it wanted.
+what category it wanted. Categories are shown without features (``N``, not ``N[sg]``): a noun's
+number is the parser's bookkeeping, and the messages and fragments read as they always have.
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
 
-from progport.ccg.categories import CONJ, EMPTY, Category, Functor
+from progport.ccg.categories import CONJ, EMPTY, Category, Functor, bare
 from progport.ccg.chart import Chart
 from progport.ccg.results import FailedCombination, Fragment
 
@@ -48,10 +49,10 @@ def fragment_cover(chart: Chart, words: Sequence[str]) -> list[Fragment]:
 
 def make_fragment(chart: Chart, words: Sequence[str], start: int, end: int) -> Fragment:
     """A fragment over ``[start, end)`` with its best distinct categories."""
-    items = sorted(chart.items(start, end), key=lambda it: (-it.score, str(it.category)))
+    items = sorted(chart.items(start, end), key=lambda it: (-it.score, str(bare(it.category))))
     cats: list[str] = []
     for item in items:
-        name = str(item.category)
+        name = str(bare(item.category))
         if name not in cats:
             cats.append(name)
         if len(cats) == MAX_CATEGORIES:
@@ -84,9 +85,9 @@ def explain_pair(chart: Chart, left: Fragment, right: Fragment) -> FailedCombina
                 return FailedCombination(
                     left,
                     right,
-                    f"{lc} and {rc} combine by {rule} only syntactically: their meanings' types do not fit",
+                    f"{bare(lc)} and {bare(rc)} combine by {rule} only syntactically: their meanings' types do not fit",
                 )
-    lc, rc = lcats[0], rcats[0]
+    lc, rc = bare(lcats[0]), bare(rcats[0])
     reasons: list[str] = []
     if isinstance(lc, Functor) and lc.slash == "/":
         reasons.append(f"forward application needs {left.text!r} ({lc}) to be followed by {lc.arg}, not {rc}")

@@ -148,3 +148,12 @@ def test_failure_blames_what_failed_not_a_bootstrapped_word(parser: Parser) -> N
         result.failure is not None
         and "first failure: forward application needs 'pack the box' (S/PP)" in result.failure.message
     )
+
+
+@pytest.mark.parametrize("text", ["red block", "red blocks"])
+def test_failures_show_categories_without_the_number(parser: Parser, text: str) -> None:
+    """A noun's number (``N[sg]``, ``N[pl]``, issue 27 item 17d) is the parser's bookkeeping: the
+    fragments and messages a failure reports name ``N`` as they did before it (scripts read them)."""
+    result = parser.parse(text)
+    assert result.failure is not None and result.failure.fragments[0].categories == ("N",)
+    assert "parses only as N," in result.failure.message

@@ -1,4 +1,4 @@
-"""Fixtures of the scale-out tests (executors, Ray, DDP)."""
+"""Fixtures of the scale-out tests (work pools, Ray, DDP)."""
 
 from __future__ import annotations
 

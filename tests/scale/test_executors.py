@@ -1,4 +1,4 @@
-"""The local executors: results as units finish, reruns after a worker dies, clear errors; Ray stays unimported."""
+"""The local work pools (``progport.runners``): results as units finish, reruns after a worker dies, clear errors; Ray stays unimported."""
 
 from __future__ import annotations
 

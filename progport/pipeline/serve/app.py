@@ -4,7 +4,8 @@ Every answer is JSON. ``POST /act``: 200 with the record ``progport act`` prints
 or ``"ok": false`` with its ``reason``/``error`` when it did not act: a decision, not a failure of the
 request); 400 ``{"error": "one line"}`` for bad input (a missing field, bad base64, a wrong image size,
 non-finite heights, an over-long instruction) or a goal no action module carries out (``act``'s exit 2);
-413 for a body over ``limits.max_body_mb``. ``POST /parse``: 200 with ``progport parse --json``'s record.
+413 for a body over ``limits.max_body_mb``; 500 ``{"error": "internal error: ..."}`` only for a bug.
+``POST /parse``: 200 with ``progport parse --json``'s record.
 ``GET /health``: the loaded backends and the version.
 
 The policy is not thread-safe (the parse cache, torch modules), so calls into it are serialised by
@@ -116,6 +117,10 @@ def make_app(policy: Policy, limits: ServeLimits, min_confidence: float | None =
     @app.exception_handler(HTTPException)
     async def _http(request: Request, err: HTTPException) -> Response:
         return error_response(err.status_code, str(err.detail))
+
+    @app.exception_handler(Exception)
+    async def _bug(request: Request, err: Exception) -> Response:  # the traceback goes to stderr too
+        return error_response(500, f"internal error: {type(err).__name__}: {err}")
 
     @app.get("/health")
     def health() -> Response:

@@ -279,6 +279,16 @@ def test_a_port_in_use_is_one_error_line_exit_2(server: Server, tmp_path: Path) 
     assert done.stdout == ""
 
 
+def test_other_commands_do_not_import_fastapi() -> None:
+    """The ``serve`` extra is imported by the serve command only, when it runs (not by ``progport --help``)."""
+    probe = (
+        "import sys; from progport.cli import build_app; build_app(); "
+        "print(sorted(m for m in ('fastapi', 'uvicorn', 'starlette') if m in sys.modules))"
+    )
+    done = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, timeout=120, check=True)
+    assert done.stdout.strip() == "[]"
+
+
 def test_a_missing_serve_extra_is_one_error_line_naming_it(tmp_path: Path) -> None:
     """Without FastAPI importable, ``progport serve`` says ``pip install 'progport[serve]'`` (exit 2)."""
     probe = "import sys; sys.modules['fastapi'] = None; from progport.cli import main; main(['serve', '--port', '0'])"

@@ -1,0 +1,272 @@
+"""``progport clip pretrain``: a captioned-image corpus -> the stand-in CLIP, resumable, in one locked folder.
+
+The corpus is read whole into memory (checked against the memory budget first); its last
+``holdout`` shards are kept out of training for ``clip.evaluate``. Batch ``i`` is drawn from
+``default_rng([seed, i])`` alone, so an interrupted and resumed run sees the same batches as an
+uninterrupted one. Region captions are wrapped in MaskCLIP's own prompt templates (as they will be
+at test time), and each image's background is a region captioned "background" or "table" (the
+concepts MaskCLIP scores every pixel against).
+"""
+
+from __future__ import annotations
+
+import hashlib
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Final
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+
+from progport.backends.options import validation_message
+from progport.core.limits import MAX_BATCH, MAX_ITERATIONS, MAX_SEED, memory_problem
+from progport.errors import ConfigError
+from progport.pipeline.clip.corpus_format import CorpusItem, CorpusReader, read_manifest
+
+Log = Callable[[str], None]
+CONFIG_FILE: Final = "clip-config.json"
+BACKGROUND_CAPTIONS: Final = ("background", "table")
+RAW_CAPTION_SHARE: Final = 0.25  # region captions used as they are, without a prompt template
+ARTICLES: Final = ("a ", "an ", "the ")
+BYTES_PER_PIXEL: Final = 3 + 1 + 4 * 3 + 8  # image, mask, one float image and a long mask of a batch copy
+
+
+class ClipPretrainRunConfig(BaseModel):
+    """The whole configuration of one pretraining run (saved as ``RUN/clip-config.json``)."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False)
+
+    corpus: Path
+    out: Path
+    preset: str = "vit-s8"
+    iterations: int = Field(default=3000, ge=1, le=MAX_ITERATIONS)
+    batch_size: int = Field(default=64, ge=2, le=MAX_BATCH)
+    learning_rate: float = Field(default=5e-4, gt=0, le=1)
+    region_weight: float = Field(default=1.0, ge=0, le=100)
+    seed: int = Field(default=0, ge=0, le=MAX_SEED)
+    holdout: int = Field(default=1, ge=1, le=1000)  # last shards kept for evaluation
+    device: str = "cpu"
+    resume: bool = False
+    half: bool = False  # export model.safetensors in float16 (the shipped file)
+
+    def __init__(self, **data: Any) -> None:
+        try:
+            super().__init__(**data)
+        except ValidationError as error:
+            raise ConfigError(
+                validation_message(error, ClipPretrainRunConfig, "invalid clip pretrain settings")
+            ) from None
+
+    @model_validator(mode="after")
+    def _known_preset(self) -> ClipPretrainRunConfig:
+        from progport.backends.grounding.maskclip.pretraining.presets import PRESETS
+
+        PRESETS.get(self.preset)
+        return self
+
+    def settings(self) -> Any:
+        """The trainer's settings of this run."""
+        from progport.backends.grounding.maskclip.pretraining.trainer import PretrainSettings
+
+        return PretrainSettings(
+            preset=self.preset, iterations=self.iterations, batch_size=self.batch_size,
+            learning_rate=self.learning_rate, region_weight=self.region_weight, seed=self.seed,
+        )  # fmt: skip
+
+
+@dataclass(frozen=True)
+class CorpusData:
+    """A corpus in memory: images (N, H, W, 3) uint8, masks (N, H, W) uint8 and each image's captions."""
+
+    images: np.ndarray
+    masks: np.ndarray
+    items: tuple[CorpusItem, ...]  # captions and regions (their arrays are the rows above)
+    digest: str  # SHA-256 over the shards' checksums: which corpus a model was trained on
+
+
+def check_corpus(config: ClipPretrainRunConfig) -> CorpusReader:
+    """The corpus reader, after refusing a corpus too small to hold out ``holdout`` shards, or too big."""
+    manifest = read_manifest(config.corpus)
+    reader = CorpusReader(config.corpus)
+    if reader.shard_count <= config.holdout:
+        raise ConfigError(
+            f"{config.corpus}: {reader.shard_count} finished shard(s), and --holdout keeps {config.holdout} for "
+            "evaluation: generate more (progport clip corpus) or lower --holdout"
+        )
+    if config.batch_size > len(reader) - config.holdout * manifest.shard_size:
+        raise ConfigError(f"--batch {config.batch_size} is more than the corpus's training images")
+    from progport.backends.grounding.maskclip.pretraining.presets import PRESETS
+
+    corpus = len(reader) * manifest.image_size**2 * BYTES_PER_PIXEL
+    steps = PRESETS.get(config.preset).training_bytes(config.batch_size, manifest.image_size)
+    problem = memory_problem(
+        corpus + steps, f"reading corpus {config.corpus} and training {config.preset} at --batch {config.batch_size}"
+    )
+    if problem is not None:
+        raise ConfigError(problem)
+    return reader
+
+
+def load_corpus(reader: CorpusReader, shards: range) -> CorpusData:
+    """The items of ``shards`` (positions among the finished ones) stacked into arrays."""
+    items: list[CorpusItem] = []
+    for index in shards:
+        items.extend(reader.read_shard(index))
+    digest = hashlib.sha256("".join(reader.manifest.shards[i].sha256 for i in shards).encode()).hexdigest()
+    return CorpusData(
+        np.stack([item.image for item in items]), np.stack([item.mask for item in items]), tuple(items), digest
+    )
+
+
+def region_text(caption: str, rng: np.random.Generator, templates: tuple[str, ...]) -> str:
+    """A region caption as the text tower sees it: as written, or in one of MaskCLIP's prompt templates."""
+    if rng.random() < RAW_CAPTION_SHARE:
+        return caption
+    bare = caption
+    for article in ARTICLES:
+        if bare.lower().startswith(article):
+            bare = bare[len(article) :]
+            break
+    return templates[int(rng.integers(len(templates)))].format(bare)
+
+
+@dataclass(frozen=True)
+class RegionLabel:
+    """What a distinct region caption says: its kind, and its colour if the caption names it."""
+
+    kind: str
+    colour: str | None
+
+
+def names_colour(caption: str, colour: str | None) -> str | None:
+    """``colour`` if the caption says it (then it is false of other colours), else None."""
+    return colour if colour is not None and colour.lower() in caption.lower() else None
+
+
+def also_true(label: RegionLabel, kind: str, colour: str | None) -> bool:
+    """Whether a caption with ``label`` is true of a region of ``kind`` and ``colour``."""
+    return label.kind == kind and (label.colour is None or label.colour == colour)
+
+
+def augment(image: np.ndarray, mask: np.ndarray, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+    """A random quarter-turn and flip of an image and its mask (captions say nothing of directions)."""
+    turns, flip = int(rng.integers(4)), bool(rng.integers(2))
+    image, mask = np.rot90(image, turns), np.rot90(mask, turns)
+    if flip:
+        image, mask = image[:, ::-1], mask[:, ::-1]
+    return image, mask
+
+
+class CorpusBatches:
+    """Batch ``i`` of a run: images drawn with ``default_rng([seed, i])``, augmented, with their regions."""
+
+    def __init__(self, data: CorpusData, seed: int, batch_size: int, tokenizer: Any, templates: tuple[str, ...]):
+        self.data, self.seed, self.batch_size = data, seed, batch_size
+        self.tokenizer, self.templates = tokenizer, templates
+
+    def __call__(self, iteration: int) -> Any:
+        import torch
+        from open_clip.constants import OPENAI_DATASET_MEAN, OPENAI_DATASET_STD
+
+        from progport.backends.grounding.maskclip.pretraining.losses import Regions
+        from progport.backends.grounding.maskclip.pretraining.trainer import PretrainBatch
+
+        rng = np.random.default_rng([self.seed, iteration])
+        chosen = rng.choice(len(self.data.items), size=self.batch_size, replace=False)
+        images, masks, captions = [], [], []
+        texts: dict[str, int] = {}
+        labels: list[RegionLabel] = []
+        owners: list[tuple[int, int, int, str, str | None]] = []  # image, object id, caption, kind, colour
+        for b, index in enumerate(chosen):
+            item = self.data.items[int(index)]
+            image, mask = augment(self.data.images[index], self.data.masks[index], rng)
+            images.append(image)
+            masks.append(mask)
+            captions.append(item.caption)
+            background = BACKGROUND_CAPTIONS[int(rng.integers(len(BACKGROUND_CAPTIONS)))]
+            present = [(0, background, "background", None)] + [
+                (k, r.caption, r.kind, r.colour) for k, r in enumerate(item.objects, start=1) if r.pixels
+            ]
+            for object_id, caption, kind, colour in present:
+                text = region_text(caption, rng, self.templates)
+                if text not in texts:
+                    texts[text] = len(texts)
+                    labels.append(RegionLabel(kind, names_colour(caption, colour)))
+                owners.append((b, object_id, texts[text], kind, colour))
+        allowed = np.ones((len(owners), len(texts)), dtype=bool)
+        for r, (_, _, target, kind, colour) in enumerate(owners):
+            for c, label in enumerate(labels):
+                if c != target and also_true(label, kind, colour):
+                    allowed[r, c] = False
+        pixels = torch.from_numpy(np.ascontiguousarray(np.stack(images))).permute(0, 3, 1, 2).float() / 255.0
+        mean = torch.tensor(OPENAI_DATASET_MEAN).view(1, 3, 1, 1)
+        std = torch.tensor(OPENAI_DATASET_STD).view(1, 3, 1, 1)
+        regions = Regions(
+            image=torch.tensor([o[0] for o in owners]),
+            object_id=torch.tensor([o[1] for o in owners]),
+            caption=torch.tensor([o[2] for o in owners]),
+            allowed=torch.from_numpy(allowed),
+        )
+        return PretrainBatch(
+            images=(pixels - mean) / std,
+            masks=torch.from_numpy(np.ascontiguousarray(np.stack(masks)).astype(np.int64)),
+            captions=self.tokenizer(captions),
+            region_captions=self.tokenizer(list(texts)),
+            regions=regions,
+        )
+
+
+def check_pretrain_folder(config: ClipPretrainRunConfig) -> None:
+    """Refuse a new run into a folder that holds one, or a resume of nothing, before any work."""
+    from progport.backends.grounding.maskclip.pretraining.trainer import STATE_FILE
+    from progport.pipeline.training.run import check_state_file
+
+    check_state_file(config.out / STATE_FILE, config.resume, "a clip pretraining run")
+
+
+def pretrain_run(config: ClipPretrainRunConfig, log: Log, progress: bool = True) -> dict[str, Any]:
+    """Check, lock the run folder, load the corpus, train and export; returns the run summary."""
+    from progport.io.lock import folder_lock
+
+    check_pretrain_folder(config)
+    reader = check_corpus(config)
+    with folder_lock(config.out, "clip pretrain"):
+        check_pretrain_folder(config)
+        return _pretrain_locked(config, reader, log, progress)
+
+
+def _pretrain_locked(
+    config: ClipPretrainRunConfig, reader: CorpusReader, log: Log, progress: bool
+) -> dict[str, Any]:
+    import open_clip
+    import torch
+
+    from progport.backends.grounding.maskclip.pretraining.trainer import ClipPretrainer
+    from progport.backends.grounding.maskclip.prompts import TEMPLATE_SETS
+    from progport.io.atomic import atomic_write_text
+
+    train_shards = range(reader.shard_count - config.holdout)
+    data = load_corpus(reader, train_shards)
+    log(f"corpus: {len(data.items)} training images from {len(train_shards)} shards "
+        f"({reader.shard_count - len(train_shards)} held out)")  # fmt: skip
+    settings = config.settings()
+    image_size = reader.manifest.image_size
+    context = int(settings.architecture(image_size)["text_cfg"]["context_length"])
+    batches = CorpusBatches(
+        data, config.seed, config.batch_size, open_clip.SimpleTokenizer(context_length=context),
+        TEMPLATE_SETS.get("maskclip85"),
+    )  # fmt: skip
+    metadata = {"corpus": {"path": str(config.corpus), "sha256": data.digest, "images": len(data.items),
+                           "shards": len(train_shards), "exclude_split": reader.manifest.exclude_split,
+                           "seed": reader.manifest.seed}}  # fmt: skip
+    config.out.mkdir(parents=True, exist_ok=True)
+    atomic_write_text(config.out / CONFIG_FILE, config.model_dump_json(indent=2) + "\n")
+    trainer = ClipPretrainer(settings, image_size, batches, config.out, config.device, metadata, progress)
+    if config.resume:
+        trainer.resume()
+    result = trainer.run(dtype=torch.float16 if config.half else torch.float32)
+    return {"run": str(config.out), "corpus": str(config.corpus), "images": len(data.items),
+            "iterations": result.iterations, "train_seconds": round(result.elapsed_s, 1),
+            "last_loss": result.last_loss, "model": str(result.model_path)}  # fmt: skip
+

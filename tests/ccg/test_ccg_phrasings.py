@@ -194,11 +194,18 @@ def test_coordinated_noun_phrases_prefer_their_own_modifiers(parser: Parser) -> 
             Call("obj_union", (filters("box", "black"), filters("box", "white"))),
         ),
         ("the black, white and red sneaker", filters("sneaker", "red", "white", "black")),
+        ("the black and white side of the stand", filters("stand", "side", "white", "black")),
+        (
+            "the box on the left and right",
+            Call("obj_union", (filters("box", "left"), filters("box", "right"))),
+        ),
     ],
 )
 def test_colour_compounds_agree_in_number(parser: Parser, phrase: str, expected: Call) -> None:
     """A predicate after "is" holds of one object, after "are" of each (a relative clause's verb
-    agrees like the head noun); a comma list of colours before a singular noun is one chain too."""
+    agrees like the head noun); a comma list of colours before a singular noun is one chain too;
+    "side of" and "middle of" name one part; places after "on the" are rival properties, so
+    coordinated they are distributive. None of these is a near tie."""
     result = parser.parse(f"pack {phrase} in the brown box", nbest=3)
     assert result.ok and result.program == _do("pack", expected, BOX, "in"), result.failure
     assert not result.near_tie

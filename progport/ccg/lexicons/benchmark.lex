@@ -45,7 +45,7 @@ category PLACE : Object -> Plan
 # --- families: sense templates; $WORD is the entry's word (or the constant in parentheses) -----
 family noun       := N : filter(scene(), $WORD)
 family adj        := N/N : lambda x. filter(x, $WORD)
-family part       := N/PPOF : lambda x. filter(x, $WORD)
+family part       := N[sg]/PPOF : lambda x. filter(x, $WORD)   # "the middle of the stand": one part
 family relational := (NR\N)/PPOF : lambda r. lambda x. relate(x, r, $WORD)
 family verb       := (S/PP)/NP : lambda o. lambda g. do(g(o), $WORD)
 family prep       := PP/NP : lambda p. lambda o. goal(o, p, $WORD)
@@ -101,7 +101,8 @@ and, "," := ((GOALS3\NP)\PP)/GOALS : lambda g. lambda p. lambda a. lambda k. g(l
 
 # --- location phrases after the noun: "the box on the right", "the box that is green",
 # --- "the box which is / to the left of the star" --------------------------------------------
-"on the", "to the" := (NR\N)/(N/N) : lambda a. lambda x. a(x)
+# places are rival properties: "the boxes on the left and right" are the left ones and the right ones
+"on the", "to the" := (NR\N)/(N[pl]/N[pl]) : lambda a. lambda x. a(x)
 # after "is" a predicate holds of one object, after "are" of each: "the box that is black and white"
 # is one box with both colours, "the boxes that are black and white" the black ones and the white ones
 "that is", "which is", "that s", "which s" := (NR\N)/(N[sg]/N[sg]) : lambda a. lambda x. a(x)  # "that's green"
@@ -138,8 +139,8 @@ grey := adj(gray)                 # the British spelling
 left, right, middle, front, back := adj
 left, right := relational
 middle := part
-"side of" := N/NP : lambda x. filter(x, side)   # "the lighter brown side of the stand" (a phrase:
-                                                # no bootstrapping prior changes)
+"side of" := N[sg]/NP : lambda x. filter(x, side)   # "the lighter brown side of the stand" (a phrase:
+                                                    # no bootstrapping prior changes)
 
 # --- scene parts ------------------------------------------------------------------------------
 block, box, bowl, square, hole, rope, tip, corner, side, stand := noun

@@ -6,8 +6,10 @@ Run: ``.venv/bin/python benchmarks/serve_load.py [--requests 500] [--clients 4] 
 The server is a real ``progport serve --port 0 --threads 1`` subprocess (default: learned grounding +
 the shipped transporter, CPU, one torch thread), fed the first observation of a test episode as a
 PNG and a float32 .npy, base64 in JSON (docs/real-robot.md, "Server"). After a warm-up request, it
-times ``--repeats`` requests one at a time (the latency one robot sees), then ``--requests`` from
-``--clients`` threads at once (the server serialises calls into the policy: the extra clients queue).
+times ``--repeats`` decisions in process and ``--repeats`` requests one at a time (the latency one
+robot sees), alternating blocks of 5 so a shared machine's load weighs on both alike, then
+``--requests`` from ``--clients`` threads at once (the server serialises calls into the policy: the
+extra clients queue).
 Every answer must be HTTP 200 with ``ok`` and the pick/place pixels of the in-process decision; any
 other is counted as an error. Prints one JSON line: in-process p50/p90, sequential p50/p99 through
 the server, concurrent p50/p99, requests/s, errors, the CPU count and the settings.
@@ -37,6 +39,7 @@ from PIL import Image
 from policy_latency import percentile, scene, time_decisions
 
 ROOT = Path(__file__).resolve().parents[1]
+BLOCK = 5
 
 
 def body_of(obs: Any) -> bytes:
@@ -116,16 +119,21 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     obs = scene(args.task, args.seed)
     policy = progport.Policy.load(grounding=args.grounding, action=args.action)
-    _, in_process_ms = time_decisions(policy, obs, args.repeats)
     decision = policy.act(obs.rgb, obs.height, obs.instruction, min_confidence=0.0)
     expected = (list(decision.pick.pixel), list(decision.place.pixel))
-    del policy  # the server's process does the rest; this one only sends
 
     body = body_of(obs)
     process, url = start_server(args.grounding, args.action)
     try:
         post(url, body)  # warm-up (lazy weights)
-        sequential = [post(url, body) for _ in range(args.repeats)]
+        # in process and one at a time through the server in alternating blocks of BLOCK, so a shared
+        # machine's changing load weighs on both alike (time_decisions adds one untimed call per block)
+        in_process_ms: list[float] = []
+        sequential: list[tuple[float, int, Any]] = []
+        for start in range(0, args.repeats, BLOCK):
+            count = min(BLOCK, args.repeats - start)
+            in_process_ms += time_decisions(policy, obs, count)[1]
+            sequential += [post(url, body) for _ in range(count)]
         start = time.perf_counter()
         with ThreadPoolExecutor(args.clients) as pool:
             concurrent = list(pool.map(lambda _: post(url, body), range(args.requests)))

@@ -71,6 +71,27 @@ def atomic_write_text(path: str | os.PathLike[str], text: str) -> None:
     atomic_write_bytes(path, text.encode("utf-8"))
 
 
+def append_line(path: str | os.PathLike[str], data: bytes) -> None:
+    """Append ``data`` (one whole line) to ``path`` in one write, then fsync: a crash tears at most it.
+
+    A write the machine refuses (a full disk) takes back what it wrote, so no torn line is left to
+    run into the next append, and raises an ``OSError`` that names ``path`` (``os.write`` names none).
+    """
+    fd = os.open(path, os.O_WRONLY | os.O_APPEND | os.O_CREAT, 0o666)
+    try:
+        size = os.fstat(fd).st_size
+        try:
+            while data:
+                data = data[os.write(fd, data) :]
+            os.fsync(fd)
+        except OSError as err:
+            with suppress(OSError):
+                os.ftruncate(fd, size)
+            raise OSError(err.errno, err.strerror, os.fspath(path)) from err
+    finally:
+        os.close(fd)
+
+
 def sha256_bytes(data: bytes) -> str:
     """Hex SHA-256 of ``data``."""
     return hashlib.sha256(data).hexdigest()

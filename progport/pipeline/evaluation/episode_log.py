@@ -17,14 +17,13 @@ from __future__ import annotations
 
 import json
 import math
-import os
 from pathlib import Path
 from typing import Any
 
 from progport.core.vocabulary import follows_new_rule
 from progport.errors import DataError
 from progport.io import jsonfile
-from progport.io.atomic import atomic_write_text, sha256_bytes, sha256_file
+from progport.io.atomic import append_line, atomic_write_text, sha256_bytes, sha256_file
 from progport.pipeline.config import RunConfig
 from progport.pipeline.evaluation.portable import portable_paths
 from progport.pipeline.rollout.episode import EpisodeResult
@@ -176,10 +175,4 @@ class EpisodeLog:
         """Record ``result``: one whole line appended and fsynced (a crash tears at most that line)."""
         self.results[(result.task, result.seed)] = result
         data = (jsonfile.dumps(_record(result)) + "\n").encode()
-        fd = os.open(self.path, os.O_WRONLY | os.O_APPEND | os.O_CREAT, 0o666)
-        try:
-            while data:
-                data = data[os.write(fd, data) :]
-            os.fsync(fd)
-        finally:
-            os.close(fd)
+        append_line(self.path, data)  # a full disk names the file and leaves no torn line

@@ -111,6 +111,8 @@ def _rank_main(
         outcome = ("interrupted", None)
     except ProgportError as err:
         outcome = ("error", str(err))
+    except OSError as err:  # a full disk (metrics.csv, a checkpoint): the launcher raises it again, one line
+        outcome = ("oserror", (err.errno, err.strerror, None if err.filename is None else os.fsdecode(err.filename)))
     except BaseException:
         outcome = ("crash", traceback.format_exc())
     queue.put((rank, *outcome))
@@ -178,13 +180,15 @@ def launch(
 
 def _outcome(reports: dict[int, tuple[str, Any]], ranks: list[Any]) -> dict[str, Any]:
     """Rank 0's summary, or the most telling failure: a user error first, then a crash, then a lost rank."""
-    for wanted in ("error", "crash", "interrupted"):
+    for wanted in ("error", "oserror", "crash", "interrupted"):
         for rank in sorted(reports):
             kind, payload = reports[rank]
             if kind != wanted:
                 continue
             if kind == "error":
                 raise ProgportError(payload)
+            if kind == "oserror":  # the CLI names the file: ``cannot write FILE: No space left on device``
+                raise OSError(*payload)
             if kind == "crash":
                 sys.stderr.write(payload)
                 raise RuntimeError(f"training rank {rank} failed (its traceback is above)")

@@ -27,7 +27,6 @@ import csv
 import io
 import json
 import math
-import os
 import time
 from contextlib import AbstractContextManager, nullcontext
 from dataclasses import dataclass
@@ -58,7 +57,7 @@ from progport.backends.action.transporter.train_state import (
 from progport.backends.device import resolve_device
 from progport.backends.progress import progress_bar
 from progport.errors import ConfigError, DataError, DivergedError
-from progport.io.atomic import atomic_write_bytes, atomic_write_text
+from progport.io.atomic import append_line, atomic_write_bytes, atomic_write_text
 from progport.signals import GracefulStop
 
 RUN_FILE = "run.json"
@@ -228,14 +227,7 @@ class Trainer:
             return
         text = io.StringIO()
         csv.DictWriter(text, fieldnames=METRIC_FIELDS, lineterminator="\n").writerow(_format_row(row))
-        fd = os.open(self.out_dir / METRICS_FILE, os.O_WRONLY | os.O_APPEND | os.O_CREAT, 0o666)
-        try:
-            data = text.getvalue().encode()
-            while data:
-                data = data[os.write(fd, data) :]
-            os.fsync(fd)
-        finally:
-            os.close(fd)
+        append_line(self.out_dir / METRICS_FILE, text.getvalue().encode())  # a full disk names the file
 
     def _write_curve(self) -> None:
         if self.history:

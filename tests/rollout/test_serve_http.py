@@ -28,6 +28,7 @@ from typing import Any
 
 import numpy as np
 import pytest
+from cli_checks import refused
 from conftest import Runner
 from heightmaps import heightmap_files
 from PIL import Image
@@ -277,6 +278,36 @@ def test_a_port_in_use_is_one_error_line_exit_2(server: Server, tmp_path: Path) 
     lines = done.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("error: --port ") and "already in use" in lines[0], lines
     assert done.stdout == ""
+
+
+@pytest.mark.parametrize(
+    ("args", "needle"),
+    [
+        (["--max-body-mb", "0"], "--max-body-mb: Input should be greater than 0"),
+        (["--port", "70000"], "--port must be in [0, 65535], got 70000"),
+        (["--host", "192.0.2.1"], "--host 192.0.2.1 --port 0: cannot listen there"),  # not this machine's
+        (["--grounding", "gt", "--action", "heuristic"], "--grounding gt reads the simulator's segmentation"),
+        (["--min-confidence", "1.5"], "min_confidence: expected a number in [0, 1]"),
+        (["--threads", "100000"], "--threads must be at most"),
+    ],
+)
+def test_bad_serve_options_are_one_error_line_before_the_policy_loads(
+    capsys: pytest.CaptureFixture[str], args: list[str], needle: str
+) -> None:
+    refused(capsys, ["serve", "--port", "0", *args], needle)
+
+
+def test_an_address_other_than_loopback_is_known_as_such() -> None:
+    """What the warning on stderr is decided by (bound only, never listening here)."""
+    from progport.pipeline.serve.run import bind
+
+    for host, loopback in (("127.0.0.1", True), ("localhost", True), ("0.0.0.0", False)):
+        bound = bind(host, 0)
+        try:
+            assert bound.loopback is loopback and bound.port > 0, host
+            assert bound.url == f"http://{bound.host}:{bound.port}"
+        finally:
+            bound.sock.close()
 
 
 def test_other_commands_do_not_import_fastapi() -> None:

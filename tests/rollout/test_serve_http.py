@@ -201,7 +201,7 @@ def test_four_concurrent_acts_each_get_their_own_answer(
         assert got[0] == 200 and _close(got[1], alone[i][1]), (i, got)
 
 
-def test_nothing_matches_is_200_with_ok_false_and_its_reason(
+def test_not_acting_is_200_with_ok_false_and_its_reason(
     server: Server, scene: tuple[Observation, Path, list[str]]
 ) -> None:
     obs, folder, _ = scene
@@ -209,6 +209,10 @@ def test_nothing_matches_is_200_with_ok_false_and_its_reason(
     status, answer = request(server.url, "/act", act_body(folder, text))
     assert status == 200 and answer["ok"] is False and answer["reason"] == "nothing-matches"
     assert answer["word"] == "zorp"
+    # a sentence without a reading: 200, ok false and the parser's error, as act prints it (exit 1)
+    status, answer = request(server.url, "/act", act_body(folder, "blue"))
+    assert status == 200 and answer["ok"] is False and "whole text parses only as" in answer["error"]["message"]
+    assert set(answer) == {"instruction", "ok", "error"}
     # a request's own min_confidence overrides the server's 0: the learned masks peak below 1, so it abstains
     status, answer = request(server.url, "/act", act_body(folder, obs.instruction, min_confidence=1.0))
     assert status == 200 and answer["ok"] is False and answer["reason"] == "abstained", answer

@@ -18,7 +18,7 @@ import numpy as np
 
 from progport.core.heightmap import CameraView, Intrinsics, fuse_heightmap, splat_view
 from progport.core.heightmap import fuse as fuse_splats
-from progport.tasks.render import RENDERERS, Frame, Renderer, top_down
+from progport.tasks.frames import RENDERERS, Frame, Renderer, top_down
 
 
 @dataclass(frozen=True)

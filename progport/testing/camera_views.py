@@ -17,7 +17,7 @@ from PIL import Image
 
 from progport.core.heightmap import CameraView
 from progport.tasks.camera import REALSENSE_VIEWS, render_view, view_of
-from progport.tasks.render import Lighting
+from progport.tasks.frames import Lighting
 
 
 @dataclass(frozen=True)

@@ -13,8 +13,7 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[2]
 
-# tasks/camera.py <-> tasks/render.py is left for now: camera.py is being reworked elsewhere (issue 30).
-ALLOWED = {frozenset({"progport.tasks.camera", "progport.tasks.render"})}
+ALLOWED: set[frozenset[str]] = set()  # none: tasks/camera.py <-> tasks/render.py went through tasks/frames.py
 
 
 def module_names(package: Path) -> dict[str, Path]:

@@ -98,7 +98,7 @@ def main() -> None:
             env = TabletopEnv(task, split=split)
             try:
                 for k in range(args.episodes):
-                    env.reset(seed=split_seed(split, k))
+                    env.begin(split_seed(split, k))
                     obs, privileged = env.current()
                     scene = {c for o in privileged.objects.values() for c in o.concepts if c in COLORS}
                     peak, _ = min_peak(policy, obs, obs.instruction)

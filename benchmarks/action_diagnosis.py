@@ -47,7 +47,7 @@ if TYPE_CHECKING:
     from progport.core.records import Action, Observation, Privileged
     from progport.pipeline.rollout.policy import Decision, Policy
     from progport.tasks.base import Goal
-    from progport.tasks.env import TabletopEnv
+    from progport.tasks.env import EnvStep, TabletopEnv
 
 ROT_OK_DEG = 15.0
 
@@ -387,7 +387,7 @@ class WatchedPolicy:
 
 
 class WatchedEnv:
-    """The evaluation env; each ``step`` completes the pending record with reward and outcome."""
+    """The evaluation env; each ``act`` completes the pending record with reward and outcome."""
 
     def __init__(self, env: TabletopEnv, watch: Watch) -> None:
         self.env = env
@@ -395,22 +395,25 @@ class WatchedEnv:
         self.task = env.task
         self.config = env.config
 
-    def reset(self, **kwargs: Any) -> Any:
-        return self.env.reset(**kwargs)
+    @property
+    def max_steps(self) -> int:
+        return self.env.max_steps
 
-    def step(self, action: Any) -> Any:
+    def begin(self, seed: int | None = None) -> EnvStep:
+        return self.env.begin(seed)
+
+    def act(self, action: Any) -> EnvStep:
         from progport.tasks.geometry import quat_yaw
 
-        out = self.env.step(action)
-        _obs, reward, terminated, truncated, info = out
+        out = self.env.act(action)
         rec = self.watch.pending or {"task": self.watch.task, "seed": self.watch.seed}
         self.watch.pending = None
-        rec["reward"] = _r(float(reward), 6)
-        rec["total_after"] = _r(float(info.get("total_reward", math.nan)), 6)
-        prim = info.get("primitive") or {}
-        rec["primitive_ok"] = prim.get("ok")
-        rec["primitive_reason"] = prim.get("reason") or info.get("invalid_action")
-        rec["done"] = bool(terminated or truncated)
+        rec["reward"] = _r(float(out.reward), 6)
+        tracker = self.env.tracker
+        rec["total_after"] = _r(float(tracker.total if tracker is not None else math.nan), 6)
+        rec["primitive_ok"] = out.primitive.ok if out.primitive is not None else None
+        rec["primitive_reason"] = (out.primitive.reason if out.primitive is not None else None) or out.invalid_action
+        rec["done"] = bool(out.terminated or out.truncated)
         scene = self.env.scene
         if rec.get("primitive") == "push" and scene is not None and rec.get("goal_index") is not None:
             from progport.tasks.reward import zone_fractions

@@ -39,7 +39,7 @@ def first_instructions(task: str, seeds: Iterable[int]) -> dict[int, str]:
     try:
         found = {}
         for seed in sorted(set(seeds)):
-            env.reset(seed=seed)
+            env.begin(seed)
             found[seed] = env.current()[0].instruction
         return found
     finally:

@@ -38,7 +38,7 @@ def scene(task: str, seed: int) -> Any:
 
     env = TabletopEnv(task, split="test")
     try:
-        env.reset(seed=seed)
+        env.begin(seed)
         obs, _ = env.current()
     finally:
         env.close()

@@ -39,7 +39,7 @@ def measure(episodes: int, picture: Path | None) -> list[dict[str, float]]:
     rows = []
     try:
         for index, seed in enumerate(islice(split_seeds("test"), episodes)):
-            env.reset(seed=seed)
+            env.begin(seed)
             obs, privileged = env.current()
             program = parser.parse(obs.instruction).program
             assert program is not None and privileged.place_target is not None

@@ -26,7 +26,7 @@ def measure(task: str, episodes: int) -> dict[str, tuple[float, float, float]]:
     rows: dict[str, list[tuple[float, float, float]]] = {name: [] for name in SCENE_MAPS.names()}
     try:
         for k in range(episodes):
-            env.reset(seed=split_seed(split, k))
+            env.begin(split_seed(split, k))
             obs, privileged = env.current()
             assert privileged.pick_target is not None and privileged.place_target is not None
             objects = privileged.segm > 0

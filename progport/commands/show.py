@@ -58,9 +58,9 @@ def register(app: typer.Typer) -> None:
                 typer.echo(
                     f"wrote {out.with_suffix('.gif')} ({result.steps} steps, total reward {result.total_reward:.3f})"
                 )
-            obs, info = env.reset(seed=seed)
-            instruction = str(info["instruction"])
-            scene_picture(obs["rgb"], instruction, scale).save(out)
+            obs = env.begin(seed).observation
+            instruction = obs.instruction
+            scene_picture(obs.rgb, instruction, scale).save(out)
         finally:
             env.close()
         typer.echo(f"wrote {out}: {task} ({chosen}, seed {seed}): {instruction}")

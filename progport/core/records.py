@@ -88,7 +88,11 @@ class Privileged:
 
 
 def observation_from_gym(obs: Mapping[str, Any], info: Mapping[str, Any]) -> Observation:
-    """progport's ``Observation`` from a Gymnasium observation dict and its info (the instruction)."""
+    """progport's ``Observation`` from a Gymnasium observation dict and its info (the instruction).
+
+    For observations that come from outside (a user's ``gymnasium.make`` loop): progport's own code
+    gets the records from ``TabletopEnv.begin``/``act`` and never unpacks its dicts.
+    """
     return Observation(rgb=obs["rgb"], height=obs["height"], instruction=str(info.get("instruction", "")))
 
 

@@ -82,8 +82,8 @@ def check_determinism(task: str, seed: int, cache_dir: str | None = None) -> Che
     try:
         runs = []
         for _ in range(2):
-            obs, info = env.reset(seed=seed)
-            runs.append(({k: v.tobytes() for k, v in obs.items()}, info["instruction"]))
+            obs = env.begin(seed).observation
+            runs.append(({"rgb": obs.rgb.tobytes(), "height": obs.height.tobytes()}, obs.instruction))
     finally:
         env.close()
     (obs_a, text_a), (obs_b, text_b) = runs

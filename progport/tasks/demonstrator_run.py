@@ -30,23 +30,23 @@ class RolloutResult:
 
 def run_demonstrator(env: TabletopEnv, seed: int, record: bool = False) -> RolloutResult:
     """Reset ``env`` to ``seed`` and let the demonstrator act until the episode ends (or it has no action)."""
-    env.reset(seed=seed)
+    state = env.begin(seed)
     recorder = (
         EpisodeRecorder(env.task.id, env.config.split_name, seed, env.config.renderer) if record else None
     )
     if recorder is not None:
-        recorder.observe(env.current())
+        recorder.observe((state.observation, state.privileged))
     total, steps = 0.0, 0
     while True:
         action = env.demonstrator_action()
         if action is None:
             break
-        _obs, reward, terminated, truncated, _info = env.step(action)
-        total += reward
+        state = env.act(action)
+        total += state.reward
         steps += 1
         if recorder is not None:
-            recorder.act(action, reward)
-            recorder.observe(env.current())
-        if terminated or truncated:
+            recorder.act(action, state.reward)
+            recorder.observe((state.observation, state.privileged))
+        if state.terminated or state.truncated:
             break
     return RolloutResult(seed, total, steps, recorder.episode() if recorder is not None else None)

@@ -8,6 +8,10 @@ with the arm, lets objects settle, measures goal progress and returns
 only with ``privileged=True``, which also puts object metadata and the current goal's target masks
 into ``info``; the instruction is ``info["instruction"]``. Invalid actions (NaN, outside the
 workspace, wrong primitive) end the step without moving and say why in ``info["invalid_action"]``.
+
+progport's own code never reads those dicts: ``begin(seed)`` and ``act(action)`` give the state as
+the ``Observation`` and ``Privileged`` records (``EnvStep``), and ``reset``/``step`` only pack them
+(``_obs_dict``, ``_info``), so an observation crosses the Gymnasium boundary once, for external users.
 """
 
 from __future__ import annotations
@@ -27,8 +31,9 @@ from progport.errors import ConfigError
 from progport.tasks.assets.cache import AssetCache
 from progport.tasks.base import Task
 from progport.tasks.demonstrator import pick_place_action, push_action
+from progport.tasks.frames import Frame
 from progport.tasks.registry import get_task
-from progport.tasks.render import Frame, create_renderer
+from progport.tasks.render import create_renderer
 from progport.tasks.reward import GoalTracker
 from progport.tasks.robot import Robot, RobotConfig
 from progport.tasks.scene import PlacementError, Scene
@@ -71,6 +76,37 @@ class EnvConfig:
         """The split (resolved in ``__post_init__``)."""
         assert self.split is not None
         return self.split
+
+
+@dataclass(frozen=True)
+class PrimitiveReport:
+    """How an executed action went: whether the primitive ran to the end, why not, the physics steps."""
+
+    ok: bool
+    reason: str | None
+    sim_steps: int
+    settle_steps: int
+
+    def as_info(self) -> dict[str, Any]:
+        """The Gymnasium ``info["primitive"]`` dict (keys in this order)."""
+        return {"ok": self.ok, "reason": self.reason, "sim_steps": self.sim_steps, "settle_steps": self.settle_steps}
+
+
+@dataclass(frozen=True)
+class EnvStep:
+    """The env's state after ``begin`` or ``act`` as progport's records, and how the action went.
+
+    ``privileged`` is always there (progport's callers decide who sees it); ``invalid_action`` says
+    why an action did not run, ``primitive`` how one that ran went (both None after ``begin``).
+    """
+
+    observation: Observation
+    privileged: Privileged
+    reward: float = 0.0
+    terminated: bool = False
+    truncated: bool = False
+    invalid_action: str | None = None
+    primitive: PrimitiveReport | None = None
 
 
 def parse_action(action: Any) -> tuple[Action | None, str | None]:
@@ -170,11 +206,27 @@ class TabletopEnv(gymnasium.Env[ObsDict, np.ndarray]):
         self.seed: int | None = None
         self.steps = 0
 
-    # ----- episode ----------------------------------------------------------------------------
+    # ----- the Gymnasium boundary: records packed into dicts, for external users ----------------
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[ObsDict, dict[str, Any]]:
         """Start the episode of ``seed`` (a fresh random seed if None)."""
+        self.begin(seed)
+        return self._obs_dict(), self._info()
+
+    def step(self, action: Any) -> tuple[ObsDict, float, bool, bool, dict[str, Any]]:
+        """Execute one action; see the module docstring."""
+        done = self.act(action)
+        extra: dict[str, Any] = {}
+        if done.invalid_action is not None:
+            extra["invalid_action"] = done.invalid_action
+        if done.primitive is not None:
+            extra["primitive"] = done.primitive.as_info()
+        return self._obs_dict(), done.reward, done.terminated, done.truncated, {**self._info(), **extra}
+
+    # ----- episode ----------------------------------------------------------------------------
+    def begin(self, seed: int | None = None) -> EnvStep:
+        """Start the episode of ``seed`` (a fresh random seed if None); its first state as records."""
         super().reset(seed=seed)
         if seed is None:
             seed = int(self.np_random.integers(0, 2**31 - 1))
@@ -201,33 +253,40 @@ class TabletopEnv(gymnasium.Env[ObsDict, np.ndarray]):
         self.tracker = GoalTracker(self.task, self.scene)
         self.steps = 0
         self._observe()
-        return self._obs_dict(), self._info()
+        observation, privileged = self.current()
+        return EnvStep(observation, privileged)
 
-    def step(self, action: Any) -> tuple[ObsDict, float, bool, bool, dict[str, Any]]:
-        """Execute one action; see the module docstring."""
+    def act(self, action: Any) -> EnvStep:
+        """Execute one action (an ``Action``, a pose0/pose1 dict or 6 numbers); the new state as records."""
         if self.scene is None or self.tracker is None or self.robot is None or self.frame is None:
             raise ConfigError("call reset() before step()")
         parsed, why = parse_action(action)
         if parsed is not None:
             why = check_action(parsed, self.task.primitive)
         self.steps += 1
-        extra: dict[str, Any] = {}
+        report: PrimitiveReport | None = None
         reward = 0.0
-        if why is not None:
-            extra["invalid_action"] = why
-        else:
+        if why is None:
             assert parsed is not None
             result = self.primitive.execute(
                 self.robot, self.world, parsed, self.frame.height, self.frame.bodies
             )
-            extra["primitive"] = {"ok": result.ok, "reason": result.reason, "sim_steps": result.steps}
             self.robot.release()
-            extra["primitive"]["settle_steps"] = self.world.settle(self.scene.movable(), SETTLE_STEPS)
+            settle_steps = self.world.settle(self.scene.movable(), SETTLE_STEPS)
+            report = PrimitiveReport(result.ok, result.reason, result.steps, settle_steps)
             reward = self.tracker.update()
             self._observe()
         terminated = self.tracker.done()
         truncated = self.config.step_limit and not terminated and self.steps >= self.scene.max_steps
-        return self._obs_dict(), reward, terminated, truncated, {**self._info(), **extra}
+        observation, privileged = self.current()
+        return EnvStep(observation, privileged, reward, terminated, truncated, why, report)
+
+    @property
+    def max_steps(self) -> int:
+        """The current episode's step limit (``info["max_steps"]``; some tasks lower it per episode)."""
+        if self.scene is None:
+            raise ConfigError("call reset() before max_steps")
+        return self.scene.max_steps
 
     def demonstrator_action(self) -> Action | None:
         """The scripted demonstrator's action for the current state (the task's ``oracle`` hook, else the

@@ -3,7 +3,8 @@
 The same instruction may stay current for several steps (put the blocks in the bowls): the program is
 re-executed on every new observation, so ``goal`` sees what is already done; for
 ``action_concat`` plans the k-th step of an unchanged instruction runs the k-th plan step.
-``run_episodes`` is the one episode loop of ``progport run`` and ``progport eval``.
+``run_episodes`` is the one episode loop of ``progport run`` and ``progport eval``. It reads the env's
+records (``TabletopEnv.begin``/``act``), never its Gymnasium dicts.
 """
 
 from __future__ import annotations
@@ -12,7 +13,7 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from progport.core.records import Observation, observation_from_gym, privileged_from_gym
+from progport.core.records import Observation
 from progport.errors import ProgportError
 from progport.io.atomic import inside
 from progport.pipeline.rollout.policy import ActionFailure, Decision, InstructionNotUnderstood, Policy
@@ -50,17 +51,18 @@ class EpisodeResult:
 
 def run_episode(env: TabletopEnv, policy: Policy, seed: int, viz_dir: Path | None = None) -> EpisodeResult:
     """Play the episode of ``seed`` (``env`` must be privileged: privileged groundings read it)."""
-    obs_dict, info = env.reset(seed=seed)
+    state = env.begin(seed)
     total, steps, parse_failures, exec_failures, action_failures = 0.0, 0, 0, 0, 0
     errors: list[str] = []
     previous, repeat = "", 0
-    for step in range(int(info["max_steps"])):
-        obs = observation_from_gym(obs_dict, info)
+    for step in range(env.max_steps):
+        obs = state.observation
+        privileged = state.privileged if env.config.privileged else None  # as a privileged env shows it
         repeat = repeat + 1 if obs.instruction == previous else 0
         previous = obs.instruction
         path = inside(viz_dir, f"{env.task.id}-seed{seed}-step{step:02d}.png") if viz_dir else None
         try:
-            decision = policy.decide(obs, privileged_from_gym(obs_dict, info), repeat)
+            decision = policy.decide(obs, privileged, repeat)
         except ProgportError as err:  # a parse or execution failure ends the episode
             parse_failures += int(isinstance(err, InstructionNotUnderstood))
             exec_failures += int(not isinstance(err, InstructionNotUnderstood))
@@ -71,13 +73,13 @@ def run_episode(env: TabletopEnv, policy: Policy, seed: int, viz_dir: Path | Non
             break
         if path is not None:
             _write_figure(path, obs, "", decision)
-        obs_dict, reward, terminated, truncated, info = env.step(decision.result.action)
-        total += reward
+        state = env.act(decision.result.action)
+        total += state.reward
         steps += 1
-        if "invalid_action" in info:
-            errors.append(f"step {step}: invalid action: {info['invalid_action']}")
+        if state.invalid_action is not None:
+            errors.append(f"step {step}: invalid action: {state.invalid_action}")
             action_failures += 1
-        if terminated or truncated:
+        if state.terminated or state.truncated:
             break
     return EpisodeResult(
         env.task.id,

@@ -27,10 +27,10 @@ def add_pretrain_commands(clip_app: typer.Typer) -> None:
     def pretrain(
         corpus: Path = typer.Option(..., "--corpus", help="Corpus folder (progport clip corpus)."),
         out: Path = typer.Option(..., "--out", help="Run folder (model.safetensors, loss.png, state)."),
-        model: str = typer.Option("vit-s8", "--model", help="Architecture preset: vit-s8, vit-t8, vit-tiny."),
+        model: str = typer.Option("vit-t8", "--model", help="Architecture preset: vit-t8 (CPU), vit-s8, vit-tiny."),
         iters: int = typer.Option(3000, "--iters", min=1, help="Training iterations."),
-        batch: int = typer.Option(64, "--batch", min=2, help="Images per iteration."),
-        lr: float = typer.Option(5e-4, "--lr", help="Peak learning rate (warm-up, then cosine)."),
+        batch: int = typer.Option(48, "--batch", min=2, help="Images per iteration."),
+        lr: float = typer.Option(1e-3, "--lr", help="Peak learning rate (warm-up, then cosine)."),
         region_weight: float = typer.Option(
             1.0, "--region-weight", help="Weight of the region-caption term beside CLIP's contrast (0: off)."
         ),
@@ -47,10 +47,11 @@ def add_pretrain_commands(clip_app: typer.Typer) -> None:
 
         check_threads(threads)
         opt.check_output_folder(out, "--out")
+        settings = {"preset": model, "iterations": iters, "batch_size": batch, "learning_rate": lr,
+                    "region_weight": region_weight, "seed": seed}  # fmt: skip
         config = ClipPretrainRunConfig(
-            corpus=corpus, out=out, preset=model, iterations=iters, batch_size=batch, learning_rate=lr,
-            region_weight=region_weight, seed=seed, holdout=holdout, device=device, resume=resume, half=half,
-        )  # fmt: skip
+            corpus=corpus, out=out, settings=settings, holdout=holdout, device=device, resume=resume, half=half
+        )
         set_threads(threads)
         result = pretrain_run(config, lambda line: typer.echo(line, err=True))
         typer.echo(jsonfile.dumps(result))

@@ -64,7 +64,7 @@ def clip_checkpoint_option() -> Any:
     return typer.Option(
         None,
         "--clip-checkpoint",
-        help="CLIP weights for maskclip or --action cliport-clip (or set PROGPORT_CLIP_CHECKPOINT).",
+        help="CLIP weights for maskclip or --action cliport-clip (or set PROGPORT_CLIP_CHECKPOINT); builtin: progport's pretrained stand-in (docs/vl-pretraining.md).",
     )
 
 

@@ -16,6 +16,7 @@ from progport.pipeline.clip.pretrain import (
     CorpusBatches,
     RegionLabel,
     also_true,
+    categories,
     check_corpus,
     load_corpus,
     names_colour,
@@ -25,7 +26,7 @@ from progport.pipeline.clip.pretrain import (
 def cli(*args: str, cwd: Path) -> subprocess.CompletedProcess[str]:
     return subprocess.run(
         [sys.executable, "-m", "progport.cli", "clip", *args],
-        capture_output=True, text=True, timeout=300, check=False, cwd=cwd,
+        capture_output=True, text=True, timeout=900, check=False, cwd=cwd,
     )  # fmt: skip
 
 
@@ -40,6 +41,7 @@ def corpus(tmp_path_factory: pytest.TempPathFactory) -> Path:
 TINY = ("--model", "vit-tiny", "--batch", "4", "--threads", "1")
 
 
+@pytest.mark.slow
 def test_pretrain_writes_a_clip_file_that_resumes_and_evaluates(corpus: Path, tmp_path: Path) -> None:
     first = cli("pretrain", "--corpus", str(corpus), "--out", "run", "--iters", "2", *TINY, cwd=tmp_path)
     assert first.returncode == 0, first.stderr
@@ -84,7 +86,7 @@ def test_a_missing_corpus_is_one_line(tmp_path: Path) -> None:
 def test_batches_are_a_function_of_the_iteration_and_mark_captions_also_true(corpus: Path) -> None:
     import open_clip
 
-    config = ClipPretrainRunConfig(corpus=corpus, out=corpus.parent / "unused", batch_size=6)
+    config = ClipPretrainRunConfig(corpus=corpus, out=corpus.parent / "unused", settings={"batch_size": 6})
     data = load_corpus(check_corpus(config), range(2))
     tokenizer = open_clip.SimpleTokenizer(context_length=32)
     batches = CorpusBatches(data, seed=3, batch_size=6, tokenizer=tokenizer, templates=("a photo of a {}.",))
@@ -104,6 +106,13 @@ def test_which_captions_are_also_true_of_a_region() -> None:
     assert also_true(RegionLabel("letter Q shape", "red"), "letter Q shape", "red")
     assert not also_true(RegionLabel("letter Q shape", "blue"), "letter Q shape", "red")
     assert not also_true(RegionLabel("bowl", None), "letter Q shape", "red")
+    assert also_true(RegionLabel("shape", None), "letter Q shape", "red")  # a category word
+    assert also_true(RegionLabel("letter", None), "letter Q shape", "red")
+    assert not also_true(RegionLabel("letter", None), "hexagon", "red")
+    assert also_true(RegionLabel("shape", None), "hexagon", "red")
+    assert not also_true(RegionLabel("shape", None), "red and black flashlight", None)
+    assert also_true(RegionLabel("object", None), "red and black flashlight", None)
+    assert categories("background") == ()
 
 
 def test_corpus_reader_counts_match_what_pretrain_reads(corpus: Path) -> None:

@@ -19,8 +19,10 @@ from typing import Any, Final
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
+from progport.backends.grounding.maskclip.pretraining.presets import PRESETS
+from progport.backends.grounding.maskclip.pretraining.trainer import PretrainSettings
 from progport.backends.options import validation_message
-from progport.core.limits import MAX_BATCH, MAX_ITERATIONS, MAX_SEED, memory_problem
+from progport.core.limits import memory_problem
 from progport.errors import ConfigError
 from progport.pipeline.clip.corpus_format import CorpusItem, CorpusReader, read_manifest
 
@@ -29,22 +31,23 @@ CONFIG_FILE: Final = "clip-config.json"
 BACKGROUND_CAPTIONS: Final = ("background", "table")
 RAW_CAPTION_SHARE: Final = 0.25  # region captions used as they are, without a prompt template
 ARTICLES: Final = ("a ", "an ", "the ")
+GENERIC_SHARE: Final = 0.2  # object regions captioned by a category word instead ("shape", "letter")
+GEOMETRIC: Final = frozenset(
+    ("triangle", "square", "plus", "diamond", "pentagon", "rectangle", "flower", "star", "circle", "ring",
+     "hexagon", "heart")
+)  # fmt: skip
 BYTES_PER_PIXEL: Final = 3 + 1 + 4 * 3 + 8  # image, mask, one float image and a long mask of a batch copy
 
 
 class ClipPretrainRunConfig(BaseModel):
-    """The whole configuration of one pretraining run (saved as ``RUN/clip-config.json``)."""
+    """The whole configuration of one pretraining run (saved as ``RUN/clip-config.json``): where the data
+    and the run live, and the trainer's ``PretrainSettings`` (architecture and optimisation)."""
 
     model_config = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False)
 
     corpus: Path
     out: Path
-    preset: str = "vit-s8"
-    iterations: int = Field(default=3000, ge=1, le=MAX_ITERATIONS)
-    batch_size: int = Field(default=64, ge=2, le=MAX_BATCH)
-    learning_rate: float = Field(default=5e-4, gt=0, le=1)
-    region_weight: float = Field(default=1.0, ge=0, le=100)
-    seed: int = Field(default=0, ge=0, le=MAX_SEED)
+    settings: PretrainSettings = Field(default_factory=PretrainSettings)
     holdout: int = Field(default=1, ge=1, le=1000)  # last shards kept for evaluation
     device: str = "cpu"
     resume: bool = False
@@ -60,19 +63,8 @@ class ClipPretrainRunConfig(BaseModel):
 
     @model_validator(mode="after")
     def _known_preset(self) -> ClipPretrainRunConfig:
-        from progport.backends.grounding.maskclip.pretraining.presets import PRESETS
-
-        PRESETS.get(self.preset)
+        PRESETS.get(self.settings.preset)
         return self
-
-    def settings(self) -> Any:
-        """The trainer's settings of this run."""
-        from progport.backends.grounding.maskclip.pretraining.trainer import PretrainSettings
-
-        return PretrainSettings(
-            preset=self.preset, iterations=self.iterations, batch_size=self.batch_size,
-            learning_rate=self.learning_rate, region_weight=self.region_weight, seed=self.seed,
-        )  # fmt: skip
 
 
 @dataclass(frozen=True)
@@ -94,14 +86,13 @@ def check_corpus(config: ClipPretrainRunConfig) -> CorpusReader:
             f"{config.corpus}: {reader.shard_count} finished shard(s), and --holdout keeps {config.holdout} for "
             "evaluation: generate more (progport clip corpus) or lower --holdout"
         )
-    if config.batch_size > len(reader) - config.holdout * manifest.shard_size:
-        raise ConfigError(f"--batch {config.batch_size} is more than the corpus's training images")
-    from progport.backends.grounding.maskclip.pretraining.presets import PRESETS
-
+    if config.settings.batch_size > len(reader) - config.holdout * manifest.shard_size:
+        raise ConfigError(f"--batch {config.settings.batch_size} is more than the corpus's training images")
     corpus = len(reader) * manifest.image_size**2 * BYTES_PER_PIXEL
-    steps = PRESETS.get(config.preset).training_bytes(config.batch_size, manifest.image_size)
+    settings = config.settings
+    steps = PRESETS.get(settings.preset).training_bytes(settings.batch_size, manifest.image_size)
     problem = memory_problem(
-        corpus + steps, f"reading corpus {config.corpus} and training {config.preset} at --batch {config.batch_size}"
+        corpus + steps, f"reading corpus {config.corpus} and training {settings.preset} at --batch {settings.batch_size}"
     )
     if problem is not None:
         raise ConfigError(problem)
@@ -144,9 +135,24 @@ def names_colour(caption: str, colour: str | None) -> str | None:
     return colour if colour is not None and colour.lower() in caption.lower() else None
 
 
+def categories(kind: str) -> tuple[str, ...]:
+    """The category words true of every object of ``kind``: the benchmark's programs ground "shape" and
+    "letter" on their own (``filter(filter(scene(), shape), letter)``), so the stand-in must know them."""
+    if kind == "background":
+        return ()
+    if kind.startswith("letter "):
+        return ("shape", "letter", "object")
+    if kind.startswith("digit "):
+        return ("shape", "digit", "number", "object")
+    if kind in GEOMETRIC:
+        return ("shape", "object")
+    return ("object",)
+
+
 def also_true(label: RegionLabel, kind: str, colour: str | None) -> bool:
     """Whether a caption with ``label`` is true of a region of ``kind`` and ``colour``."""
-    return label.kind == kind and (label.colour is None or label.colour == colour)
+    fits = label.kind == kind or label.kind in categories(kind)
+    return fits and (label.colour is None or label.colour == colour)
 
 
 def augment(image: np.ndarray, mask: np.ndarray, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
@@ -189,10 +195,15 @@ class CorpusBatches:
                 (k, r.caption, r.kind, r.colour) for k, r in enumerate(item.objects, start=1) if r.pixels
             ]
             for object_id, caption, kind, colour in present:
+                generic = categories(kind)
+                label = RegionLabel(kind, names_colour(caption, colour))
+                if generic and rng.random() < GENERIC_SHARE:
+                    caption = generic[int(rng.integers(len(generic)))]
+                    label = RegionLabel(caption, None)
                 text = region_text(caption, rng, self.templates)
                 if text not in texts:
                     texts[text] = len(texts)
-                    labels.append(RegionLabel(kind, names_colour(caption, colour)))
+                    labels.append(label)
                 owners.append((b, object_id, texts[text], kind, colour))
         allowed = np.ones((len(owners), len(texts)), dtype=bool)
         for r, (_, _, target, kind, colour) in enumerate(owners):
@@ -250,11 +261,11 @@ def _pretrain_locked(
     data = load_corpus(reader, train_shards)
     log(f"corpus: {len(data.items)} training images from {len(train_shards)} shards "
         f"({reader.shard_count - len(train_shards)} held out)")  # fmt: skip
-    settings = config.settings()
+    settings = config.settings
     image_size = reader.manifest.image_size
     context = int(settings.architecture(image_size)["text_cfg"]["context_length"])
     batches = CorpusBatches(
-        data, config.seed, config.batch_size, open_clip.SimpleTokenizer(context_length=context),
+        data, settings.seed, settings.batch_size, open_clip.SimpleTokenizer(context_length=context),
         TEMPLATE_SETS.get("maskclip85"),
     )  # fmt: skip
     metadata = {"corpus": {"path": str(config.corpus), "sha256": data.digest, "images": len(data.items),

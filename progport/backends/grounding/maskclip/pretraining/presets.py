@@ -47,19 +47,21 @@ class ClipPreset:
 PRESETS: Registry[ClipPreset] = Registry("CLIP pretraining preset")
 
 
-def _vit(width: int, layers: int, text_width: int, text_layers: int, embed: int) -> dict[str, Any]:
+def _vit(width: int, layers: int, text_width: int, text_layers: int, embed: int, context: int) -> dict[str, Any]:
     return {
         "embed_dim": embed,
         "vision_cfg": {"image_size": 64, "layers": layers, "width": width, "patch_size": 8, "head_width": 64},
-        "text_cfg": {"context_length": 32, "vocab_size": VOCAB_SIZE, "width": text_width,
+        "text_cfg": {"context_length": context, "vocab_size": VOCAB_SIZE, "width": text_width,
                      "heads": max(1, text_width // 64), "layers": text_layers},
         "quick_gelu": False,
     }  # fmt: skip
 
 
+# 20 tokens hold every MaskCLIP prompt of every benchmark concept ("a photo of the hard to see red and
+# white striped towel." is 14); longer corpus captions are cut, which only the image-level term sees.
 PRESETS.add("vit-s8", ClipPreset("ViT, patch 8, width 192 x 6 layers; text width 128 x 4 (about 10M)",
-                                 _vit(192, 6, 128, 4, 256)))  # fmt: skip
-PRESETS.add("vit-t8", ClipPreset("ViT, patch 8, width 128 x 4 layers; text width 128 x 2 (about 8M)",
-                                 _vit(128, 4, 128, 2, 128)))  # fmt: skip
+                                 _vit(192, 6, 128, 4, 256, 32)))  # fmt: skip
+PRESETS.add("vit-t8", ClipPreset("ViT, patch 8, width 128 x 4 layers; text width 128 x 2 (about 7.6M; CPU)",
+                                 _vit(128, 4, 128, 2, 128, 20)))  # fmt: skip
 PRESETS.add("vit-tiny", ClipPreset("ViT, patch 8, width 64 x 2 layers; text 64 x 1, for tests (about 3.3M)",
-                                   _vit(64, 2, 64, 1, 64)))  # fmt: skip
+                                   _vit(64, 2, 64, 1, 64, 20)))  # fmt: skip

@@ -22,8 +22,8 @@ import torch.nn.functional as F
 from pydantic import BaseModel, ConfigDict, Field
 
 from progport.backends import sealed
+from progport.backends.curves import grounding_loss_png as loss_curve_png
 from progport.backends.device import resolve_device
-from progport.backends.grounding.learned.trainer import loss_curve_png
 from progport.backends.grounding.maskclip.checkpoint import save_clip_checkpoint
 from progport.backends.grounding.maskclip.pretraining.losses import Regions, contrastive_loss, region_loss
 from progport.backends.grounding.maskclip.pretraining.presets import PRESETS
@@ -46,10 +46,10 @@ class PretrainSettings(BaseModel):
 
     model_config = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False)
 
-    preset: str = "vit-s8"
+    preset: str = Field(default="vit-t8", description="Architecture (presets.PRESETS).")
     iterations: int = Field(default=3000, ge=1, le=MAX_ITERATIONS)
-    batch_size: int = Field(default=64, ge=2, le=MAX_BATCH)  # images per step (contrast needs two)
-    learning_rate: float = Field(default=5e-4, gt=0, le=1)
+    batch_size: int = Field(default=48, ge=2, le=MAX_BATCH)  # images per step (contrast needs two)
+    learning_rate: float = Field(default=1e-3, gt=0, le=1)
     warmup: int = Field(default=100, ge=0, le=MAX_ITERATIONS)
     weight_decay: float = Field(default=0.1, ge=0, le=10)
     region_weight: float = Field(default=1.0, ge=0, le=100)  # the dense term beside CLIP's contrast

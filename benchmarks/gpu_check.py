@@ -269,7 +269,7 @@ def part_loader_workers(ctx: Context) -> dict[str, Any]:
 # -- torchrun ---------------------------------------------------------------------------------------
 def part_torchrun(ctx: Context) -> dict[str, Any]:
     """``progport train`` as the one rank of a torchrun launch (nccl on CUDA, gloo on the CPU)."""
-    from progport.backends.action.transporter.trainer import read_metrics
+    from progport.backends.action.transporter.metrics import read_metrics
 
     run = ctx.work / "torchrun-run"
     command = [

@@ -11,7 +11,8 @@ from pathlib import Path
 import pytest
 
 from progport.backends.action.transporter.config import TransporterConfig, TransporterTrainConfig
-from progport.backends.action.transporter.trainer import Trainer, read_metrics
+from progport.backends.action.transporter.metrics import read_metrics
+from progport.backends.action.transporter.trainer import Trainer
 from progport.cli import _os_error
 from progport.io.atomic import append_line
 from progport.testing.synthetic_transporter import SyntheticKitting

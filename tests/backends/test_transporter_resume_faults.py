@@ -12,8 +12,9 @@ import torch
 from safetensors.torch import load_file
 
 from progport.backends.action.transporter.config import TransporterConfig, TransporterTrainConfig
+from progport.backends.action.transporter.metrics import read_metrics
 from progport.backends.action.transporter.model_io import load_model
-from progport.backends.action.transporter.trainer import read_metrics, train
+from progport.backends.action.transporter.trainer import train
 from progport.errors import DataError
 from progport.signals import Terminated
 from progport.testing.synthetic_transporter import SignallingSource, SyntheticKitting

@@ -4,9 +4,9 @@ A run folder holds ``run.json`` (configs), ``checkpoint.safetensors`` (full stat
 iterations), ``model.safetensors`` (weights for inference), ``metrics.csv`` and ``loss.png``.
 Ctrl-C and SIGTERM (``timeout``, Slurm, ``docker stop``) stop after the current iteration and write a
 checkpoint first (``progport.signals.GracefulStop``); a second signal aborts, except while a
-checkpoint is being written (writes are atomic and always finish). ``metrics.csv`` rows are appended
-as whole lines and fsynced; on resume a torn last line (a crash mid-append) is dropped and the file
-rewritten atomically.
+checkpoint is being written (writes are atomic and always finish). ``metrics.csv`` is
+``metrics.py`` (whole lines appended and fsynced, a torn last line dropped on resume) and the loss
+curve ``progport.backends.curves``.
 
 **Several processes (DDP).** When ``torch.distributed`` is initialised (``progport train --nproc N``
 or ``torchrun``), the model is wrapped in ``DistributedDataParallel`` and every rank draws the same
@@ -23,8 +23,6 @@ worker processes (``loader.BatchLoader``), pinned when training on CUDA.
 
 from __future__ import annotations
 
-import csv
-import io
 import json
 import math
 import time
@@ -45,6 +43,12 @@ from progport.backends.action.transporter.batch import IndexedSource, SampleSour
 from progport.backends.action.transporter.config import TransporterConfig, TransporterTrainConfig
 from progport.backends.action.transporter.loader import BatchLoader
 from progport.backends.action.transporter.loss import transporter_loss
+from progport.backends.action.transporter.metrics import (
+    METRICS_FILE,
+    append_metrics,
+    read_metrics,
+    write_metrics,
+)
 from progport.backends.action.transporter.model import TransporterNet, build_model
 from progport.backends.action.transporter.model_io import MODEL_FILE, read_tensors, save_model
 from progport.backends.action.transporter.train_state import (
@@ -54,16 +58,15 @@ from progport.backends.action.transporter.train_state import (
     restore_state,
     save_state,
 )
+from progport.backends.curves import transporter_loss_png
 from progport.backends.device import resolve_device
 from progport.backends.progress import progress_bar
 from progport.errors import ConfigError, DataError, DivergedError
-from progport.io.atomic import append_line, atomic_write_bytes, atomic_write_text
+from progport.io.atomic import atomic_write_bytes, atomic_write_text
 from progport.signals import GracefulStop
 
 RUN_FILE = "run.json"
-METRICS_FILE = "metrics.csv"
 CURVE_FILE = "loss.png"
-METRIC_FIELDS = ("iteration", "loss", "pick_loss", "place_loss", "lr", "elapsed_s")
 # train fields a resumed run may change (iterations and cooldown only where the learning rate of the
 # iterations already done stays what it was, ``_check_schedule``)
 RESUMABLE_CHANGES = {"iterations", "checkpoint_every", "cooldown"}
@@ -215,23 +218,16 @@ class Trainer:
         return [row for row in read_metrics(path) if row["iteration"] <= up_to]
 
     def _write_metrics_file(self, rows: list[dict[str, float]]) -> None:
-        text = io.StringIO()
-        writer = csv.DictWriter(text, fieldnames=METRIC_FIELDS, lineterminator="\n")
-        writer.writeheader()
-        writer.writerows(_format_row(row) for row in rows)
-        atomic_write_text(self.out_dir / METRICS_FILE, text.getvalue())
+        write_metrics(self.out_dir / METRICS_FILE, rows)
 
     def _append_metrics(self, row: dict[str, float]) -> None:
-        """Append one row as a single write of a whole line, then fsync (a crash tears at most that line)."""
-        if not self.writer:
-            return
-        text = io.StringIO()
-        csv.DictWriter(text, fieldnames=METRIC_FIELDS, lineterminator="\n").writerow(_format_row(row))
-        append_line(self.out_dir / METRICS_FILE, text.getvalue().encode())  # a full disk names the file
+        """Append one logged row (rank 0 only; see ``metrics.append_metrics``)."""
+        if self.writer:
+            append_metrics(self.out_dir / METRICS_FILE, row)
 
     def _write_curve(self) -> None:
         if self.history:
-            atomic_write_bytes(self.out_dir / CURVE_FILE, loss_curve_png(self.history))
+            atomic_write_bytes(self.out_dir / CURVE_FILE, transporter_loss_png(self.history))
 
     # -- checkpoints ------------------------------------------------------------------------------
     def _sampler_to_save(self) -> np.random.Generator:
@@ -431,68 +427,6 @@ class Trainer:
             self._append_metrics(row)
             pick_sum, place_sum, count = 0.0, 0.0, 0
         self.counters = Counters(iteration, elapsed, (pick_sum, place_sum, count))
-
-
-def read_metrics(path: Path) -> list[dict[str, float]]:
-    """The rows of a ``metrics.csv``; a last line without its newline (torn by a crash) is left out.
-
-    Any other damage (a wrong header, a row that is not six numbers) is a DataError naming the file
-    and line: those rows were written whole, so something else changed the file.
-    """
-    try:
-        text = path.read_bytes().decode("utf-8")
-    except (OSError, UnicodeDecodeError) as err:
-        raise DataError(f"{path}: unreadable metrics file ({err})") from None
-    lines = text.split("\n")
-    lines.pop()  # "" after the final newline, or the torn remainder of an interrupted append
-    if not lines:
-        return []
-    if tuple(lines[0].split(",")) != METRIC_FIELDS:
-        raise DataError(f"{path}:1: not a metrics header (expected {','.join(METRIC_FIELDS)})")
-    rows = []
-    for number, line in enumerate(lines[1:], start=2):
-        values = line.split(",")
-        try:
-            if len(values) != len(METRIC_FIELDS):
-                raise ValueError(f"{len(values)} fields")
-            row = dict(zip(METRIC_FIELDS, map(float, values), strict=True))
-            if not math.isfinite(row["iteration"]) or row["iteration"] != int(row["iteration"]):
-                raise ValueError("the iteration is not a whole number")
-        except ValueError as err:
-            raise DataError(
-                f"{path}:{number}: malformed metrics row {line!r} ({err}); fix or delete that line"
-            ) from None
-        rows.append(row)
-    return rows
-
-
-def _format_row(row: dict[str, float]) -> dict[str, str]:
-    return {
-        "iteration": str(int(row["iteration"])),
-        **{k: repr(float(row[k])) for k in METRIC_FIELDS if k != "iteration"},
-    }
-
-
-def loss_curve_png(history: list[dict[str, float]]) -> bytes:
-    """PNG of total, pick and place loss against iteration (no global matplotlib state)."""
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
-
-    figure = Figure(figsize=(6, 3.5), dpi=100)
-    FigureCanvasAgg(figure)
-    axes = figure.add_subplot(1, 1, 1)
-    x = [row["iteration"] for row in history]
-    for key, label in (("loss", "total"), ("pick_loss", "pick"), ("place_loss", "place")):
-        axes.plot(x, [row[key] for row in history], label=label, linewidth=1.2)
-    axes.set_xlabel("iteration")
-    axes.set_ylabel("cross-entropy")
-    axes.set_yscale("log")
-    axes.grid(True, alpha=0.3)
-    axes.legend()
-    figure.tight_layout()
-    buffer = io.BytesIO()
-    figure.savefig(buffer, format="png")
-    return buffer.getvalue()
 
 
 def train(

@@ -8,7 +8,6 @@ uninterrupted one would; the state file (weights, AdamW, counters, loss history)
 from __future__ import annotations
 
 import hashlib
-import io
 import math
 import time
 from collections.abc import Callable, Sequence
@@ -22,6 +21,7 @@ import torch.nn.functional as F
 from pydantic import ValidationError
 
 from progport.backends import sealed
+from progport.backends.curves import grounding_loss_png
 from progport.backends.device import resolve_device
 from progport.backends.grounding.learned import checkpoint
 from progport.backends.grounding.learned.config import GroundingTrainConfig, NetConfig
@@ -174,30 +174,6 @@ def concept_losses(
     return bce.mean(dim=(-2, -1)) + dice_weight * dice
 
 
-def loss_curve_png(losses: Sequence[float], every: int = 25) -> bytes:
-    """PNG of the training loss (running mean over ``every`` steps) against iteration."""
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
-
-    values = np.asarray(losses, dtype=np.float64)
-    n = len(values) // every
-    means = values[: n * every].reshape(n, every).mean(axis=1) if n else values
-    steps = (np.arange(len(means)) + 1) * (every if n else 1)
-    figure = Figure(figsize=(6, 3.5), dpi=100)
-    FigureCanvasAgg(figure)
-    axes = figure.add_subplot(1, 1, 1)
-    axes.plot(steps, means, linewidth=1.2)
-    axes.set_xlabel("iteration")
-    axes.set_ylabel("BCE + Dice")
-    axes.set_yscale("log")
-    axes.grid(True, alpha=0.3)
-    axes.set_title("learned grounding: training loss")
-    figure.tight_layout()
-    buffer = io.BytesIO()
-    figure.savefig(buffer, format="png")
-    return buffer.getvalue()
-
-
 class GroundingTrainer:
     """One run: a ``SampleSet``, the concept embedder, configs and an output folder."""
 
@@ -281,7 +257,7 @@ class GroundingTrainer:
                       "elapsed_s": self.elapsed_s, "losses": self.losses,
                       "word_loss": self.word_loss.tolist()}  # fmt: skip
             sealed.write_tensors(self.out / STATE_FILE, tensors, checkpoint.FORMAT, "training-state", header)
-            atomic_write_bytes(self.out / CURVE_FILE, loss_curve_png(self.losses))
+            atomic_write_bytes(self.out / CURVE_FILE, grounding_loss_png(self.losses))
 
     def step(self) -> float:
         """One optimisation step on the batch of the current iteration; returns its loss."""

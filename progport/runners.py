@@ -194,14 +194,26 @@ class _Entry(Generic[U]):
 
 
 PARENT_POLL_S = 0.25  # how often a pool worker checks that the process that started it is alive
+IDLE_EXIT_S = 10.0  # how long an idle pool worker gets to exit on its own when the pool closes
 
 
 def _quiet_worker(parent: int | None = None) -> None:
     """Pool worker setup: Ctrl-C is the parent's to handle (it stops the workers itself), and the worker
     ends itself soon after its parent (pid ``parent``) dies, even by kill -9 (``_exit_with_parent``)."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, _end_worker)
     if parent is not None:
         _exit_with_parent(parent)
+
+
+def _end_worker(signum: int, _frame: object) -> None:
+    """SIGTERM (a pool closed with units still running): end now, but first unlink the named semaphores
+    this worker made (tqdm's lock, made by sentence-transformers), which the default action would leak."""
+    from multiprocessing import util
+
+    signal.signal(signal.SIGTERM, signal.SIG_IGN)  # a second SIGTERM would cut the unlinking short
+    util._run_finalizers(0)  # type: ignore[attr-defined]  # a worker's normal exit runs it (no public API)
+    os._exit(128 + signum)
 
 
 def _exit_with_parent(parent: int) -> None:
@@ -331,12 +343,19 @@ class ProcessPool(WorkPool[U, R]):
             return
         workers = dict(getattr(pool, "_processes", None) or {})  # pid -> Process (no public API)
         manager = getattr(pool, "_executor_manager_thread", None)
+        idle = not getattr(pool, "_pending_work_items", True)  # every unit's result is in
         pool.shutdown(wait=False, cancel_futures=True)
+        if idle:  # let idle workers end on the shutdown's sentinel: their exit handlers unlink named
+            for process in workers.values():  # semaphores (tqdm's lock), which a SIGTERM would leak
+                process.join(timeout=IDLE_EXIT_S)
         for process in workers.values():
             if process.is_alive():
                 process.terminate()
         for process in workers.values():
             process.join(timeout=10)
+            if process.is_alive():  # its SIGTERM handler hung (a lock held where the signal came)
+                process.kill()
+                process.join()
         if manager is not None:  # let it close its wake-up pipe now: at interpreter exit (Python 3.11)
             manager.join(timeout=10)  # the pool's atexit hook would race it, and print an EBADF traceback
 

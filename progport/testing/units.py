@@ -55,3 +55,22 @@ class DieOn:
         if x == self.bad:
             os._exit(17)
         return square(x)
+
+
+
+@dataclass(frozen=True)
+class HoldTqdmLock:
+    """Makes tqdm's multiprocessing lock in its worker (as sentence-transformers' ``encode`` does: a named
+    semaphore the worker's exit handlers unlink), marks ``folder`` with the worker's pid, then sleeps
+    the unit's seconds."""
+
+    folder: Path
+
+    def __call__(self, seconds: float) -> float:
+        from tqdm import trange
+
+        for _ in trange(1, disable=True):
+            pass
+        (self.folder / f"lock-{os.getpid()}").touch()
+        time.sleep(seconds)
+        return seconds

@@ -75,14 +75,8 @@ def register(app: typer.Typer) -> None:
         the whole instruction's sentence embedding, from the same demonstrations, without grounding;
         --action cliport-clip embeds it with CLIP's text tower and adds CLIP relevance maps.
         """
-        from progport.backends.action.transporter.config import profile as get_profile
         from progport.pipeline.training.launch import train
-        from progport.pipeline.training.run import (
-            TrainRunConfig,
-            check_run_folder,
-            check_threads,
-            split_tasks,
-        )
+        from progport.pipeline.training.run import TrainRunConfig, check_threads, split_tasks
 
         check_threads(threads)
         opt.check_output_folder(out, "--out")
@@ -90,7 +84,6 @@ def register(app: typer.Typer) -> None:
         opt.check_cache_dir()
         if lexicon is not None:
             opt.check_input_file(lexicon, "--lexicon")
-        get_profile(profile)
         where = opt.executor_config(executor, workers, ray_address)
         towers = opt.action_takes_clip(action)  # cliport-clip: --clip-checkpoint is its CLIP towers
         config = TrainRunConfig.build(
@@ -124,7 +117,6 @@ def register(app: typer.Typer) -> None:
             sampling=sampling,
             overrides=opt.model_settings(model),
         )
-        check_run_folder(config)
         summary = train(config, lambda line: typer.echo(line, err=True), where, threads)
         if summary is not None:  # None: a torchrun rank other than 0
             typer.echo(jsonfile.dumps(summary))

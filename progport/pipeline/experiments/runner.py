@@ -243,11 +243,13 @@ def train_unit(unit: TrainingUnit) -> tuple[str, ...]:
     """
     import torch
 
-    from progport.pipeline.training.run import run_lock, train_run
+    from progport.pipeline.training.launch import locked_run
+    from progport.pipeline.training.run import check_train_config, train_run
 
     torch.set_num_threads(unit.threads)
     lines: list[str] = []
-    with run_lock(unit.config, "experiment"):  # --models may be shared by other experiments
+    check_train_config(unit.config)
+    with locked_run(unit.config, "experiment"):  # --models may be shared by other experiments
         train_run(unit.config, lines.append)
     return tuple(lines)
 

@@ -1,9 +1,10 @@
 """Launching a training run: one process, ``--nproc N`` spawned DDP ranks, or one ``torchrun`` rank.
 
-``train`` is the process dispatch of ``progport train`` (and of experiments): it checks the settings
-and the process count before any work, locks the run folder and runs ``run.train_run`` (what one
-worker does) here, on each spawned rank (``launch``) or as this torchrun rank. Ranks join their
-process group through ``ddp.py``; see its docstring for how signals reach the ranks.
+``train`` is the process dispatch of ``progport train`` (and of experiments): it checks the process
+count and what the config's validators cannot see before any work, checks and locks the run folder
+(``locked_run``) and runs ``run.train_run`` (what one worker does) here, on each spawned rank
+(``launch``) or as this torchrun rank. Ranks join their process group through ``ddp.py``; see its
+docstring for how signals reach the ranks.
 """
 
 from __future__ import annotations
@@ -15,6 +16,7 @@ import signal
 import sys
 import time
 import traceback
+from collections.abc import Iterator
 from typing import TYPE_CHECKING, Any
 
 from progport import signals
@@ -29,9 +31,9 @@ from progport.pipeline.training.ddp import (
 from progport.pipeline.training.run import (
     Log,
     TrainRunConfig,
+    check_run_folder,
     check_train_config,
     ensure_all_demos,
-    run_lock,
     set_threads,
     train_run,
 )
@@ -52,7 +54,7 @@ def train(
     """``progport train``: on one process, ``config.nproc`` spawned ranks, or as a torchrun rank.
 
     Returns the summary to print (None on torchrun ranks other than 0, which print nothing). The run
-    folder is locked throughout (``run_lock``; by rank 0 or the launcher of the ranks): a second run
+    folder is locked throughout (``locked_run``; by rank 0 or the launcher of the ranks): a second run
     on it fails at once. ``command`` names the command that holds it (for the second run's message).
     """
     from progport.runners import PoolConfig, open_pool
@@ -61,21 +63,43 @@ def train(
     check_train_config(config)  # before the lock makes the folder
     where = pool_config or PoolConfig(workers=config.workers)
     if config.nproc > 1:
-        with run_lock(config, command):
+        with locked_run(config, command):
             return launch(config, log, where, threads)
     set_threads(threads)
     if not under_torchrun():
-        with run_lock(config, command), open_pool(where) as pool:
+        with locked_run(config, command), open_pool(where) as pool:
             return train_run(config, log, pool)
     rank, world, local_rank = torchrun_world()
     if threads is None:
         set_threads(max(1, (os.cpu_count() or 1) // int(os.environ.get("LOCAL_WORLD_SIZE", world))))
     with process_group(config.device, rank, world, local_rank):
         if rank != 0:
-            train_run(config, lambda _line: None)
+            with locked_run(config, command, hold=False):
+                train_run(config, lambda _line: None)
             return None
-        with run_lock(config, command), open_pool(where) as pool:
+        with locked_run(config, command), open_pool(where) as pool:
             return train_run(config, log, pool)
+
+
+@contextlib.contextmanager
+def locked_run(config: TrainRunConfig, command: str, hold: bool = True) -> Iterator[None]:
+    """The run folder ``config.out``, checked and locked for the block: the one place that runs
+    ``check_run_folder`` (and holds the lock, ``progport.io.lock``, naming ``command``).
+
+    The check runs twice on purpose: before the lock, so that a refused run leaves no folder behind
+    (taking the lock makes it), and again under it, because another run may have started in the folder
+    between the two (the race guard). ``hold=False``: a torchrun rank other than 0 checks without the
+    lock, which rank 0 holds, so that it refuses a bad run itself instead of waiting for rank 0.
+    """
+    from progport.io.lock import folder_lock
+
+    check_run_folder(config)
+    if not hold:
+        yield
+        return
+    with folder_lock(config.out, command):
+        check_run_folder(config)  # again, under the lock
+        yield
 
 
 def _die_with_parent() -> None:

@@ -1,23 +1,27 @@
-"""Imitation training of the action modules from nothing: demos, grounded samples, the trainer.
+"""Imitation training of the action modules from nothing: the run's configuration and what one worker does.
 
-``train_run`` is what ``progport train`` does: generate missing demonstrations, ground every step
-with the chosen backend (program execution only, no action module), train Q_pick/Q_place, and
-record the run's configuration next to its checkpoints. ``launch.train`` adds the processes: one,
-``nproc`` DDP ranks spawned there, or this process as one rank of a ``torchrun`` launch (``ddp.py``).
+``TrainRunConfig`` is the whole configuration of ``progport train``, checked where it is built (its
+validators) and, for what needs the backends' registries or the disk, by ``check_train_config`` and
+``check_run_folder`` before any work. ``train_run`` is what one worker does with a checked config:
+generate missing demonstrations, build the samples (``samples.py``), train Q_pick/Q_place and
+record the configuration next to its checkpoints. ``launch.train`` checks, locks the run folder and
+starts the processes: one, ``nproc`` DDP ranks, or this process as one rank of a ``torchrun`` launch
+(``ddp.py``).
 """
 
 from __future__ import annotations
 
 import os
 import time
-from collections.abc import Callable, Iterable
-from contextlib import AbstractContextManager
+from collections.abc import Callable
 from dataclasses import asdict, is_dataclass, replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from pydantic import Field, field_validator, model_validator
+from pydantic import Field, ValidationError, field_validator, model_validator
+from typing_extensions import Self
 
+from progport.backends.options import validation_message
 from progport.core.limits import (
     GIB,
     MACHINE,
@@ -30,7 +34,7 @@ from progport.core.limits import (
     MEMORY_BUDGET,
     memory_problem,
 )
-from progport.errors import ConfigError, DataError
+from progport.errors import ConfigError, DataError, ProgportError
 from progport.pipeline.config import (
     BackendSection,
     ParserSection,
@@ -41,11 +45,8 @@ from progport.pipeline.config import (
 )
 
 if TYPE_CHECKING:
-    import numpy as np
-
     from progport.backends.action.transporter.config import TransporterConfig, TransporterTrainConfig
     from progport.backends.grounding.maskclip.config import MaskCLIPConfig
-    from progport.pipeline.training.sample_bank import RecordedStep, Relevance, SampleBank
     from progport.runners import WorkPool
 
 Log = Callable[[str], None]
@@ -93,6 +94,27 @@ class TrainRunConfig(DemoRunConfig):
     # TransporterConfig fields set over the profile's (``--model FIELD=VALUE``)
     overrides: dict[str, Any] = Field(default_factory=dict)
 
+    @classmethod
+    def build(cls, **values: Any) -> Self:
+        """As ``Section.build``, but a refusal of the run's own checks (an unknown ``profile``,
+        ``_settings_hold``) is raised as it is: its message is the one line the CLI prints."""
+        try:
+            return cls.model_validate(values)
+        except ValidationError as error:
+            problems = error.errors()
+            own = problems[0].get("ctx", {}).get("error") if len(problems) == 1 else None
+            if isinstance(own, ProgportError) and problems[0]["loc"] in ((), ("profile",)):
+                raise own from None
+            raise ConfigError(validation_message(error, cls, f"{cls.__name__} configuration")) from None
+
+    @field_validator("profile")
+    @classmethod
+    def _known_profile(cls, value: str) -> str:
+        from progport.backends.action.transporter.config import profile as get_profile
+
+        get_profile(value)  # an unknown name lists the valid ones
+        return value
+
     @field_validator("clip")
     @classmethod
     def _clip_options(cls, value: dict[str, Any] | None) -> dict[str, Any] | None:
@@ -108,6 +130,23 @@ class TrainRunConfig(DemoRunConfig):
             where = f"--action cliport-clip, not {self.action}"
             raise ValueError(f"CLIP towers (--clip-checkpoint) apply to {where}")
         return self
+
+    @model_validator(mode="after")
+    def _settings_hold(self) -> TrainRunConfig:
+        """``--cooldown`` within the run, valid ``--model`` settings, a step that fits in memory."""
+        self.settings()
+        return self
+
+    def check_backends(self) -> None:
+        """The checks that look the action and grounding up in their registries: a grounding where the
+        action needs one, its options, no ``--model`` setting the action fixes itself.
+
+        Not validators: a lookup imports the backend (torch), and an experiment builds a config per
+        model only to name its folder.
+        """
+        check_grounding_section(self.action, self.grounding)
+        check_options("grounding", self.grounding)
+        check_fixed_settings(self)
 
     def clip_config(self, device: str) -> MaskCLIPConfig:
         """The CLIP towers of a cliport-clip run, on ``device``."""
@@ -283,41 +322,32 @@ def ensure_all_demos(
     return folders
 
 
-def run_lock(config: DemoRunConfig, command: str) -> AbstractContextManager[None]:
-    """The exclusive lock of the run folder ``config.out`` (``progport.io.lock``; made if missing)."""
-    from progport.io.lock import folder_lock
-
-    return folder_lock(config.out, command)
-
-
-def check_train_config(config: TrainRunConfig) -> tuple[TransporterTrainConfig, TransporterConfig]:
-    """Refuse, before any work, a bad setting, grounding or option; returns the training and model configs."""
-    settings = config.settings()
-    check_grounding_section(config.action, config.grounding)
-    check_options("grounding", config.grounding)
-    check_fixed_settings(config)
+def check_train_config(config: TrainRunConfig) -> None:
+    """Refuse, before any work, what the config's validators cannot see: a grounding or option the
+    backends refuse (``check_backends``) and imported demonstrations that cannot serve the run."""
+    config.check_backends()
     from progport.pipeline.training.demos_source import check_imported_demos
 
     grounding = config.grounding.name if config.grounding is not None else None
     check_imported_demos(config.data_dir, config.tasks, config.demos, grounding)
-    return settings
 
 
 def train_run(config: TrainRunConfig, log: Log, pool: WorkPool[Any, Any] | None = None) -> dict[str, Any]:
     """Run the training of ``config`` in this process (one rank when ``torch.distributed`` is initialised).
 
+    ``config`` is checked and its folder locked by the caller (``launch.train``, ``launch.locked_run``).
     Rank 0 generates missing demonstrations (on the work pool ``pool``) while the other ranks wait; every rank
-    grounds the same samples; the trainer splits each batch over the ranks and rank 0 writes.
+    builds the same samples; the trainer splits each batch over the ranks and rank 0 writes.
     """
     from progport.backends.action.transporter.trainer import train as run_training
     from progport.backends.action.transporter.trainer import world
     from progport.io.atomic import atomic_write_text
     from progport.pipeline.training.ddp import rank_device, wait_for_rank_zero
     from progport.pipeline.training.demos_source import demo_provenance, demo_steps
+    from progport.pipeline.training.samples import samples_for
 
-    check_run_folder(config)
     rank, size = world()
-    train_config, base = check_train_config(config)  # a bad setting is refused before any work
+    train_config, base = config.settings()
     started = time.perf_counter()
     if rank == 0:
         folders = ensure_all_demos(config, log, pool)
@@ -331,7 +361,11 @@ def train_run(config: TrainRunConfig, log: Log, pool: WorkPool[Any, Any] | None 
     )
     local_rank = int(os.environ.get("LOCAL_RANK", "0")) if size > 1 else 0
     device = rank_device(config.device, local_rank) if size > 1 else config.device
-    model_config, bank, skipped, extra = samples_for(config, base, steps, device)
+    clip = config.clip_config(device) if config.action == "cliport-clip" else None
+    model_config, bank, skipped, extra = samples_for(
+        config.action, base, steps, grounding=config.grounding, parser=config.parser,
+        sampling=config.sampling, clip=clip,
+    )  # fmt: skip
     from progport.pipeline.training.sample_bank import SAMPLING_DESCRIPTIONS
 
     log(
@@ -392,79 +426,6 @@ def check_fixed_settings(config: TrainRunConfig) -> None:
             f"--model {clash[0]}={config.overrides[clash[0]]}: --action {config.action} sets "
             f"{', '.join(fixed)} itself; drop it"
         )
-
-
-def samples_for(
-    config: TrainRunConfig,
-    base: TransporterConfig,
-    steps: Iterable[tuple[str, RecordedStep]],
-    device: str = "cpu",
-) -> tuple[TransporterConfig, SampleBank, int, dict[str, Any]]:
-    """The model config, samples, skipped steps and extra checkpoint metadata of the run's action.
-
-    ``steps``: (task, step). ``transporter``: every step parsed and grounded with the configured
-    backend. ``cliport``: the baseline's sentence-conditioned variant of the profile's model, every step
-    with its instruction's embedding, and per task the centroid its inference picks the primitive with.
-    ``cliport-clip``: the same with CLIP's sentence embeddings and each step's CLIP relevance map (CLIP
-    on ``device``), recording the CLIP weights' identity and map settings.
-    """
-    from progport.pipeline.training.sample_bank import build_bank
-
-    if config.action == "cliport":
-        from progport.backends.action.cliport import ENCODER_KEY, cliport_model_config, encoder_identity
-        from progport.backends.text.minilm import MiniLMEncoder
-
-        encoder = MiniLMEncoder.load()
-        identity = {ENCODER_KEY: encoder_identity()}
-        return _sentence_samples(
-            cliport_model_config(base), steps, encoder.encode, None, identity, config.sampling
-        )
-    if config.action == "cliport-clip":
-        from progport.backends.action.cliport import ENCODER_KEY
-        from progport.backends.action.cliport_clip import (
-            CLIP_CONFIG_KEY,
-            ClipTowers,
-            cliport_clip_model_config,
-        )
-
-        towers = ClipTowers.load(config.clip_config(device))
-        extra = {ENCODER_KEY: towers.identity, CLIP_CONFIG_KEY: towers.recorded_config()}
-        model_config = cliport_clip_model_config(base, towers.dim)
-        return _sentence_samples(model_config, steps, towers.encode, towers.relevance, extra, config.sampling)
-    from progport.backends.grounding.base import create_grounding
-    from progport.ccg import Parser, load_lexicon
-    from progport.dsl.executor import ProgramExecutor
-    from progport.pipeline.rollout.parsing import InstructionCache
-
-    assert config.grounding is not None  # checked by check_grounding_section
-    executor = ProgramExecutor(create_grounding(config.grounding.name, config.grounding.options))
-    parses = InstructionCache(Parser(load_lexicon(config.parser.lexicon)))
-    bank, skipped = build_bank((step for _, step in steps), base, executor, parses, config.sampling)
-    return base, bank, skipped, {}
-
-
-def _sentence_samples(
-    model_config: TransporterConfig,
-    steps: Iterable[tuple[str, RecordedStep]],
-    encode: Callable[[list[str]], np.ndarray],
-    relevance: Relevance | None,
-    extra: dict[str, Any],
-    sampling: str,
-) -> tuple[TransporterConfig, SampleBank, int, dict[str, Any]]:
-    """A sentence-conditioned baseline's samples (every step) and its per-task primitive prototypes."""
-    import numpy as np
-
-    from progport.backends.action.cliport import PROTOTYPES_KEY, primitive_prototypes
-    from progport.pipeline.training.sample_bank import build_sentence_bank
-
-    pairs = list(steps)
-    tasks, recorded = [task for task, _ in pairs], [step for _, step in pairs]
-    unique = sorted({s.obs.instruction for s in recorded})
-    embeddings = dict(zip(unique, encode(unique), strict=True))
-    bank = build_sentence_bank(recorded, model_config, embeddings, relevance, sampling)
-    texts = np.stack([embeddings[s.obs.instruction] for s in recorded])
-    prototypes = primitive_prototypes(texts, [s.action.primitive for s in recorded], tasks)
-    return model_config, bank, 0, {**extra, PROTOTYPES_KEY: prototypes}
 
 
 def _result_json(result: object) -> dict[str, object]:

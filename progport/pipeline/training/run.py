@@ -134,7 +134,8 @@ class TrainRunConfig(DemoRunConfig):
     @model_validator(mode="after")
     def _settings_hold(self) -> TrainRunConfig:
         """``--cooldown`` within the run, valid ``--model`` settings, a step that fits in memory."""
-        self.settings()
+        train, model = self.settings()
+        check_training_memory(model, train.batch_size, self.device)
         return self
 
     def check_backends(self) -> None:
@@ -155,7 +156,8 @@ class TrainRunConfig(DemoRunConfig):
         return MaskCLIPConfig(**{**(self.clip or {}), "device": device})
 
     def settings(self) -> tuple[TransporterTrainConfig, TransporterConfig]:
-        """The profile's training and model configs with this run's changes (a bad one: one ConfigError)."""
+        """The profile's training and model configs with this run's changes (a bad one: one ConfigError;
+        a config built by ``build`` has had them checked, and its step's memory, once already)."""
         from progport.backends.action.transporter.config import profile as get_profile
 
         chosen = get_profile(self.profile)
@@ -172,9 +174,7 @@ class TrainRunConfig(DemoRunConfig):
         if self.batch_size is not None:
             changes["batch_size"] = self.batch_size
         settings = dict(self.overrides) | ({} if self.rotations is None else {"n_rotations": self.rotations})
-        train, model = chosen.train.replace(**changes), chosen.model.replace(**settings)
-        check_training_memory(model, train.batch_size, self.device)
-        return train, model
+        return chosen.train.replace(**changes), chosen.model.replace(**settings)
 
     def batch(self) -> int:
         """The global batch size: ``batch_size``, else the profile's."""

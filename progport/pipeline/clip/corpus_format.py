@@ -20,8 +20,9 @@ from pathlib import Path
 from typing import Any, Final, Literal
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, ValidationError
+from pydantic import BaseModel, ConfigDict, ValidationError, model_validator
 
+from progport.core import limits
 from progport.errors import DataError
 from progport.io import jsonfile
 from progport.io.atomic import atomic_write_bytes
@@ -82,6 +83,29 @@ class CorpusManifest(BaseModel):
     kinds: tuple[str, ...]
     generator: dict[str, Any]
     shards: tuple[ShardEntry, ...]
+
+    @model_validator(mode="after")
+    def _consistent(self) -> CorpusManifest:
+        """Settings ``clip corpus`` can make, and finished shards that fit them: each index once, in order,
+        holding the images its index plans (a shard listed twice would be trained on and held out)."""
+        high = limits.CORPUS_IMAGE_SIZES[1]
+        if not 1 <= self.n <= limits.MAX_CORPUS_IMAGES:
+            raise ValueError(f"n is {self.n}, not in 1..{limits.MAX_CORPUS_IMAGES}")
+        if not 1 <= self.shard_size <= limits.MAX_CORPUS_SHARD:
+            raise ValueError(f"shard_size is {self.shard_size}, not in 1..{limits.MAX_CORPUS_SHARD}")
+        if not 1 <= self.image_size <= high:
+            raise ValueError(f"image_size is {self.image_size}, not in 1..{high}")
+        indices = [entry.index for entry in self.shards]
+        if indices != sorted(set(indices)):
+            raise ValueError(f"the shards are not each listed once in increasing order (indices {indices})")
+        for entry in self.shards:
+            planned = min(self.shard_size, self.n - entry.index * self.shard_size)
+            if not 0 <= entry.index < self.planned_shards or entry.count != planned:
+                raise ValueError(
+                    f"shard {entry.index} of {entry.count} images is not one of {self.n} images in shards of "
+                    f"{self.shard_size}"
+                )
+        return self
 
     @property
     def planned_shards(self) -> int:
@@ -195,8 +219,9 @@ def read_manifest(path: Path) -> CorpusManifest:
         return CorpusManifest.model_validate(raw)
     except ValidationError as err:
         first = err.errors()[0]
-        where = ".".join(str(part) for part in first["loc"]) or "manifest"
-        raise DataError(f"{file}: invalid manifest at {where}: {first['msg']}") from None
+        where = ".".join(str(part) for part in first["loc"])
+        message = str(first["msg"]).removeprefix("Value error, ")
+        raise DataError(f"{file}: invalid manifest{f' at {where}' if where else ''}: {message}") from None
 
 
 class CorpusReader:
@@ -242,7 +267,7 @@ class CorpusReader:
             raise DataError(
                 f"{npz_path}: shard {entry.index} does not match its checksum in {MANIFEST} (damaged or edited)"
             )
-        return _decode_shard(npz, jsonl, entry, npz_path)
+        return _decode_shard(npz, jsonl, entry, self.manifest.image_size, npz_path)
 
     def concepts(self) -> tuple[str, ...]:
         """Every distinct region kind and colour name in the finished shards, sorted (read from the jsonl
@@ -269,7 +294,7 @@ def _jsonl_lines(path: Path) -> list[dict[str, Any]]:
         raise DataError(f"{path}: a line is not valid JSON ({err})") from None
 
 
-def _decode_shard(npz: bytes, jsonl: bytes, entry: ShardEntry, where: Path) -> list[CorpusItem]:
+def _decode_shard(npz: bytes, jsonl: bytes, entry: ShardEntry, image_size: int, where: Path) -> list[CorpusItem]:
     """The items of a shard whose bytes matched their checksum."""
     with np.load(io.BytesIO(npz), allow_pickle=False) as arrays:
         images, masks = arrays["images"], arrays["masks"]
@@ -277,6 +302,11 @@ def _decode_shard(npz: bytes, jsonl: bytes, entry: ShardEntry, where: Path) -> l
     if not len(images) == len(masks) == len(lines) == entry.count:
         raise DataError(f"{where}: shard {entry.index} holds {len(images)} images, {len(lines)} captions, "
                         f"the manifest says {entry.count}")  # fmt: skip
+    side = (len(images), image_size, image_size)
+    if images.shape != (*side, 3) or masks.shape != side or images.dtype != np.uint8 or masks.dtype != np.uint8:
+        raise DataError(f"{where}: shard {entry.index} holds {images.dtype} images {images.shape[1:]} and "
+                        f"{masks.dtype} masks {masks.shape[1:]}, not the manifest's uint8 images of "
+                        f"{image_size}x{image_size}")  # fmt: skip
     return [
         CorpusItem(
             image=image,

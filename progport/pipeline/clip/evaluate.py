@@ -52,10 +52,16 @@ def corpus_eval(checkpoint: Path, corpus: Path, holdout: int, device: str = "cpu
     """Pointing and zero-shot kind/colour accuracy on the first ``limit`` images of the last ``holdout``
     finished shards, split by whether the region's words are unseen in the benchmark."""
     from progport.core.vocabulary import COLORS, test_only_words
+    from progport.errors import DataError
     from progport.pipeline.clip.corpus_format import CorpusReader
 
     reader = CorpusReader(corpus)
-    shards = range(max(0, reader.shard_count - holdout), reader.shard_count)
+    if holdout > reader.shard_count:  # before: every shard, the training ones among them, scored as held out
+        raise DataError(
+            f"--holdout {holdout} is more than the {reader.shard_count} finished shard(s) of {corpus}; "
+            "give the --holdout the run was pretrained with"
+        )
+    shards = range(reader.shard_count - holdout, reader.shard_count)
     items = [item for index in shards for item in reader.read_shard(index)][:limit]
     side = reader.manifest.image_size
     grounder = grounder_for(checkpoint, (side, side), device)

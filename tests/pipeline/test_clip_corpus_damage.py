@@ -1,0 +1,97 @@
+"""A damaged corpus manifest or shard, and a --holdout past the corpus, are one ``error:`` line before
+any training or scoring (issue 27, round 3, part B): before, a shard listed twice was trained on and
+scored as held out, ``clip eval --holdout 99`` scored every shard (the training ones among them), and
+a manifest whose image size differs from its shards' arrays trained without a word."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+
+from progport.errors import DataError
+from progport.pipeline.clip.corpus_format import (
+    CORPUS_FORMAT,
+    CORPUS_VERSION,
+    MANIFEST,
+    CorpusItem,
+    CorpusManifest,
+    CorpusReader,
+    RegionCaption,
+    write_shard,
+)
+
+
+def _corpus(folder: Path, side: int = 8) -> Path:
+    """Three shards of two ``side`` x ``side`` items, written with the format API alone."""
+    rng = np.random.default_rng(0)
+
+    def item() -> CorpusItem:
+        mask = np.zeros((side, side), np.uint8)
+        mask[1:4, 2:5] = 1
+        image = rng.integers(0, 256, (side, side, 3), dtype=np.uint8)
+        return CorpusItem(image, mask, "a photo of a red cube.", (RegionCaption("red cube", "red", "block", 9),))
+
+    entries = tuple(write_shard(folder, i, [item(), item()]) for i in range(3))
+    manifest = CorpusManifest(
+        format=CORPUS_FORMAT, version=CORPUS_VERSION, seed=0, n=6, image_size=side, exclude_split=None,
+        shard_size=2, excluded_words=(), colours={"red": (255, 0, 0)}, kinds=("block",), generator={},
+        shards=entries,
+    )  # fmt: skip
+    (folder / MANIFEST).write_text(manifest.to_json())
+    return folder
+
+
+def _edit(folder: Path, change: Callable[[dict[str, Any]], None]) -> None:
+    manifest = json.loads((folder / MANIFEST).read_text())
+    change(manifest)
+    (folder / MANIFEST).write_text(json.dumps(manifest))
+
+
+@pytest.mark.parametrize(
+    ("change", "needle"),
+    [
+        (lambda m: m["shards"].append(m["shards"][0]), "not each listed once in increasing order"),
+        (lambda m: m["shards"].reverse(), "not each listed once in increasing order"),
+        (lambda m: m["shards"][1].update(count=-4), "shard 1 of -4 images is not one of 6 images in shards of 2"),
+        (lambda m: m["shards"][2].update(index=7), "shard 7 of 2 images is not one of 6"),
+        (lambda m: m.update(n=-5), "n is -5, not in 1.."),
+        (lambda m: m.update(shard_size=0), "shard_size is 0, not in 1.."),
+        (lambda m: m.update(image_size=100000), "image_size is 100000, not in 1..224"),
+    ],
+)
+def test_an_inconsistent_manifest_is_refused_naming_it(
+    tmp_path: Path, change: Callable[[dict[str, Any]], None], needle: str
+) -> None:
+    corpus = _corpus(tmp_path)
+    _edit(corpus, change)
+    with pytest.raises(DataError, match="invalid manifest: ") as caught:
+        CorpusReader(corpus)
+    assert needle in str(caught.value) and str(corpus / MANIFEST) in str(caught.value)
+
+
+def test_shards_of_another_size_than_the_manifest_says_are_refused(tmp_path: Path) -> None:
+    corpus = _corpus(tmp_path)
+    _edit(corpus, lambda m: m.update(image_size=16))
+    with pytest.raises(DataError, match=r"shard 0 holds uint8 images \(8, 8, 3\).* not the manifest's uint8 images of 16x16"):
+        CorpusReader(corpus).read_shard(0)
+
+
+def test_clip_eval_refuses_a_holdout_past_the_corpus_before_loading_a_model(tmp_path: Path) -> None:
+    corpus = _corpus(tmp_path / "corpus")
+    done = subprocess.run(
+        [sys.executable, "-m", "progport.cli", "clip", "eval", str(tmp_path / "no-model.safetensors"),
+         "--corpus", str(corpus), "--holdout", "4"],
+        capture_output=True, text=True, timeout=120, check=False, cwd=tmp_path,
+    )  # fmt: skip
+    assert done.returncode == 2, done.stderr
+    assert done.stderr.splitlines() == [
+        f"error: --holdout 4 is more than the 3 finished shard(s) of {corpus}; "
+        "give the --holdout the run was pretrained with"
+    ]

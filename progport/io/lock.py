@@ -64,12 +64,12 @@ def folder_lock(folder: Path, command: str, name: str = LOCK_FILE) -> Iterator[N
         try:
             yield
         except BaseException:
-            del _held[key]
             _remove_if_bare(made, name)  # still locked: a run waiting on it is refused, not misled
             raise
-        del _held[key]
-        with suppress(OSError):
-            os.ftruncate(fd, 0)  # no holder named once released
+        finally:
+            del _held[key]
+            with suppress(OSError):
+                os.ftruncate(fd, 0)  # no holder named once released
     finally:
         os.close(fd)  # releases the lock (spawned worker processes never hold it)
 

@@ -27,6 +27,7 @@ def test_a_failed_run_keeps_a_folder_that_was_there_or_holds_something(tmp_path:
     there.mkdir()
     _fail_in(there)
     assert [p.name for p in there.iterdir()] == [LOCK_FILE]
+    assert (there / LOCK_FILE).read_text() == ""  # released: it names no holder
     written = tmp_path / "new" / "run"
     with pytest.raises(KeyboardInterrupt), folder_lock(written, "train"):
         (written / "metrics.csv").write_text("iteration\n")

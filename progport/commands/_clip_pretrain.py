@@ -34,6 +34,9 @@ def add_pretrain_commands(clip_app: typer.Typer) -> None:
         region_weight: float = typer.Option(
             1.0, "--region-weight", help="Weight of the region-caption term beside CLIP's contrast (0: off)."
         ),
+        patch_weight: float = typer.Option(
+            0.0, "--patch-weight", help="Weight of the per-cell term (each grid cell against the captions)."
+        ),
         seed: int = typer.Option(0, "--seed", min=0, help="Training seed (init, batches, augmentation)."),
         holdout: int = typer.Option(1, "--holdout", min=1, help="Last corpus shards kept out for clip eval."),
         half: bool = typer.Option(False, "--half", help="Export model.safetensors in float16 (half the size)."),
@@ -48,7 +51,7 @@ def add_pretrain_commands(clip_app: typer.Typer) -> None:
         check_threads(threads)
         opt.check_output_folder(out, "--out")
         settings = {"preset": model, "iterations": iters, "batch_size": batch, "learning_rate": lr,
-                    "region_weight": region_weight, "seed": seed}  # fmt: skip
+                    "region_weight": region_weight, "patch_weight": patch_weight, "seed": seed}  # fmt: skip
         config = ClipPretrainRunConfig(
             corpus=corpus, out=out, settings=settings, holdout=holdout, device=device, resume=resume, half=half
         )

@@ -18,7 +18,13 @@ from progport.backends.grounding.maskclip.config import MaskCLIPConfig
 from progport.backends.grounding.maskclip.dense_vit import DenseViT
 from progport.backends.grounding.maskclip.grounder import MaskCLIPGrounder
 from progport.backends.grounding.maskclip.loading import resolve_weights
-from progport.backends.grounding.maskclip.pretraining.losses import Regions, pooled_regions, region_loss
+from progport.backends.grounding.maskclip.pretraining.losses import (
+    Regions,
+    cell_regions,
+    patch_loss,
+    pooled_regions,
+    region_loss,
+)
 from progport.backends.grounding.maskclip.pretraining.presets import PRESETS
 from progport.backends.grounding.maskclip.pretraining.towers import SharedTrunk
 from progport.backends.grounding.maskclip.pretraining.trainer import (
@@ -79,6 +85,44 @@ def test_captions_also_true_of_a_region_are_left_out_of_its_softmax() -> None:
     assert float(both) > 0.0
 
 
+def test_each_grid_cell_is_owned_by_the_region_covering_most_of_it() -> None:
+    masks = torch.zeros(1, 8, 8, dtype=torch.long)
+    masks[0, :4, :4] = 1  # exactly the top-left cell of a 2 x 2 grid
+    masks[0, 4:, 4:6] = 2  # half of the bottom-right cell
+    regions = Regions(
+        image=torch.tensor([0, 0, 0]), object_id=torch.tensor([0, 1, 2]),
+        caption=torch.tensor([0, 1, 2]), allowed=torch.ones(3, 3, dtype=torch.bool),
+    )  # fmt: skip
+    index, share = cell_regions(masks, regions, (2, 2))
+    assert index.tolist() == [[[1, 0], [0, 0]]]  # a tie at one half goes to the lower id (background)
+    assert share.tolist() == [[[1.0, 1.0], [1.0, 0.5]]]
+
+
+def test_the_patch_term_is_low_when_every_cell_points_at_its_own_caption() -> None:
+    masks = torch.zeros(1, 8, 8, dtype=torch.long)
+    masks[0, :4, :4] = 1
+    regions = Regions(
+        image=torch.tensor([0, 0]), object_id=torch.tensor([0, 1]),
+        caption=torch.tensor([0, 1]), allowed=torch.ones(2, 2, dtype=torch.bool),
+    )  # fmt: skip
+    captions = torch.eye(2)
+    right = torch.zeros(1, 2, 2, 2)
+    right[0, 1, 0, 0] = 1.0  # the object's cell along caption 1
+    right[0, 0] = 1.0 - right[0, 1]  # the background cells along caption 0
+    wrong = right.flip(1)
+    scale = torch.tensor(20.0)
+    assert float(patch_loss(right, masks, regions, captions, scale)) < 1e-6
+    assert float(patch_loss(wrong, masks, regions, captions, scale)) > 10.0
+
+
+def test_a_state_saved_before_a_setting_existed_resumes_with_its_default() -> None:
+    from progport.backends.grounding.maskclip.pretraining.trainer import comparable
+
+    old = PretrainSettings().model_dump(mode="json")
+    old.pop("patch_weight")
+    assert comparable(old) == comparable(PretrainSettings().model_dump(mode="json"))
+
+
 def batch_source(iteration: int) -> PretrainBatch:
     """A deterministic batch: two squares of two colours on grey, captioned by colour."""
     rng = np.random.default_rng([7, iteration])
@@ -90,7 +134,8 @@ def batch_source(iteration: int) -> PretrainBatch:
         masks[b, row : row + 10, 2:12] = 1
         images[b, 2, row : row + 10, 18:28] = 1.5
         masks[b, row : row + 10, 18:28] = 2
-    tokenizer = open_clip.SimpleTokenizer(context_length=32)
+    context = PRESETS.get("vit-tiny").architecture["text_cfg"]["context_length"]
+    tokenizer = open_clip.SimpleTokenizer(context_length=context)
     regions = Regions(
         image=torch.tensor([b for b in range(4) for _ in range(3)]),
         object_id=torch.tensor([0, 1, 2] * 4),
@@ -107,7 +152,9 @@ def batch_source(iteration: int) -> PretrainBatch:
 
 
 def trainer(out: Path, iterations: int = 4) -> ClipPretrainer:
-    settings = PretrainSettings(preset="vit-tiny", iterations=iterations, batch_size=4, warmup=1, save_every=2)
+    settings = PretrainSettings(
+        preset="vit-tiny", iterations=iterations, batch_size=4, warmup=1, save_every=2, patch_weight=0.5
+    )
     return ClipPretrainer(settings, SIDE, batch_source, out, progress=False, metadata={"corpus": "squares"})
 
 

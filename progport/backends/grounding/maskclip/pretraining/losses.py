@@ -57,3 +57,33 @@ def region_loss(
     features = pooled_regions(dense, masks, regions)
     logits = (logit_scale * features @ captions.T).masked_fill(~regions.allowed, float("-inf"))
     return F.cross_entropy(logits, regions.caption)
+
+
+def cell_regions(masks: torch.Tensor, regions: Regions, grid: tuple[int, int]) -> tuple[torch.Tensor, torch.Tensor]:
+    """(B, gh, gw) index of the region covering most of each grid cell (-1: none covers half of it),
+    and (B, gh, gw) that share."""
+    batch, objects = masks.shape[0], int(masks.max()) + 1
+    lookup = torch.full((batch, objects), -1, dtype=torch.long, device=masks.device)
+    lookup[regions.image, regions.object_id] = torch.arange(len(regions.image), device=masks.device)
+    one_hot = F.one_hot(masks, objects).permute(0, 3, 1, 2).float()
+    share, owner = F.adaptive_avg_pool2d(one_hot, grid).max(dim=1)
+    index = lookup.gather(1, owner.flatten(1)).view_as(owner)
+    return torch.where(share >= 0.5, index, torch.full_like(index, -1)), share
+
+
+def patch_loss(
+    dense: torch.Tensor, masks: torch.Tensor, regions: Regions, captions: torch.Tensor, logit_scale: torch.Tensor
+) -> torch.Tensor:
+    """Cross-entropy of every grid cell's own unit feature against the batch's region captions, its
+    target the caption of the region covering it: MaskCLIP reads single cells, so each is trained.
+    Background cells, far more numerous, weigh as much in all as the object cells."""
+    grid = (dense.shape[-2], dense.shape[-1])
+    index, _ = cell_regions(masks, regions, grid)
+    keep = index.flatten() >= 0
+    cells = F.normalize(dense.permute(0, 2, 3, 1).reshape(-1, dense.shape[1])[keep], dim=-1)
+    owner = index.flatten()[keep]
+    logits = (logit_scale * cells @ captions.T).masked_fill(~regions.allowed[owner], float("-inf"))
+    each = F.cross_entropy(logits, regions.caption[owner], reduction="none")
+    background = regions.object_id[owner] == 0
+    weights = torch.where(background, 1.0 / background.sum().clamp_min(1), 1.0 / (~background).sum().clamp_min(1))
+    return (each * weights).sum() / weights.sum()

@@ -25,7 +25,12 @@ from progport.backends import sealed
 from progport.backends.curves import grounding_loss_png as loss_curve_png
 from progport.backends.device import resolve_device
 from progport.backends.grounding.maskclip.checkpoint import save_clip_checkpoint
-from progport.backends.grounding.maskclip.pretraining.losses import Regions, contrastive_loss, region_loss
+from progport.backends.grounding.maskclip.pretraining.losses import (
+    Regions,
+    contrastive_loss,
+    patch_loss,
+    region_loss,
+)
 from progport.backends.grounding.maskclip.pretraining.presets import PRESETS
 from progport.backends.grounding.maskclip.pretraining.towers import SharedTrunk
 from progport.backends.progress import progress_bar
@@ -53,6 +58,7 @@ class PretrainSettings(BaseModel):
     warmup: int = Field(default=100, ge=0, le=MAX_ITERATIONS)
     weight_decay: float = Field(default=0.1, ge=0, le=10)
     region_weight: float = Field(default=1.0, ge=0, le=100)  # the dense term beside CLIP's contrast
+    patch_weight: float = Field(default=0.0, ge=0, le=100)  # each grid cell against the captions
     save_every: int = Field(default=100, ge=1, le=MAX_ITERATIONS)
     seed: int = Field(default=0, ge=0, le=MAX_SEED)
 
@@ -94,8 +100,13 @@ def learning_rate(settings: PretrainSettings, iteration: int) -> float:
 
 
 def comparable(settings: dict[str, Any]) -> dict[str, Any]:
-    """Settings that must match for a resume (a run may be continued for more iterations)."""
-    return {key: value for key, value in settings.items() if key not in ("iterations", "save_every")}
+    """Settings that must match for a resume (a run may be continued for more iterations); a state saved
+    before a setting existed reads as that setting's default."""
+    try:
+        full = PretrainSettings(**settings).model_dump(mode="json")
+    except (TypeError, ValueError):
+        full = dict(settings)  # not settings at all: the comparison names them
+    return {key: value for key, value in full.items() if key not in ("iterations", "save_every")}
 
 
 class ClipPretrainer:
@@ -128,7 +139,7 @@ class ClipPretrainer:
         )
         self.iteration, self.elapsed_s = 0, 0.0
         self.losses: list[float] = []
-        self.parts: list[list[float]] = []  # (contrastive, region) per iteration
+        self.parts: list[list[float]] = []  # (contrastive, weighted dense terms) per iteration
         self.metadata = {**(metadata or {}), "settings": settings.model_dump(mode="json"),
                          "architecture": self.architecture}  # fmt: skip
         self.stop = GracefulStop()
@@ -166,28 +177,35 @@ class ClipPretrainer:
             atomic_write_bytes(self.out / CURVE_FILE, loss_curve_png(self.losses))
 
     def losses_of(self, batch: PretrainBatch) -> tuple[torch.Tensor, torch.Tensor]:
-        """(contrastive, region) losses of one batch with the current weights."""
-        device = self.device
+        """(contrastive, dense) losses of one batch with the current weights; dense: the region and patch
+        terms with their weights."""
+        device, settings = self.device, self.settings
         out = self.towers(batch.images.to(device))
         scale = self.model.logit_scale.exp()
         image = F.normalize(out.pooled, dim=-1)
         text = self.model.encode_text(batch.captions.to(device), normalize=True)
         contrast = contrastive_loss(image, text, scale)
-        if not self.settings.region_weight:
+        if not (settings.region_weight or settings.patch_weight):
             return contrast, torch.zeros((), device=device)
         captions = self.model.encode_text(batch.region_captions.to(device), normalize=True)
         regions = Regions(*(t.to(device) for t in (batch.regions.image, batch.regions.object_id,
                                                    batch.regions.caption, batch.regions.allowed)))  # fmt: skip
-        return contrast, region_loss(out.dense, batch.masks.to(device), regions, captions, scale)
+        masks = batch.masks.to(device)
+        dense = torch.zeros((), device=device)
+        if settings.region_weight:
+            dense = dense + settings.region_weight * region_loss(out.dense, masks, regions, captions, scale)
+        if settings.patch_weight:
+            dense = dense + settings.patch_weight * patch_loss(out.dense, masks, regions, captions, scale)
+        return contrast, dense
 
     def step(self) -> tuple[float, float]:
-        """One optimisation step on batch ``iteration``; returns its two losses."""
+        """One optimisation step on batch ``iteration``; returns its contrastive and dense losses."""
         batch = self.batches(self.iteration)
         for group in self.optimizer.param_groups:
             group["lr"] = learning_rate(self.settings, self.iteration)
         self.model.train()
-        contrast, region = self.losses_of(batch)
-        loss = contrast + self.settings.region_weight * region
+        contrast, dense = self.losses_of(batch)
+        loss = contrast + dense
         if not bool(torch.isfinite(loss.detach())):  # before the update: the weights stay finite
             raise DivergedError.at(float(loss.detach()), self.iteration + 1, self.out / STATE_FILE)
         self.optimizer.zero_grad(set_to_none=True)
@@ -196,7 +214,7 @@ class ClipPretrainer:
         self.optimizer.step()
         with torch.no_grad():
             self.model.logit_scale.clamp_(0, MAX_LOGIT_SCALE)
-        return float(contrast.detach()), float(region.detach())
+        return float(contrast.detach()), float(dense.detach())
 
     def run(self, until: int | None = None, dtype: torch.dtype = torch.float32) -> PretrainResult:
         """Train to ``settings.iterations`` (or stop after ``until``), save, and export the CLIP file."""
@@ -207,7 +225,7 @@ class ClipPretrainer:
                 started = time.perf_counter()
                 parts = self.step()
                 self.parts.append(list(parts))
-                self.losses.append(parts[0] + self.settings.region_weight * parts[1])
+                self.losses.append(parts[0] + parts[1])
                 self.iteration += 1
                 self.elapsed_s += time.perf_counter() - started
                 bar.update(task, completed=self.iteration, loss=f"{np.mean(self.losses[-25:]):.3f}")

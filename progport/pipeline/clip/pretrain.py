@@ -230,10 +230,20 @@ class CorpusBatches:
 
 def check_pretrain_folder(config: ClipPretrainRunConfig) -> None:
     """Refuse a new run into a folder that holds one, or a resume of nothing, before any work."""
-    from progport.backends.grounding.maskclip.pretraining.trainer import STATE_FILE
+    from progport.backends import sealed
+    from progport.backends.device import resolve_device
+    from progport.backends.grounding.maskclip.pretraining.trainer import FORMAT, STATE_FILE
+    from progport.pipeline.clip.corpus_format import MANIFEST
     from progport.pipeline.training.run import check_state_file
 
+    if (config.out / MANIFEST).exists() or config.out.resolve() == config.corpus.resolve():
+        raise ConfigError(f"--out {config.out} is a corpus folder; give the run a folder of its own")
+    state = config.out / STATE_FILE
+    form = sealed.file_format(state) if state.is_file() else FORMAT
+    if form not in (FORMAT, None):  # None: unreadable, which the resume's reader names
+        raise ConfigError(f"--out {config.out} holds another kind of run ({state.name} is {form}); choose another --out")
     check_state_file(config.out / STATE_FILE, config.resume, "a clip pretraining run")
+    resolve_device(config.device)  # an unknown or absent device, before the corpus is read
 
 
 def pretrain_run(config: ClipPretrainRunConfig, log: Log, progress: bool = True) -> dict[str, Any]:
@@ -271,11 +281,11 @@ def _pretrain_locked(
     metadata = {"corpus": {"path": str(config.corpus), "sha256": data.digest, "images": len(data.items),
                            "shards": len(train_shards), "exclude_split": reader.manifest.exclude_split,
                            "seed": reader.manifest.seed}}  # fmt: skip
-    config.out.mkdir(parents=True, exist_ok=True)
-    atomic_write_text(config.out / CONFIG_FILE, config.model_dump_json(indent=2) + "\n")
     trainer = ClipPretrainer(settings, image_size, batches, config.out, config.device, metadata, progress)
     if config.resume:
-        trainer.resume()
+        trainer.resume()  # first: a refused resume leaves the run's clip-config.json as it was
+    config.out.mkdir(parents=True, exist_ok=True)
+    atomic_write_text(config.out / CONFIG_FILE, config.model_dump_json(indent=2) + "\n")
     result = trainer.run(dtype=torch.float16 if config.half else torch.float32)
     return {"run": str(config.out), "corpus": str(config.corpus), "images": len(data.items),
             "iterations": result.iterations, "train_seconds": round(result.elapsed_s, 1),

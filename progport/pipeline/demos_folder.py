@@ -93,6 +93,7 @@ def read_folder(root: Path) -> DemoFolder:
     steps: list[FolderStep] = []
     seen: dict[tuple[str, int], int] = {}
     files: dict[Path, str] = {}
+    checked: set[tuple[str, Path]] = set()  # by kind too: one file named as a line's rgb and another's height
     for number, content in enumerate(text.splitlines(), start=1):
         if not content.strip():
             continue
@@ -106,8 +107,9 @@ def read_folder(root: Path) -> DemoFolder:
             )
         seen[key] = number
         for kind, path in (("rgb", step.rgb), ("height", step.height)):
-            if path not in files:
+            if (kind, path) not in checked:
                 files[path] = _check_file(kind, path, where)
+                checked.add((kind, path))
         steps.append(step)
     if not steps:
         raise DataError(f"{listing}: no steps (one JSON object per line)")

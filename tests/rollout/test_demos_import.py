@@ -147,6 +147,10 @@ def _duplicate(_: Path, lines: list[dict[str, Any]]) -> None:
     lines[1]["episode"] = lines[0]["episode"]
 
 
+def _height_as_rgb(_: Path, lines: list[dict[str, Any]]) -> None:
+    lines[1]["rgb"] = lines[0]["height"]  # checked once as line 1's height: its rgb check was skipped
+
+
 def _gap(_: Path, lines: list[dict[str, Any]]) -> None:
     lines[1]["step"] = 2
 
@@ -171,6 +175,7 @@ BAD = {
     "unknown key": (_set("gripper", 1), "unknown key 'gripper'"),
     "unknown task": (_set("task", "stack-cups"), "unknown task 'stack-cups'"),
     "image size": (_file("rgb", _small_png), "image is 100x100 pixels"),
+    "a height file as rgb": (_height_as_rgb, "cannot read the RGB image"),
     "height shape": (
         _file("height", lambda p: np.save(p, np.zeros((160, 320), np.float32))),
         "shape (160, 320)",

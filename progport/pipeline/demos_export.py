@@ -64,9 +64,13 @@ def export_demos(src: Path, out: Path) -> dict[str, Any]:
     other steps is refused before anything is written.
     """
     folders = dataset_folders(src)
+    place = out.resolve()
+    if place == src.resolve() or src.resolve() in place.parents or any(out.glob("episode-*.npz")):
+        raise ConfigError(f"--out {out} is inside {src} or holds episode files; export into a folder of its own")
     with lock.folder_lock(out, "demos export"):
         target = out / STEPS_FILE
-        if target.exists() and target.read_text(encoding="utf-8", errors="replace") != _export(folders, None):
+        expected = _export(folders, None)  # every episode read first: a damaged one is refused before any file
+        if target.exists() and target.read_text(encoding="utf-8", errors="replace") != expected:
             raise ConfigError(f"--out {out} holds another export ({STEPS_FILE}); export into another folder")
         listing = _export(folders, out)
         atomic_write_text(target, listing)

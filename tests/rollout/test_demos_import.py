@@ -294,3 +294,21 @@ def test_an_interrupted_import_is_completed_by_a_rerun(folders: dict[str, Path],
     assert import_demos(folders["folder"], out)["written"] == 1
     assert json.loads((out / "import.json").read_text())["complete"] is True
     assert len(Dataset(out / f"{TASK}-train")) == 2
+
+
+def test_export_refuses_its_source_and_a_damaged_episode_before_writing(
+    folders: dict[str, Path], capsys: pytest.CaptureFixture[str], tmp_path: Path
+) -> None:
+    # Issue 27, round 3: an export into SRC wrote the folder format among progport's episode files, and a
+    # damaged episode stopped an export half-way, its earlier episodes' images already written.
+    sim = folders["sim"] / f"{TASK}-train"
+    before = sorted(p.name for p in sim.iterdir())
+    for src, out in ((sim, sim), (sim, sim / "inside"), (folders["sim"], folders["sim"] / "beside")):
+        refused(capsys, ["demos", "export", str(src), "--out", str(out)], "export into a folder of its own")
+    assert sorted(p.name for p in sim.iterdir()) == before and not (folders["sim"] / "beside").exists()
+    damaged = tmp_path / "damaged"
+    shutil.copytree(sim, damaged, ignore=shutil.ignore_patterns(".*"))
+    last = sorted(damaged.glob("episode-*.npz"))[-1]
+    last.write_bytes(last.read_bytes()[:100])
+    refused(capsys, ["demos", "export", str(damaged), "--out", str(tmp_path / "out")], "truncated or corrupt")
+    assert not (tmp_path / "out").exists()

@@ -217,6 +217,15 @@ def test_checkpoint_of_another_architecture_is_explained(tmp_path: Path) -> None
         load_clip(MaskCLIPConfig(architecture=tiny_architecture("vit"), checkpoint=path))
 
 
+def test_a_model_that_is_no_clip_is_not_said_to_look_like_one(tmp_path: Path) -> None:
+    # Issue 27, round 3: `clip eval GROUNDING-RUN` said the grounding model "looks like a CLIP ViT".
+    path = tmp_path / "model.safetensors"
+    save_file({"model.down.0.0.weight": torch.zeros(2, 2)}, str(path))
+    with pytest.raises(DataError, match=r"holds no image tower \(visual\.\*\): not a CLIP") as caught:
+        load_clip(MaskCLIPConfig(architecture=tiny_architecture("vit"), checkpoint=path))
+    assert "looks like" not in str(caught.value)
+
+
 def test_unknown_model_and_device(tmp_path: Path) -> None:
     with pytest.raises(UnknownNameError, match="did you mean 'ViT-B-16-quickgelu'"):
         check_model_name("ViT-B-61-quickgelu")

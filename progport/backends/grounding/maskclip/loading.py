@@ -188,6 +188,11 @@ def load_state_into(model: nn.Module, state: dict[str, torch.Tensor], path: Path
     ]
     if missing or unexpected or mismatched:
         looks = "a CLIP ResNet" if any(k.startswith("visual.layer1.") for k in state) else "a CLIP ViT"
+        hint = (
+            f"the file looks like {looks}: choose the matching clip_model ({VIT_B16} or {RN50})"
+            if any(k.startswith("visual.") for k in state)
+            else "the file holds no image tower (visual.*): not a CLIP (a progport grounding or transporter model?)"
+        )
         parts = [
             f"{len(items)} {what} ({', '.join(items[:3])}{', ...' if len(items) > 3 else ''})"
             for what, items in (
@@ -198,8 +203,7 @@ def load_state_into(model: nn.Module, state: dict[str, torch.Tensor], path: Path
             if items
         ]
         raise DataError(
-            f"CLIP checkpoint {path} does not fit model {label!r}: {'; '.join(parts)}; "
-            f"the file looks like {looks}: choose the matching clip_model ({VIT_B16} or {RN50})"
+            f"CLIP checkpoint {path} does not fit model {label!r}: {'; '.join(parts)}; {hint}"
         )
     model.load_state_dict(state, strict=False)
 

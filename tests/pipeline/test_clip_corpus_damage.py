@@ -95,3 +95,12 @@ def test_clip_eval_refuses_a_holdout_past_the_corpus_before_loading_a_model(tmp_
         f"error: --holdout 4 is more than the 3 finished shard(s) of {corpus}; "
         "give the --holdout the run was pretrained with"
     ]
+
+
+def test_clip_corpus_refuses_a_file_named_shards_before_work(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    from cli_checks import refused
+
+    (tmp_path / "shards").write_text("mine")
+    refused(capsys, ["clip", "corpus", "--out", str(tmp_path), "--n", "4", "--size", "64"],
+            "shards is a file, not the folder of a corpus's shards")  # fmt: skip
+    assert [p.name for p in tmp_path.iterdir()] == ["shards"]

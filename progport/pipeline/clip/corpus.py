@@ -166,6 +166,8 @@ def _manifest(config: CorpusConfig, atlas: Path, shards: dict[int, ShardEntry]) 
 def check_folder(config: CorpusConfig) -> None:
     """Refuse an --out that holds something other than a corpus, before any work."""
     out = config.out
+    if (out / SHARDS).exists() and not (out / SHARDS).is_dir():  # else refused mid-run: "File exists"
+        raise ConfigError(f"--out {out}: {SHARDS} is a file, not the folder of a corpus's shards")
     if out.is_dir() and not (out / MANIFEST).exists():
         strangers = sorted(p.name for p in out.iterdir() if p.name not in _OWN_FILES and not p.name.startswith("."))
         if strangers:

@@ -84,3 +84,20 @@ def test_a_refused_resume_keeps_the_runs_config(tmp_path: Path) -> None:
     refused = cli(*run, "--iters", "3", "--batch", "8", "--resume", cwd=tmp_path)
     assert refused.returncode == 2 and "start a new --out instead" in refused.stderr, refused.stderr
     assert (tmp_path / "run" / "clip-config.json").read_bytes() == config
+
+
+def test_grounding_train_refuses_a_clip_runs_folder_before_work(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    # The two runs share the file name training-state.safetensors: it said "already holds a grounding run",
+    # and with --resume refused only after building the samples.
+    from cli_checks import refused
+
+    run = tmp_path / "clip-run"
+    run.mkdir()
+    sealed.write_tensors(run / "training-state.safetensors", {"w": torch.zeros(1)}, "progport-clip-pretrain",
+                         "training-state", {})  # fmt: skip
+    args = ["grounding", "train", "--tasks", "packing-shapes", "--demos", "2", "--iters", "1", "--data",
+            str(tmp_path / "data"), "--out", str(run)]  # fmt: skip
+    for resume in ([], ["--resume"]):
+        refused(capsys, [*args, *resume],
+                f"--out {run} holds another kind of run (training-state.safetensors is progport-clip-pretrain)")  # fmt: skip
+    assert not (tmp_path / "data").exists()

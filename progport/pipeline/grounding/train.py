@@ -87,10 +87,16 @@ class GroundingTrainRunConfig(DemoRunConfig):
 def check_grounding_run_folder(config: GroundingTrainRunConfig) -> None:
     """Refuse, before any work, a new run into a folder that holds one, a resume of nothing, a resume
     with other ``--net``, ``--training`` or ``--init`` than the run's, or an ``--init`` of another network."""
+    from progport.backends import sealed
+    from progport.backends.grounding.learned.checkpoint import FORMAT
     from progport.backends.grounding.learned.trainer import STATE_FILE
     from progport.io import jsonfile
 
-    check_state_file(config.out / STATE_FILE, config.resume, "a grounding run")
+    state = config.out / STATE_FILE
+    form = sealed.file_format(state) if state.is_file() else FORMAT
+    if form not in (FORMAT, None):  # a clip pretrain run (the same file name); None: the reader names it
+        raise ConfigError(f"--out {config.out} holds another kind of run ({state.name} is {form}); choose another --out")
+    check_state_file(state, config.resume, "a grounding run")
     from progport.pipeline.demos_import import imported
 
     if imported(config.data_dir) is not None:

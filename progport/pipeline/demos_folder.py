@@ -18,6 +18,7 @@ from __future__ import annotations
 import hashlib
 import json
 import math
+import reprlib
 from collections.abc import Iterator, Mapping
 from dataclasses import dataclass
 from pathlib import Path, PurePosixPath
@@ -118,6 +119,15 @@ def read_folder(root: Path) -> DemoFolder:
     return DemoFolder(root, tuple(_episodes(steps, listing)), digest.hexdigest())
 
 
+_SHOWN = reprlib.Repr()  # a value echoed in a message: a 400-digit step or a megabyte string cut short
+_SHOWN.maxstring, _SHOWN.maxlong, _SHOWN.maxother = 80, 40, 80
+
+
+def _shown(value: Any) -> str:
+    """``repr(value)``, cut to a few dozen characters (the rest as ``...``)."""
+    return _SHOWN.repr(value)
+
+
 def _episode_key(episode: str | int) -> str:
     """An episode id as a key: the integer 7 and the string "7" are different episodes."""
     return f"{type(episode).__name__}:{episode}"
@@ -139,17 +149,17 @@ def _read_line(root: Path, content: str, where: str, number: int) -> FolderStep:
         raise DataError(f"{where}: missing {', '.join(repr(key) for key in missing)}")
     episode = data["episode"]
     if isinstance(episode, bool) or not isinstance(episode, str | int) or episode == "":
-        raise DataError(f"{where}: 'episode' must be a non-empty string or an integer, got {episode!r}")
+        raise DataError(f"{where}: 'episode' must be a non-empty string or an integer, got {_shown(episode)}")
     step = data["step"]
     if isinstance(step, bool) or not isinstance(step, int) or not 0 <= step < MAX_STEPS:
-        raise DataError(f"{where}: 'step' must be an integer in [0, {MAX_STEPS}), got {step!r}")
+        raise DataError(f"{where}: 'step' must be an integer in [0, {MAX_STEPS}), got {_shown(step)}")
     instruction = _instruction(data["instruction"], where)
     primitive = data.get("primitive", "pick_place")
     if primitive not in PRIMITIVES:
-        raise DataError(f"{where}: 'primitive' must be one of {', '.join(PRIMITIVES)}, got {primitive!r}")
+        raise DataError(f"{where}: 'primitive' must be one of {', '.join(PRIMITIVES)}, got {_shown(primitive)}")
     task = data.get("task")
     if task is not None and (not isinstance(task, str) or not task):
-        raise DataError(f"{where}: 'task' must be a task id (see `progport tasks`), got {task!r}")
+        raise DataError(f"{where}: 'task' must be a task id (see `progport tasks`), got {_shown(task)}")
     action = Action(_pose(data["pick"], "pick", where), _pose(data["place"], "place", where), primitive)
     return FolderStep(
         line=number,
@@ -167,7 +177,7 @@ def _instruction(value: Any, where: str) -> str:
     from progport.ccg.parser import ParserConfig
 
     if not isinstance(value, str) or not value.strip():
-        raise DataError(f"{where}: 'instruction' must be a non-empty string, got {value!r}")
+        raise DataError(f"{where}: 'instruction' must be a non-empty string, got {_shown(value)}")
     problem = ParserConfig().length_problem(value)
     if problem is not None:
         raise DataError(f"{where}: 'instruction': {problem}")
@@ -177,10 +187,10 @@ def _instruction(value: Any, where: str) -> str:
 def _number(value: Any, what: str, where: str) -> float:
     """A finite JSON number (not a boolean) as a float."""
     if isinstance(value, bool) or not isinstance(value, int | float):
-        raise DataError(f"{where}: {what} must be a number, got {value!r}")
+        raise DataError(f"{where}: {what} must be a number, got {_shown(value)}")
     number = float(value)
     if not math.isfinite(number):
-        raise DataError(f"{where}: {what} must be finite, got {value!r}")
+        raise DataError(f"{where}: {what} must be finite, got {_shown(value)}")
     return number
 
 
@@ -194,7 +204,7 @@ def _pose(value: Any, name: str, where: str) -> SE2Pose:
     position = value.get("position")
     if not isinstance(position, list) or len(position) not in (2, 3):
         raise DataError(
-            f"{where}: {name!r} 'position' must be [x, y] or [x, y, z] in metres, got {position!r}"
+            f"{where}: {name!r} 'position' must be [x, y] or [x, y, z] in metres, got {_shown(position)}"
         )
     coords = [_number(c, f"{name!r} position[{i}]", where) for i, c in enumerate(position)]
     x, y = coords[0], coords[1]
@@ -233,7 +243,7 @@ def _yaw(value: Any, name: str, where: str) -> float:
 def _inside(root: Path, value: Any, key: str, where: str) -> Path:
     """``value``, a relative path inside ``root`` (no ``..``, not absolute, no link leading out), resolved."""
     if not isinstance(value, str) or not value:
-        raise DataError(f"{where}: {key!r} must be a relative file path, got {value!r}")
+        raise DataError(f"{where}: {key!r} must be a relative file path, got {_shown(value)}")
     relative = PurePosixPath(value)
     if relative.is_absolute() or ".." in relative.parts or "\\" in value:
         raise DataError(f"{where}: {key!r} {value!r} must be a path inside {root} (no '..', not absolute)")

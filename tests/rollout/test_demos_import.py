@@ -176,6 +176,7 @@ BAD = {
     "unknown task": (_set("task", "stack-cups"), "unknown task 'stack-cups'"),
     "image size": (_file("rgb", _small_png), "image is 100x100 pixels"),
     "a height file as rgb": (_height_as_rgb, "cannot read the RGB image"),
+    "a 400-digit step": (_set("step", 10**400), "got 100000000000000000...0000000000000000000"),
     "height shape": (
         _file("height", lambda p: np.save(p, np.zeros((160, 320), np.float32))),
         "shape (160, 320)",

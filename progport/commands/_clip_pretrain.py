@@ -32,10 +32,10 @@ def add_pretrain_commands(clip_app: typer.Typer) -> None:
         batch: int = typer.Option(48, "--batch", min=2, help="Images per iteration."),
         lr: float = typer.Option(1e-3, "--lr", help="Peak learning rate (warm-up, then cosine)."),
         region_weight: float = typer.Option(
-            1.0, "--region-weight", help="Weight of the region-caption term beside CLIP's contrast (0: off)."
+            0.0, "--region-weight", help="Weight of the pooled region-caption term beside CLIP's contrast."
         ),
         patch_weight: float = typer.Option(
-            0.0, "--patch-weight", help="Weight of the per-cell term (each grid cell against the captions)."
+            1.0, "--patch-weight", help="Weight of the per-cell term (each grid cell against the captions)."
         ),
         seed: int = typer.Option(0, "--seed", min=0, help="Training seed (init, batches, augmentation)."),
         holdout: int = typer.Option(1, "--holdout", min=1, help="Last corpus shards kept out for clip eval."),

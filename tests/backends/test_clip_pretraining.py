@@ -153,7 +153,8 @@ def batch_source(iteration: int) -> PretrainBatch:
 
 def trainer(out: Path, iterations: int = 4) -> ClipPretrainer:
     settings = PretrainSettings(
-        preset="vit-tiny", iterations=iterations, batch_size=4, warmup=1, save_every=2, patch_weight=0.5
+        preset="vit-tiny", iterations=iterations, batch_size=4, warmup=1, save_every=2, patch_weight=0.5,
+        region_weight=0.5,
     )
     return ClipPretrainer(settings, SIDE, batch_source, out, progress=False, metadata={"corpus": "squares"})
 

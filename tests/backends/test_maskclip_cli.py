@@ -49,11 +49,12 @@ def test_act_with_a_tiny_checkpoint_from_the_environment(tmp_path: Path) -> None
 
 
 @pytest.mark.slow
-def test_act_without_weights_prints_how_to_give_them(tmp_path: Path) -> None:
+def test_act_without_weights_uses_the_builtin_stand_in_and_says_so(tmp_path: Path) -> None:
     env = {key: value for key, value in os.environ.items() if key != CHECKPOINT_ENV}
     done = progport(["act", *heightmap_files(tmp_path), INSTRUCTION, "--grounding", "maskclip"], env)
-    assert done.returncode == 2
-    assert done.stderr.startswith("error: MaskCLIP needs CLIP weights: pass --clip-checkpoint PATH or set")
+    assert done.returncode in (0, 3), done.stderr  # acted, or a JSON reason for not acting
+    assert "using the builtin stand-in pretrained by progport" in done.stderr
+    assert json.loads(done.stdout.strip().splitlines()[-1])["program_text"].startswith("do(goal(")
 
 
 def fake_distribution(folder: Path, name: str, version: str) -> None:

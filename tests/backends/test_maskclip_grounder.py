@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import logging
 from pathlib import Path
 from typing import Any
 
@@ -233,11 +234,13 @@ def test_backend_from_registry_on_an_observation(tmp_path: Path, monkeypatch: py
     assert np.array_equal(create_grounding("maskclip", config).ground(obs, "hexagon"), mask)  # type: ignore[arg-type, call-arg]
 
 
-def test_backend_without_weights_says_how_to_give_them(monkeypatch: pytest.MonkeyPatch) -> None:
+def test_backend_without_weights_uses_the_builtin_stand_in_with_a_notice(
+    monkeypatch: pytest.MonkeyPatch, caplog: pytest.LogCaptureFixture
+) -> None:
     monkeypatch.delenv(CHECKPOINT_ENV, raising=False)
-    with pytest.raises(
-        ConfigError, match=r"^MaskCLIP needs CLIP weights: pass --clip-checkpoint PATH or set"
-    ):
-        create_grounding("maskclip", {"device": "cpu"})  # what the CLI passes without --clip-checkpoint
+    with caplog.at_level(logging.WARNING):
+        backend = create_grounding("maskclip", {"device": "cpu"})  # what the CLI passes without weights
+    assert isinstance(backend, MaskCLIPGrounding)
+    assert "using the builtin stand-in" in caplog.text
     with pytest.raises(ConfigError, match=r"grounding backend 'maskclip'.*unknown option 'colour'"):
         create_grounding("maskclip", {"colour": "blue"})

@@ -153,18 +153,18 @@ def test_no_path_unpickles_python_objects(tmp_path: Path, name: str) -> None:
     assert not marker.exists()
 
 
-def test_missing_weights_message_is_exact() -> None:
+def test_missing_weights_message_is_exact(tmp_path: Path) -> None:
     with pytest.raises(ConfigError) as caught:
-        load_clip(MaskCLIPConfig())
+        load_clip(MaskCLIPConfig(), builtin=tmp_path)  # an install without the builtin stand-in
     assert str(caught.value) == missing_weights_message("ViT-B-16-quickgelu")
     assert str(caught.value).startswith(MISSING)
     assert "never downloads" in str(caught.value)
 
 
-def test_empty_environment_variable_counts_as_unset(monkeypatch: pytest.MonkeyPatch) -> None:
+def test_empty_environment_variable_counts_as_unset(monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> None:
     monkeypatch.setenv(CHECKPOINT_ENV, "  ")
     with pytest.raises(ConfigError, match="MaskCLIP needs CLIP weights"):
-        load_clip(MaskCLIPConfig(clip_model="RN50-quickgelu"))
+        load_clip(MaskCLIPConfig(clip_model="RN50-quickgelu"), builtin=tmp_path)
 
 
 def test_missing_file_names_its_origin(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:

@@ -240,9 +240,12 @@ def load_checkpoint_file(config: MaskCLIPConfig, source: WeightsSource) -> tuple
     return model, named
 
 
-def load_clip(config: MaskCLIPConfig, environ: Mapping[str, str] | None = None) -> LoadedCLIP:
-    """The CLIP model MaskCLIP runs on, with weights from the configured source, in eval mode on its device."""
-    source = resolve_weights(config, environ)
+def load_clip(
+    config: MaskCLIPConfig, environ: Mapping[str, str] | None = None, builtin: Path = WEIGHTS_DIR
+) -> LoadedCLIP:
+    """The CLIP model MaskCLIP runs on, with weights from the configured source (``resolve_weights``),
+    in eval mode on its device."""
+    source = resolve_weights(config, environ, builtin)
     device = resolve_device(config.device)
     model, named = load_checkpoint_file(config, source)
     tokenizer = (

@@ -57,8 +57,10 @@ class PretrainSettings(BaseModel):
     learning_rate: float = Field(default=1e-3, gt=0, le=1)
     warmup: int = Field(default=100, ge=0, le=MAX_ITERATIONS)
     weight_decay: float = Field(default=0.1, ge=0, le=10)
-    region_weight: float = Field(default=1.0, ge=0, le=100)  # the dense term beside CLIP's contrast
-    patch_weight: float = Field(default=0.0, ge=0, le=100)  # each grid cell against the captions
+    # the dense terms beside CLIP's contrast: each object's pooled feature, each grid cell's own feature,
+    # against the region captions (val chose the cell term alone: docs/measurements/2026-12-24-standin.md)
+    region_weight: float = Field(default=0.0, ge=0, le=100)
+    patch_weight: float = Field(default=1.0, ge=0, le=100)
     save_every: int = Field(default=100, ge=1, le=MAX_ITERATIONS)
     seed: int = Field(default=0, ge=0, le=MAX_SEED)
 

@@ -24,7 +24,7 @@ from progport.backends.grounding.maskclip.pretraining.trainer import PretrainSet
 from progport.backends.options import validation_message
 from progport.core.limits import memory_problem
 from progport.errors import ConfigError
-from progport.pipeline.clip.corpus_format import CorpusItem, CorpusReader, read_manifest
+from progport.pipeline.clip.corpus_format import CorpusItem, CorpusReader
 
 Log = Callable[[str], None]
 CONFIG_FILE: Final = "clip-config.json"
@@ -79,8 +79,8 @@ class CorpusData:
 
 def check_corpus(config: ClipPretrainRunConfig) -> CorpusReader:
     """The corpus reader, after refusing a corpus too small to hold out ``holdout`` shards, or too big."""
-    manifest = read_manifest(config.corpus)
-    reader = CorpusReader(config.corpus)
+    reader = CorpusReader(config.corpus)  # reads and checks the manifest once
+    manifest = reader.manifest
     if reader.shard_count <= config.holdout:
         raise ConfigError(
             f"{config.corpus}: {reader.shard_count} finished shard(s), and --holdout keeps {config.holdout} for "

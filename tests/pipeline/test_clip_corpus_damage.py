@@ -12,40 +12,19 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-import numpy as np
 import pytest
 
 from progport.errors import DataError
-from progport.pipeline.clip.corpus_format import (
-    CORPUS_FORMAT,
-    CORPUS_VERSION,
-    MANIFEST,
-    CorpusItem,
-    CorpusManifest,
-    CorpusReader,
-    RegionCaption,
-    write_shard,
-)
+from progport.pipeline.clip.corpus_format import MANIFEST, CorpusItem, CorpusReader
+
+CorpusMaker = Callable[..., list[list[CorpusItem]]]  # the fixture hand_corpus of tests/pipeline/conftest.py
 
 
-def _corpus(folder: Path, side: int = 8) -> Path:
-    """Three shards of two ``side`` x ``side`` items, written with the format API alone."""
-    rng = np.random.default_rng(0)
-
-    def item() -> CorpusItem:
-        mask = np.zeros((side, side), np.uint8)
-        mask[1:4, 2:5] = 1
-        image = rng.integers(0, 256, (side, side, 3), dtype=np.uint8)
-        return CorpusItem(image, mask, "a photo of a red cube.", (RegionCaption("red cube", "red", "block", 9),))
-
-    entries = tuple(write_shard(folder, i, [item(), item()]) for i in range(3))
-    manifest = CorpusManifest(
-        format=CORPUS_FORMAT, version=CORPUS_VERSION, seed=0, n=6, image_size=side, exclude_split=None,
-        shard_size=2, excluded_words=(), colours={"red": (255, 0, 0)}, kinds=("block",), generator={},
-        shards=entries,
-    )  # fmt: skip
-    (folder / MANIFEST).write_text(manifest.to_json())
-    return folder
+@pytest.fixture
+def corpus(tmp_path: Path, hand_corpus: CorpusMaker) -> Path:
+    """Three shards of two 8 x 8 items, written with the format API alone."""
+    hand_corpus(tmp_path / "corpus", shards=3, per_shard=2)
+    return tmp_path / "corpus"
 
 
 def _edit(folder: Path, change: Callable[[dict[str, Any]], None]) -> None:
@@ -67,24 +46,21 @@ def _edit(folder: Path, change: Callable[[dict[str, Any]], None]) -> None:
     ],
 )
 def test_an_inconsistent_manifest_is_refused_naming_it(
-    tmp_path: Path, change: Callable[[dict[str, Any]], None], needle: str
+    corpus: Path, change: Callable[[dict[str, Any]], None], needle: str
 ) -> None:
-    corpus = _corpus(tmp_path)
     _edit(corpus, change)
     with pytest.raises(DataError, match="invalid manifest: ") as caught:
         CorpusReader(corpus)
     assert needle in str(caught.value) and str(corpus / MANIFEST) in str(caught.value)
 
 
-def test_shards_of_another_size_than_the_manifest_says_are_refused(tmp_path: Path) -> None:
-    corpus = _corpus(tmp_path)
+def test_shards_of_another_size_than_the_manifest_says_are_refused(corpus: Path) -> None:
     _edit(corpus, lambda m: m.update(image_size=16))
     with pytest.raises(DataError, match=r"shard 0 holds uint8 images \(8, 8, 3\).* not the manifest's uint8 images of 16x16"):
         CorpusReader(corpus).read_shard(0)
 
 
-def test_clip_eval_refuses_a_holdout_past_the_corpus_before_loading_a_model(tmp_path: Path) -> None:
-    corpus = _corpus(tmp_path / "corpus")
+def test_clip_eval_refuses_a_holdout_past_the_corpus_before_loading_a_model(corpus: Path, tmp_path: Path) -> None:
     done = subprocess.run(
         [sys.executable, "-m", "progport.cli", "clip", "eval", str(tmp_path / "no-model.safetensors"),
          "--corpus", str(corpus), "--holdout", "4"],

@@ -8,37 +8,16 @@ from __future__ import annotations
 
 import subprocess
 import sys
+from collections.abc import Callable
 from pathlib import Path
 
-import numpy as np
 import pytest
 import torch
 
 from progport.backends import sealed
-from progport.pipeline.clip.corpus_format import (
-    CORPUS_FORMAT,
-    CORPUS_VERSION,
-    MANIFEST,
-    CorpusItem,
-    CorpusManifest,
-    RegionCaption,
-    write_shard,
-)
+from progport.pipeline.clip.corpus_format import CorpusItem
 
-
-def _corpus(folder: Path) -> Path:
-    """Three shards of two 8 x 8 items (the refusals come before any image is read)."""
-    mask = np.zeros((8, 8), np.uint8)
-    mask[1:4, 2:5] = 1
-    item = CorpusItem(np.zeros((8, 8, 3), np.uint8), mask, "a red cube.", (RegionCaption("red cube", "red", "block", 9),))
-    entries = tuple(write_shard(folder, i, [item, item]) for i in range(3))
-    manifest = CorpusManifest(
-        format=CORPUS_FORMAT, version=CORPUS_VERSION, seed=0, n=6, image_size=8, exclude_split=None,
-        shard_size=2, excluded_words=(), colours={"red": (255, 0, 0)}, kinds=("block",), generator={},
-        shards=entries,
-    )  # fmt: skip
-    (folder / MANIFEST).write_text(manifest.to_json())
-    return folder
+CorpusMaker = Callable[..., list[list[CorpusItem]]]  # the fixture hand_corpus of tests/pipeline/conftest.py
 
 
 def cli(*args: str, cwd: Path) -> subprocess.CompletedProcess[str]:
@@ -54,8 +33,11 @@ def _one_line(done: subprocess.CompletedProcess[str], text: str) -> None:
 
 
 @pytest.mark.slow  # five CLI starts (torch, open_clip imports): about 20 s
-def test_a_corpus_folder_another_runs_folder_or_a_bad_device_is_refused_before_work(tmp_path: Path) -> None:
-    corpus = _corpus(tmp_path / "corpus")
+def test_a_corpus_folder_another_runs_folder_or_a_bad_device_is_refused_before_work(
+    tmp_path: Path, hand_corpus: CorpusMaker
+) -> None:
+    corpus = tmp_path / "corpus"
+    hand_corpus(corpus, shards=3, per_shard=2)  # the refusals come before any image is read
     other = tmp_path / "grounding-run"
     other.mkdir()
     sealed.write_tensors(other / "training-state.safetensors", {"w": torch.zeros(1)}, "progport-grounding",

@@ -5,12 +5,14 @@ from __future__ import annotations
 import json
 import subprocess
 import sys
+import tracemalloc
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-from progport.pipeline.clip.corpus_format import CorpusReader
+from progport.pipeline.clip.corpus_format import CorpusItem, CorpusReader
 from progport.pipeline.clip.pretrain import (
     ClipPretrainRunConfig,
     CorpusBatches,
@@ -118,3 +120,25 @@ def test_which_captions_are_also_true_of_a_region() -> None:
 def test_corpus_reader_counts_match_what_pretrain_reads(corpus: Path) -> None:
     reader = CorpusReader(corpus)
     assert reader.shard_count == 3 and len(reader) == 48
+
+
+def test_load_corpus_holds_the_images_once(tmp_path: Path, hand_corpus: Callable[..., list[list[CorpusItem]]]) -> None:
+    # Issue 31: the items kept every shard's arrays alive beside the stacked copy (twice the images: about
+    # 1 GB more for 60,000 images of 64 x 64). Now the items' arrays are rows of the one pair of arrays.
+    written = hand_corpus(tmp_path, shards=40, per_shard=2, side=64)  # small shards: little read at once
+    reader = CorpusReader(tmp_path)
+    tracemalloc.start()
+    try:
+        data = load_corpus(reader, range(36))
+        peak = tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+    held = data.images.nbytes + data.masks.nbytes  # 72 images: 1,179,648 bytes (before: a peak of 2.1 times)
+    assert peak < 1.5 * held, f"peak {peak} bytes for {held} bytes of images and masks"
+    expected = [item for items in written[:36] for item in items]
+    assert np.array_equal(data.images, np.stack([item.image for item in expected]))
+    assert np.array_equal(data.masks, np.stack([item.mask for item in expected]))
+    assert [(i.caption, i.objects) for i in data.items] == [(i.caption, i.objects) for i in expected]
+    for row, item in enumerate(data.items):
+        assert np.shares_memory(item.image, data.images) and np.array_equal(item.image, data.images[row])
+        assert np.shares_memory(item.mask, data.masks) and np.array_equal(item.mask, data.masks[row])

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import hashlib
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any, Final
 
@@ -100,14 +100,22 @@ def check_corpus(config: ClipPretrainRunConfig) -> CorpusReader:
 
 
 def load_corpus(reader: CorpusReader, shards: range) -> CorpusData:
-    """The items of ``shards`` (positions among the finished ones) stacked into arrays."""
+    """The items of ``shards`` (positions among the finished ones) in one pair of arrays, filled shard by
+    shard: each item's image and mask are rows of them, so the images are held once (stacking the items
+    after reading them all kept every shard's arrays alive beside the stack: twice the images)."""
+    entries = [reader.manifest.shards[i] for i in shards]
+    side = reader.manifest.image_size
+    total = sum(entry.count for entry in entries)
+    images = np.empty((total, side, side, 3), np.uint8)
+    masks = np.empty((total, side, side), np.uint8)
     items: list[CorpusItem] = []
     for index in shards:
-        items.extend(reader.read_shard(index))
-    digest = hashlib.sha256("".join(reader.manifest.shards[i].sha256 for i in shards).encode()).hexdigest()
-    return CorpusData(
-        np.stack([item.image for item in items]), np.stack([item.mask for item in items]), tuple(items), digest
-    )
+        for item in reader.read_shard(index):  # checked: the manifest's count and image size
+            row = len(items)
+            images[row], masks[row] = item.image, item.mask
+            items.append(replace(item, image=images[row], mask=masks[row]))
+    digest = hashlib.sha256("".join(entry.sha256 for entry in entries).encode()).hexdigest()
+    return CorpusData(images, masks, tuple(items), digest)
 
 
 def region_text(caption: str, rng: np.random.Generator, templates: tuple[str, ...]) -> str:

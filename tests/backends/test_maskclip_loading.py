@@ -141,7 +141,7 @@ class Payload:
         self.marker = marker
 
     def __reduce__(self) -> tuple[object, tuple[str]]:
-        return (Path.touch, (str(self.marker),))  # type: ignore[return-value]
+        return (Path.touch, (str(self.marker),))
 
 
 @pytest.mark.parametrize("name", ["payload.pt", "payload.bin", "payload.pth"])

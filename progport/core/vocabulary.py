@@ -91,6 +91,11 @@ def words(names: tuple[str, ...]) -> set[str]:
     return {w.lower() for name in names for w in name.split()}
 
 
+def all_words() -> frozenset[str]:
+    """Words of every colour, shape and object name of any split (what a task's slots may bring)."""
+    return frozenset(words(tuple(COLORS)) | words(SHAPES) | words(TRAIN_OBJECTS) | words(TEST_OBJECTS))
+
+
 def test_only_words() -> set[str]:
     """Words of test-split colours, shapes and objects absent from the train split.
 

@@ -2,9 +2,9 @@
 
 Three checks, each a ``Check`` with ``ok`` and a one-line ``detail``:
 
-- ``instructions``: every instruction the task's template can produce (every filler of every slot,
-  in every split the task offers) parses with the shipped lexicon and its program type-checks as a
-  plan. Needs no simulator.
+- ``instructions``: the words the task declares (``Task.words``) are in the lexicon, and every
+  instruction its template can produce (every filler of every slot, in every split the task
+  offers) parses with the shipped lexicon and its program type-checks as a plan. Needs no simulator.
 - ``determinism``: two resets with the same seed give identical observation bytes and instruction.
 - ``oracle``: the scripted demonstrator succeeds (total reward > 0.99) on the first ``seeds`` seeds
   of the task's first split; the detail gives the rate.
@@ -15,15 +15,19 @@ It lives in ``pipeline`` because the instruction check needs the parser (``ccg``
 
 from __future__ import annotations
 
+from collections.abc import Iterable
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 from progport.errors import ConfigError
 
 if TYPE_CHECKING:
+    from progport.ccg.lexicon import Lexicon
     from progport.ccg.parser import Parser
+    from progport.tasks.task import Task
 
 MAX_CHECK_SEEDS = 1000  # oracle episodes a check may ask for (each takes seconds)
+NO_TEMPLATE = 'the task declares no instruction template (set template = "..." on its class)'
 
 
 @dataclass(frozen=True)
@@ -48,21 +52,45 @@ class TaskReport:
         return all(c.ok for c in self.checks)
 
 
-def check_instructions(task: str, parser: Parser | None = None) -> Check:
-    """Parse and type-check every instruction ``task`` can produce, in every split it offers."""
+def missing_words(words: Iterable[str], lexicon: Lexicon) -> list[str]:
+    """The words of ``words`` the lexicon does not know (as they are or as a plural) and no vocabulary lists."""
+    from progport.ccg.tokens import lemmatize
+    from progport.core import vocabulary as vocab
+
+    known = lexicon.words | vocab.all_words()
+    return [w for w in words if lemmatize(w.lower(), known.__contains__) not in known]
+
+
+def check_instructions(task: str | type[Task], parser: Parser | None = None) -> Check:
+    """Parse and type-check every instruction ``task`` (an id or a task class) can produce, in every split.
+
+    First the task's declared ``words`` must all be known to the lexicon: a parse could otherwise
+    succeed by bootstrapping a word the lexicon was meant to have.
+    """
     from progport.ccg import Parser, load_lexicon
     from progport.dsl.errors import DslTypeError
     from progport.dsl.typecheck import typecheck
-    from progport.tasks import instructions as ins
+    from progport.tasks import instructions
     from progport.tasks.registry import get_task
 
-    cls = get_task(task)
-    if task not in ins.TEMPLATES:
-        return Check("instructions", False, "no instruction template in progport.tasks.instructions")
+    cls = get_task(task) if isinstance(task, str) else task
+    if not cls.template:
+        return Check("instructions", False, NO_TEMPLATE)
     parser = parser if parser is not None else Parser(load_lexicon())
+    missing = missing_words(cls.words, parser.lexicon)
+    if missing:
+        names = ", ".join(repr(w) for w in missing)
+        return Check("instructions", False, f"the task's words {names} are not in the lexicon (add entries)")
     count = 0
     for split in cls.splits:
-        for text in ins.covering_instructions(task, split):
+        try:
+            fillings = list(instructions.covering(cls.slot_values(split)))
+            texts = [cls.instruction(**slots) for slots in fillings]
+        except ConfigError as err:
+            return Check("instructions", False, f"{split}: {err}")
+        except (KeyError, IndexError, ValueError) as err:
+            return Check("instructions", False, f"{split}: {cls.template!r} cannot be filled ({err!r})")
+        for text in texts:
             count += 1
             result = parser.parse(text)
             if not result.ok or result.program is None:

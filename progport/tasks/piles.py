@@ -21,7 +21,6 @@ from progport.tasks.assets.blocks import BlockSpec, block_urdf
 from progport.tasks.assets.zones import ZONE_SIZE, zone_urdf
 from progport.tasks.base import Goal, Task
 from progport.tasks.geometry import Pose, Region, make_pose, quat_yaw
-from progport.tasks.instructions import TEMPLATES
 from progport.tasks.reward import zone_fractions
 from progport.tasks.scene import Scene
 
@@ -111,6 +110,8 @@ class ColorPileTask(PileTask):
     block colour and the target zone's colour.
     """
 
+    template = "push the pile of {block_color} blocks into the {square_color} square"
+    words = ("push", "the", "pile", "of", "blocks", "into")
     block: ClassVar[BlockSpec]
     count: ClassVar[int]
 
@@ -126,9 +127,7 @@ class ColorPileTask(PileTask):
         self, scene: Scene, zones: tuple[int, int], layout: PileLayout
     ) -> tuple[int, str]:
         target = int(scene.rng.integers(2))
-        text = TEMPLATES[self.id].format(
-            block_color=layout.block_color, square_color=layout.zone_colors[target]
-        )
+        text = self.instruction(block_color=layout.block_color, square_color=layout.zone_colors[target])
         return target, text
 
 

@@ -12,6 +12,7 @@ from typing import TYPE_CHECKING, ClassVar, TypeVar
 
 from progport.core.records import Action, PrimitiveName, Privileged
 from progport.core.vocabulary import SPLITS
+from progport.tasks import instructions
 
 if TYPE_CHECKING:
     from progport.tasks.primitives import MotionPrimitive
@@ -19,18 +20,24 @@ if TYPE_CHECKING:
 
 
 class Task(ABC):
-    """One benchmark task. Subclasses set ``id``/``max_steps`` (and maybe ``splits``/``primitive``) and ``build``.
+    """One benchmark task. Subclasses set ``id``/``max_steps``/``template`` (maybe ``splits``/``primitive``/``words``) and ``build``.
 
     ``splits``: the dataset splits the task offers (compositional tasks: ``("test", "val")``, unseen words only).
     ``max_steps``: the step limit listed by ``progport tasks``; ``build`` may lower it per episode
     through ``scene.max_steps`` (e.g. n + 1 for n target objects).
     ``primitive``: "pick_place" (suction tool) or "push" (spatula tool).
+    ``template``: the instruction template ("pack the {shape} in the brown box"); ``build`` fills it
+    with ``instruction(...)``, and ``progport check-task`` parses every instruction it can produce.
+    ``words``: the words its instructions bring beyond the shared vocabularies (colours, shapes,
+    objects), which the lexicon must know (checked by ``progport check-task``).
     """
 
     id: ClassVar[str] = ""
     splits: ClassVar[tuple[str, ...]] = SPLITS
     max_steps: ClassVar[int] = 10
     primitive: ClassVar[PrimitiveName] = "pick_place"
+    template: ClassVar[str] = ""
+    words: ClassVar[tuple[str, ...]] = ()
 
     @abstractmethod
     def build(self, scene: Scene) -> None:
@@ -49,6 +56,20 @@ class Task(ABC):
     def progress(self, scene: Scene, goal_index: int) -> float | None:
         """Custom progress in [0, 1] of goal ``goal_index``, or None to use the goal's metric."""
         return None
+
+    @classmethod
+    def slot_values(cls, split: str) -> dict[str, tuple[str, ...]]:
+        """The fillers of each slot of ``template`` in ``split`` (default: the shared slots, by name).
+
+        A task whose template has slots of its own overrides this, passing their fillers as ``own``
+        to ``instructions.slot_values`` (see ``library/align_rope.py``).
+        """
+        return instructions.slot_values(cls.template, split)
+
+    @classmethod
+    def instruction(cls, **slots: str) -> str:
+        """``template`` filled with ``slots``, runs of spaces collapsed (an empty slot leaves none)."""
+        return instructions.fill(cls.template, slots)
 
     @classmethod
     def describe(cls) -> str:

@@ -1,9 +1,11 @@
 """Synchronous generator of benchmark instructions and the programs they must parse to.
 
-For every task template in ``progport.tasks.instructions`` an expected-program builder (registered by
-task name) constructs the program directly from the slot fillers with the DSL helpers, following the
-program conventions of docs/lexicon.md; it never uses the lexicon, so it is an independent oracle
-for lexicon and parser tests, golden files and the speed benchmark.
+For every built-in task an expected-program builder (registered by task name) constructs the
+program directly from the slot fillers with the DSL helpers, following the program conventions of
+docs/lexicon.md; it never uses the lexicon, so it is an independent oracle for lexicon and parser
+tests, golden files and the speed benchmark. The templates and slot fillers come from the tasks
+themselves, through the registry (``progport.tasks.instruction_sets``); a registered task without a
+builder is left to ``progport check-task``'s instruction check (parse and type-check).
 """
 
 from __future__ import annotations
@@ -16,8 +18,7 @@ import numpy as np
 
 from progport.dsl.program import Call, action, filters, relation
 from progport.registry import Registry
-from progport.tasks import instructions as ins
-from progport.tasks.instructions import covering_slots, slot_values
+from progport.tasks.instruction_sets import covering_slots, fill, slot_values, templates
 
 
 @dataclass(frozen=True)
@@ -34,6 +35,13 @@ Slots = Mapping[str, str]
 Builder = Callable[[Slots], Call]
 BUILDERS: Registry[Builder] = Registry("instruction template")
 _SPATIAL_RELATIONS = {"left of": "left", "right of": "right"}
+ORDER = (
+    "packing-boxes-pairs", "packing-objects-seq", "packing-objects-group", "separating-small-piles",
+    "separating-large-piles", "align-rope", "packing-shapes", "assembling-kits", "put-blocks-in-bowls",
+    "towers-of-hanoi", "packing-color-box", "packing-location-box", "separating-location-piles",
+    "pushing-shapes", "packing-prepositions", "packing-nested-prepositions",
+)  # fmt: skip
+"""The built-in tasks in the order the generated sets list them (the paraphrase set's shuffles depend on it)."""
 
 
 def noun_phrase(name: str, plural: bool = False) -> Call:
@@ -155,17 +163,22 @@ def _packing_nested_prepositions(s: Slots) -> Call:
     return _do("pack", noun_phrase(s["shape"]), place)
 
 
+def template_tasks() -> list[str]:
+    """The registered tasks with a template and a builder: those of ``ORDER`` in its order, then others by id."""
+    found = [task for task in templates() if task in BUILDERS]
+    return sorted(found, key=lambda task: (ORDER.index(task) if task in ORDER else len(ORDER), task))
+
+
 def make_sentence(task: str, slots: Slots) -> TemplateSentence:
     """Fill ``task``'s template and build its expected program."""
-    text = ins.TEMPLATES[task].format(**slots)
     return TemplateSentence(
-        task, " ".join(text.split()), BUILDERS.get(task)(slots), tuple(sorted(slots.items()))
+        task, fill(task, slots), BUILDERS.get(task)(slots), tuple(sorted(slots.items()))
     )
 
 
 def covering_sentences(split: str = "train") -> Iterator[TemplateSentence]:
     """For every task, sentences that together use every filler of every slot at least once."""
-    for task in ins.TEMPLATES:
+    for task in template_tasks():
         for slots in covering_slots(task, split):
             yield make_sentence(task, slots)
 
@@ -197,7 +210,7 @@ def all_sentences(task: str, split: str = "train") -> Iterator[TemplateSentence]
 
 def sample_sentences(rng: np.random.Generator, n: int, split: str = "train") -> list[TemplateSentence]:
     """``n`` sentences: a uniformly drawn task, then uniformly drawn fillers."""
-    tasks = list(ins.TEMPLATES)
+    tasks = template_tasks()
     out = []
     for _ in range(n):
         task = tasks[int(rng.integers(len(tasks)))]

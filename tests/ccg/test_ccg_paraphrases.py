@@ -12,7 +12,7 @@ from paraphrases import FAMILIES, REGRESSIONS, Paraphrase, paraphrase_set
 
 from progport.ccg import Parser
 from progport.dsl.program import Call, action
-from progport.tasks import instructions as ins
+from progport.tasks.instruction_sets import templates
 from progport.testing.templates import TemplateSentence, covering_sentences
 
 TEMPLATE_SENTENCES = [*covering_sentences("train"), *covering_sentences("test")]
@@ -92,7 +92,7 @@ def test_generic_nouns_never_bootstrap() -> None:
 def test_paraphrase_set_rates(parser: Parser) -> None:
     cases = paraphrase_set()
     assert len(cases) >= 300 and len({c.text for c in cases}) == len(cases)
-    assert {task for c in cases for task in c.tasks} == set(ins.TEMPLATES)  # all 16 tasks
+    assert {task for c in cases for task in c.tasks} == set(templates())  # all 16 tasks
     total: Counter[str] = Counter()
     exact: Counter[str] = Counter()
     wrong = []
@@ -137,7 +137,7 @@ def test_paraphrases_keep_the_template_program(
     assert result.ok and result.program == sentence.program, (text, result.failure)
 
 
-@pytest.mark.parametrize("task", sorted(ins.TEMPLATES))
+@pytest.mark.parametrize("task", sorted(templates()))
 def test_every_template_keeps_its_program_under_every_rewrite(parser: Parser, task: str) -> None:
     sentences = [s for s in TEMPLATE_SENTENCES if s.task == task]
     rewritten = 0

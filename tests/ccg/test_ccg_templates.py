@@ -9,7 +9,7 @@ from hypothesis import strategies as st
 
 from progport.ccg import Parser
 from progport.dsl.program import Call
-from progport.tasks.instructions import TEMPLATES
+from progport.tasks.instruction_sets import templates
 from progport.testing.templates import (
     BUILDERS,
     TemplateSentence,
@@ -24,8 +24,8 @@ TEST = list(covering_sentences("test"))
 
 
 def test_generator_covers_every_template() -> None:
-    assert set(BUILDERS.names()) == set(TEMPLATES)
-    assert {s.task for s in TRAIN} == set(TEMPLATES) == {s.task for s in TEST}
+    assert set(BUILDERS.names()) == set(templates())  # every built-in task has its expected programs
+    assert {s.task for s in TRAIN} == set(templates()) == {s.task for s in TEST}
 
 
 @pytest.mark.parametrize("sentence", TRAIN, ids=lambda s: s.text)

@@ -11,13 +11,14 @@ from hypothesis import strategies as st
 
 from progport.core.vocabulary import colors_for
 from progport.tasks.env import TabletopEnv
-from progport.tasks.instructions import HANOI_LOCATIONS, TEMPLATES
 from progport.tasks.library._careful_pick_place import CarefulPickPlace
 from progport.tasks.library.towers_of_hanoi import (
     GOAL_PEG,
+    HANOI_LOCATIONS,
     SITE_CONCEPTS,
     STAND,
     START_PEG,
+    TowersOfHanoi,
     solve_hanoi,
 )
 from progport.tasks.seeds import split_seed
@@ -58,7 +59,7 @@ def test_episode_has_seven_moves_named_by_colour_and_peg(env: TabletopEnv) -> No
     sizes = sorted(rings, key=lambda r: rings[r].size[0])  # ring ids, smallest first
     for goal, (ring, peg) in zip(goals, expected, strict=True):
         assert goal.objects == (sizes[ring],)
-        text = TEMPLATES["towers-of-hanoi"].format(
+        text = TowersOfHanoi.template.format(
             color=rings[sizes[ring]].color, hanoi_loc=HANOI_LOCATIONS[peg]
         )
         assert goal.instruction == text

@@ -9,11 +9,12 @@ import pytest
 
 from progport.core.records import Action, ObjectInfo, SE2Pose
 from progport.tasks.env import TabletopEnv
-from progport.tasks.instructions import ROPE_DIRECTIONS, TEMPLATES
 from progport.tasks.library._careful_pick_place import CarefulPickPlace
 from progport.tasks.library.align_rope import (
     POS_EPS,
     ROPE,
+    ROPE_DIRECTIONS,
+    AlignRope,
     bead_errors,
     bead_positions,
     endpoints,
@@ -41,7 +42,7 @@ def test_instruction_parts_and_targets_agree(env: TabletopEnv) -> None:
         scene = env.scene
         assert scene is not None
         direction = obs.instruction.removeprefix("align the rope from ")
-        assert obs.instruction == TEMPLATES["align-rope"].format(direction=direction)
+        assert obs.instruction == AlignRope.template.format(direction=direction)
         assert direction in ROPE_DIRECTIONS
         seen.add(direction)
         parts = _parts(obs.objects)

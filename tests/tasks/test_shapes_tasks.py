@@ -13,7 +13,7 @@ import pytest
 from progport.core import vocabulary
 from progport.core.records import ObjectInfo, Observation
 from progport.tasks.env import TabletopEnv
-from progport.tasks.instructions import LOCATIONS, RELATIONS, TEMPLATES
+from progport.tasks.instructions import LOCATIONS, RELATIONS
 from progport.tasks.registry import get_task
 from progport.tasks.seeds import split_seed
 from progport.testing.sim import reset_state
@@ -65,7 +65,7 @@ _ALTERNATIVES = {
 
 def _slots(task: str, instruction: str) -> dict[str, str]:
     """Read the template's slot values back out of an instruction (each slot from its vocabulary)."""
-    template = TEMPLATES[task]
+    template = get_task(task).template
     pattern, seen = "", set()
     for literal, field, _, _ in string.Formatter().parse(template):
         pattern += re.escape(literal)

@@ -8,6 +8,7 @@ import numpy as np
 
 from progport.core import workspace as ws
 from progport.core.records import Action, Privileged, SE2Pose
+from progport.tasks import instructions
 from progport.tasks.assets.rope import (
     ROPE_RGBA,
     SQUARE_POINTS,
@@ -23,11 +24,16 @@ from progport.tasks.assets.rope import (
 )
 from progport.tasks.base import Goal, Task, register_task
 from progport.tasks.geometry import disc_polygon, make_pose
-from progport.tasks.instructions import ROPE_DIRECTIONS, TEMPLATES
 from progport.tasks.library._careful_pick_place import CarefulMotion, CarefulPickPlace
 from progport.tasks.primitives import MotionPrimitive
 from progport.tasks.scene import Scene
 
+ROPE_DIRECTIONS = (
+    "front left tip to front right tip",
+    "front right tip to back right corner",
+    "front left tip to back left corner",
+    "back right corner to back left corner",
+)  # the {direction} of the instruction: the open front side, the right, the left or the back side
 ROPE = RopeSpec()
 SQUARE = SquareSpec()
 MAX_YAW = math.radians(30)  # the open side keeps facing front, so spatial words stay true
@@ -67,7 +73,13 @@ class AlignRope(Task):
     """
 
     id = "align-rope"
+    template = "align the rope from {direction}"
+    words = ("align", "the", "rope", "from", "front", "left", "tip", "to", "right", "back", "corner")
     max_steps = 20
+
+    @classmethod
+    def slot_values(cls, split: str) -> dict[str, tuple[str, ...]]:
+        return instructions.slot_values(cls.template, split, own={"direction": ROPE_DIRECTIONS})
 
     def build(self, scene: Scene) -> None:
         rng = scene.rng
@@ -111,7 +123,7 @@ class AlignRope(Task):
             )
         )
         scene.extras["targets"] = targets
-        scene.instruction = TEMPLATES[self.id].format(direction=direction)
+        scene.instruction = self.instruction(direction=direction)
 
     @staticmethod
     def _rope(scene: Scene) -> list[int]:

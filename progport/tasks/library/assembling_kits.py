@@ -7,11 +7,12 @@ import math
 from collections import defaultdict
 
 from progport.core.vocabulary import colors_for
+from progport.tasks import instructions
 from progport.tasks.assets import kit as kit_assets
 from progport.tasks.assets import shapes
 from progport.tasks.base import Goal, Task, register_task
 from progport.tasks.geometry import make_pose, quat_yaw
-from progport.tasks.instructions import LOCATIONS, TEMPLATES
+from progport.tasks.instructions import LOCATIONS
 from progport.tasks.library import _kitting as kt
 from progport.tasks.scene import PlacementError, Scene
 
@@ -35,7 +36,15 @@ class AssemblingKits(Task):
     """
 
     id = "assembling-kits"
+    template = "put the {color} {shape} in the {loc}{shape} hole"
+    words = ("put", "the", "in", "hole")
     max_steps = N_SHAPES
+
+    @classmethod
+    def slot_values(cls, split: str) -> dict[str, tuple[str, ...]]:
+        """{loc} is "" (a unique shape) or "left " / "middle " / "right " (one of a repeated shape's holes)."""
+        locs = ("", *(f"{loc} " for loc in LOCATIONS))
+        return instructions.slot_values(cls.template, split, own={"loc": locs})
 
     def build(self, scene: Scene) -> None:
         rng = scene.rng
@@ -72,7 +81,7 @@ class AssemblingKits(Task):
         for i in order:
             hx, hy, hyaw = kit_assets.world_pose((kx, ky, kyaw), holes[i])
             target = make_pose(hx, hy, kit_assets.BASE_HEIGHT + shapes.SHAPE_HEIGHT / 2, hyaw)
-            text = TEMPLATES[self.id].format(color=colors[i], shape=names[i], loc=locs[i])
+            text = self.instruction(color=colors[i], shape=names[i], loc=locs[i])
             scene.add_goal(
                 Goal(
                     objects=(objs[i],),

@@ -12,7 +12,6 @@ from progport.tasks.assets.blocks import box_urdf
 from progport.tasks.assets.containers import WALL, container_size
 from progport.tasks.base import Goal, Task, register_task
 from progport.tasks.geometry import Region, make_pose, multiply
-from progport.tasks.instructions import TEMPLATES
 from progport.tasks.library._brown_box import add_brown_box
 from progport.tasks.scene import Scene
 
@@ -59,6 +58,8 @@ class PackingBoxesPairs(Task):
     """
 
     id = "packing-boxes-pairs"
+    template = "pack all the {colors} blocks into the brown box"
+    words = ("pack", "all", "the", "blocks", "into")
     max_steps = 20
 
     def build(self, scene: Scene) -> None:
@@ -97,7 +98,7 @@ class PackingBoxesPairs(Task):
                 place_parts=(container,),
             )
         )
-        scene.instruction = TEMPLATES[self.id].format(colors=" and ".join(named))
+        scene.instruction = self.instruction(colors=" and ".join(named))
 
     @staticmethod
     def _box(scene: Scene, size: tuple[float, float, float], color: str) -> int:

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 from progport.core.vocabulary import colors_for
 from progport.tasks.base import register_task
-from progport.tasks.instructions import TEMPLATES
 from progport.tasks.library import _kitting as kt
 from progport.tasks.scene import Scene
 
@@ -24,6 +23,8 @@ class PackingColorBox(kt.BoxPackingTask):
     """
 
     id = "packing-color-box"
+    template = "pack the {shape} in the {color} box"
+    words = ("pack", "the", "in")
     splits = ("test", "val")  # unseen words only: test to report, val to select on
     max_steps = 1
 
@@ -39,4 +40,4 @@ class PackingColorBox(kt.BoxPackingTask):
         colors = kt.random_colors(scene, N_SHAPES, palette)
         objs = [kt.place_shape(scene, n, c) for n, c in zip(names, colors, strict=True)]
         self.pack_goal(scene, objs[0], box, interior)
-        scene.instruction = TEMPLATES[self.id].format(shape=names[0], color=target_color)
+        scene.instruction = self.instruction(shape=names[0], color=target_color)

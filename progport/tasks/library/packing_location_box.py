@@ -4,7 +4,6 @@ from __future__ import annotations
 
 from progport.core.vocabulary import colors_for
 from progport.tasks.base import register_task
-from progport.tasks.instructions import TEMPLATES
 from progport.tasks.library import _kitting as kt
 from progport.tasks.scene import Scene
 
@@ -25,6 +24,8 @@ class PackingLocationBox(kt.BoxPackingTask):
     """
 
     id = "packing-location-box"
+    template = "pack the {shape} in the {loc} brown box"
+    words = ("pack", "the", "in")
     splits = ("test", "val")  # unseen words only: test to report, val to select on
     max_steps = 1
 
@@ -38,4 +39,4 @@ class PackingLocationBox(kt.BoxPackingTask):
         colors = kt.random_colors(scene, N_SHAPES, colors_for(scene.split))
         objs = [kt.place_shape(scene, n, c) for n, c in zip(names, colors, strict=True)]
         self.pack_goal(scene, objs[0], box, interior)
-        scene.instruction = TEMPLATES[self.id].format(shape=names[0], loc=loc)
+        scene.instruction = self.instruction(shape=names[0], loc=loc)

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from progport.core.vocabulary import colors_for
 from progport.tasks.base import register_task
-from progport.tasks.instructions import RELATIONS, TEMPLATES
+from progport.tasks.instructions import RELATIONS
 from progport.tasks.library import _kitting as kt
 from progport.tasks.scene import Scene
 
@@ -25,6 +25,8 @@ class PackingNestedPrepositions(kt.BoxPackingTask):
     """
 
     id = "packing-nested-prepositions"
+    template = "pack the {shape} in the brown box {rel} the {ref} {rel2} the {ref2}"
+    words = ("pack", "the", "in")
     splits = ("test", "val")  # unseen words only: test to report, val to select on
     max_steps = 1
 
@@ -54,6 +56,4 @@ class PackingNestedPrepositions(kt.BoxPackingTask):
         for name, color in zip(names[3:], colors[3:], strict=True):
             kt.place_shape(scene, name, color)
         self.pack_goal(scene, target, box, interior)
-        scene.instruction = TEMPLATES[self.id].format(
-            shape=names[0], rel=rel, ref=names[1], rel2=rel2, ref2=names[2]
-        )
+        scene.instruction = self.instruction(shape=names[0], rel=rel, ref=names[1], rel2=rel2, ref2=names[2])

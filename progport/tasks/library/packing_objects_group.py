@@ -6,7 +6,6 @@ import os
 
 from progport.tasks.assets.objects.source import ObjectSource, object_source
 from progport.tasks.base import Goal, Task, register_task
-from progport.tasks.instructions import TEMPLATES
 from progport.tasks.library._objects_packing import SYMMETRY, add_box, fill_slots
 from progport.tasks.scene import Scene
 
@@ -28,6 +27,8 @@ class PackingObjectsGroup(Task):
     """
 
     id = "packing-objects-group"
+    template = "pack all the {obj} objects in the brown box"
+    words = ("pack", "all", "the", "objects", "in")
     max_steps = REPEATS + 1
 
     def __init__(self, meshes: str | os.PathLike[str] | None = None) -> None:
@@ -55,5 +56,5 @@ class PackingObjectsGroup(Task):
                 place_parts=(box,),
             )
         )
-        scene.instruction = TEMPLATES[self.id].format(obj=target)
+        scene.instruction = self.instruction(obj=target)
         scene.max_steps = REPEATS + 1

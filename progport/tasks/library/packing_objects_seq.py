@@ -6,7 +6,6 @@ import os
 
 from progport.tasks.assets.objects.source import ObjectSource, object_source
 from progport.tasks.base import Goal, Task, register_task
-from progport.tasks.instructions import TEMPLATES
 from progport.tasks.library._objects_packing import SYMMETRY, add_box, fill_slots
 from progport.tasks.scene import Scene
 
@@ -29,6 +28,8 @@ class PackingObjectsSeq(Task):
     """
 
     id = "packing-objects-seq"
+    template = "pack the {obj} in the brown box"
+    words = ("pack", "the", "in")
     max_steps = MAX_PACKED + 1
 
     def __init__(self, meshes: str | os.PathLike[str] | None = None) -> None:
@@ -52,9 +53,9 @@ class PackingObjectsSeq(Task):
                     zone=zone,
                     symmetries=(SYMMETRY,),
                     share=volume / sum(volumes),
-                    instruction=TEMPLATES[self.id].format(obj=packed.fitted.name),
+                    instruction=self.instruction(obj=packed.fitted.name),
                     place_parts=(box,),
                 )
             )
-        scene.instruction = TEMPLATES[self.id].format(obj=named[0].fitted.name)
+        scene.instruction = self.instruction(obj=named[0].fitted.name)
         scene.max_steps = k + 1

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from progport.core.vocabulary import colors_for
 from progport.tasks.base import register_task
-from progport.tasks.instructions import RELATIONS, TEMPLATES
+from progport.tasks.instructions import RELATIONS
 from progport.tasks.library import _kitting as kt
 from progport.tasks.scene import Scene
 
@@ -24,6 +24,8 @@ class PackingPrepositions(kt.BoxPackingTask):
     """
 
     id = "packing-prepositions"
+    template = "pack the {shape} in the brown box {rel} the {ref}"
+    words = ("pack", "the", "in")
     max_steps = 1
 
     def build(self, scene: Scene) -> None:
@@ -41,4 +43,4 @@ class PackingPrepositions(kt.BoxPackingTask):
         for name, color in zip(names[2:], colors[2:], strict=True):
             kt.place_shape(scene, name, color)
         self.pack_goal(scene, target, box, interior)
-        scene.instruction = TEMPLATES[self.id].format(shape=names[0], rel=rel, ref=names[1])
+        scene.instruction = self.instruction(shape=names[0], rel=rel, ref=names[1])

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 from progport.core.vocabulary import colors_for
 from progport.tasks.base import register_task
-from progport.tasks.instructions import TEMPLATES
 from progport.tasks.library import _kitting as kt
 from progport.tasks.scene import Scene
 
@@ -24,6 +23,8 @@ class PackingShapes(kt.BoxPackingTask):
     """
 
     id = "packing-shapes"
+    template = "pack the {shape} in the brown box"
+    words = ("pack", "the", "in")
     max_steps = 1
 
     def build(self, scene: Scene) -> None:
@@ -32,4 +33,4 @@ class PackingShapes(kt.BoxPackingTask):
         colors = kt.random_colors(scene, N_SHAPES, colors_for(scene.split))
         objs = [kt.place_shape(scene, n, c) for n, c in zip(names, colors, strict=True)]
         self.pack_goal(scene, objs[0], box, interior)
-        scene.instruction = TEMPLATES[self.id].format(shape=names[0])
+        scene.instruction = self.instruction(shape=names[0])

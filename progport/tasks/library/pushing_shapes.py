@@ -12,7 +12,6 @@ from progport.core.vocabulary import colors_for
 from progport.tasks.assets.zones import ZONE_SIZE, zone_urdf
 from progport.tasks.base import Goal, Task, register_task
 from progport.tasks.geometry import Pose, Region, make_pose, quat_yaw
-from progport.tasks.instructions import TEMPLATES
 from progport.tasks.library import _kitting as kt
 from progport.tasks.scene import PlacementError, Scene
 
@@ -44,6 +43,8 @@ class PushingShapes(Task):
     """
 
     id = "pushing-shapes"
+    template = "push the {color} {shape} into the {loc} {square_color} square"
+    words = ("push", "the", "into")
     splits = ("test", "val")  # unseen words only: test to report, val to select on
     max_steps = 6
     primitive = "push"
@@ -88,7 +89,7 @@ class PushingShapes(Task):
                 objects=(target,), targets=(zone_pose,), metric="zone", zone=region, place_parts=(zones["T"],)
             )
         )
-        scene.instruction = TEMPLATES[self.id].format(
+        scene.instruction = self.instruction(
             color=colors[0], shape=names[0], loc=loc, square_color=zone_color
         )
 

@@ -6,7 +6,6 @@ from progport.core.vocabulary import colors_for
 from progport.tasks.assets.blocks import BLOCK, block_urdf
 from progport.tasks.assets.bowls import BOWL_INNER_RADIUS, BOWL_SIZE, bowl_urdf
 from progport.tasks.base import Goal, Task, register_task
-from progport.tasks.instructions import TEMPLATES
 from progport.tasks.scene import Scene
 
 MAX_BOWLS = 3
@@ -28,6 +27,8 @@ class PutBlocksInBowls(Task):
     """
 
     id = "put-blocks-in-bowls"
+    template = "put the {pick_color} blocks in a {place_color} bowl"
+    words = ("put", "the", "blocks", "in", "bowl")
     max_steps = MAX_BOWLS + 1
 
     def build(self, scene: Scene) -> None:
@@ -55,7 +56,7 @@ class PutBlocksInBowls(Task):
                 place_parts=tuple(bowls),
             )
         )
-        scene.instruction = TEMPLATES[self.id].format(pick_color=pick_color, place_color=place_color)
+        scene.instruction = self.instruction(pick_color=pick_color, place_color=place_color)
         scene.max_steps = n_blocks + 1
 
     @staticmethod

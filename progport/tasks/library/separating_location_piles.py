@@ -7,7 +7,6 @@ from progport.core.workspace import X_MAX, X_MIN, Y_MAX, Y_MIN
 from progport.tasks.assets.blocks import SMALL_BLOCK
 from progport.tasks.base import register_task
 from progport.tasks.geometry import Pose, Region, make_pose
-from progport.tasks.instructions import TEMPLATES
 from progport.tasks.piles import PILE_CENTRE, PILE_HALF, ZONE_FOOTPRINT, ZONE_MARGIN, PileLayout, PileTask
 from progport.tasks.scene import Scene
 
@@ -35,6 +34,8 @@ class SeparatingLocationPiles(PileTask):
     """
 
     id = "separating-location-piles"
+    template = "push the pile of {block_color} blocks into the {loc} square"
+    words = ("push", "the", "pile", "of", "blocks", "into")
     splits = ("test", "val")  # unseen words only: test to report, val to select on
 
     def layout(self, scene: Scene) -> PileLayout:
@@ -50,5 +51,5 @@ class SeparatingLocationPiles(PileTask):
         self, scene: Scene, zones: tuple[int, int], layout: PileLayout
     ) -> tuple[int, str]:
         target = int(scene.rng.integers(2))
-        text = TEMPLATES[self.id].format(block_color=layout.block_color, loc=SIDES[target])
+        text = self.instruction(block_color=layout.block_color, loc=SIDES[target])
         return target, text

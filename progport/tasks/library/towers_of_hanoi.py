@@ -8,15 +8,16 @@ from scipy.ndimage import distance_transform_edt
 from progport.core import workspace as ws
 from progport.core.records import Action, Privileged
 from progport.core.vocabulary import colors_for
+from progport.tasks import instructions
 from progport.tasks.assets.hanoi import RINGS, StandSpec, peg_points, ring_urdf, stand_urdf, tower_bottoms
 from progport.tasks.base import Goal, Task, register_task
 from progport.tasks.demonstrator import place_action
 from progport.tasks.geometry import disc_polygon, make_pose
-from progport.tasks.instructions import HANOI_LOCATIONS, TEMPLATES
 from progport.tasks.library._careful_pick_place import CarefulMotion, CarefulPickPlace
 from progport.tasks.primitives import MotionPrimitive
 from progport.tasks.scene import Scene
 
+HANOI_LOCATIONS = ("lighter brown side", "middle of the stand", "darker brown side")  # pegs, -y to +y
 STAND = StandSpec()
 START_PEG, GOAL_PEG = 0, 2  # lighter brown side -> darker brown side, as in CLIPort
 SITE_RADIUS = 0.011  # peg sites are painted inside the rings' holes (inner radius 1.5 cm)
@@ -57,7 +58,13 @@ class TowersOfHanoi(Task):
     """
 
     id = "towers-of-hanoi"
+    template = "move the {color} ring to the {hanoi_loc}"
+    words = ("move", "the", "to", "lighter", "side", "middle", "of", "stand", "darker")
     max_steps = 14
+
+    @classmethod
+    def slot_values(cls, split: str) -> dict[str, tuple[str, ...]]:
+        return instructions.slot_values(cls.template, split, own={"hanoi_loc": HANOI_LOCATIONS})
 
     def build(self, scene: Scene) -> None:
         rng = scene.rng
@@ -113,7 +120,7 @@ class TowersOfHanoi(Task):
                     symmetries=(0.0,),
                     pos_eps=ON_PEG_EPS,
                     share=1.0 / len(moves),
-                    instruction=TEMPLATES[self.id].format(color=colors[ring], hanoi_loc=HANOI_LOCATIONS[peg]),
+                    instruction=self.instruction(color=colors[ring], hanoi_loc=HANOI_LOCATIONS[peg]),
                     place_parts=(sites[peg],),
                 )
             )

@@ -94,7 +94,8 @@ def check_instructions(task: str | type[Task], parser: Parser | None = None) -> 
             count += 1
             result = parser.parse(text)
             if not result.ok or result.program is None:
-                return Check("instructions", False, f"{split}: {text!r} does not parse ({result.failure})")
+                why = result.failure.message if result.failure is not None else "no program"
+                return Check("instructions", False, f"{split}: {text!r} does not parse ({why})")
             try:
                 typecheck(result.program)
             except DslTypeError as err:

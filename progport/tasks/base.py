@@ -1,6 +1,7 @@
 """The task API: a ``Task`` builds one episode into a ``Scene`` and declares its goals and instruction.
 
-A task file holds one class registered with ``@register_task``. Its ``build(scene)`` hook adds bodies
+A task file holds one class registered with ``@register_task``; the class declares its instruction
+``template`` (and the ``words`` it brings). Its ``build(scene)`` hook adds bodies
 (``scene.add``), virtual parts (``scene.add_virtual``), goals (``scene.add_goal``) and the instruction,
 using only ``scene.rng`` for randomness, so an episode depends on (task, split, seed) alone. The env
 (``progport.tasks.env.TabletopEnv``) renders observations, executes actions with the robot and turns
@@ -22,6 +23,8 @@ Minimal example (a complete task; see ``library/put_blocks_in_bowls.py`` for a r
         '''
 
         id = "example-block-in-bowl"
+        template = "put the {pick_color} blocks in a {place_color} bowl"
+        words = ("put", "the", "blocks", "in", "bowl")
         max_steps = 2
 
         def build(self, scene: Scene) -> None:
@@ -32,7 +35,7 @@ Minimal example (a complete task; see ``library/put_blocks_in_bowls.py`` for a r
                               category="block", concepts={"block", color}, color=color, size=BLOCK_SIZE)
             scene.add_goal(Goal(objects=(block,), targets=(scene.pose(bowl),), pos_eps=0.03,
                                 place_parts=(bowl,)))
-            scene.instruction = f"put the {color} blocks in a {other} bowl"
+            scene.instruction = self.instruction(pick_color=color, place_color=other)
 """
 
 from __future__ import annotations

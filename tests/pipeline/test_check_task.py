@@ -11,8 +11,10 @@ from pathlib import Path
 import pytest
 
 from progport.ccg import Parser, load_lexicon
-from progport.pipeline.check_task import check_determinism, check_instructions
-from progport.tasks.registry import task_names
+from progport.pipeline.check_task import NO_TEMPLATE, check_determinism, check_instructions, missing_words
+from progport.tasks.library.put_blocks_in_bowls import PutBlocksInBowls
+from progport.tasks.registry import get_task, task_names
+from progport.tasks.task import Task
 
 
 @pytest.fixture(scope="module")
@@ -24,6 +26,49 @@ def parser() -> Parser:
 def test_every_registered_task_instruction_parses_and_typechecks(parser: Parser, task: str) -> None:
     check = check_instructions(task, parser)
     assert check.ok, check.detail
+
+
+@pytest.mark.parametrize("task", task_names())
+def test_every_registered_tasks_words_are_known_to_the_shipped_lexicon(parser: Parser, task: str) -> None:
+    """The lexicon's coverage follows the registry: each word a task declares it brings is in it."""
+    assert missing_words(get_task(task).words, parser.lexicon) == []
+
+
+def test_missing_words_accepts_plurals_and_vocabulary_words(parser: Parser) -> None:
+    words = ("blocks", "objects", "hexagon", "Pack", "zorble", "frobnicate")
+    assert missing_words(words, parser.lexicon) == ["zorble", "frobnicate"]
+
+
+class _UnknownWord(PutBlocksInBowls):
+    words = ("put", "zorble")
+
+
+class _NoTemplate(PutBlocksInBowls):
+    template = ""
+
+
+class _OwnSlotWithoutFillers(PutBlocksInBowls):
+    template = "put the {pick_color} blocks in the {height} bowl"
+
+
+class _UnparsableTemplate(PutBlocksInBowls):
+    template = "the {pick_color} in in a {place_color}"
+
+
+@pytest.mark.parametrize(
+    ("cls", "detail"),
+    [
+        (_UnknownWord, "the task's words 'zorble' are not in the lexicon"),
+        (_NoTemplate, NO_TEMPLATE),
+        (_OwnSlotWithoutFillers, "train: template slot {height} is not a shared slot"),
+        (_UnparsableTemplate, "train: 'the blue in in a yellow' does not parse (no parse: it splits into 6"),
+    ],
+)
+def test_instruction_check_names_what_is_wrong(parser: Parser, cls: type[Task], detail: str) -> None:
+    check = check_instructions(cls, parser)
+    assert not check.ok
+    assert check.detail.startswith(detail), check.detail
+    assert "\n" not in check.detail and "ParseFailure(" not in check.detail  # one readable line
 
 
 def test_determinism_check_passes_for_a_task(tmp_path: Path) -> None:

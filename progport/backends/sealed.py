@@ -127,8 +127,9 @@ def file_format(path: Path) -> str | None:
     return form if isinstance(form, str) else None
 
 
-def read_tensors(path: Path, form: str, kind: str) -> tuple[dict[str, Tensor], dict[str, Any]]:
-    """Read and verify a file written by ``write_tensors``; any corruption raises DataError naming it."""
+def _read_checked(path: Path, form: str, kind: str) -> tuple[bytes, dict[str, str], bool]:
+    """The bytes and ``__metadata__`` of a file written by ``write_tensors``, its format, kind and version
+    checked, and whether its whole-file SHA-256 matches (True for version 1, which has none)."""
     try:
         data = path.read_bytes()
     except OSError as err:
@@ -147,6 +148,23 @@ def read_tensors(path: Path, form: str, kind: str) -> tuple[dict[str, Tensor], d
         if span is None or meta.get(DIGEST_KEY) != data[span[0] : span[1]].decode():
             raise DataError(f"{path} is corrupt: its header has no valid {DIGEST_KEY!r} entry")
         sealed = file_digest(data, span) == meta[DIGEST_KEY]
+    return data, meta, sealed
+
+
+def read_header(path: Path, form: str, kind: str) -> dict[str, Any]:
+    """The JSON header of a file written by ``write_tensors``, without building its tensors (a command's
+    checks before work): a version 2 file whose whole-file SHA-256 matches is read no further; anything
+    else is read by ``read_tensors``, which names what is wrong."""
+    _, meta, sealed = _read_checked(path, form, kind)
+    if meta.get("format_version") != "2" or not sealed:
+        return read_tensors(path, form, kind)[1]
+    return _header_entries(path, meta)
+
+
+def read_tensors(path: Path, form: str, kind: str) -> tuple[dict[str, Tensor], dict[str, Any]]:
+    """Read and verify a file written by ``write_tensors``; any corruption raises DataError naming it."""
+    data, meta, sealed = _read_checked(path, form, kind)
+    version = meta["format_version"]
     try:
         tensors = st_load(data)
     except (SafetensorError, ValueError, TypeError, RuntimeError) as err:
@@ -163,6 +181,11 @@ def read_tensors(path: Path, form: str, kind: str) -> tuple[dict[str, Tensor], d
             f"{path}: tensor {bad!r} holds NaN or infinite values (written by a training that diverged?); "
             "use an earlier checkpoint"
         )
+    return tensors, _header_entries(path, meta)
+
+
+def _header_entries(path: Path, meta: Mapping[str, str]) -> dict[str, Any]:
+    """The header values ``write_tensors`` was given (every non-reserved metadata entry, parsed as JSON)."""
     header = {}
     for key, value in meta.items():
         if key in RESERVED:
@@ -171,7 +194,7 @@ def read_tensors(path: Path, form: str, kind: str) -> tuple[dict[str, Tensor], d
             header[key] = jsonfile.loads(value, f"{path}: header entry {key!r}")
         except (ValueError, RecursionError) as err:
             raise DataError(f"{path}: header entry {key!r} is not JSON ({err})") from None
-    return tensors, header
+    return header
 
 
 def non_finite(tensors: Mapping[str, Tensor]) -> str | None:

@@ -13,6 +13,7 @@ import pytest
 import torch
 from safetensors.torch import load_file
 
+from progport.backends import sealed
 from progport.backends.grounding.maskclip.builtin import FILE_NAME, RECORD_NAME
 from progport.backends.grounding.maskclip.config import MaskCLIPConfig
 from progport.backends.grounding.maskclip.dense_vit import DenseViT
@@ -28,6 +29,7 @@ from progport.backends.grounding.maskclip.pretraining.losses import (
 from progport.backends.grounding.maskclip.pretraining.presets import PRESETS
 from progport.backends.grounding.maskclip.pretraining.towers import SharedTrunk
 from progport.backends.grounding.maskclip.pretraining.trainer import (
+    FORMAT,
     MODEL_FILE,
     STATE_FILE,
     ClipPretrainer,
@@ -184,14 +186,27 @@ def test_resuming_with_other_settings_is_refused(tmp_path: Path) -> None:
         other.resume()
 
 
+def test_resuming_for_fewer_iterations_than_done_is_refused(tmp_path: Path) -> None:
+    # Issue 31: run() trained nothing and reported the 2 iterations done as the run's count for 1 asked.
+    trainer(tmp_path).run(until=2)
+    with pytest.raises(ConfigError, match="has done 2 iterations, more than the 1 asked for"):
+        trainer(tmp_path, iterations=1).resume()
+    same = trainer(tmp_path, iterations=2)
+    same.resume()
+    assert same.run().iterations == 2  # as many as done: finishes at once
+
+
 def test_a_damaged_state_file_is_refused(tmp_path: Path) -> None:
     trainer(tmp_path).run(until=2)
     state = tmp_path / STATE_FILE
+    assert sealed.read_header(state, FORMAT, "training-state")["iteration"] == 2  # the header alone
     data = bytearray(state.read_bytes())
     data[-3] ^= 0xFF
     state.write_bytes(bytes(data))
     with pytest.raises(DataError, match=STATE_FILE):
         trainer(tmp_path).resume()
+    with pytest.raises(DataError, match=STATE_FILE):
+        sealed.read_header(state, FORMAT, "training-state")
 
 
 def test_the_half_precision_export_loads_through_maskclip_like_any_clip_file(tmp_path: Path) -> None:

@@ -64,7 +64,9 @@ def test_a_refused_resume_keeps_the_runs_config(tmp_path: Path) -> None:
     assert first.returncode == 0, first.stderr
     config = (tmp_path / "run" / "clip-config.json").read_bytes()
     refused = cli(*run, "--iters", "3", "--batch", "8", "--resume", cwd=tmp_path)
-    assert refused.returncode == 2 and "start a new --out instead" in refused.stderr, refused.stderr
+    assert refused.returncode == 2 and refused.stderr.splitlines() == [
+        "error: --resume: run was trained with --batch 4 (not 8); start a new --out instead"  # before the corpus
+    ], refused.stderr
     assert (tmp_path / "run" / "clip-config.json").read_bytes() == config
 
 

@@ -11,6 +11,7 @@ concepts MaskCLIP scores every pixel against).
 from __future__ import annotations
 
 import hashlib
+import json
 from collections.abc import Callable
 from dataclasses import dataclass, replace
 from pathlib import Path
@@ -23,7 +24,7 @@ from progport.backends.grounding.maskclip.pretraining.presets import PRESETS
 from progport.backends.grounding.maskclip.pretraining.trainer import PretrainSettings
 from progport.backends.options import validation_message
 from progport.core.limits import memory_problem
-from progport.errors import ConfigError
+from progport.errors import ConfigError, DataError
 from progport.pipeline.clip.corpus_format import CorpusItem, CorpusReader
 
 Log = Callable[[str], None]
@@ -37,6 +38,10 @@ GEOMETRIC: Final = frozenset(
      "hexagon", "heart")
 )  # fmt: skip
 BYTES_PER_PIXEL: Final = 3 + 1 + 4 * 3 + 8  # image, mask, one float image and a long mask of a batch copy
+# the options of the settings a resume must keep, as typed (a setting without an option: its field name)
+RESUME_FLAGS: Final = {"corpus": "--corpus", "holdout": "--holdout", "preset": "--model", "batch_size": "--batch",
+                       "learning_rate": "--lr", "region_weight": "--region-weight", "patch_weight": "--patch-weight",
+                       "seed": "--seed"}  # fmt: skip
 
 
 class ClipPretrainRunConfig(BaseModel):
@@ -252,6 +257,64 @@ def check_pretrain_folder(config: ClipPretrainRunConfig) -> None:
         raise ConfigError(f"--out {config.out} holds another kind of run ({state.name} is {form}); choose another --out")
     check_state_file(config.out / STATE_FILE, config.resume, "a clip pretraining run")
     resolve_device(config.device)  # an unknown or absent device, before the corpus is read
+    if config.resume:
+        check_resume(config)
+
+
+def check_resume(config: ClipPretrainRunConfig) -> None:
+    """Refuse, before the corpus is read, a resume with other settings than the run's ``clip-config.json``
+    (each named with both values) or with fewer ``--iters`` than the run has done (``progport train``
+    refuses that too: it cannot be trained back)."""
+    from progport.backends import sealed
+    from progport.backends.grounding.maskclip.pretraining.trainer import FORMAT, STATE_FILE
+
+    saved_file = config.out / CONFIG_FILE
+    if saved_file.is_file():  # absent: the state's own check (after the corpus is read) still holds
+        changed = [f"{RESUME_FLAGS.get(key, key)} {_shown(was)} (not {_shown(now)})"
+                   for key, was, now in changed_settings(read_run_config(saved_file), config)]  # fmt: skip
+        if changed:
+            raise ConfigError(
+                f"--resume: {config.out} was trained with {' and '.join(changed)}; start a new --out instead"
+            )
+    state = config.out / STATE_FILE
+    done = sealed.read_header(state, FORMAT, "training-state").get("iteration")
+    if not isinstance(done, int) or isinstance(done, bool) or done < 0:
+        raise DataError(f"{state}: header field 'iteration' must be a whole number, not {str(done)[:40]}")
+    if done > config.settings.iterations:
+        raise ConfigError(
+            f"--resume: {config.out} has done {done} iterations, more than --iters {config.settings.iterations} "
+            f"(give --iters {done} or more)"
+        )
+
+
+def read_run_config(path: Path) -> dict[str, Any]:
+    """A run's saved ``clip-config.json`` as JSON (checked only for shape: it is compared, not used)."""
+    from progport.io import jsonfile
+
+    try:
+        saved = jsonfile.loads(path.read_text(encoding="utf-8"), str(path))
+    except (OSError, UnicodeDecodeError, ValueError) as err:
+        raise DataError(f"{path}: not a readable run configuration ({err})") from None
+    if not isinstance(saved, dict) or not isinstance(saved.get("settings"), dict):
+        raise DataError(f"{path}: not a clip pretrain run configuration (no settings object)")
+    return saved
+
+
+def changed_settings(saved: dict[str, Any], config: ClipPretrainRunConfig) -> list[tuple[str, Any, Any]]:
+    """(name, saved value, requested value) of each setting a resume must keep that differs from the run's
+    (a run may go on for other iterations, on another device, exported in another precision)."""
+    from progport.backends.grounding.maskclip.pretraining.trainer import comparable
+
+    was = {"corpus": str(saved.get("corpus")), "holdout": saved.get("holdout", 1),
+           **comparable(saved["settings"])}  # fmt: skip
+    now = {"corpus": str(config.corpus), "holdout": config.holdout,
+           **comparable(config.settings.model_dump(mode="json"))}  # fmt: skip
+    return [(key, was.get(key), now.get(key)) for key in now if was.get(key) != now.get(key)]
+
+
+def _shown(value: Any) -> str:
+    """A setting's value as typed on the command line (strings bare, numbers as JSON writes them)."""
+    return value if isinstance(value, str) else json.dumps(value)
 
 
 def pretrain_run(config: ClipPretrainRunConfig, log: Log, progress: bool = True) -> dict[str, Any]:

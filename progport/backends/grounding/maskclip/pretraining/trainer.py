@@ -165,6 +165,10 @@ class ClipPretrainer:
             self.parts = [[float(a), float(b)] for a, b in header["parts"]]
         except (KeyError, ValueError, TypeError, RuntimeError) as err:
             raise DataError(f"{path}: training state does not fit this run ({err})") from None
+        if self.iteration > self.settings.iterations:  # run() would train nothing and report the larger count
+            raise ConfigError(
+                f"{path} has done {self.iteration} iterations, more than the {self.settings.iterations} asked for"
+            )
 
     def save_state(self) -> None:
         """Write the state file and the loss curve (atomically; signals wait until both are written)."""

@@ -20,7 +20,7 @@ if TYPE_CHECKING:
 
 
 class Task(ABC):
-    """One benchmark task. Subclasses set ``id``/``max_steps``/``template`` (maybe ``splits``/``primitive``/``words``) and ``build``.
+    """One benchmark task. Subclasses set ``id``/``max_steps``/``template`` (maybe the others below) and ``build``.
 
     ``splits``: the dataset splits the task offers (compositional tasks: ``("test", "val")``, unseen words only).
     ``max_steps``: the step limit listed by ``progport tasks``; ``build`` may lower it per episode
@@ -28,8 +28,9 @@ class Task(ABC):
     ``primitive``: "pick_place" (suction tool) or "push" (spatula tool).
     ``template``: the instruction template ("pack the {shape} in the brown box"); ``build`` fills it
     with ``instruction(...)``, and ``progport check-task`` parses every instruction it can produce.
-    ``words``: the words its instructions bring beyond the shared vocabularies (colours, shapes,
-    objects), which the lexicon must know (checked by ``progport check-task``).
+    ``words``: the words its instructions bring (of the template's text and of its own slots'
+    fillers) beyond the shared vocabularies (colours, shapes, objects): the lexicon must know each
+    (``progport check-task`` names a missing one).
     """
 
     id: ClassVar[str] = ""

@@ -193,7 +193,7 @@ def test_captions_name_their_objects() -> None:
                 assert region.colour in chosen.colours
             assert " a a" not in f" {region.caption}" and not region.caption.startswith("a orange")
         templates_seen.add(item.caption.split(" ")[0])
-    assert kinds_seen == {"shape", "letter", "digit", "primitive", "object"}
+    assert kinds_seen == {"shape", "letter", "digit", "primitive", "hole", "object"}
     assert len(TEMPLATES) >= 15
     share = np.mean([r.colour in chosen.benchmark_colours for i in items for r in i.objects if r.colour])
     assert 0.3 < share < 0.5  # the benchmark's colour names are oversampled (40%)

@@ -1,10 +1,11 @@
 """One corpus image from the sprite atlas: a random background, 1-5 objects, their masks and captions.
 
 Everything is drawn from the generator handed in (one per shard), so an image depends on nothing
-else. Views stay near top-down, as the benchmark's heightmap is: a sprite of tilt 0-34 degrees,
+else. Kinds are drawn by their ``weight`` (the hole kinds rarer each). Views stay near top-down, as the benchmark's heightmap is: a sprite of tilt 0-34 degrees,
 turned by a random in-plane angle, scaled so the object is ``SIZE_RANGE`` pixels across (at 96 x 96;
 proportionally at other sizes), tinted (colourable kinds: 40% a benchmark colour, else an XKCD
-one), lit by a random brightness ramp, and laid where it overlaps no earlier object's box.
+one), lit by a random brightness ramp, and laid where it overlaps no earlier object's box. An
+object's mask is its sprite's ``region`` (a board's hole, not the board).
 """
 
 from __future__ import annotations
@@ -38,6 +39,11 @@ class Scene:
 
     def kind_sprites(self) -> dict[str, np.ndarray]:
         return {k.name: self.atlas.of_kind(k.name) for k in self.inventory.kinds}
+
+    def kind_odds(self) -> np.ndarray:
+        """The cumulative share of draws of each kind of the inventory, in order (ends at 1)."""
+        weights = np.cumsum([k.weight for k in self.inventory.kinds])
+        return weights / weights[-1]
 
 
 def background(size: int, rng: np.random.Generator) -> np.ndarray:
@@ -78,17 +84,28 @@ def _colour(scene: Scene, rng: np.random.Generator) -> str:
     return names[int(rng.integers(len(names)))]
 
 
-def _sprite(scene: Scene, index: int, width: int, angle: float) -> tuple[np.ndarray, np.ndarray]:
-    """Sprite ``index`` turned by ``angle`` degrees and scaled to ``width`` pixels: RGB float, alpha 0..1."""
+def _sprite(scene: Scene, index: int, width: int, angle: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Sprite ``index`` turned by ``angle`` degrees and scaled to ``width`` pixels: RGB float, alpha
+    0..1 and its region 0..1 (the alpha itself unless the region is a part of it)."""
     atlas = scene.atlas
-    rgba = np.dstack([atlas.rgb[index], atlas.alpha[index].astype(np.uint8) * 255])
-    rows, cols = np.nonzero(atlas.alpha[index])
-    image = Image.fromarray(rgba[rows.min() : rows.max() + 1, cols.min() : cols.max() + 1], "RGBA")
+    alpha, region = atlas.alpha[index], atlas.region[index]
+    rows, cols = np.nonzero(alpha)
+    crop = (slice(rows.min(), rows.max() + 1), slice(cols.min(), cols.max() + 1))
+    rgba = np.dstack([atlas.rgb[index], alpha.astype(np.uint8) * 255])[crop]
+    out = _turned(Image.fromarray(rgba, "RGBA"), angle, width)
+    own = out[..., 3] / 255.0
+    if np.array_equal(region, alpha):
+        return out[..., :3], own, own
+    part = _turned(Image.fromarray(region[crop].astype(np.uint8) * 255, "L"), angle, width)
+    return out[..., :3], own, part / 255.0
+
+
+def _turned(image: Image.Image, angle: float, width: int) -> np.ndarray:
+    """``image`` turned by ``angle`` degrees (grown to hold it) and scaled so its larger side is ``width``."""
     image = image.rotate(angle, resample=Image.Resampling.BILINEAR, expand=True)
     scale = width / max(image.size)
     shape = (max(1, round(image.size[0] * scale)), max(1, round(image.size[1] * scale)))
-    out = np.asarray(image.resize(shape, Image.Resampling.BILINEAR), dtype=np.float32)
-    return out[..., :3], out[..., 3] / 255.0
+    return np.asarray(image.resize(shape, Image.Resampling.BILINEAR), dtype=np.float32)
 
 
 def compose(scene: Scene, sprites: dict[str, np.ndarray], rng: np.random.Generator) -> CorpusItem:
@@ -100,15 +117,16 @@ def compose(scene: Scene, sprites: dict[str, np.ndarray], rng: np.random.Generat
     boxes: list[tuple[int, int, int, int]] = []
     placed: list[tuple[Kind, str | None, tuple[float, float]]] = []
     light_gain = rng.uniform(0.8, 1.15)
+    odds = scene.kind_odds()
     for _ in range(int(rng.integers(1, MAX_OBJECTS + 1))):
-        kind = kinds[int(rng.integers(len(kinds)))]
+        kind = kinds[min(int(np.searchsorted(odds, rng.random(), side="right")), len(kinds) - 1)]
         choices = sprites[kind.name]
         index = int(choices[int(rng.integers(len(choices)))])
         width = round(rng.uniform(*SIZE_RANGE) * size / REFERENCE_SIZE)
-        rgb, alpha = _sprite(scene, index, width, float(rng.uniform(0, 360)))
+        rgb, alpha, named = _sprite(scene, index, width, float(rng.uniform(0, 360)))
         h, w = alpha.shape
         spot = _free_spot(boxes, h, w, size, rng)
-        if spot is None or int((alpha >= 0.5).sum()) < MIN_PIXELS:
+        if spot is None or int((named >= 0.5).sum()) < MIN_PIXELS:
             continue
         top, left = spot
         colour = _colour(scene, rng) if kind.colourable else None
@@ -121,7 +139,7 @@ def compose(scene: Scene, sprites: dict[str, np.ndarray], rng: np.random.Generat
         window[:] = window * (1 - alpha[..., None]) + shade * alpha[..., None]
         label = len(placed) + 1
         region = mask[top : top + h, left : left + w]
-        region[alpha >= 0.5] = label
+        region[named >= 0.5] = label
         boxes.append((top, left, top + h, left + w))
         placed.append((kind, colour, (top + h / 2, left + w / 2)))
     image = _lit(image, light_gain, rng)

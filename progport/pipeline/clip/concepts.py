@@ -1,11 +1,12 @@
 """The corpus's concept inventory: colour names with values and object kinds with their name variants.
 
 Wider than the benchmark's: every benchmark colour plus the XKCD colour survey's 949 names (as
-matplotlib ships them), the 12 geometric kit shapes, the letters A-Z and digits 0-9, simple colourable
-primitives (block, bowl, box, cylinder) and every household object. ``inventory(exclude_split="test")``
-leaves out every concept unseen in the benchmark's train split (the control corpus): test-only
-colours and every XKCD name with a word starting with one of them, test-only shapes (and their
-letters), and the test objects.
+matplotlib ships them), the 12 geometric kit shapes (the "ring" also as flat disks with a hole, the
+"square" also as outlines), the letters A-Z and digits 0-9, simple colourable primitives (block,
+bowl, box, cylinder, rope, peg stand), a hole of every kit shape ("star hole": a board's cut-out) and
+every household object. ``inventory(exclude_split="test")`` leaves out every concept unseen in the
+benchmark's train split (the control corpus): test-only colours and every XKCD name with a word
+starting with one of them, test-only shapes (their letters and their holes), and the test objects.
 """
 
 from __future__ import annotations
@@ -17,17 +18,22 @@ from typing import Final, Literal
 
 from progport.core import vocabulary
 
-Family = Literal["shape", "letter", "digit", "primitive", "object"]
+Family = Literal["shape", "letter", "digit", "primitive", "hole", "object"]
 RGB = tuple[int, int, int]
 
 GEOMETRIC_SHAPES: Final = tuple(s for s in vocabulary.SHAPES if not s.startswith("letter "))
-PRIMITIVES: Final = ("block", "bowl", "box", "cylinder")
+PRIMITIVES: Final = ("block", "bowl", "box", "cylinder", "rope", "stand")
 _VARIANTS: Final[dict[str, tuple[str, ...]]] = {
     "block": ("block", "cube"),
     "box": ("box", "container"),
     "bowl": ("bowl",),
     "cylinder": ("cylinder",),
+    "rope": ("rope",),
+    "stand": ("stand", "peg stand"),
 }
+# Kit shapes whose word also names a structure of the benchmark: a towers-of-hanoi ring, a zone.
+_SHAPE_VARIANTS: Final[dict[str, tuple[str, ...]]] = {"ring": ("disk",), "square": ("zone",)}
+HOLE_SHARE: Final = 4.0  # the hole kinds together are drawn as often as four other kinds
 _WORD: Final = re.compile(r"[a-z]+")
 # XKCD survey names left out of captions a model learns from (crude words; the colours stay as others).
 CRUDE_WORDS: Final = frozenset({"shit", "piss", "poo", "poop", "puke", "vomit", "barf", "booger"})
@@ -44,10 +50,12 @@ class Kind:
     name: str
     family: Family
     variants: tuple[str, ...]
+    weight: float = 1.0  # how often a corpus draws it, against the other kinds
 
     @property
     def colourable(self) -> bool:
-        return self.family != "object"
+        """Drawn white and tinted; a household object and a hole board keep their own colours."""
+        return self.family not in ("object", "hole")
 
 
 @dataclass(frozen=True)
@@ -68,13 +76,32 @@ def letter_kind(char: str) -> str:
     return f"letter {char} shape"
 
 
+def hole_kind(shape: str) -> str:
+    """The concept name of the hole a kit shape fits, as the benchmark names it: "letter R shape hole"."""
+    return f"{shape} hole"
+
+
+def hole_shape(kind: Kind) -> str | None:
+    """The kit shape a hole kind fits (None for any other kind)."""
+    return kind.name.removesuffix(" hole") if kind.family == "hole" else None
+
+
+def _hole_variants(shape: str) -> tuple[str, ...]:
+    """"star hole", "star shaped hole", "hole for a star"; "letter R shape hole", "letter R hole"."""
+    if shape.startswith("letter "):
+        return (hole_kind(shape), f"{shape.removesuffix(' shape')} hole", f"hole for a {shape}")
+    return (hole_kind(shape), f"{shape} shaped hole", f"hole for a {shape}")
+
+
 def _all_kinds() -> tuple[Kind, ...]:
-    kinds = [Kind(name, "shape", (name, f"{name} shape")) for name in GEOMETRIC_SHAPES]
+    kinds = [Kind(name, "shape", (name, f"{name} shape", *_SHAPE_VARIANTS.get(name, ()))) for name in GEOMETRIC_SHAPES]
     kinds += [
         Kind(letter_kind(c), "letter", (f"letter {c}", f"letter {c} shape", c)) for c in string.ascii_uppercase
     ]
     kinds += [Kind(f"digit {d}", "digit", (f"digit {d}", f"number {d}", d)) for d in string.digits]
     kinds += [Kind(name, "primitive", _VARIANTS[name]) for name in PRIMITIVES]
+    share = HOLE_SHARE / len(vocabulary.SHAPES)
+    kinds += [Kind(hole_kind(s), "hole", _hole_variants(s), share) for s in vocabulary.SHAPES]
     kinds += [Kind(name, "object", (name,)) for name in (*vocabulary.TRAIN_OBJECTS, *vocabulary.TEST_OBJECTS)]
     return tuple(kinds)
 
@@ -117,7 +144,7 @@ def inventory(exclude_split: Literal["test"] | None = None) -> Inventory:
         single = tuple(w for w in excluded if " " not in w)  # colour and shape words, prefix-matched
         benchmark = {c: rgb for c, rgb in benchmark.items() if c not in colours}
         xkcd = {c: rgb for c, rgb in xkcd.items() if not any(mentions(c, w) for w in single)}
-        kinds = tuple(k for k in kinds if k.name not in shapes and k.name not in objects)
+        kinds = tuple(k for k in kinds if not {k.name, hole_shape(k)} & {*shapes, *objects})
     return Inventory(
         colours={**benchmark, **xkcd},
         benchmark_colours=tuple(benchmark),

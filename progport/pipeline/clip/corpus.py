@@ -28,7 +28,7 @@ from progport.errors import ConfigError
 from progport.io.atomic import atomic_write_bytes, atomic_write_text, sha256_file
 from progport.io.lock import LOCK_FILE, folder_lock
 from progport.pipeline.clip import compose, sprites
-from progport.pipeline.clip.concepts import inventory
+from progport.pipeline.clip.concepts import HOLE_SHARE, inventory
 from progport.pipeline.clip.corpus_format import (
     CORPUS_FORMAT,
     CORPUS_VERSION,
@@ -45,7 +45,7 @@ from progport.pipeline.clip.corpus_format import (
     write_encoded_shard,
 )
 
-GENERATOR_VERSION: Final = 1  # bump when an image or caption drawn from the same seed changes
+GENERATOR_VERSION: Final = 2  # bump when an image or caption drawn from the same seed changes (2: structures, holes)
 PREVIEW: Final = "preview.png"
 _OWN_FILES: Final = frozenset({MANIFEST, SHARDS, PREVIEW, LOCK_FILE})
 _BYTES_PER_PIXEL: Final = 4  # RGB and the mask, before compression (an upper bound on disk)
@@ -149,7 +149,7 @@ def _generator_settings(atlas: Path) -> dict[str, Any]:
         },
         "object_pixels": list(compose.SIZE_RANGE), "reference_size": compose.REFERENCE_SIZE,
         "objects_per_image": [1, compose.MAX_OBJECTS], "benchmark_colour_share": compose.BENCHMARK_COLOUR_SHARE,
-        "min_pixels": compose.MIN_PIXELS,
+        "min_pixels": compose.MIN_PIXELS, "hole_share": HOLE_SHARE,
     }  # fmt: skip
 
 
@@ -188,7 +188,7 @@ def check_room(config: CorpusConfig, missing: int) -> None:
             f"--n {config.n} at --size {config.size} needs up to {needed / limits.GIB:.1f} GiB in {config.out}, "
             f"its disk has {free / limits.GIB:.1f} GiB free; choose a smaller --n or --size"
         )
-    atlas = 64 << 20  # the sprite atlas each worker holds (about 40 MiB)
+    atlas = 96 << 20  # the sprite atlas each worker holds (about 70 MiB)
     shard = config.shard_size * image * 4  # images, the stacked arrays, the archive, the list
     in_flight = 2 * config.workers  # results waiting in this process
     problem = limits.memory_problem(config.workers * (atlas + shard) + in_flight * shard, "this corpus run")

@@ -3,8 +3,11 @@
 Building a PyBullet scene per corpus image costs tens of milliseconds; rendering each model once
 (RGB + mask, tilts 0-34 degrees, four azimuths, two lights) and compositing the sprites in numpy
 costs about one. Colourable kinds are rendered white, so a sprite holds their shading only and is
-tinted per image; household objects are rendered in their own colours. The atlas is built once per
-machine into the asset cache (``progport.tasks.assets.cache``), keyed by everything that shapes it.
+tinted per image; household objects and hole boards are rendered in their own colours. A sprite's
+``region`` is the pixels its caption names: its whole silhouette, or for a board with a hole the
+hole's floor alone (parts marked ``region`` in ``structures``, told apart by PyBullet's segmentation).
+The atlas is built once per machine into the asset cache (``progport.tasks.assets.cache``), keyed
+by everything that shapes it.
 """
 
 from __future__ import annotations
@@ -18,10 +21,12 @@ from typing import Any, Final
 
 import numpy as np
 
-from progport.pipeline.clip.concepts import PRIMITIVES, Kind, letter_kind
+from progport.pipeline.clip import structures
+from progport.pipeline.clip.concepts import PRIMITIVES, Kind, hole_shape, letter_kind
 from progport.pipeline.clip.glyphs import FONTS, glyph_outline
+from progport.pipeline.clip.structures import Part
 
-SPRITE_VERSION: Final = 1  # bump when the models, views or lights change
+SPRITE_VERSION: Final = 2  # bump when the models, views or lights change (2: structures, holes, regions)
 SPRITE_SIZE: Final = 64  # pixels of a rendered view
 TILTS: Final = (0.0, 17.0, 34.0)  # degrees from straight down
 AZIMUTHS: Final = (0.0, 90.0, 180.0, 270.0)  # degrees, for the tilted views
@@ -36,13 +41,15 @@ _FILL: Final = 1.08  # frame half-width over the model's bounding radius
 @dataclass(frozen=True)
 class Atlas:
     """Rendered sprites: ``rgb`` (N, S, S, 3) uint8, ``alpha`` (N, S, S) bool, ``kind`` (N,) index into
-    ``kinds``, ``tilt`` (N,) degrees; ``by_kind[k]`` the sprite indices of kind ``kinds[k]``."""
+    ``kinds``, ``tilt`` (N,) degrees, ``region`` (N, S, S) bool the pixels the caption names (within
+    ``alpha``: all of it but for a hole)."""
 
     rgb: np.ndarray
     alpha: np.ndarray
     kind: np.ndarray
     tilt: np.ndarray
     kinds: tuple[str, ...]
+    region: np.ndarray
 
     def of_kind(self, name: str) -> np.ndarray:
         return np.flatnonzero(self.kind == self.kinds.index(name))
@@ -65,7 +72,7 @@ def _extruded(polygon: Any, height: float = 0.02) -> Any:
 
 
 def _primitive(name: str) -> list[Any]:
-    """Meshes of a colourable primitive in its natural size (metres, resting on z = 0)."""
+    """Meshes of a simple colourable primitive in its natural size (metres, resting on z = 0)."""
     import trimesh
 
     if name == "block":
@@ -95,12 +102,18 @@ def _glyph(char: str, font: str) -> list[Any]:
     return [_extruded(glyph_outline(char, font))]
 
 
-def model_builders(kinds: tuple[Kind, ...]) -> list[tuple[str, Callable[[], list[Any]] | str]]:
-    """(kind, builder) of every model: a builder returns white meshes; a string names a household object."""
+Model = Callable[[], list[Any]] | str  # a builder of meshes or ``Part``s, or a household object's name
+
+
+def model_builders(kinds: tuple[Kind, ...]) -> list[tuple[str, Model]]:
+    """(kind, builder) of every model: a builder returns white meshes or ``Part``s; a string names a
+    household object. Kinds of ``structures.structure_models()`` get its models (besides a kit shape's own)."""
     from progport.tasks.assets.shapes import SHAPE_SPECS
 
-    models: list[tuple[str, Callable[[], list[Any]] | str]] = []
+    extra = structures.structure_models()
+    models: list[tuple[str, Model]] = []
     for kind in kinds:
+        models += [(kind.name, builder) for builder in extra.get(kind.name, ())]
         if kind.family == "shape":
             models.append((kind.name, partial(_kit_shape, kind.name)))
         elif kind.family in ("letter", "digit"):
@@ -108,40 +121,61 @@ def model_builders(kinds: tuple[Kind, ...]) -> list[tuple[str, Callable[[], list
             models += [(kind.name, partial(_glyph, char, font)) for font in FONTS]
             if kind.family == "letter" and letter_kind(char) in SHAPE_SPECS:  # the kit's own letter too
                 models.append((kind.name, partial(_kit_shape, kind.name)))
-        elif kind.family == "primitive":
+        elif kind.family == "primitive" and kind.name not in extra:
             assert kind.name in PRIMITIVES
             models.append((kind.name, partial(_primitive, kind.name)))
-        else:
+        elif kind.family == "hole":
+            models += [(kind.name, builder) for builder in structures.hole_models(str(hole_shape(kind)))]
+        elif kind.family == "object":
             models.append((kind.name, kind.name))
     return models
 
 
-def _load(client: Any, model: Callable[[], list[Any]] | str, cache: Any) -> tuple[int, np.ndarray, float]:
-    """Load a model into ``client``: (body id, bounding-box centre, bounding radius)."""
+@dataclass(frozen=True)
+class Loaded:
+    """A model in the client: its bodies, those whose pixels are the region, bounding-box centre and radius."""
+
+    bodies: tuple[int, ...]
+    region: tuple[int, ...]
+    centre: np.ndarray
+    radius: float
+
+
+def _load(client: Any, model: Model, cache: Any) -> Loaded:
+    """Load a model into ``client``: one visual-only body per colour and region flag of its parts."""
     import trimesh
 
     if isinstance(model, str):
         from progport.tasks.assets.objects.writer import object_urdf
 
         body = client.loadURDF(str(object_urdf(model, cache)))
-    else:
-        mesh: Any = trimesh.util.concatenate(model())
+        low, high = (np.asarray(v) for v in client.getAABB(body))  # a visual-only body has no useful AABB
+        return Loaded((body,), (), (low + high) / 2, float(np.linalg.norm(high - low) / 2))
+    parts = [p if isinstance(p, Part) else Part(p) for p in model()]
+    groups: dict[tuple[tuple[float, ...], bool], list[Any]] = {}
+    for part in parts:
+        groups.setdefault((part.rgba, part.region), []).append(part.mesh)
+    bodies, region = [], []
+    for (rgba, is_region), meshes in groups.items():
+        mesh: Any = trimesh.util.concatenate(meshes)
         mesh.unmerge_vertices()
         shape = client.createVisualShape(
             client.GEOM_MESH,
             vertices=mesh.vertices.tolist(),
             indices=mesh.faces.ravel().tolist(),
             normals=np.repeat(mesh.face_normals, 3, axis=0).tolist(),
-            rgbaColor=[1.0, 1.0, 1.0, 1.0],
+            rgbaColor=list(rgba),
         )
-        body = client.createMultiBody(baseMass=0.0, baseVisualShapeIndex=shape)
-        return body, mesh.bounds.mean(axis=0), float(np.linalg.norm(mesh.extents) / 2)
-    low, high = (np.asarray(v) for v in client.getAABB(body))  # a visual-only body has no useful AABB
-    return body, (low + high) / 2, float(np.linalg.norm(high - low) / 2)
+        bodies.append(client.createMultiBody(baseMass=0.0, baseVisualShapeIndex=shape))
+        if is_region:
+            region.append(bodies[-1])
+    whole: Any = trimesh.util.concatenate([p.mesh for p in parts])
+    return Loaded(tuple(bodies), tuple(region), whole.bounds.mean(axis=0), float(np.linalg.norm(whole.extents) / 2))
 
 
-def _render(client: Any, centre: np.ndarray, radius: float, tilt: float, azimuth: float, light: int) -> Any:
-    """One view of the loaded body: RGB (S, S, 3) uint8 and its mask (S, S) bool."""
+def _render(client: Any, model: Loaded, tilt: float, azimuth: float, light: int) -> Any:
+    """One view of the loaded model: RGB (S, S, 3) uint8, its mask and its region (S, S) bool."""
+    centre, radius = model.centre, model.radius
     t, a = math.radians(tilt), math.radians(azimuth)
     eye = centre + _DISTANCE * np.array([math.sin(t) * math.cos(a), math.sin(t) * math.sin(a), math.cos(t)])
     view = client.computeViewMatrix(eye.tolist(), centre.tolist(), [-math.cos(a), -math.sin(a), 0.0])
@@ -154,7 +188,9 @@ def _render(client: Any, centre: np.ndarray, radius: float, tilt: float, azimuth
         lightSpecularCoeff=0.0, shadow=0,
     )  # fmt: skip
     rgb = np.asarray(rgba, dtype=np.uint8).reshape(SPRITE_SIZE, SPRITE_SIZE, 4)[..., :3]
-    return rgb, np.asarray(seg).reshape(SPRITE_SIZE, SPRITE_SIZE) >= 0
+    bodies = np.asarray(seg).reshape(SPRITE_SIZE, SPRITE_SIZE)
+    alpha = bodies >= 0
+    return rgb, alpha, np.isin(bodies, model.region) if model.region else alpha
 
 
 def render_atlas(kinds: tuple[Kind, ...], cache: Any) -> Atlas:
@@ -162,21 +198,25 @@ def render_atlas(kinds: tuple[Kind, ...], cache: Any) -> Atlas:
     from progport.tasks.client import Client
 
     names = tuple(k.name for k in kinds)
-    rgbs, alphas, kind_ids, tilts = [], [], [], []
+    rgbs, alphas, regions, kind_ids, tilts = [], [], [], [], []
     client = Client()
     try:
         for kind, model in model_builders(kinds):
-            body, centre, radius = _load(client, model, cache)
+            loaded = _load(client, model, cache)
             for tilt, azimuth, light in _views():
-                rgb, alpha = _render(client, centre, radius, tilt, azimuth, light)
+                rgb, alpha, region = _render(client, loaded, tilt, azimuth, light)
                 rgbs.append(rgb)
                 alphas.append(alpha)
+                regions.append(region)
                 kind_ids.append(names.index(kind))
                 tilts.append(tilt)
-            client.removeBody(body)
+            for body in loaded.bodies:
+                client.removeBody(body)
     finally:
         client.close()
-    return Atlas(np.stack(rgbs), np.stack(alphas), np.asarray(kind_ids, np.int16), np.asarray(tilts), names)
+    return Atlas(
+        np.stack(rgbs), np.stack(alphas), np.asarray(kind_ids, np.int16), np.asarray(tilts), names, np.stack(regions)
+    )
 
 
 def atlas_key(kinds: tuple[Kind, ...]) -> dict[str, Any]:
@@ -199,7 +239,7 @@ def atlas_file(kinds: tuple[Kind, ...], cache_root: Path | None = None) -> Path:
         atlas = render_atlas(kinds, cache)
         np.savez(
             folder / "atlas.npz", rgb=atlas.rgb, alpha=atlas.alpha, kind=atlas.kind, tilt=atlas.tilt,
-            kinds=np.asarray(atlas.kinds),
+            kinds=np.asarray(atlas.kinds), region=atlas.region,
         )  # fmt: skip
         return "atlas.npz"
 
@@ -210,5 +250,6 @@ def load_atlas(path: Path) -> Atlas:
     """An atlas written by ``atlas_file``."""
     with np.load(path, allow_pickle=False) as data:
         return Atlas(
-            data["rgb"], data["alpha"], data["kind"], data["tilt"], tuple(str(k) for k in data["kinds"])
-        )
+            data["rgb"], data["alpha"], data["kind"], data["tilt"], tuple(str(k) for k in data["kinds"]),
+            data["region"],
+        )  # fmt: skip

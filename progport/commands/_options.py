@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import json
 import os
-from collections.abc import Iterable, Mapping
+from collections.abc import Callable, Iterable, Mapping
 from pathlib import Path
 from typing import Any
 
@@ -351,6 +351,44 @@ def run_config(
     if lexicon is not None:
         check_input_file(lexicon, "--lexicon")
     return config
+
+
+def policy_config(
+    default_grounding: str,
+    *,
+    grounding: str | None,
+    action: str,
+    device: str,
+    checkpoint: Path | None,
+    clip_checkpoint: Path | None,
+    grounding_checkpoint: Path | None,
+    grounding_options: list[str] | None,
+    lexicon: Path | None,
+    env: Mapping[str, Any] | None = None,
+    episodes: Mapping[str, Any] | None = None,
+    check: Callable[[str | None], None] | None = None,
+) -> tuple[str | None, Any]:
+    """The policy flags ``act``, ``run`` and ``serve`` share -> (the grounding used, the ``RunConfig``).
+
+    One mapping for the three (issue 29): ``--grounding`` else ``default_grounding`` (``chosen_grounding``),
+    then ``run_config``; ``check`` sees that grounding before the configuration is built (``serve``:
+    whether it can be served), so each command's checks keep their order and messages."""
+    chosen = chosen_grounding(grounding, action, default_grounding)
+    if check is not None:
+        check(chosen)
+    config = run_config(
+        grounding=chosen,
+        action=action,
+        device=device,
+        checkpoint=checkpoint,
+        clip_checkpoint=clip_checkpoint,
+        grounding_checkpoint=grounding_checkpoint,
+        grounding_options=grounding_options,
+        lexicon=lexicon,
+        env=env,
+        episodes=episodes,
+    )
+    return chosen, config
 
 
 def check_output_folder(path: Path | None, flag: str) -> None:

@@ -67,8 +67,8 @@ def register(app: typer.Typer) -> None:
         threshold = None if min_confidence is None else checked_min_confidence(min_confidence)
         if viz is not None:
             opt.check_output_file(viz, "--viz")
-        grounding = opt.chosen_grounding(grounding, action, "learned")
-        config = opt.run_config(
+        _, config = opt.policy_config(
+            "learned",
             grounding=grounding,
             action=action,
             device=device,

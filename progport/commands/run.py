@@ -61,8 +61,8 @@ def register(app: typer.Typer) -> None:
         seeds = episode_seeds(split, episodes, seed)  # a seed of another split is refused up front
         where = opt.executor_config(executor, workers, ray_address)
         set_threads(threads)
-        grounding = opt.chosen_grounding(grounding, action, "oracle")
-        config = opt.run_config(
+        grounding, config = opt.policy_config(
+            "oracle",
             grounding=grounding,
             action=action,
             device=device,

@@ -63,9 +63,8 @@ def register(app: typer.Typer) -> None:
         except ValidationError as err:
             raise ConfigError(f"--max-body-mb: {err.errors()[0]['msg']}, got {max_body_mb:g}") from None
         check_threads(threads)
-        grounding = opt.chosen_grounding(grounding, action, "learned")
-        check_servable(grounding)
-        config = opt.run_config(
+        _, config = opt.policy_config(
+            "learned",
             grounding=grounding,
             action=action,
             device=device,
@@ -74,6 +73,7 @@ def register(app: typer.Typer) -> None:
             grounding_checkpoint=grounding_checkpoint,
             grounding_options=grounding_option,
             lexicon=lexicon,
+            check=check_servable,  # before the configuration, as before
         )
         _serve(config, host, port, limits, threshold, threads)
 

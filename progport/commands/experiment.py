@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import shlex
 import sys
 from collections.abc import Callable
@@ -109,8 +110,10 @@ def register(app: typer.Typer) -> None:
         from rich.progress import Progress
 
         from progport.backends.action.transporter.config import profile as get_profile
+        from progport.backends.grounding.maskclip.builtin import BUILTIN
         from progport.errors import ConfigError
         from progport.pipeline.experiments.config import ExperimentConfig
+        from progport.pipeline.experiments.plan import uses_standin
         from progport.pipeline.experiments.runner import check_folder, run_experiment
         from progport.pipeline.experiments.tables import TABLES
         from progport.pipeline.training.run import set_threads
@@ -132,6 +135,9 @@ def register(app: typer.Typer) -> None:
             raise ConfigError(
                 "--grounding-checkpoint applies to --grounding learned, which this experiment does not use"
             )
+        standin = uses_standin(clip_checkpoint, chosen, os.environ)  # named, so its rows say stand-in
+        if standin:
+            clip_checkpoint = Path(BUILTIN)
         sections = [
             opt.grounding_section(
                 name,
@@ -154,7 +160,8 @@ def register(app: typer.Typer) -> None:
             demos=_counts(demos),
             groundings=sections,
             gt=opt.grounding_section("gt", "transporter", device, None, None) if spec.ablation else None,
-            clip_weights=clip_checkpoint is not None,
+            clip_weights=clip_checkpoint is not None and not standin,
+            clip_standin=standin,
             clip_checkpoint=clip_checkpoint,
             parser={"lexicon": lexicon},
             profile=profile,

@@ -32,6 +32,9 @@ class ExperimentConfig(Section):
     data: Path | None = None  # demonstrations folder (None: DIR/demos); tables may share one
     models: Path | None = None  # trained models (None: DIR/models); tables may share them too
     clip_weights: bool = False  # --clip-checkpoint given: rows that need CLIP weights can be produced
+    # the CLIP rows run on the shipped stand-in (--clip-checkpoint builtin, or maskclip without weights);
+    # their method says so and the paper's CLIP rows stay unavailable (issue 31)
+    clip_standin: bool = False
     clip_checkpoint: Path | None = None  # weights of the cliport-clip rows (None: $PROGPORT_CLIP_CHECKPOINT)
     parser: ParserSection = ParserSection()
     profile: str = "cpu-small"

@@ -8,6 +8,7 @@ folder instead of reusing a model that no longer matches.
 from __future__ import annotations
 
 import json
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -21,11 +22,28 @@ CLIP_VARIANT = "cliport-clip"  # the cliport method's rows with CLIP towers (onl
 # a row's method -> the action backend it trains ("cliport" rows are the MiniLM variant, cliport-minilm)
 ACTIONS = {"progport": "transporter", "cliport": "cliport", CLIP_VARIANT: "cliport-clip"}
 NO_GROUNDING = "none"  # the grounding column of a method that reads the whole instruction
+# how a row on the shipped stand-in CLIP is named in the results (never mistaken for OpenAI's CLIP; issue 31)
+STANDIN_METHODS = {"progport": "progport (maskclip, stand-in)", CLIP_VARIANT: "cliport-clip (stand-in)"}
 
 
 def variants(method: str, config: ExperimentConfig) -> tuple[str, ...]:
-    """The row methods of a ``--methods`` entry: cliport is cliport-minilm, plus cliport-clip with CLIP weights."""
-    return ("cliport", CLIP_VARIANT) if method == "cliport" and config.clip_weights else (method,)
+    """The row methods of a ``--methods`` entry: cliport is cliport-minilm, plus cliport-clip with CLIP weights
+    (real ones or the stand-in)."""
+    clip = config.clip_weights or config.clip_standin
+    return ("cliport", CLIP_VARIANT) if method == "cliport" and clip else (method,)
+
+
+def uses_standin(clip_checkpoint: Path | None, groundings: Sequence[str], environ: Mapping[str, str]) -> bool:
+    """Whether an experiment's CLIP is the shipped stand-in: ``--clip-checkpoint builtin``, or maskclip
+    among ``groundings`` with no weights given (flag or ``$PROGPORT_CLIP_CHECKPOINT``), where MaskCLIP falls
+    back to it (docs/vl-pretraining.md). The experiment then names it, so its rows are labelled."""
+    from progport.backends.grounding.maskclip.builtin import is_builtin
+    from progport.backends.grounding.maskclip.config import CHECKPOINT_ENV
+
+    if clip_checkpoint is not None:
+        return is_builtin(clip_checkpoint)
+    env = environ.get(CHECKPOINT_ENV, "").strip()
+    return "maskclip" in groundings and (not env or is_builtin(env))
 
 
 def paper_method(method: str) -> str:
@@ -104,6 +122,19 @@ class Cell:
         t = self.training
         return (t.method, t.setting, t.demos, self.grounding_name, self.task)
 
+    def on_standin(self, config: ExperimentConfig) -> bool:
+        """Whether this row's CLIP is the stand-in: a cliport-clip row, or a maskclip-trained or -evaluated one."""
+        if not config.clip_standin:
+            return False
+        if self.training.method == CLIP_VARIANT:
+            return True
+        return any(s is not None and s.name == "maskclip" for s in (self.training.grounding, self.grounding))
+
+    def method_label(self, config: ExperimentConfig) -> str:
+        """The row's method in the results: the training's, or its stand-in name (``STANDIN_METHODS``)."""
+        method = self.training.method
+        return STANDIN_METHODS.get(method, method) if self.on_standin(config) else method
+
 
 @dataclass(frozen=True)
 class Unavailable:
@@ -139,11 +170,13 @@ def plan(config: ExperimentConfig, spec: TableSpec) -> list[Cell]:
 
 def unavailable(config: ExperimentConfig, spec: TableSpec) -> list[Unavailable]:
     """The paper's rows this run cannot produce: MaskCLIP and CLIPort-with-CLIP rows without CLIP weights
-    (with them, cliport's CLIP rows are cliport-clip models; progport's need ``--grounding maskclip``)."""
+    (with them, cliport's CLIP rows are cliport-clip models; progport's need ``--grounding maskclip``).
+    Rows on the stand-in do not fill them: they are rows of their own (``STANDIN_METHODS``)."""
     rows: list[Unavailable] = []
+    real_maskclip = not config.clip_standin and "maskclip" in {g.name for g in config.groundings}
     for setting in config.settings:
         for demos in config.demos:
-            if "progport" in config.methods and "maskclip" not in {g.name for g in config.groundings}:
+            if "progport" in config.methods and not real_maskclip:
                 reason = (
                     "needs CLIP weights (--clip-checkpoint)"
                     if not config.clip_weights

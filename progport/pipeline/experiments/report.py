@@ -23,6 +23,11 @@ LABELS = {"progport": "progport", "cliport": "cliport-minilm", "cliport-clip": "
 # the paper's name of each row method, and of the grounding behind each of its numbers
 PAPER_METHODS = {"progport": "ProgramPort", "cliport": "CLIPort", "cliport-clip": "CLIPort"}
 SUPERVISIONS = {"maskclip": "MaskCLIP", "gt": "GT", "clip": "CLIP"}
+STANDIN_NOTE = (
+    "rows named stand-in ran on progport's builtin stand-in CLIP (--clip-checkpoint builtin, "
+    "docs/vl-pretraining.md), a small model pretrained here on rendered scenes, not OpenAI's CLIP: they are "
+    "not the paper's CLIP rows, which need real CLIP weights"
+)
 
 
 @dataclass(frozen=True)
@@ -50,6 +55,7 @@ class ResultRow:
     stderr: float | None = None  # standard error of the score (None: under two episodes)
     ci95: tuple[float, float] | None = None  # mean +- 1.96 standard errors, clipped to [0, 100]
     failed: int = 0  # episodes that did not succeed
+    stand_in: bool = False  # its CLIP is the shipped stand-in, not OpenAI's (method says so too; issue 31)
 
 
 def write_results(
@@ -162,6 +168,8 @@ def markdown(
             f"{r.eval_seconds:.0f} | {r.episodes} |"
         )
     notes = [note for key, note in numbers.notes.items() if key in ("supervision", spec.name)]
+    if any(r.stand_in for r in rows):
+        notes.append(STANDIN_NOTE)
     lines += ["", *(f"Note: {note}." for note in notes), ""]
     return "\n".join(lines)
 

@@ -358,7 +358,7 @@ def _row(
         supervision = "gt" if spec.ablation and cell.grounding_name == "gt" else "maskclip"
     paper = paper_numbers().lookup(spec.name, method, t.setting, supervision, t.demos, cell.task)
     return ResultRow(
-        method=t.method,
+        method=cell.method_label(config),  # "... (stand-in)" on the builtin stand-in CLIP
         setting=t.setting,
         demos=t.demos,
         grounding=cell.grounding_name,
@@ -374,6 +374,7 @@ def _row(
         model=str(folder.relative_to(config.out) if folder.is_relative_to(config.out) else folder),
         paper=paper,
         paper_supervision=supervision if paper is not None else None,
+        stand_in=cell.on_standin(config),
     )
 
 

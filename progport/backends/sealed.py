@@ -271,3 +271,38 @@ def restore_optimizer(
     for pid, entries in header["scalars"].items():
         state.setdefault(int(pid), {}).update(entries)
     optimizer.load_state_dict({"state": state, "param_groups": header["param_groups"]})
+
+
+def training_state_tensors(
+    model: torch.nn.Module, optimizer: torch.optim.Optimizer
+) -> tuple[dict[str, Tensor], dict[str, Any]]:
+    """What a trainer's state file holds of its model and optimizer: the weights as ``model.<name>``
+    tensors beside the optimizer's (``optimizer_parts``), and the optimizer's header entry."""
+    tensors = {f"model.{name}": value for name, value in model.state_dict().items()}
+    optim_tensors, optim_header = optimizer_parts(optimizer)
+    tensors.update(optim_tensors)
+    return tensors, optim_header
+
+
+def restore_training_state(
+    model: torch.nn.Module,
+    optimizer: torch.optim.Optimizer,
+    tensors: dict[str, Tensor],
+    optim_header: dict[str, Any],
+    device: torch.device,
+) -> None:
+    """Load ``training_state_tensors`` output back: every weight (strictly), then the optimizer. Raises
+    what ``load_state_dict`` raises (RuntimeError, KeyError, ValueError, TypeError); the caller names its file."""
+    weights = {k[len("model.") :]: v for k, v in tensors.items() if k.startswith("model.")}
+    model.load_state_dict(weights, strict=True)
+    restore_optimizer(optimizer, tensors, optim_header, device)
+
+
+def check_same_run(path: Path, saved: Mapping[str, Any], wanted: Mapping[str, Any]) -> None:
+    """Refuse to resume the state file ``path`` for a run whose record differs from the one it was saved
+    with (a ConfigError naming the entries that differ)."""
+    if saved == wanted:
+        return
+    keys = set(saved) | set(wanted)
+    changed = sorted(k for k in keys if k not in saved or k not in wanted or saved[k] != wanted[k])
+    raise ConfigError(f"{path} was saved with a different {', '.join(changed)}: start a new --out instead")

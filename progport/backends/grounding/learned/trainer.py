@@ -29,7 +29,7 @@ from progport.backends.grounding.learned.model import GroundingNet
 from progport.backends.grounding.learned.samples import SampleSet
 from progport.backends.progress import progress_bar
 from progport.backends.text.concepts import concept_phrase
-from progport.errors import ConfigError, DataError, DivergedError
+from progport.errors import DataError, DivergedError
 from progport.io.atomic import atomic_write_bytes
 from progport.signals import GracefulStop
 
@@ -230,16 +230,9 @@ class GroundingTrainer:
         wanted = {key: self.metadata[key] for key in saved}
         for settings in (saved, wanted):  # a resumed run may go on for more (or fewer) iterations
             settings["train"] = comparable_train_settings(settings["train"])
-        if saved != wanted:
-            changed = sorted(key for key in saved if saved[key] != wanted[key])
-            raise ConfigError(
-                f"{path} was saved with a different {', '.join(changed)}: start a new --out instead"
-            )
+        sealed.check_same_run(path, saved, wanted)
         try:
-            self.net.load_state_dict(
-                {k[6:]: v for k, v in tensors.items() if k.startswith("model.")}, strict=True
-            )
-            sealed.restore_optimizer(self.optimizer, tensors, header["optimizer"], self.device)
+            sealed.restore_training_state(self.net, self.optimizer, tensors, header["optimizer"], self.device)
             self.iteration = int(header["iteration"])
             self.elapsed_s = float(header["elapsed_s"])
             self.losses = [float(v) for v in header["losses"]]
@@ -250,9 +243,7 @@ class GroundingTrainer:
     def save_state(self) -> None:
         """Write the state file and the loss curve (atomically; signals wait until both are written)."""
         with self.stop.protect():
-            tensors = {f"model.{k}": v for k, v in self.net.state_dict().items()}
-            optim_tensors, optim_header = sealed.optimizer_parts(self.optimizer)
-            tensors.update(optim_tensors)
+            tensors, optim_header = sealed.training_state_tensors(self.net, self.optimizer)
             header = {"run": self.metadata, "optimizer": optim_header, "iteration": self.iteration,
                       "elapsed_s": self.elapsed_s, "losses": self.losses,
                       "word_loss": self.word_loss.tolist()}  # fmt: skip

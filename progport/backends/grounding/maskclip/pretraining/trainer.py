@@ -152,13 +152,9 @@ class ClipPretrainer:
         tensors, header = sealed.read_tensors(path, FORMAT, "training-state")
         run = sealed.header_dict(header, "run", path)
         saved = {**run, "settings": comparable(dict(run.get("settings", {})))}
-        wanted = {**self.metadata, "settings": comparable(dict(self.metadata["settings"]))}
-        if saved != wanted:
-            changed = sorted(key for key in set(saved) | set(wanted) if saved.get(key) != wanted.get(key))
-            raise ConfigError(f"{path} was saved with a different {', '.join(changed)}: start a new --out instead")
+        sealed.check_same_run(path, saved, {**self.metadata, "settings": comparable(dict(self.metadata["settings"]))})
         try:
-            self.model.load_state_dict({k[6:]: v for k, v in tensors.items() if k.startswith("model.")})
-            sealed.restore_optimizer(self.optimizer, tensors, header["optimizer"], self.device)
+            sealed.restore_training_state(self.model, self.optimizer, tensors, header["optimizer"], self.device)
             self.iteration = int(header["iteration"])
             self.elapsed_s = float(header["elapsed_s"])
             self.losses = [float(v) for v in header["losses"]]
@@ -173,9 +169,7 @@ class ClipPretrainer:
     def save_state(self) -> None:
         """Write the state file and the loss curve (atomically; signals wait until both are written)."""
         with self.stop.protect():
-            tensors = {f"model.{k}": v for k, v in self.model.state_dict().items()}
-            optim_tensors, optim_header = sealed.optimizer_parts(self.optimizer)
-            tensors.update(optim_tensors)
+            tensors, optim_header = sealed.training_state_tensors(self.model, self.optimizer)
             header = {"run": self.metadata, "optimizer": optim_header, "iteration": self.iteration,
                       "elapsed_s": self.elapsed_s, "losses": self.losses, "parts": self.parts}  # fmt: skip
             self.out.mkdir(parents=True, exist_ok=True)

@@ -1,7 +1,7 @@
 """A picture of clip-corpus images showing the structural kinds: rings, ropes, square outlines, peg
 stands and holes, each image beside its instance mask and above its region captions.
 
-Usage: ``python benchmarks/clip_structures_sheet.py [OUT.png] [--seed 3]`` (default
+Usage: ``python benchmarks/clip_structures_sheet.py [OUT.png] [--seed 11]`` (default
 ``docs/images/clip-corpus-structures.png``). The images are drawn exactly as ``progport clip corpus``
 draws them (``compose.compose`` on the shared sprite atlas) from an inventory holding only these kinds.
 """
@@ -50,7 +50,7 @@ def sheet(seed: int) -> Image.Image:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("out", nargs="?", type=Path, default=Path("docs/images/clip-corpus-structures.png"))
-    parser.add_argument("--seed", type=int, default=3)  # its eight images show every kind
+    parser.add_argument("--seed", type=int, default=11)  # its eight images show every kind
     args = parser.parse_args()
     sheet(args.seed).save(args.out, optimize=True)
     print(f"{args.out}: {args.out.stat().st_size / 1024:.0f} KiB")

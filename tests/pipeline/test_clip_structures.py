@@ -16,7 +16,7 @@ from scipy import ndimage
 
 from progport.errors import ConfigError
 from progport.pipeline.clip import structures
-from progport.pipeline.clip.compose import Scene, compose
+from progport.pipeline.clip.compose import MIN_PIXELS, REFERENCE_SIZE, SIZE_RANGE, Scene, _sprite, compose
 from progport.pipeline.clip.concepts import Inventory, hole_kind, inventory
 from progport.pipeline.clip.corpus import GENERATOR_VERSION, CorpusConfig, generate_corpus
 from progport.pipeline.clip.corpus_format import MANIFEST, CorpusItem, CorpusReader, read_manifest
@@ -167,3 +167,16 @@ def test_new_corpora_record_the_new_versions_and_old_ones_still_load(tmp_path: P
     assert len(reader) == 6 and len(reader.read_shard(1)) == 3
     with pytest.raises(ConfigError, match="other settings \\(generator differs\\)"):
         generate_corpus(config)  # but never finished or mixed with new shards
+
+
+def test_ropes_and_holes_are_drawn_large_enough_to_be_kept(atlas: Atlas) -> None:
+    # drawn as small as a block, a rope's beads and a board's hole fell under MIN_PIXELS: a third of
+    # the ropes were dropped from the corpus
+    full = inventory()
+    scene = Scene(atlas, full, 64)
+    assert full.kind("block").size is None
+    for name in ("rope", "star hole", "letter R shape hole"):
+        low = full.kind(name).size or SIZE_RANGE
+        width = round(low[0] * 64 / REFERENCE_SIZE)
+        kept = [(_sprite(scene, int(i), width, 30.0)[2] >= 0.5).sum() >= MIN_PIXELS for i in atlas.of_kind(name)]
+        assert np.mean(kept) >= 0.95, (name, width, np.mean(kept))

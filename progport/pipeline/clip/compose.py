@@ -1,9 +1,10 @@
 """One corpus image from the sprite atlas: a random background, 1-5 objects, their masks and captions.
 
 Everything is drawn from the generator handed in (one per shard), so an image depends on nothing
-else. Kinds are drawn by their ``weight`` (the hole kinds rarer each). Views stay near top-down, as the benchmark's heightmap is: a sprite of tilt 0-34 degrees,
-turned by a random in-plane angle, scaled so the object is ``SIZE_RANGE`` pixels across (at 96 x 96;
-proportionally at other sizes), tinted (colourable kinds: 40% a benchmark colour, else an XKCD
+else. Kinds are drawn by their ``weight`` (each hole kind rarely). Views stay near top-down, as the
+benchmark's heightmap is: a sprite of tilt 0-34 degrees, turned by a random in-plane angle, scaled
+so the object is ``SIZE_RANGE`` pixels across (its kind's own ``size`` for a rope or a hole; at
+96 x 96, proportionally at other sizes), tinted (colourable kinds: 40% a benchmark colour, else an XKCD
 one), lit by a random brightness ramp, and laid where it overlaps no earlier object's box. An
 object's mask is its sprite's ``region`` (a board's hole, not the board).
 """
@@ -122,7 +123,7 @@ def compose(scene: Scene, sprites: dict[str, np.ndarray], rng: np.random.Generat
         kind = kinds[min(int(np.searchsorted(odds, rng.random(), side="right")), len(kinds) - 1)]
         choices = sprites[kind.name]
         index = int(choices[int(rng.integers(len(choices)))])
-        width = round(rng.uniform(*SIZE_RANGE) * size / REFERENCE_SIZE)
+        width = round(rng.uniform(*(kind.size or SIZE_RANGE)) * size / REFERENCE_SIZE)
         rgb, alpha, named = _sprite(scene, index, width, float(rng.uniform(0, 360)))
         h, w = alpha.shape
         spot = _free_spot(boxes, h, w, size, rng)

@@ -33,6 +33,10 @@ _VARIANTS: Final[dict[str, tuple[str, ...]]] = {
 }
 # Kit shapes whose word also names a structure of the benchmark: a towers-of-hanoi ring, a zone.
 _SHAPE_VARIANTS: Final[dict[str, tuple[str, ...]]] = {"ring": ("disk",), "square": ("zone",)}
+# A rope is long and thin and a hole a part of its board: drawn as small as a block, the beads and
+# the hole vanish (pixels across at 96 x 96; see compose).
+_SIZES: Final[dict[str, tuple[float, float]]] = {"rope": (24.0, 64.0)}
+HOLE_SIZE: Final = (16.0, 48.0)
 HOLE_SHARE: Final = 4.0  # the hole kinds together are drawn as often as four other kinds
 _WORD: Final = re.compile(r"[a-z]+")
 # XKCD survey names left out of captions a model learns from (crude words; the colours stay as others).
@@ -51,6 +55,7 @@ class Kind:
     family: Family
     variants: tuple[str, ...]
     weight: float = 1.0  # how often a corpus draws it, against the other kinds
+    size: tuple[float, float] | None = None  # pixels across at 96 x 96 if not compose's SIZE_RANGE
 
     @property
     def colourable(self) -> bool:
@@ -99,9 +104,9 @@ def _all_kinds() -> tuple[Kind, ...]:
         Kind(letter_kind(c), "letter", (f"letter {c}", f"letter {c} shape", c)) for c in string.ascii_uppercase
     ]
     kinds += [Kind(f"digit {d}", "digit", (f"digit {d}", f"number {d}", d)) for d in string.digits]
-    kinds += [Kind(name, "primitive", _VARIANTS[name]) for name in PRIMITIVES]
+    kinds += [Kind(name, "primitive", _VARIANTS[name], size=_SIZES.get(name)) for name in PRIMITIVES]
     share = HOLE_SHARE / len(vocabulary.SHAPES)
-    kinds += [Kind(hole_kind(s), "hole", _hole_variants(s), share) for s in vocabulary.SHAPES]
+    kinds += [Kind(hole_kind(s), "hole", _hole_variants(s), share, HOLE_SIZE) for s in vocabulary.SHAPES]
     kinds += [Kind(name, "object", (name,)) for name in (*vocabulary.TRAIN_OBJECTS, *vocabulary.TEST_OBJECTS)]
     return tuple(kinds)
 

@@ -203,6 +203,17 @@ def test_resume_with_other_settings_is_refused(
         other.resume()
 
 
+def test_resuming_for_fewer_iterations_than_done_is_refused(
+    samples: SampleSet, encoder: MiniLMEncoder, tmp_path: Path
+) -> None:
+    trainer(samples, encoder, tmp_path, 6).run(until=4)
+    with pytest.raises(ConfigError, match="has done 4 iterations, more than --iters 3"):
+        trainer(samples, encoder, tmp_path, 3).resume()  # it trained nothing and reported 4 before
+    again = trainer(samples, encoder, tmp_path, 4)
+    again.resume()  # as many as done: allowed, nothing left to train
+    assert again.iteration == 4
+
+
 def test_fine_tuning_starts_from_a_checkpoint_and_records_it(
     samples: SampleSet, encoder: MiniLMEncoder, tmp_path: Path
 ) -> None:

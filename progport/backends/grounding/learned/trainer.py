@@ -29,7 +29,7 @@ from progport.backends.grounding.learned.model import GroundingNet
 from progport.backends.grounding.learned.samples import SampleSet
 from progport.backends.progress import progress_bar
 from progport.backends.text.concepts import concept_phrase
-from progport.errors import DataError, DivergedError
+from progport.errors import ConfigError, DataError, DivergedError
 from progport.io.atomic import atomic_write_bytes
 from progport.signals import GracefulStop
 
@@ -228,7 +228,7 @@ class GroundingTrainer:
         run = sealed.header_dict(header, "run", path)
         saved = {key: run.get(key) for key in ("net", "train", "vocabulary", "init")}
         wanted = {key: self.metadata[key] for key in saved}
-        for settings in (saved, wanted):  # a resumed run may go on for more (or fewer) iterations
+        for settings in (saved, wanted):  # a resumed run may go on for more (or fewer, not below done) iterations
             settings["train"] = comparable_train_settings(settings["train"])
         sealed.check_same_run(path, saved, wanted)
         try:
@@ -239,6 +239,11 @@ class GroundingTrainer:
             self.word_loss = np.asarray(header.get("word_loss", self.word_loss), dtype=np.float64)
         except (KeyError, ValueError, TypeError, RuntimeError) as err:
             raise DataError(f"{path}: training state does not fit this run ({err})") from None
+        if self.iteration > self.config.iterations:  # as progport train and clip pretrain refuse it
+            raise ConfigError(
+                f"--resume: {self.out} has done {self.iteration} iterations, more than --iters "
+                f"{self.config.iterations} (give --iters {self.iteration} or more)"
+            )
 
     def save_state(self) -> None:
         """Write the state file and the loss curve (atomically; signals wait until both are written)."""

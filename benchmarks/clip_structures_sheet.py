@@ -25,7 +25,9 @@ CELL, TEXT, COLUMNS, IMAGES = 160, 64, 4, 8
 
 def _mask_picture(mask: np.ndarray) -> np.ndarray:
     """Each instance label in its own colour, the background black."""
-    palette = np.array([[0, 0, 0], [230, 25, 75], [60, 180, 75], [255, 225, 25], [0, 130, 200], [245, 130, 48]])
+    palette = np.array(
+        [[0, 0, 0], [230, 25, 75], [60, 180, 75], [255, 225, 25], [0, 130, 200], [245, 130, 48]]
+    )
     return palette[np.minimum(mask, len(palette) - 1)].astype(np.uint8)
 
 
@@ -41,7 +43,9 @@ def sheet(seed: int) -> Image.Image:
     for k, item in enumerate(items):
         left, top = (k % COLUMNS) * 2 * CELL, (k // COLUMNS) * (CELL + TEXT)
         for offset, array in ((0, item.image), (CELL, _mask_picture(item.mask))):
-            picture.paste(Image.fromarray(array).resize((CELL, CELL), Image.Resampling.NEAREST), (left + offset, top))
+            picture.paste(
+                Image.fromarray(array).resize((CELL, CELL), Image.Resampling.NEAREST), (left + offset, top)
+            )
         lines = [f"{i + 1}. {r.caption}" for i, r in enumerate(item.objects)]
         draw.multiline_text((left + 4, top + CELL + 2), "\n".join(lines[:5]), fill="black", spacing=1)
     return picture

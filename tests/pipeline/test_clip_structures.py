@@ -20,7 +20,16 @@ from progport.pipeline.clip.compose import MIN_PIXELS, REFERENCE_SIZE, SIZE_RANG
 from progport.pipeline.clip.concepts import Inventory, hole_kind, inventory
 from progport.pipeline.clip.corpus import GENERATOR_VERSION, CorpusConfig, generate_corpus
 from progport.pipeline.clip.corpus_format import MANIFEST, CorpusItem, CorpusReader, read_manifest
-from progport.pipeline.clip.sprites import SPRITE_VERSION, Atlas, atlas_file, load_atlas, model_builders
+from progport.pipeline.clip.sprites import (
+    AZIMUTHS,
+    LIGHTS,
+    SPRITE_VERSION,
+    TILTS,
+    Atlas,
+    atlas_file,
+    load_atlas,
+    model_builders,
+)
 
 STRUCTURES = ("ring", "square", "rope", "stand")
 HOLES = ("star hole", "letter R shape hole", "ring hole", "square hole")
@@ -77,7 +86,7 @@ def test_ropes_are_fixed_curves_of_different_shapes() -> None:
 
 
 def test_every_structure_and_hole_is_in_the_atlas(atlas: Atlas) -> None:
-    views = 18
+    views = len(LIGHTS) * (1 + (len(TILTS) - 1) * len(AZIMUTHS))  # a straight-down view has no azimuth
     for name in (*STRUCTURES, *HOLES):
         indices = atlas.of_kind(name)
         expected = len([m for kind, m in model_builders((inventory().kind(name),)) if kind == name])
@@ -131,7 +140,10 @@ def test_structures_are_captioned_with_their_variants(atlas: Atlas) -> None:
             assert named, region
             variants[kind.name].update(named)
             assert (region.colour is None) == (kind.family == "hole")
-        assert any(v in item.caption for r in item.objects for v in full.kind(r.kind).variants) or not item.objects
+        assert (
+            any(v in item.caption for r in item.objects for v in full.kind(r.kind).variants)
+            or not item.objects
+        )
     assert variants["ring"] >= {"ring", "disk"} and variants["square"] >= {"square", "zone"}
     assert variants["stand"] == {"stand", "peg stand"} and variants["rope"] == {"rope"}
     assert variants["letter R shape hole"] >= {"letter R shape hole", "letter R hole"}
@@ -140,6 +152,7 @@ def test_structures_are_captioned_with_their_variants(atlas: Atlas) -> None:
 
 def test_the_control_corpus_keeps_the_seen_structures_only() -> None:
     full, control = inventory(), inventory("test")
+    assert len({k.name for k in full.kinds}) == len(full.kinds)  # a kind's name is its concept: one each
     names = {k.name for k in control.kinds}
     assert {"square", "rope", "stand", "star hole", "letter R shape hole", "square hole"} <= names
     # "ring" is a test-only kit shape of the benchmark (its towers-of-hanoi rings are bootstrapped too):
@@ -178,5 +191,7 @@ def test_ropes_and_holes_are_drawn_large_enough_to_be_kept(atlas: Atlas) -> None
     for name in ("rope", "star hole", "letter R shape hole"):
         low = full.kind(name).size or SIZE_RANGE
         width = round(low[0] * 64 / REFERENCE_SIZE)
-        kept = [(_sprite(scene, int(i), width, 30.0)[2] >= 0.5).sum() >= MIN_PIXELS for i in atlas.of_kind(name)]
+        kept = [
+            (_sprite(scene, int(i), width, 30.0)[2] >= 0.5).sum() >= MIN_PIXELS for i in atlas.of_kind(name)
+        ]
         assert np.mean(kept) >= 0.95, (name, width, np.mean(kept))

@@ -66,7 +66,9 @@ def torus(major: float, minor: float) -> list[Part]:
     """A round ring: a torus lying flat."""
     import trimesh
 
-    mesh = trimesh.creation.torus(major_radius=major, minor_radius=minor, major_sections=48, minor_sections=12)
+    mesh = trimesh.creation.torus(
+        major_radius=major, minor_radius=minor, major_sections=48, minor_sections=12
+    )
     return [Part(mesh.apply_translation((0, 0, minor)))]
 
 
@@ -97,7 +99,9 @@ def rope(model: int, beads: int = 20, radius: float = 0.0075) -> list[Part]:
 
     parts = []
     for x, y in rope_curve(model, beads, 1.9 * radius):
-        parts.append(Part(trimesh.creation.icosphere(subdivisions=1, radius=radius).apply_translation((x, y, radius))))
+        parts.append(
+            Part(trimesh.creation.icosphere(subdivisions=1, radius=radius).apply_translation((x, y, radius)))
+        )
     return parts
 
 
@@ -108,12 +112,19 @@ def stand(depth: float, length: float, peg_height: float, two_tone: bool) -> lis
     thickness, spacing = 0.01, length / 3
     shades: tuple[RGBA, RGBA] = (WHITE, (0.62, 0.62, 0.62, 1.0)) if two_tone else (WHITE, WHITE)
     parts = [
-        Part(trimesh.creation.box(extents=(depth, length / 2, thickness)).apply_translation((0, s * length / 4, thickness / 2)), rgba)
+        Part(
+            trimesh.creation.box(extents=(depth, length / 2, thickness)).apply_translation(
+                (0, s * length / 4, thickness / 2)
+            ),
+            rgba,
+        )
         for s, rgba in zip((-1, 1), shades, strict=True)
     ]
     for k in (-1, 0, 1):
         peg = trimesh.creation.cylinder(radius=0.005, height=peg_height, sections=16)
-        parts.append(Part(peg.apply_translation((0, k * spacing, thickness + peg_height / 2)), (0.85, 0.85, 0.85, 1.0)))
+        parts.append(
+            Part(peg.apply_translation((0, k * spacing, thickness + peg_height / 2)), (0.85, 0.85, 0.85, 1.0))
+        )
     return parts
 
 
@@ -129,7 +140,11 @@ def holed_board(shape: str, board: str) -> list[Part]:
     through, a dark floor (the region) fills the hole's bottom."""
     hole = hole_outline(shape)
     radius = float(max(Point(0, 0).distance(Point(x, y)) for x, y in hole.exterior.coords))
-    outline = Point(0, 0).buffer(radius + 0.012, quad_segs=16) if board == "round" else box(*(-(radius + 0.015),) * 2, *(radius + 0.015,) * 2)
+    outline = (
+        Point(0, 0).buffer(radius + 0.012, quad_segs=16)
+        if board == "round"
+        else box(*(-(radius + 0.015),) * 2, *(radius + 0.015,) * 2)
+    )
     top = _parts(_extruded(outline.difference(hole), _BOARD_HEIGHT), BOARD_RGBA)
     floor = _parts(_extruded(hole.buffer(0.0005), _FLOOR_HEIGHT), FLOOR_RGBA, region=True)
     return top + floor

@@ -7,6 +7,7 @@ from __future__ import annotations
 import json
 import re
 from dataclasses import replace
+from functools import partial
 from pathlib import Path
 
 import numpy as np
@@ -27,8 +28,10 @@ from progport.pipeline.clip.sprites import (
     TILTS,
     Atlas,
     atlas_file,
+    atlas_key,
     load_atlas,
     model_builders,
+    model_description,
 )
 
 STRUCTURES = ("ring", "square", "rope", "stand")
@@ -195,3 +198,15 @@ def test_ropes_and_holes_are_drawn_large_enough_to_be_kept(atlas: Atlas) -> None
             (_sprite(scene, int(i), width, 30.0)[2] >= 0.5).sum() >= MIN_PIXELS for i in atlas.of_kind(name)
         ]
         assert np.mean(kept) >= 0.95, (name, width, np.mean(kept))
+
+
+def test_the_atlas_key_names_every_model_with_its_sizes() -> None:
+    # a structure's size or curve changed without a SPRITE_VERSION bump reused the stale cached atlas
+    kinds = inventory().kinds
+    models = atlas_key(kinds)["models"]
+    assert len(models) == len(model_builders(kinds))
+    assert "ring: ring(0.034, 0.015, 0.015)" in models and "rope: rope(5,)" in models
+    assert "star hole: holed_board('star', 'square')" in models and "hammer: hammer" in models
+    assert model_description(partial(structures.ring, 0.034, 0.015, 0.015)) != model_description(
+        partial(structures.ring, 0.035, 0.015, 0.015)
+    )

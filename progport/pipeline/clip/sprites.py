@@ -219,6 +219,14 @@ def render_atlas(kinds: tuple[Kind, ...], cache: Any) -> Atlas:
     )
 
 
+def model_description(model: Model) -> str:
+    """A model as the atlas key records it: its builder and arguments ("ring(0.034, 0.015, 0.015)"), so a
+    changed size or curve renders a new atlas even where SPRITE_VERSION was not bumped."""
+    if isinstance(model, partial):
+        return f"{model.func.__qualname__}{model.args!r}"
+    return model if isinstance(model, str) else getattr(model, "__qualname__", type(model).__name__)
+
+
 def atlas_key(kinds: tuple[Kind, ...]) -> dict[str, Any]:
     """What the atlas of ``kinds`` depends on (its asset-cache key)."""
     from progport.tasks.assets.objects.writer import OBJECT_VERSION
@@ -226,6 +234,7 @@ def atlas_key(kinds: tuple[Kind, ...]) -> dict[str, Any]:
     return {
         "v": SPRITE_VERSION, "size": SPRITE_SIZE, "tilts": TILTS, "azimuths": AZIMUTHS, "lights": LIGHTS,
         "kinds": [k.name for k in kinds], "fonts": FONTS, "objects": OBJECT_VERSION,
+        "models": [f"{kind}: {model_description(model)}" for kind, model in model_builders(kinds)],
     }  # fmt: skip
 
 

@@ -21,7 +21,7 @@ from progport.core import limits
 from progport.errors import DataError
 from progport.pipeline.clip.captions import TEMPLATES
 from progport.pipeline.clip.compose import MIN_PIXELS, Scene, compose
-from progport.pipeline.clip.concepts import inventory, mentions, unseen_concepts
+from progport.pipeline.clip.concepts import inventory, mentions, unseen_concepts, unseen_in_benchmark
 from progport.pipeline.clip.corpus import CorpusConfig, CorpusSummary, generate_corpus
 from progport.pipeline.clip.corpus_format import (
     MANIFEST,
@@ -197,6 +197,17 @@ def test_captions_name_their_objects() -> None:
     assert len(TEMPLATES) >= 15
     share = np.mean([r.colour in chosen.benchmark_colours for i in items for r in i.objects if r.colour])
     assert 0.3 < share < 0.5  # the benchmark's colour names are oversampled (40%)
+
+
+def test_the_evaluations_unseen_group_follows_the_control_corpus_rule() -> None:
+    """clip eval's seen/unseen groups of corpus regions: multi-word kinds count too (a test letter, a
+    test object, the hole of a test shape were all scored as seen when only whole words were matched)."""
+    assert unseen_in_benchmark("letter E shape", None) and unseen_in_benchmark("hammer", None)
+    assert unseen_in_benchmark("ring hole", "red") and unseen_in_benchmark("star", "pinkish red")
+    assert not unseen_in_benchmark("letter R shape", "red") and not unseen_in_benchmark("block", "electric blue")
+    control = inventory("test")
+    assert not [k.name for k in control.kinds if unseen_in_benchmark(k.name, None)]
+    assert not [c for c in control.colours if unseen_in_benchmark("block", c)]
 
 
 def test_exclude_split_test_leaves_out_every_unseen_concept(tmp_path: Path) -> None:

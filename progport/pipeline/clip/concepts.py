@@ -137,6 +137,16 @@ def unseen_concepts() -> tuple[tuple[str, ...], tuple[str, ...], tuple[str, ...]
     return colours, shapes, objects
 
 
+def unseen_in_benchmark(kind: str, colour: str | None) -> bool:
+    """Whether a region of ``kind`` in ``colour`` shows a concept the benchmark's train split never
+    shows: the rule ``inventory(exclude_split="test")`` leaves out by (a test-only shape or object,
+    or a hole it fits; a colour name mentioning a test-only colour)."""
+    colours, shapes, objects = unseen_concepts()
+    if {kind, kind.removesuffix(" hole")} & {*shapes, *objects}:
+        return True
+    return colour is not None and any(mentions(colour, w) for w in colours)
+
+
 def inventory(exclude_split: Literal["test"] | None = None) -> Inventory:
     """The concepts a corpus draws from; with ``exclude_split="test"`` without any test-only concept."""
     kinds = _all_kinds()

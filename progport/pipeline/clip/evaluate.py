@@ -51,8 +51,9 @@ def pooled(features: Any, mask: np.ndarray) -> Any:
 def corpus_eval(checkpoint: Path, corpus: Path, holdout: int, device: str = "cpu", limit: int = 512) -> dict[str, Any]:
     """Pointing and zero-shot kind/colour accuracy on the first ``limit`` images of the last ``holdout``
     finished shards, split by whether the region's words are unseen in the benchmark."""
-    from progport.core.vocabulary import COLORS, test_only_words
+    from progport.core.vocabulary import COLORS
     from progport.errors import DataError
+    from progport.pipeline.clip.concepts import unseen_in_benchmark
     from progport.pipeline.clip.corpus_format import CorpusReader
 
     reader = CorpusReader(corpus)
@@ -68,7 +69,6 @@ def corpus_eval(checkpoint: Path, corpus: Path, holdout: int, device: str = "cpu
     kinds = sorted({r.kind for item in items for r in item.objects})
     colours = sorted(COLORS)
     kind_table, colour_table = grounder.text_embeddings(kinds), grounder.text_embeddings(colours)
-    unseen_words = test_only_words()
     found: dict[str, dict[str, list[float]]] = {
         group: {"pointing": [], "kind": [], "colour": []} for group in ("seen", "unseen")
     }
@@ -78,7 +78,7 @@ def corpus_eval(checkpoint: Path, corpus: Path, holdout: int, device: str = "cpu
             mask = item.mask == k
             if not mask.any():
                 continue
-            group = "unseen" if {region.kind, region.colour} & unseen_words else "seen"
+            group = "unseen" if unseen_in_benchmark(region.kind, region.colour) else "seen"
             heat = grounder.ground(item.image, region.caption)
             found[group]["pointing"].append(float(mask.flat[int(np.argmax(heat))]))
             feature = pooled(features, mask)

@@ -128,8 +128,9 @@ def test_model_info_of_a_learned_grounding_run_folder_shows_trained_on(
     }
     run = tmp_path / "run"
     run.mkdir()
+    unselected = {k: v for k, v in shipped.metadata.items() if k != "selected_by"}  # the shipped one has one
     checkpoint.save(run / "model.safetensors", shipped.net, shipped.embeddings,
-                    {**shipped.metadata, "trained_on": trained_on})  # fmt: skip
+                    {**unselected, "trained_on": trained_on})  # fmt: skip
     info = progport("model", "info", str(run), "--json", cache=tmp_path)
     assert info.returncode == 0, info.stderr
     described = json.loads(info.stdout)

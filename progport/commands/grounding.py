@@ -47,7 +47,10 @@ def register(app: typer.Typer) -> None:
         ),
     ) -> None:
         """Learn (RGB-D heightmap, concept word) -> mask from train-split demos; prints one JSON line."""
-        from progport.pipeline.grounding.train import GroundingTrainRunConfig, check_grounding_run_folder
+        from progport.pipeline.learned_grounding.train import (
+            GroundingTrainRunConfig,
+            check_grounding_run_folder,
+        )
         from progport.pipeline.training.run import check_threads, set_threads, split_tasks
 
         check_threads(threads)
@@ -66,7 +69,7 @@ def register(app: typer.Typer) -> None:
         resolve_device(device)
         model_folder()  # the text encoder is installed (one line if not), before any demo is generated
         set_threads(threads)
-        from progport.pipeline.grounding.train import grounding_train_run
+        from progport.pipeline.learned_grounding.train import grounding_train_run
 
         summary = grounding_train_run(config, lambda line: typer.echo(line, err=True))
         typer.echo(jsonfile.dumps(summary))
@@ -120,7 +123,7 @@ def register(app: typer.Typer) -> None:
         opt.check_output_folder(data, "--data")
         opt.check_cache_dir()
         chosen = split_tasks(tasks) if tasks is not None else None
-        from progport.pipeline.grounding.evaluate import grounding_eval
+        from progport.pipeline.learned_grounding.evaluate import grounding_eval
 
         result = grounding_eval(
             run, split, chosen, episodes, data if data is not None else folder / "demos", folder, device,

@@ -57,7 +57,7 @@ def register(app: typer.Typer) -> None:
 
 def _check_learned(path: Path, base: Path | None) -> None:
     """Validate a learned lexicon (``progport parse --learn``) against the lexicon it extends."""
-    from progport.ccg.learned import check_learned, read_learned
+    from progport.ccg.user_lexicon import check_learned, read_learned
     from progport.errors import DataError
 
     try:

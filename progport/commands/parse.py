@@ -184,7 +184,7 @@ def register(app: typer.Typer) -> None:
         """Parse instructions into DSL programs with the CCG."""
         from progport.ccg import Parser, ParserConfig, load_lexicon
         from progport.ccg.display import format_result
-        from progport.ccg.learned import load_with_learned, update_learned, writable_problem
+        from progport.ccg.user_lexicon import load_with_learned, update_learned, writable_problem
 
         if nbest < 1:
             raise ConfigError(f"--nbest must be at least 1, got {nbest}")

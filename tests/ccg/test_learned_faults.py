@@ -13,7 +13,7 @@ from pathlib import Path
 import pytest
 from typer.testing import CliRunner
 
-from progport.ccg.learned import LearnedWord, merged, read_learned, write_learned
+from progport.ccg.user_lexicon import LearnedWord, merged, read_learned, write_learned
 from progport.cli import build_app
 from progport.errors import DataError
 

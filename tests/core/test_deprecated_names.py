@@ -107,6 +107,65 @@ def test_demonstrator_modules_keep_their_oracle_aliases(old: str, new: str, name
         assert getattr(module, was) is getattr(current, now)
 
 
+@pytest.mark.parametrize(
+    ("old", "new", "names"),
+    [
+        ("progport.ccg.learned", "progport.ccg.user_lexicon",
+         ["FORMAT", "LearnedWord", "read_learned", "write_learned", "load_with_learned", "update_learned",
+          "check_learned", "merged", "writable_problem"]),
+        ("progport.pipeline.grounding.train", "progport.pipeline.learned_grounding.train",
+         ["GroundingTrainRunConfig", "check_grounding_run_folder", "grounding_train_run", "demo_observations"]),
+        ("progport.pipeline.grounding.evaluate", "progport.pipeline.learned_grounding.evaluate",
+         ["grounding_eval", "miou_interval", "iou_interval", "ConceptScore", "mask_grid_png"]),
+    ],
+)  # fmt: skip
+def test_user_lexicon_and_learned_grounding_old_modules_warn(old: str, new: str, names: list[str]) -> None:
+    """The user lexicon and the learned grounding's runs moved (issue 29 item 2); the old modules re-export."""
+    current = importlib.import_module(new)
+    with pytest.warns(DeprecationWarning, match=f"{old} is deprecated: import {new}"):
+        module = fresh_import(old)
+    for name in names:
+        assert getattr(module, name) is getattr(current, name)
+    assert set(module.__all__) <= set(dir(current))
+    with pytest.warns(DeprecationWarning, match=r"progport\.pipeline\.grounding is deprecated"):
+        fresh_import("progport.pipeline.grounding")
+
+
+def test_the_user_lexicon_keeps_its_file_format_name() -> None:
+    """External scripts read the file: its format name and version stay what they were."""
+    from progport.ccg import user_lexicon
+
+    assert (user_lexicon.FORMAT, user_lexicon.VERSION) == ("progport-learned-lexicon", 1)
+
+
+def test_nothing_in_the_package_imports_a_deprecated_alias() -> None:
+    """Only outside code may import the aliases: the library, with deprecations as errors, imports cleanly."""
+    import ast
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    aliases = {"progport.executors", "progport.tasks.oracle", "progport.tasks.oracle_run", "progport.ccg.learned",
+               "progport.pipeline.grounding"}  # fmt: skip
+    root = Path(__file__).resolve().parents[2] / "progport"
+    alias_files = {"executors.py", "tasks/oracle.py", "tasks/oracle_run.py", "ccg/learned.py"}
+    found = []
+    for path in sorted(root.rglob("*.py")):
+        where = path.relative_to(root).as_posix()
+        if where in alias_files or where.startswith("pipeline/grounding/"):
+            continue
+        for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+            named = [a.name for a in node.names] if isinstance(node, ast.Import) else []
+            if isinstance(node, ast.ImportFrom) and node.module:
+                named = [node.module] + [f"{node.module}.{a.name}" for a in node.names]
+            found += [f"{path.relative_to(root)}: {n}" for n in named if n in aliases
+                      or any(n.startswith(a + ".") for a in aliases)]  # fmt: skip
+    assert found == []
+    commands = "progport.cli, progport.commands.parse, progport.commands.lexicon, progport.commands.grounding"
+    code = f"import {commands}, progport.pipeline.clip.evaluate"
+    subprocess.run([sys.executable, "-W", "error::DeprecationWarning", "-c", code], check=True, timeout=120)
+
+
 def test_env_oracle_action_is_the_demonstrator_action_and_warns() -> None:
     """Same action from both names on the same state; the old name warns, and keeps its error text."""
     from progport.errors import ConfigError

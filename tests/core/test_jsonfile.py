@@ -12,7 +12,7 @@ import pytest
 from progport.backends.action.transporter.config import TransporterConfig
 from progport.backends.action.transporter.model import build_model
 from progport.backends.action.transporter.model_io import load_model, write_tensors
-from progport.ccg.learned import read_learned
+from progport.ccg.user_lexicon import read_learned
 from progport.cli import main
 from progport.errors import ConfigError, DataError
 from progport.io.jsonfile import MAX_DEPTH, dumps, loads, nesting_depth

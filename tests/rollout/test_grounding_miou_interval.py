@@ -11,7 +11,7 @@ from subprocess import CompletedProcess
 import pytest
 
 from progport.pipeline.evaluation.stats import Z95
-from progport.pipeline.grounding.evaluate import miou_interval
+from progport.pipeline.learned_grounding.evaluate import miou_interval
 
 Runner = Callable[..., CompletedProcess[str]]  # the `progport` fixture of conftest.py
 

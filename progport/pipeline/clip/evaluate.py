@@ -110,7 +110,7 @@ def scene_eval(
     from progport.backends.grounding.learned.samples import concept_masks
     from progport.core.vocabulary import test_only_words
     from progport.io.atomic import atomic_write_bytes
-    from progport.pipeline.learned_grounding.evaluate import (
+    from progport.pipeline.evaluation.concept_masks import (
         ConceptScore,
         iou_interval,
         mask_grid_png,

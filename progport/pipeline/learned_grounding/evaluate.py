@@ -17,71 +17,28 @@ here, every one kept); without, the first ``n`` demonstrations of the split's de
 
 from __future__ import annotations
 
-from collections import Counter
-from collections.abc import Callable, Iterator
-from dataclasses import dataclass, field
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from progport.pipeline.evaluation.concept_masks import (
+    GRID_CONCEPTS,
+    GRID_ROWS,
+    ConceptScore,
+    iou_interval,
+    mask_grid_png,
+    mean_iou,
+    miou_interval,
+    seeded_observations,
+)
+
 Log = Callable[[str], None]
-GRID_ROWS = 8
-GRID_CONCEPTS = 5
-
-
-@dataclass
-class ConceptScore:
-    """Running IoU sums of one concept word."""
-
-    intersection: int = 0
-    union: int = 0
-    observations: int = 0
-    grounded_as: Counter[str] = field(default_factory=Counter)
-    per_observation: list[float] = field(default_factory=list)  # the interval's samples
-
-    @property
-    def iou(self) -> float:
-        return self.intersection / self.union if self.union else 0.0
-
-
-def _mean(values: list[float]) -> float | None:
-    return round(float(np.mean(values)), 4) if values else None
-
-
-def iou_interval(ious: list[float]) -> dict[str, Any]:
-    """Mean, standard error and 95% interval of per-observation IoUs (in [0, 1]), 4 decimals."""
-    from progport.pipeline.evaluation.stats import interval
-
-    spread = interval([100.0 * x for x in ious])  # the helper works in percent, clipped to [0, 100]
-    return {
-        "iou_mean": round(spread.mean / 100.0, 4),
-        "iou_stderr": None if spread.stderr is None else round(spread.stderr / 100.0, 4),
-        "iou_ci95": [round(spread.low / 100.0, 4), round(spread.high / 100.0, 4)],
-    }
-
-
-def miou_interval(ious: list[float]) -> list[float] | None:
-    """The 95% interval of a mean IoU over concepts, each concept's pooled IoU one sample (``iou_interval``:
-    mean +- 1.96 standard errors, in [0, 1]); None without a concept, as the mean is."""
-    return iou_interval(ious)["iou_ci95"] if ious else None
-
-
-def seeded_observations(tasks: list[str], split: str, seeds: list[int]) -> Iterator[Any]:
-    """(Observation, Privileged) of every step of the oracle's episode on each seed, task by task."""
-    from progport.tasks.demonstrator_run import run_demonstrator
-    from progport.tasks.env import TabletopEnv
-
-    for task in tasks:
-        env = TabletopEnv(task, split=split)
-        try:
-            for seed in seeds:
-                episode = run_demonstrator(env, seed, record=True).episode
-                assert episode is not None  # record=True always gives one
-                for t in range(episode.steps):
-                    yield episode.observation(t), episode.privileged(t)
-        finally:
-            env.close()
+__all__ = [  # the shared helpers stay importable from here (progport.pipeline.grounding.evaluate's names)
+    "GRID_CONCEPTS", "GRID_ROWS", "ConceptScore", "Log", "grounding_eval", "iou_interval", "mask_grid_png",
+    "miou_interval", "seeded_observations",
+]  # fmt: skip
 
 
 def grounding_eval(
@@ -177,8 +134,8 @@ def grounding_eval(
         "seeds": used,
         "interval_unit": "observation",
         "observations": count,
-        "seen_miou": _mean([scores[w].iou for w in seen_words]),
-        "unseen_miou": _mean([scores[w].iou for w in unseen_words]),
+        "seen_miou": mean_iou([scores[w].iou for w in seen_words]),
+        "unseen_miou": mean_iou([scores[w].iou for w in unseen_words]),
         "seen_miou_ci95": miou_interval([scores[w].iou for w in seen_words]),
         "unseen_miou_ci95": miou_interval([scores[w].iou for w in unseen_words]),
         "miou_interval_unit": "concept",
@@ -187,34 +144,3 @@ def grounding_eval(
         "concepts": rows,
         "picture": str(picture),
     }
-
-
-def mask_grid_png(
-    rows: list[tuple[np.ndarray, list[tuple[str, np.ndarray, float]]]], seen: set[str]
-) -> bytes:
-    """One row per observation: the colour heightmap, then each concept's predicted mask over it."""
-    import io
-
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
-
-    columns = 1 + GRID_CONCEPTS
-    figure = Figure(figsize=(1.6 * columns, 3.0 * max(1, len(rows))), dpi=80)
-    FigureCanvasAgg(figure)
-    for r, (rgb, concepts) in enumerate(rows):
-        axes = figure.add_subplot(len(rows), columns, r * columns + 1)
-        axes.imshow(rgb)
-        axes.set_axis_off()
-        axes.set_title("observation", fontsize=8)
-        for c, (word, mask, iou) in enumerate(concepts):
-            axes = figure.add_subplot(len(rows), columns, r * columns + 2 + c)
-            overlay = rgb.astype(np.float32) * 0.35
-            overlay[mask] = [255.0, 40.0, 40.0]
-            axes.imshow(overlay.astype(np.uint8))
-            axes.set_axis_off()
-            tag = "seen" if word in seen else "UNSEEN"
-            axes.set_title(f"{word} ({tag})\nIoU {iou:.2f}", fontsize=7)
-    figure.tight_layout()
-    buffer = io.BytesIO()
-    figure.savefig(buffer, format="png")
-    return buffer.getvalue()

@@ -23,13 +23,15 @@ worker processes (``loader.BatchLoader``), pinned when training on CUDA.
 
 from __future__ import annotations
 
+import functools
 import json
 import math
 import time
+from collections.abc import Callable
 from contextlib import AbstractContextManager, nullcontext
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, ParamSpec
 
 import numpy as np
 import torch
@@ -71,6 +73,7 @@ CURVE_FILE = "loss.png"
 # iterations already done stays what it was, ``_check_schedule``)
 RESUMABLE_CHANGES = {"iterations", "checkpoint_every", "cooldown"}
 PRECISIONS = ("fp32", "bf16")
+P = ParamSpec("P")  # the parameters of Trainer, which train() takes
 
 
 def world() -> tuple[int, int]:
@@ -429,30 +432,16 @@ class Trainer:
         self.counters = Counters(iteration, elapsed, (pick_sum, place_sum, count))
 
 
-def train(
-    model_config: TransporterConfig,
-    train_config: TransporterTrainConfig,
-    source: SampleSource,
-    out_dir: str | Path,
-    *,
-    device: str = "cpu",
-    resume: bool = False,
-    progress: bool = True,
-    metadata: dict[str, Any] | None = None,
-    precision: str = "fp32",
-    loader_workers: int = 0,
-) -> TrainResult:
-    """Train a Transporter model from ``source`` into ``out_dir`` (``resume`` continues a run there)."""
-    trainer = Trainer(
-        model_config,
-        train_config,
-        source,
-        out_dir,
-        device=device,
-        resume=resume,
-        progress=progress,
-        metadata=metadata,
-        precision=precision,
-        loader_workers=loader_workers,
-    )
-    return trainer.run()
+def _trained(cls: Callable[P, Trainer]) -> Callable[P, TrainResult]:
+    """``cls(...).run()`` as one call, with ``cls``'s own parameters (not a copy of them)."""
+
+    @functools.wraps(cls)
+    def run(*args: P.args, **kwargs: P.kwargs) -> TrainResult:
+        return cls(*args, **kwargs).run()
+
+    return run
+
+
+train = _trained(Trainer)
+"""Train a Transporter model from ``source`` into ``out_dir`` (``resume`` continues a run there):
+``Trainer(...).run()``, taking exactly ``Trainer``'s parameters."""

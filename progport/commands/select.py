@@ -42,6 +42,12 @@ def register(app: typer.Typer) -> None:
             "--grounding-checkpoint",
             help="A candidate learned-grounding checkpoint (repeat for more).",
         ),
+        clip_checkpoint: list[Path] | None = typer.Option(
+            None,
+            "--clip-checkpoint",
+            help="Candidate CLIP weights for maskclip or cliport-clip ('builtin' = the shipped stand-in, a "
+            "clip pretrain run's model.safetensors, or a user's CLIP file; repeat for more).",
+        ),
         grounding_options: list[str] | None = typer.Option(
             None,
             "--grounding-options",
@@ -73,8 +79,9 @@ def register(app: typer.Typer) -> None:
         ray_address: str | None = opt.ray_address_option(),
         as_json: bool = typer.Option(False, "--json", help="Print one JSON summary line last on stdout."),
     ) -> None:
-        """Play every candidate (each --checkpoint x --grounding-checkpoint x --grounding-options x
-        --action-options) on the same val episodes and keep the one with the best mean score over the tasks.
+        """Play every candidate (each --checkpoint x --grounding-checkpoint x --clip-checkpoint x
+        --grounding-options x --action-options) on the same val episodes and keep the one with the best
+        mean score over the tasks.
 
         Selection never reads test seeds (docs/benchmark.md); the choice and every candidate's scores
         with their 95% intervals are written to OUT, and --stamp records the choice in a checkpoint.
@@ -109,6 +116,7 @@ def register(app: typer.Typer) -> None:
         grounding = opt.chosen_grounding(grounding, action, "gt")
         checkpoints: list[Path | None] = list(checkpoint) if checkpoint else [None]
         groundings: list[Path | None] = list(grounding_checkpoint) if grounding_checkpoint else [None]
+        clips: list[Path | None] = list(clip_checkpoint) if clip_checkpoint else [None]
         candidates = []
         own = ("checkpoint", "device", "clip_checkpoint")  # options with flags of their own
         fields = [f for f in opt.option_fields("action", action) if f not in own]
@@ -118,14 +126,16 @@ def register(app: typer.Typer) -> None:
             )
             for pairs in _option_sets(action_options)
         ]
-        for ckpt, gckpt, settings, action_settings in itertools.product(
-            checkpoints, groundings, _option_sets(grounding_options), acting
+        for ckpt, gckpt, clip, settings, action_settings in itertools.product(
+            checkpoints, groundings, clips, _option_sets(grounding_options), acting
         ):
             describes: dict[str, Any] = {}
             if ckpt is not None:
                 describes["checkpoint"] = str(ckpt)
             if gckpt is not None:
                 describes["grounding_checkpoint"] = str(gckpt)
+            if clip is not None:
+                describes["clip_checkpoint"] = str(clip)
             if grounding_options:
                 describes["grounding_options"] = settings
             if action_options:
@@ -135,7 +145,7 @@ def register(app: typer.Typer) -> None:
                 action=action,
                 device=device,
                 checkpoint=ckpt,
-                clip_checkpoint=None,
+                clip_checkpoint=clip,
                 grounding_checkpoint=gckpt,
                 grounding_options=settings or None,
                 lexicon=lexicon,

@@ -81,6 +81,30 @@ def test_select_compares_action_options(progport: Runner, tmp_path: Path) -> Non
     assert refused.returncode == 2 and "'bogus' is not a transporter action setting" in refused.stderr
 
 
+def test_select_compares_clip_weights(progport: Runner, tmp_path: Path) -> None:
+    """Stand-in (or user) CLIP weights are chosen on val too: each --clip-checkpoint is a candidate."""
+    from progport.backends.grounding.maskclip.builtin import builtin_path
+
+    out = tmp_path / "sel"
+    done = progport(
+        "select", "--tasks", "put-blocks-in-bowls", "--grounding", "maskclip", "--clip-checkpoint", "builtin",
+        "--clip-checkpoint", str(builtin_path()), "--episodes", "1", "--threads", "1", "--out", str(out),
+        "--json", cache=tmp_path / "cache",
+    )  # fmt: skip
+    assert done.returncode == 0, done.stderr
+    record = json.loads((out / "selection.json").read_text())
+    assert [c["describes"] for c in record["candidates"]] == [
+        {"clip_checkpoint": "builtin"},
+        {"clip_checkpoint": str(builtin_path())},
+    ]
+    scores = [c["scores"] for c in record["candidates"]]
+    assert scores[0] == scores[1]  # the same weights, named two ways: the same episodes
+    refused = progport("select", "--tasks", "put-blocks-in-bowls", "--grounding", "gt", "--clip-checkpoint",
+                       "builtin", "--out", str(tmp_path / "other"), cache=tmp_path / "cache")  # fmt: skip
+    assert refused.returncode == 2 and "--clip-checkpoint" in refused.stderr
+    assert len(refused.stderr.strip().splitlines()) == 1 and not (tmp_path / "other").exists()
+
+
 def test_select_resumes_from_its_episode_logs_on_two_workers(progport: Runner, tmp_path: Path) -> None:
     """Each candidate's finished episodes are kept in OUT/candidates/NN/: a rerun plays none again and
     gives the same choice and scores (here on two worker processes)."""

@@ -26,6 +26,7 @@ from torch import Tensor
 from progport.errors import ConfigError, DataError, DivergedError
 from progport.io import jsonfile
 from progport.io.atomic import atomic_write_bytes
+from progport.io.safetensors_header import canonical
 
 FORMAT_VERSION = "2"
 READABLE_VERSIONS = ("1", "2")  # version 1: the digest covers the tensors, not the header
@@ -89,7 +90,7 @@ def write_tensors(
     meta = {key: json.dumps(value) for key, value in header.items()}
     meta.update(format=form, format_version=FORMAT_VERSION, kind=kind, sha256=_UNSEALED)
     meta[LEGACY_DIGEST_KEY] = tensor_digest(cpu)
-    atomic_write_bytes(path, seal(st_save(cpu, metadata=meta)))
+    atomic_write_bytes(path, seal(canonical(st_save(cpu, metadata=meta))))
 
 
 def _metadata(path: Path, data: bytes, form: str) -> tuple[int, dict[str, str]]:
@@ -241,7 +242,7 @@ def upgrade_file(path: Path, form: str, kind: str, out: Path | None = None) -> N
     entries = {key: value for key, value in meta.items() if key not in RESERVED}
     entries.update(format=form, format_version=FORMAT_VERSION, kind=kind, sha256=_UNSEALED)
     entries[LEGACY_DIGEST_KEY] = meta[LEGACY_DIGEST_KEY]  # verified by read_tensors above
-    atomic_write_bytes(out or path, seal(st_save(tensors, metadata=entries)))
+    atomic_write_bytes(out or path, seal(canonical(st_save(tensors, metadata=entries))))
 
 
 def optimizer_parts(optimizer: torch.optim.Optimizer) -> tuple[dict[str, Tensor], dict[str, Any]]:

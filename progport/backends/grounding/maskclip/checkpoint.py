@@ -18,6 +18,7 @@ from safetensors.torch import save
 from progport.errors import DataError
 from progport.io import jsonfile
 from progport.io.atomic import atomic_write_bytes
+from progport.io.safetensors_header import canonical
 
 ARCHITECTURE_KEY: Final = "progport.open_clip_config"
 PROVENANCE_KEY: Final = "progport.provenance"  # how the weights were made (JSON), for `model info`
@@ -39,7 +40,7 @@ def save_clip_checkpoint(
     metadata = {ARCHITECTURE_KEY: json.dumps(architecture, sort_keys=True)}
     if provenance is not None:
         metadata[PROVENANCE_KEY] = json.dumps(provenance, sort_keys=True)
-    atomic_write_bytes(path, save(state, metadata=metadata))
+    atomic_write_bytes(path, canonical(save(state, metadata=metadata)))
 
 
 def read_architecture(path: Path) -> dict[str, Any] | None:

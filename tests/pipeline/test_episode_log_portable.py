@@ -99,7 +99,7 @@ def test_a_copied_log_resumes_and_an_old_log_is_taken_and_rewritten(tmp_path: Pa
     config = _config(run, lexicon)
     log_path = tmp_path / "out" / "evals" / "transporter-1" / "episodes-learned-test.jsonl"
     log_path.parent.mkdir(parents=True)
-    new, old = fingerprints(config, run / "model.safetensors")
+    new, (_, old) = fingerprints(config, run / "model.safetensors")  # (by bytes, by location)
     assert new != old
     EpisodeLog(log_path, old).add(_result(10001))  # a log written before the fingerprint was portable
     resumed = EpisodeLog(log_path, new, old)

@@ -1,14 +1,17 @@
 """Finished evaluation episodes on disk, one JSON line each, so a killed ``progport eval`` resumes.
 
 ``EVAL/episodes-<grounding>-<split>.jsonl`` starts with a header line holding a fingerprint of what
-is evaluated (the run configuration less its episode count, and the SHA-256 of the checkpoint file),
-then one line per finished episode, appended as a whole line and fsynced as each episode finishes
+is evaluated (the run configuration less its episode count, and what the checkpoint holds), then one
+line per finished episode, appended as a whole line and fsynced as each episode finishes
 (on whichever worker it ran). A rerun with the same fingerprint takes the episodes recorded there
 instead of playing them again; a different fingerprint (another checkpoint, grounding, lexicon)
 starts the file over. The fingerprint names no location: the configuration's paths (checkpoint
-folder, lexicon, CLIP weights) count by the SHA-256 of what they hold (``portable.py``), so a
-copied or moved output folder resumes; a log fingerprinted by absolute paths (before) is still
-taken where those paths are unchanged, and its header rewritten. A torn last line (a crash
+folder, lexicon, CLIP weights) count by what they hold (``portable.py``), so a copied or moved
+output folder resumes. A sealed checkpoint counts by its tensors and header less its provenance
+(trained_on, selected_by, notes), not by its bytes, so re-stamping a model's provenance resumes its
+logs (issue 28); any other file (plain CLIP weights, a lexicon) by its SHA-256. Logs fingerprinted
+the ways before (every file by its bytes; before that, paths by their absolute location) are still
+taken where what they name is unchanged, and their header rewritten. A torn last line (a crash
 mid-append) is dropped; any other damage, a reward outside [0, 1] or a count below 0 included,
 is a DataError naming the file and line.
 """
@@ -23,9 +26,9 @@ from typing import Any
 from progport.core.vocabulary import follows_new_rule
 from progport.errors import DataError
 from progport.io import jsonfile
-from progport.io.atomic import append_line, atomic_write_text, sha256_bytes, sha256_file
+from progport.io.atomic import append_line, atomic_write_text, sha256_bytes
 from progport.pipeline.config import RunConfig
-from progport.pipeline.evaluation.portable import portable_paths
+from progport.pipeline.evaluation.portable import file_content, portable_paths
 from progport.pipeline.rollout.episode import EpisodeResult
 
 FORMAT = "progport-eval-episodes"
@@ -44,29 +47,45 @@ POLICY_REVISION = 3
 
 
 def fingerprint(
-    config: RunConfig, checkpoint: Path | None, split: str | None = None, portable: bool = True
+    config: RunConfig,
+    checkpoint: Path | None,
+    split: str | None = None,
+    portable: bool = True,
+    by_bytes: bool = False,
 ) -> str:
-    """SHA-256 over the configuration (less the episode count and env), the checkpoint's bytes and
+    """SHA-256 over the configuration (less the episode count and env), what the checkpoint holds and
     ``POLICY_REVISION``; for a split whose words CLIPort's rule changed (val) or added (heldout), the
-    rule too, so that a log of the old val split (train words) starts over. ``portable``: paths
-    count by their contents, not their location (False: the fingerprint of logs written before)."""
+    rule too, so that a log of the old val split (train words) starts over. Paths and the checkpoint
+    count by what they hold for the policy (``portable.file_content``: a sealed checkpoint by its
+    tensors and header less provenance). ``by_bytes``: every file by its SHA-256 (the mark of logs
+    written before issue 28); ``portable=False``: paths by their location too (the mark before that)."""
+    by_bytes = by_bytes or not portable
     what: dict[str, Any] = {
         k: v for k, v in config.model_dump(mode="json").items() if k not in ("episodes", "env")
     }
     if portable:
-        what = portable_paths(what)
+        what = portable_paths(what, by_bytes)
     what["policy_revision"] = POLICY_REVISION
     if split is not None and follows_new_rule(split):
         what["split_rule"] = "cliport"
     if checkpoint is not None:
-        what["checkpoint_sha256"] = sha256_file(checkpoint) if checkpoint.is_file() else None
+        held = file_content(checkpoint, by_bytes) if checkpoint.is_file() else {"sha256": None}
+        if set(held) == {"sha256"}:  # a file by its bytes: the key marks before issue 28 had
+            what["checkpoint_sha256"] = held["sha256"]
+        else:
+            what["checkpoint"] = held
     return sha256_bytes(json.dumps(what, sort_keys=True).encode())
 
 
-def fingerprints(config: RunConfig, checkpoint: Path | None, split: str | None = None) -> tuple[str, str]:
-    """The log's mark of an evaluation and the one logs written before it carry: ``EpisodeLog(path,
-    *fingerprints(...))`` resumes both."""
-    return fingerprint(config, checkpoint, split), fingerprint(config, checkpoint, split, portable=False)
+def fingerprints(
+    config: RunConfig, checkpoint: Path | None, split: str | None = None
+) -> tuple[str, tuple[str, ...]]:
+    """The log's mark of an evaluation and the marks logs written before it carry (every file by its
+    bytes; paths by location): ``EpisodeLog(path, *fingerprints(...))`` resumes all of them."""
+    return fingerprint(config, checkpoint, split), (
+        fingerprint(config, checkpoint, split, by_bytes=True),
+        fingerprint(config, checkpoint, split, portable=False),
+    )
 
 
 def _record(result: EpisodeResult) -> dict[str, Any]:
@@ -125,18 +144,18 @@ def _result(row: Any) -> EpisodeResult:
 class EpisodeLog:
     """The finished episodes of one evaluation (see the module docstring)."""
 
-    def __init__(self, path: Path, mark: str, legacy: str | None = None) -> None:
+    def __init__(self, path: Path, mark: str, legacy: str | tuple[str, ...] | None = None) -> None:
         self.path = path
         self.fingerprint = mark
         self.results: dict[tuple[str, int], EpisodeResult] = {}
         self.header = {"format": FORMAT, "version": VERSION, "fingerprint": mark}
-        old = None if legacy is None else {**self.header, "fingerprint": legacy}
-        if not self._load(self.header, old):
+        marks = (legacy,) if isinstance(legacy, str) else legacy or ()
+        if not self._load(self.header, [{**self.header, "fingerprint": old} for old in marks]):
             atomic_write_text(path, jsonfile.dumps(self.header) + "\n")
 
-    def _load(self, header: dict[str, Any], legacy: dict[str, Any] | None = None) -> bool:
+    def _load(self, header: dict[str, Any], legacy: list[dict[str, Any]] | None = None) -> bool:
         """Read the recorded episodes; False when there is no file or it belongs to something else
-        (``legacy``: the header of the same evaluation fingerprinted the old way, taken and rewritten)."""
+        (``legacy``: headers of the same evaluation fingerprinted the old ways, taken and rewritten)."""
         try:
             text = self.path.read_bytes().decode("utf-8")
         except FileNotFoundError:
@@ -149,7 +168,7 @@ class EpisodeLog:
             first = jsonfile.loads(lines[0], f"{self.path}:1") if lines else None
         except ValueError:
             first = None
-        if first != header and (legacy is None or first != legacy):
+        if first != header and first not in (legacy or []):
             return False  # another model, grounding or lexicon (or a foreign file): start over
         for number, line in enumerate(lines[1:], start=2):
             try:

@@ -214,6 +214,20 @@ def test_resuming_for_fewer_iterations_than_done_is_refused(
     assert again.iteration == 4
 
 
+def test_the_run_check_refuses_fewer_iterations_before_any_demo_is_read(
+    samples: SampleSet, encoder: MiniLMEncoder, tmp_path: Path
+) -> None:
+    from progport.pipeline.learned_grounding.train import GroundingTrainRunConfig, check_grounding_run_folder
+
+    trainer(samples, encoder, tmp_path, 6).run(until=4)
+    # --data names nothing: the refusal comes before demos are generated or samples built
+    config = GroundingTrainRunConfig(tasks=("packing-shapes",), out=tmp_path, data=tmp_path / "none",
+                                     iterations=3, resume=True)  # fmt: skip
+    with pytest.raises(ConfigError, match="has done 4 iterations, more than --iters 3"):
+        check_grounding_run_folder(config)
+    check_grounding_run_folder(config.model_copy(update={"iterations": 4}))
+
+
 def test_fine_tuning_starts_from_a_checkpoint_and_records_it(
     samples: SampleSet, encoder: MiniLMEncoder, tmp_path: Path
 ) -> None:

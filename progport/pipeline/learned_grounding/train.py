@@ -97,6 +97,13 @@ def check_grounding_run_folder(config: GroundingTrainRunConfig) -> None:
     if form not in (FORMAT, None):  # a clip pretrain run (the same file name); None: the reader names it
         raise ConfigError(f"--out {config.out} holds another kind of run ({state.name} is {form}); choose another --out")
     check_state_file(state, config.resume, "a grounding run")
+    if config.resume:  # a resume below the iterations done, refused before the samples are built
+        done = sealed.read_header(state, FORMAT, "training-state").get("iteration")
+        if isinstance(done, int) and done > config.iterations:
+            raise ConfigError(
+                f"--resume: {config.out} has done {done} iterations, more than --iters "
+                f"{config.iterations} (give --iters {done} or more)"
+            )
     from progport.pipeline.demos_import import imported
 
     if imported(config.data_dir) is not None:

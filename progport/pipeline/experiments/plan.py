@@ -2,7 +2,9 @@
 
 A ``Training`` is named by a readable prefix and a hash of everything that changes the trained model,
 so a rerun finds its models again and a changed option (iterations, profile, seed, tasks) gets a new
-folder instead of reusing a model that no longer matches.
+folder instead of reusing a model that no longer matches. CLIP weights count by what the file holds,
+not by its name (``builtin``: the shipped stand-in's file), so other weights under the same name train
+another model (issue 31).
 """
 
 from __future__ import annotations
@@ -11,6 +13,7 @@ import json
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 from progport.io.atomic import sha256_bytes
 from progport.pipeline.config import BackendSection
@@ -24,6 +27,8 @@ ACTIONS = {"progport": "transporter", "cliport": "cliport", CLIP_VARIANT: "clipo
 NO_GROUNDING = "none"  # the grounding column of a method that reads the whole instruction
 # how a row on the shipped stand-in CLIP is named in the results (never mistaken for OpenAI's CLIP; issue 31)
 STANDIN_METHODS = {"progport": "progport (maskclip, stand-in)", CLIP_VARIANT: "cliport-clip (stand-in)"}
+CLIP_GROUNDINGS = ("maskclip",)  # groundings whose options name CLIP weights
+CLIP_WEIGHT_OPTIONS = ("checkpoint", "clip_checkpoint", "pretrained")  # MaskCLIPConfig's weights (and alias)
 
 
 def variants(method: str, config: ExperimentConfig) -> tuple[str, ...]:
@@ -98,10 +103,28 @@ class Training:
             unkeyed.add("clip")
         if run.cooldown is None and not run.overrides:  # added later, and unused here: the same folders
             unkeyed |= {"cooldown", "overrides"}
-        identity = run.model_dump(mode="json", exclude=unkeyed)
+        identity = clip_by_content(run.model_dump(mode="json", exclude=unkeyed))
         digest = sha256_bytes(json.dumps(identity, sort_keys=True).encode())[:10]
         grounding = self.grounding.name if self.grounding is not None else NO_GROUNDING
         return config.models_dir / f"{self.method}-{grounding}-{self.setting}-{self.demos}d-{digest}"
+
+
+def clip_by_content(identity: dict[str, Any]) -> dict[str, Any]:
+    """A training's identity with its CLIP weights (the cliport-clip ``clip`` section's, a maskclip grounding's
+    options) as what their file holds (``portable.weights_content``, ``builtin``: the stand-in's file), so
+    replaced weights under the same name are not taken for the old ones; a training without CLIP is unchanged."""
+    from progport.pipeline.evaluation.portable import weights_content
+
+    def by_content(options: dict[str, Any]) -> dict[str, Any]:
+        return {k: weights_content(v) if k in CLIP_WEIGHT_OPTIONS and isinstance(v, str) else v for k, v in options.items()}
+
+    out = dict(identity)
+    if isinstance(out.get("clip"), dict):
+        out["clip"] = by_content(out["clip"])
+    grounding = out.get("grounding")
+    if isinstance(grounding, dict) and grounding.get("name") in CLIP_GROUNDINGS:
+        out["grounding"] = {**grounding, "options": by_content(dict(grounding.get("options") or {}))}
+    return out
 
 
 @dataclass(frozen=True)

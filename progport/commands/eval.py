@@ -41,7 +41,8 @@ def register(app: typer.Typer) -> None:
         """Run the trained action modules inside the program executor and tabulate the scores.
 
         Each finished episode is recorded in OUT/episodes-<grounding>-<split>.jsonl; a rerun of the
-        same evaluation (same checkpoint bytes and settings) continues from there.
+        same evaluation (same checkpoint weights and settings; re-stamped provenance does not count)
+        continues from there.
         """
         from rich.console import Console
         from rich.progress import Progress

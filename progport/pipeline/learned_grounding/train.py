@@ -90,20 +90,12 @@ def check_grounding_run_folder(config: GroundingTrainRunConfig) -> None:
     from progport.backends import sealed
     from progport.backends.grounding.learned.checkpoint import FORMAT
     from progport.backends.grounding.learned.trainer import STATE_FILE
-    from progport.io import jsonfile
 
     state = config.out / STATE_FILE
     form = sealed.file_format(state) if state.is_file() else FORMAT
     if form not in (FORMAT, None):  # a clip pretrain run (the same file name); None: the reader names it
         raise ConfigError(f"--out {config.out} holds another kind of run ({state.name} is {form}); choose another --out")
     check_state_file(state, config.resume, "a grounding run")
-    if config.resume:  # a resume below the iterations done, refused before the samples are built
-        done = sealed.read_header(state, FORMAT, "training-state").get("iteration")
-        if isinstance(done, int) and done > config.iterations:
-            raise ConfigError(
-                f"--resume: {config.out} has done {done} iterations, more than --iters "
-                f"{config.iterations} (give --iters {done} or more)"
-            )
     from progport.pipeline.demos_import import imported
 
     if imported(config.data_dir) is not None:
@@ -116,8 +108,21 @@ def check_grounding_run_folder(config: GroundingTrainRunConfig) -> None:
 
         load_start(config.init, config.net_config())
     saved_file = config.out / CONFIG_FILE
-    if not config.resume or not saved_file.is_file():
-        return
+    if config.resume and saved_file.is_file():
+        _check_same_settings(config, saved_file)
+    if config.resume:  # then a resume below the iterations done, refused before the samples are built
+        done = sealed.read_header(state, FORMAT, "training-state").get("iteration")
+        if isinstance(done, int) and done > config.iterations:
+            raise ConfigError(
+                f"--resume: {config.out} has done {done} iterations, more than --iters "
+                f"{config.iterations} (give --iters {done} or more)"
+            )
+
+
+def _check_same_settings(config: GroundingTrainRunConfig, saved_file: Path) -> None:
+    """Refuse a resume whose ``--net``, ``--training`` or ``--init`` differ from the saved run's."""
+    from progport.io import jsonfile
+
     try:
         saved = jsonfile.loads(saved_file.read_text(), str(saved_file))
         previous = {"--net": saved.get("net", {}), "--training": saved.get("training", {}),

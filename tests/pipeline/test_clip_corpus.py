@@ -165,7 +165,8 @@ def test_masks_match_the_objects(small: Path) -> None:
         counts = np.bincount(item.mask.ravel(), minlength=len(item.objects) + 1)
         assert len(counts) == len(item.objects) + 1  # no label without its object
         assert [int(c) for c in counts[1:]] == [o.pixels for o in item.objects]
-        assert all(o.pixels >= MIN_PIXELS for o in item.objects)
+        for k, o in enumerate(item.objects):  # an object with its parts' pixels (a stand: its two sides)
+            assert o.pixels + sum(p.pixels for p in item.objects if p.part_of == k) >= MIN_PIXELS
     assert (small / "preview.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
@@ -185,6 +186,8 @@ def test_captions_name_their_objects() -> None:
     for item in items:
         assert item.caption.endswith(".") and "  " not in item.caption and "{" not in item.caption
         for region in item.objects:
+            if region.part_of is not None:  # a corner or side: tests/pipeline/test_clip_parts.py
+                continue
             kind = chosen.kind(region.kind)
             kinds_seen.add(kind.family)
             assert any(variant in region.caption for variant in kind.variants), region

@@ -138,6 +138,8 @@ def test_structures_are_captioned_with_their_variants(atlas: Atlas) -> None:
     variants: dict[str, set[str]] = {name: set() for name in (*STRUCTURES, *HOLES)}
     for item in items:
         for region in item.objects:
+            if region.part_of is not None:  # a corner or side: tests/pipeline/test_clip_parts.py
+                continue
             kind = full.kind(region.kind)
             named = [v for v in kind.variants if re.search(rf"\b{re.escape(v)}\b", region.caption)]
             assert named, region
@@ -172,17 +174,18 @@ def test_new_corpora_record_the_new_versions_and_old_ones_still_load(tmp_path: P
     config = CorpusConfig.build(out=tmp_path / "corpus", n=6, size=64, shard_size=3, seed=0)
     generate_corpus(config)
     manifest = read_manifest(config.out)
-    assert manifest.generator["version"] == GENERATOR_VERSION == 2
-    assert manifest.generator["sprites"]["version"] == SPRITE_VERSION == 2
+    assert manifest.generator["version"] == GENERATOR_VERSION == 3
+    assert manifest.generator["sprites"]["version"] == SPRITE_VERSION == 3
     assert {"rope", "stand", "star hole"} <= set(manifest.kinds)
     raw = json.loads((config.out / MANIFEST).read_text())
-    raw["generator"]["version"] = 1  # as a corpus of the first generator says
-    raw["generator"]["sprites"]["version"] = 1
-    (config.out / MANIFEST).write_text(json.dumps(raw))
-    reader = CorpusReader(config.out)  # an old corpus is read as before (pretraining reads it so)
-    assert len(reader) == 6 and len(reader.read_shard(1)) == 3
-    with pytest.raises(ConfigError, match="other settings \\(generator differs\\)"):
-        generate_corpus(config)  # but never finished or mixed with new shards
+    for old in (2, 1):  # as a corpus of the second (structures) or first generator says
+        raw["generator"]["version"] = old
+        raw["generator"]["sprites"]["version"] = old
+        (config.out / MANIFEST).write_text(json.dumps(raw))
+        reader = CorpusReader(config.out)  # an old corpus is read as before (pretraining reads it so)
+        assert len(reader) == 6 and len(reader.read_shard(1)) == 3
+        with pytest.raises(ConfigError, match="other settings \\(generator differs\\)"):
+            generate_corpus(config)  # but never finished or mixed with new shards
 
 
 def test_ropes_and_holes_are_drawn_large_enough_to_be_kept(atlas: Atlas) -> None:

@@ -4,6 +4,9 @@ A region caption names one object with a name variant ("cube" or "block", "lette
 shape" or "Q") and, for colourable kinds, mostly its colour, in one of a few attribute orders
 ("purple hexagon", "a hexagon that is purple"). The image caption lists the objects (alike ones
 counted: "two red cubes") in one of the ``TEMPLATES``, or relates two objects by where they are.
+A part captioned as a region of its own (a square outline's tip or corner, a two-tone stand's lighter
+or darker side) gets one of ``PART_VARIANTS`` ("the tip of the outline", "the lighter brown side"); the
+image caption names the whole objects only.
 """
 
 from __future__ import annotations
@@ -14,7 +17,7 @@ from typing import Final
 
 import numpy as np
 
-from progport.pipeline.clip.concepts import Kind
+from progport.pipeline.clip.concepts import CORNER, DARKER_SIDE, LIGHTER_SIDE, TIP, Kind
 
 _REGION: Final = ("{c} {n}", "a {c} {n}", "the {c} {n}", "{n} that is {c}", "a {n} in {c}", "{c} colored {n}")
 _REGION_WEIGHTS: Final = (0.3, 0.25, 0.15, 0.1, 0.1, 0.1)
@@ -39,6 +42,20 @@ TEMPLATES: Final = (
 )
 _PAIRS: Final = ("{a} next to {b}.", "{a} beside {b}.", "{a} and {b} on a table.", "{a} near {b}.")
 _NUMBERS: Final = ("zero", "one", "two", "three", "four", "five", "six")
+# A part's captions; "{c}" is its object's colour name (variants with it only for a coloured object;
+# "the lighter {c} side" twice, as the benchmark's towers-of-hanoi says it).
+PART_VARIANTS: Final[dict[str, tuple[str, ...]]] = {
+    TIP: ("tip", "a tip", "the tip of the outline", "an end of the open square", "open corner", "the open end"),
+    CORNER: ("corner", "a corner", "the corner of the square", "a square's corner", "the {c} corner"),
+    LIGHTER_SIDE: (
+        "lighter side", "the lighter side", "the lighter side of the stand", "the lighter {c} side",
+        "the lighter {c} side", "the light end", "lighter",
+    ),
+    DARKER_SIDE: (
+        "darker side", "the darker side", "the darker side of the stand", "the darker {c} side",
+        "the darker {c} side", "the dark end", "darker",
+    ),
+}  # fmt: skip
 _AN_LETTERS: Final = frozenset("AEFHILMNORSX8")
 _SAME_PLURAL: Final = frozenset({"scissors"})
 
@@ -91,6 +108,14 @@ def region_caption(kind: Kind, colour: str | None, rng: np.random.Generator) -> 
     if text.startswith("a "):  # "a orange ..." -> "an orange ..."
         text = with_article(text[2:])
     return text
+
+
+def part_caption(part: str, colour: str | None, rng: np.random.Generator) -> str:
+    """A part's caption: "the tip of the outline", "a square's corner", "the lighter brown side"."""
+    variants = PART_VARIANTS[part]
+    if colour is None:
+        variants = tuple(v for v in variants if "{c}" not in v)
+    return variants[int(rng.integers(len(variants)))].format(c=colour)
 
 
 def _group_phrase(kind: Kind, colour: str | None, count: int, rng: np.random.Generator) -> str:

@@ -6,7 +6,12 @@ benchmark's heightmap is: a sprite of tilt 0-34 degrees, turned by a random in-p
 so the object is ``SIZE_RANGE`` pixels across (its kind's own ``size`` for a rope or a hole; at
 96 x 96, proportionally at other sizes), tinted (colourable kinds: 40% a benchmark colour, else an XKCD
 one), lit by a random brightness ramp, and laid where it overlaps no earlier object's box. An
-object's mask is its sprite's ``region`` (a board's hole, not the board).
+object's mask is its sprite's ``region`` (a board's hole, not the board). A sprite's named parts (a
+square outline's tips and corners, a two-tone stand's sides) are carved out of its object's mask as
+objects of their own, each labelled ``part_of`` it (the object's whole extent is its own pixels and its
+parts', which may leave it few of its own: a stand's pegs); a part is carved only where it shows
+``MIN_PIXELS``, and a stand's sides only where the side named lighter is drawn clearly lighter
+(``SIDE_CONTRAST``: not so under a near-black tint).
 """
 
 from __future__ import annotations
@@ -17,8 +22,8 @@ from typing import Final
 import numpy as np
 from PIL import Image
 
-from progport.pipeline.clip.captions import Placed, image_caption, region_caption
-from progport.pipeline.clip.concepts import Inventory, Kind
+from progport.pipeline.clip.captions import Placed, image_caption, part_caption, region_caption
+from progport.pipeline.clip.concepts import DARKER_SIDE, LIGHTER_SIDE, Inventory, Kind
 from progport.pipeline.clip.corpus_format import CorpusItem, RegionCaption
 from progport.pipeline.clip.sprites import Atlas
 
@@ -27,7 +32,10 @@ REFERENCE_SIZE: Final = 96
 MAX_OBJECTS: Final = 5
 BENCHMARK_COLOUR_SHARE: Final = 0.4
 MIN_PIXELS: Final = 6  # an object showing fewer mask pixels is dropped (too small to name)
+SIDE_CONTRAST: Final = (8.0, 0.85)  # a lighter side's mean luma at least 8 above the darker's, which is
+# at most 0.85 of it (so the image's light ramp cannot swap them)
 _TABLE: Final = np.array([41, 41, 43], dtype=np.float32)  # the benchmark table's colour
+_LUMA: Final = np.array([0.2126, 0.7152, 0.0722], dtype=np.float32)  # Rec. 709 weights of R, G, B
 
 
 @dataclass(frozen=True)
@@ -45,6 +53,23 @@ class Scene:
         """The cumulative share of draws of each kind of the inventory, in order (ends at 1)."""
         weights = np.cumsum([k.weight for k in self.inventory.kinds])
         return weights / weights[-1]
+
+
+@dataclass(frozen=True)
+class Drawn:
+    """An object or part as drawn: its kind, colour name, box centre (row, col) and, for a part, its
+    name and the index of its object among the drawn ones."""
+
+    kind: Kind
+    colour: str | None
+    centre: tuple[float, float]
+    part: str | None = None
+    parent: int | None = None
+
+
+def luminance(rgb: np.ndarray) -> np.ndarray:
+    """The luma of RGB values (..., 3) on their own scale (Rec. 709 weights)."""
+    return np.asarray(rgb, np.float32) @ _LUMA
 
 
 def background(size: int, rng: np.random.Generator) -> np.ndarray:
@@ -90,8 +115,7 @@ def _sprite(scene: Scene, index: int, width: int, angle: float) -> tuple[np.ndar
     0..1 and its region 0..1 (the alpha itself unless the region is a part of it)."""
     atlas = scene.atlas
     alpha, region = atlas.alpha[index], atlas.region[index]
-    rows, cols = np.nonzero(alpha)
-    crop = (slice(rows.min(), rows.max() + 1), slice(cols.min(), cols.max() + 1))
+    crop = _crop(alpha)
     rgba = np.dstack([atlas.rgb[index], alpha.astype(np.uint8) * 255])[crop]
     out = _turned(Image.fromarray(rgba, "RGBA"), angle, width)
     own = out[..., 3] / 255.0
@@ -101,12 +125,46 @@ def _sprite(scene: Scene, index: int, width: int, angle: float) -> tuple[np.ndar
     return out[..., :3], own, part / 255.0
 
 
-def _turned(image: Image.Image, angle: float, width: int) -> np.ndarray:
+def _crop(alpha: np.ndarray) -> tuple[slice, slice]:
+    """The bounding box of a sprite's silhouette."""
+    rows, cols = np.nonzero(alpha)
+    return slice(rows.min(), rows.max() + 1), slice(cols.min(), cols.max() + 1)
+
+
+def _turned(
+    image: Image.Image, angle: float, width: int, resample: Image.Resampling = Image.Resampling.BILINEAR
+) -> np.ndarray:
     """``image`` turned by ``angle`` degrees (grown to hold it) and scaled so its larger side is ``width``."""
-    image = image.rotate(angle, resample=Image.Resampling.BILINEAR, expand=True)
+    image = image.rotate(angle, resample=resample, expand=True)
     scale = width / max(image.size)
     shape = (max(1, round(image.size[0] * scale)), max(1, round(image.size[1] * scale)))
-    return np.asarray(image.resize(shape, Image.Resampling.BILINEAR), dtype=np.float32)
+    return np.asarray(image.resize(shape, resample), dtype=np.float32)
+
+
+def _parts(
+    scene: Scene, index: int, width: int, angle: float, own: np.ndarray, window: np.ndarray
+) -> list[tuple[str, np.ndarray]]:
+    """The named parts of sprite ``index`` as drawn (turned and scaled as ``_sprite`` does it; ``own``
+    its object's pixels, ``window`` the image under them): (name, pixels) of the parts carved out."""
+    atlas = scene.atlas
+    names = [str(name) for name in atlas.part_names[index] if name]
+    if not names:
+        return []
+    crop = _crop(atlas.alpha[index])
+    labels = _turned(Image.fromarray(atlas.parts[index][crop], "L"), angle, width, Image.Resampling.NEAREST)
+    parts = [(name, own & (labels == i)) for i, name in enumerate(names, start=1)]
+    parts = [(name, pixels) for name, pixels in parts if int(pixels.sum()) >= MIN_PIXELS]
+    sides = {name: pixels for name, pixels in parts if name in (LIGHTER_SIDE, DARKER_SIDE)}
+    if sides and not (len(sides) == 2 and _clearly_lighter(window, sides[LIGHTER_SIDE], sides[DARKER_SIDE])):
+        parts = [(name, pixels) for name, pixels in parts if name not in sides]
+    return parts
+
+
+def _clearly_lighter(window: np.ndarray, lighter: np.ndarray, darker: np.ndarray) -> bool:
+    """Whether the pixels ``lighter`` of ``window`` are lighter than ``darker`` by ``SIDE_CONTRAST``."""
+    light, dark = (float(luminance(window[pixels]).mean()) for pixels in (lighter, darker))
+    above, ratio = SIDE_CONTRAST
+    return light - dark >= above and dark <= ratio * light
 
 
 def compose(scene: Scene, sprites: dict[str, np.ndarray], rng: np.random.Generator) -> CorpusItem:
@@ -116,7 +174,7 @@ def compose(scene: Scene, sprites: dict[str, np.ndarray], rng: np.random.Generat
     mask = np.zeros((size, size), np.uint8)
     kinds = scene.inventory.kinds
     boxes: list[tuple[int, int, int, int]] = []
-    placed: list[tuple[Kind, str | None, tuple[float, float]]] = []
+    placed: list[Drawn] = []
     light_gain = rng.uniform(0.8, 1.15)
     odds = scene.kind_odds()
     for _ in range(int(rng.integers(1, MAX_OBJECTS + 1))):
@@ -124,7 +182,8 @@ def compose(scene: Scene, sprites: dict[str, np.ndarray], rng: np.random.Generat
         choices = sprites[kind.name]
         index = int(choices[int(rng.integers(len(choices)))])
         width = round(rng.uniform(*(kind.size or SIZE_RANGE)) * size / REFERENCE_SIZE)
-        rgb, alpha, named = _sprite(scene, index, width, float(rng.uniform(0, 360)))
+        angle = float(rng.uniform(0, 360))
+        rgb, alpha, named = _sprite(scene, index, width, angle)
         h, w = alpha.shape
         spot = _free_spot(boxes, h, w, size, rng)
         if spot is None or int((named >= 0.5).sum()) < MIN_PIXELS:
@@ -140,9 +199,13 @@ def compose(scene: Scene, sprites: dict[str, np.ndarray], rng: np.random.Generat
         window[:] = window * (1 - alpha[..., None]) + shade * alpha[..., None]
         label = len(placed) + 1
         region = mask[top : top + h, left : left + w]
-        region[named >= 0.5] = label
+        own = named >= 0.5
+        region[own] = label
         boxes.append((top, left, top + h, left + w))
-        placed.append((kind, colour, (top + h / 2, left + w / 2)))
+        placed.append(Drawn(kind, colour, (top + h / 2, left + w / 2)))
+        for part, pixels in _parts(scene, index, width, angle, own, window):
+            region[pixels] = len(placed) + 1
+            placed.append(Drawn(kind, colour, placed[label - 1].centre, part, label - 1))
     image = _lit(image, light_gain, rng)
     return _captioned(np.clip(np.rint(image), 0, 255).astype(np.uint8), mask, placed, rng)
 
@@ -170,21 +233,41 @@ def _lit(image: np.ndarray, gain: float, rng: np.random.Generator) -> np.ndarray
     return image * (gain * ramp.astype(np.float32))[..., None]
 
 
-def _captioned(
-    image: np.ndarray, mask: np.ndarray, placed: list[tuple[Kind, str | None, tuple[float, float]]],
-    rng: np.random.Generator,
-) -> CorpusItem:  # fmt: skip
-    """The item, dropping objects that show fewer than ``MIN_PIXELS`` (relabelling the rest in order)."""
+def _captioned(image: np.ndarray, mask: np.ndarray, placed: list[Drawn], rng: np.random.Generator) -> CorpusItem:
+    """The item, dropping objects that show fewer than ``MIN_PIXELS`` with their parts (relabelling the
+    rest in order; a part that small given back to its object first). The image caption names the
+    whole objects only."""
+    if any(drawn.part is not None for drawn in placed):
+        mask = _folded(mask, placed)
     counts = np.bincount(mask.ravel(), minlength=len(placed) + 1)
-    keep = [k for k in range(1, len(placed) + 1) if counts[k] >= MIN_PIXELS]
+    whole = counts.copy()  # an object's pixels with its parts' (a part's: its own)
+    for k, drawn in enumerate(placed, start=1):
+        if drawn.parent is not None:
+            whole[drawn.parent + 1] += counts[k]
+    keep = [k for k in range(1, len(placed) + 1) if whole[k] >= MIN_PIXELS]
     relabel = np.zeros(len(placed) + 1, np.uint8)
     relabel[keep] = np.arange(1, len(keep) + 1)
     mask = relabel[mask]
-    kept = [placed[k - 1] for k in keep]
-    regions = tuple(
-        RegionCaption(region_caption(kind, colour, rng), colour, kind.name, int(counts[k]))
-        for (kind, colour, _), k in zip(kept, keep, strict=True)
-    )
-    objects = [Placed(kind, colour, centre) for kind, colour, centre in kept]
+    regions = []
+    for k in keep:
+        drawn = placed[k - 1]
+        if drawn.part is None or drawn.parent is None:
+            caption, kind, part_of = region_caption(drawn.kind, drawn.colour, rng), drawn.kind.name, None
+        else:
+            caption, kind = part_caption(drawn.part, drawn.colour, rng), drawn.part
+            part_of = int(relabel[drawn.parent + 1]) - 1
+        regions.append(RegionCaption(caption, drawn.colour, kind, int(counts[k]), part_of))
+    objects = [Placed(d.kind, d.colour, d.centre) for d in (placed[k - 1] for k in keep) if d.part is None]
     caption = image_caption(objects, rng) if objects else "an empty surface."
-    return CorpusItem(image=image, mask=mask, caption=caption, objects=regions)
+    return CorpusItem(image=image, mask=mask, caption=caption, objects=tuple(regions))
+
+
+def _folded(mask: np.ndarray, placed: list[Drawn]) -> np.ndarray:
+    """``mask`` with every part under ``MIN_PIXELS`` given back to its object (carved parts show that
+    many, but a later object's box may cover a row of an earlier one)."""
+    home = np.arange(len(placed) + 1, dtype=np.uint8)
+    counts = np.bincount(mask.ravel(), minlength=len(placed) + 1)
+    for k, drawn in enumerate(placed, start=1):
+        if drawn.parent is not None and counts[k] < MIN_PIXELS:
+            home[k] = drawn.parent + 1
+    return home[mask]

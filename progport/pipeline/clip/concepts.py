@@ -37,6 +37,17 @@ _SHAPE_VARIANTS: Final[dict[str, tuple[str, ...]]] = {"ring": ("disk",), "square
 # the hole vanish (pixels across at 96 x 96; see compose).
 _SIZES: Final[dict[str, tuple[float, float]]] = {"rope": (24.0, 64.0)}
 HOLE_SIZE: Final = (16.0, 48.0)
+# Parts of a model captioned as regions of their own (carved out of their object's mask, see compose):
+# the tips (the open side's ends) and corners of square outlines, the halves of a two-tone stand.
+TIP: Final = "tip"
+CORNER: Final = "corner"
+LIGHTER_SIDE: Final = "lighter side"
+DARKER_SIDE: Final = "darker side"
+PARTS: Final = (TIP, CORNER, LIGHTER_SIDE, DARKER_SIDE)
+# The words true of every part of a kind besides its own name ("side" of either half of a stand).
+PART_CATEGORIES: Final[dict[str, tuple[str, ...]]] = {
+    TIP: (), CORNER: (), LIGHTER_SIDE: ("side",), DARKER_SIDE: ("side",)
+}  # fmt: skip
 HOLE_SHARE: Final = 4.0  # the hole kinds together are drawn as often as four other kinds
 _WORD: Final = re.compile(r"[a-z]+")
 # XKCD survey names left out of captions a model learns from (crude words; the colours stay as others).

@@ -45,7 +45,7 @@ from progport.pipeline.clip.corpus_format import (
     write_encoded_shard,
 )
 
-GENERATOR_VERSION: Final = 2  # bump when an image or caption drawn from the same seed changes (2: structures, holes)
+GENERATOR_VERSION: Final = 3  # bump when an image or caption drawn from the same seed changes (2: structures, holes; 3: parts)
 PREVIEW: Final = "preview.png"
 _OWN_FILES: Final = frozenset({MANIFEST, SHARDS, PREVIEW, LOCK_FILE})
 _BYTES_PER_PIXEL: Final = 4  # RGB and the mask, before compression (an upper bound on disk)
@@ -189,7 +189,7 @@ def check_room(config: CorpusConfig, missing: int) -> None:
             f"--n {config.n} at --size {config.size} needs up to {needed / limits.GIB:.1f} GiB in {config.out}, "
             f"its disk has {free / limits.GIB:.1f} GiB free; choose a smaller --n or --size"
         )
-    atlas = 96 << 20  # the sprite atlas each worker holds (about 70 MiB)
+    atlas = 96 << 20  # the sprite atlas each worker holds (about 82 MiB)
     shard = config.shard_size * image * 4  # images, the stacked arrays, the archive, the list
     in_flight = 2 * config.workers  # results waiting in this process
     problem = limits.memory_problem(config.workers * (atlas + shard) + in_flight * shard, "this corpus run")

@@ -3,7 +3,8 @@
 A corpus folder holds ``manifest.json`` (the settings that made it and every finished shard with its
 checksum), ``shards/NNNNN.npz`` (``images`` uint8 (S, H, W, 3) and ``masks`` uint8 (S, H, W), 0 the
 background and k the k-th object) and ``shards/NNNNN.jsonl`` (one line per image: its caption and one
-region caption per object). A shard's ``sha256`` covers its npz bytes followed by its jsonl bytes,
+region caption per object; an object that is a part of another, a square outline's corner, says so by
+``part_of``, the index of that object in the line's list, a key older corpora do not have). A shard's ``sha256`` covers its npz bytes followed by its jsonl bytes,
 so a reader refuses a damaged or edited shard instead of training on it. The npz is written with
 fixed zip timestamps: the same items give the same bytes, so a corpus is byte-identical per seed.
 """
@@ -37,13 +38,15 @@ _ZIP_TIME: Final = (1980, 1, 1, 0, 0, 0)  # every member's timestamp: bytes inde
 @dataclass(frozen=True)
 class RegionCaption:
     """One object of an image: its caption ("a light violet letter Q"), colour name (None: the object's
-    own colours), kind (the concept: "letter Q shape", "bowl", "red and black flashlight") and the
-    pixels of its instance mask."""
+    own colours), kind (the concept: "letter Q shape", "bowl", "red and black flashlight"; a part's:
+    "tip", "lighter side"), the pixels of its instance mask and, for a part of another object (carved
+    out of that object's mask), the index of that object in the image's ``objects``."""
 
     caption: str
     colour: str | None
     kind: str
     pixels: int
+    part_of: int | None = None
 
 
 @dataclass(frozen=True)
@@ -166,16 +169,20 @@ def _check_item(item: CorpusItem, shape: tuple[int, ...]) -> None:
     for k, region in enumerate(item.objects, start=1):
         if int(counts[k]) != region.pixels:
             raise ValueError(f"object {k} ({region.caption!r}) has {counts[k]} mask pixels, says {region.pixels}")
+        parent = region.part_of
+        if parent is not None and not (0 <= parent < k - 1 and item.objects[parent].part_of is None):
+            raise ValueError(f"object {k} ({region.caption!r}) is a part of {parent}, not an earlier whole object")
 
 
 def _item_json(item: CorpusItem) -> dict[str, Any]:
-    """One jsonl line of ``item``."""
-    return {
-        "caption": item.caption,
-        "objects": [
-            {"caption": r.caption, "colour": r.colour, "kind": r.kind, "pixels": r.pixels} for r in item.objects
-        ],
-    }
+    """One jsonl line of ``item`` (``part_of`` only on a part, so a whole object's line is as before)."""
+    objects: list[dict[str, Any]] = []
+    for r in item.objects:
+        line: dict[str, Any] = {"caption": r.caption, "colour": r.colour, "kind": r.kind, "pixels": r.pixels}
+        if r.part_of is not None:
+            line["part_of"] = r.part_of
+        objects.append(line)
+    return {"caption": item.caption, "objects": objects}
 
 
 def write_shard(directory: Path, index: int, items: Sequence[CorpusItem]) -> ShardEntry:
@@ -312,10 +319,16 @@ def _decode_shard(npz: bytes, jsonl: bytes, entry: ShardEntry, image_size: int, 
             image=image,
             mask=mask,
             caption=line["caption"],
-            objects=tuple(
-                RegionCaption(caption=r["caption"], colour=r["colour"], kind=r["kind"], pixels=int(r["pixels"]))
-                for r in line["objects"]
-            ),
+            objects=tuple(_region(r) for r in line["objects"]),
         )
         for image, mask, line in zip(images, masks, lines, strict=True)
     ]
+
+
+def _region(line: dict[str, Any]) -> RegionCaption:
+    """One object of a jsonl line (``part_of`` absent in a whole object's line and in older corpora)."""
+    part_of = line.get("part_of")
+    return RegionCaption(
+        caption=line["caption"], colour=line["colour"], kind=line["kind"], pixels=int(line["pixels"]),
+        part_of=None if part_of is None else int(part_of),
+    )  # fmt: skip

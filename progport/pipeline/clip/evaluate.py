@@ -3,7 +3,8 @@
 Two measurements, both with 95% intervals (mean +- 1.96 standard errors):
 - on the corpus's held-out shards (images no training step saw): *pointing* (the argmax pixel of a
   region caption's MaskCLIP map lies on that object) and zero-shot classification of each object's
-  kind and benchmark colour from its mask-pooled dense features among every kind / colour name;
+  kind and benchmark colour from its mask-pooled dense features among every kind / colour name (a
+  whole object's mask holds its parts' pixels; a part, "tip" or "lighter side", is pointed at only);
 - on benchmark scenes of a split (the oracle's episodes on the given seeds): per-concept IoU of the
   MaskCLIP mask thresholded at 0.5, and pointing, for the benchmark's seen and unseen words.
 Neither reads anything but pixels to predict; the simulator's masks only score the predictions.
@@ -66,7 +67,7 @@ def corpus_eval(checkpoint: Path, corpus: Path, holdout: int, device: str = "cpu
     items = [item for index in shards for item in reader.read_shard(index)][:limit]
     side = reader.manifest.image_size
     grounder = grounder_for(checkpoint, (side, side), device)
-    kinds = sorted({r.kind for item in items for r in item.objects})
+    kinds = sorted({r.kind for item in items for r in item.objects if r.part_of is None})
     colours = sorted(COLORS)
     kind_table, colour_table = grounder.text_embeddings(kinds), grounder.text_embeddings(colours)
     found: dict[str, dict[str, list[float]]] = {
@@ -75,12 +76,15 @@ def corpus_eval(checkpoint: Path, corpus: Path, holdout: int, device: str = "cpu
     for item in items:
         features = grounder.image_features([item.image])[0]
         for k, region in enumerate(item.objects, start=1):
-            mask = item.mask == k
+            carved = [j for j, r in enumerate(item.objects, start=1) if r.part_of == k - 1]
+            mask = np.isin(item.mask, [k, *carved])
             if not mask.any():
                 continue
             group = "unseen" if unseen_in_benchmark(region.kind, region.colour) else "seen"
             heat = grounder.ground(item.image, region.caption)
             found[group]["pointing"].append(float(mask.flat[int(np.argmax(heat))]))
+            if region.part_of is not None:
+                continue
             feature = pooled(features, mask)
             found[group]["kind"].append(float(kinds[int((kind_table @ feature).argmax())] == region.kind))
             if region.colour in COLORS:

@@ -5,7 +5,9 @@ The corpus is read whole into memory (checked against the memory budget first); 
 ``default_rng([seed, i])`` alone, so an interrupted and resumed run sees the same batches as an
 uninterrupted one. Region captions are wrapped in MaskCLIP's own prompt templates (as they will be
 at test time), and each image's background is a region captioned "background" or "table" (the
-concepts MaskCLIP scores every pixel against).
+concepts MaskCLIP scores every pixel against). An image with parts (a square outline's corners carved
+out of it) is shown with them half the time and otherwise with each part given back to its object;
+a caption true of an object is never a part's negative.
 """
 
 from __future__ import annotations
@@ -25,7 +27,8 @@ from progport.backends.grounding.maskclip.pretraining.trainer import PretrainSet
 from progport.backends.options import validation_message
 from progport.core.limits import memory_problem
 from progport.errors import ConfigError, DataError
-from progport.pipeline.clip.corpus_format import CorpusItem, CorpusReader
+from progport.pipeline.clip.concepts import PART_CATEGORIES
+from progport.pipeline.clip.corpus_format import CorpusItem, CorpusReader, RegionCaption
 
 Log = Callable[[str], None]
 CONFIG_FILE: Final = "clip-config.json"
@@ -33,6 +36,7 @@ BACKGROUND_CAPTIONS: Final = ("background", "table")
 RAW_CAPTION_SHARE: Final = 0.25  # region captions used as they are, without a prompt template
 ARTICLES: Final = ("a ", "an ", "the ")
 GENERIC_SHARE: Final = 0.2  # object regions captioned by a category word instead ("shape", "letter")
+PART_SHARE: Final = 0.5  # images with parts shown parted (else every part folded back into its object)
 GEOMETRIC: Final = frozenset(
     ("triangle", "square", "plus", "diamond", "pentagon", "rectangle", "flower", "star", "circle", "ring",
      "hexagon", "heart")
@@ -153,6 +157,8 @@ def categories(kind: str) -> tuple[str, ...]:
     "letter" on their own (``filter(filter(scene(), shape), letter)``), so the stand-in must know them."""
     if kind == "background":
         return ()
+    if kind in PART_CATEGORIES:  # "side" of either half of a stand; not "object" of a tip
+        return PART_CATEGORIES[kind]
     if kind.startswith("letter "):
         return ("shape", "letter", "object")
     if kind.startswith("digit "):
@@ -166,6 +172,19 @@ def also_true(label: RegionLabel, kind: str, colour: str | None) -> bool:
     """Whether a caption with ``label`` is true of a region of ``kind`` and ``colour``."""
     fits = label.kind == kind or label.kind in categories(kind)
     return fits and (label.colour is None or label.colour == colour)
+
+
+def folded(objects: tuple[RegionCaption, ...], mask: np.ndarray) -> tuple[np.ndarray, list[int]]:
+    """``mask`` with every part's pixels given back to its object, and each object's pixels then (a
+    part's: 0)."""
+    home = np.arange(len(objects) + 1, dtype=mask.dtype)
+    pixels = [r.pixels for r in objects]
+    for k, region in enumerate(objects, start=1):
+        if region.part_of is not None:
+            home[k] = region.part_of + 1
+            pixels[region.part_of] += region.pixels
+            pixels[k - 1] = 0
+    return home[mask], pixels
 
 
 def augment(image: np.ndarray, mask: np.ndarray, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
@@ -196,18 +215,25 @@ class CorpusBatches:
         images, masks, captions = [], [], []
         texts: dict[str, int] = {}
         labels: list[RegionLabel] = []
-        owners: list[tuple[int, int, int, str, str | None]] = []  # image, object id, caption, kind, colour
+        # image, object id, caption, kind, colour, and a part's object (its kind and colour)
+        owners: list[tuple[int, int, int, str, str | None, tuple[str, str | None] | None]] = []
         for b, index in enumerate(chosen):
             item = self.data.items[int(index)]
             image, mask = augment(self.data.images[index], self.data.masks[index], rng)
+            sizes = [r.pixels for r in item.objects]
+            if any(r.part_of is not None for r in item.objects) and rng.random() >= PART_SHARE:
+                mask, sizes = folded(item.objects, mask)
             images.append(image)
             masks.append(mask)
             captions.append(item.caption)
             background = BACKGROUND_CAPTIONS[int(rng.integers(len(BACKGROUND_CAPTIONS)))]
-            present = [(0, background, "background", None)] + [
-                (k, r.caption, r.kind, r.colour) for k, r in enumerate(item.objects, start=1) if r.pixels
+            whole = [None if r.part_of is None else item.objects[r.part_of] for r in item.objects]
+            present = [(0, background, "background", None, None)] + [
+                (k, r.caption, r.kind, r.colour, None if w is None else (w.kind, w.colour))
+                for k, (r, w, size) in enumerate(zip(item.objects, whole, sizes, strict=True), start=1)
+                if size
             ]
-            for object_id, caption, kind, colour in present:
+            for object_id, caption, kind, colour, of in present:
                 generic = categories(kind)
                 label = RegionLabel(kind, names_colour(caption, colour))
                 if generic and rng.random() < GENERIC_SHARE:
@@ -217,11 +243,11 @@ class CorpusBatches:
                 if text not in texts:
                     texts[text] = len(texts)
                     labels.append(label)
-                owners.append((b, object_id, texts[text], kind, colour))
+                owners.append((b, object_id, texts[text], kind, colour, of))
         allowed = np.ones((len(owners), len(texts)), dtype=bool)
-        for r, (_, _, target, kind, colour) in enumerate(owners):
+        for r, (_, _, target, kind, colour, of) in enumerate(owners):
             for c, label in enumerate(labels):
-                if c != target and also_true(label, kind, colour):
+                if c != target and (also_true(label, kind, colour) or (of is not None and also_true(label, *of))):
                     allowed[r, c] = False
         pixels = torch.from_numpy(np.ascontiguousarray(np.stack(images))).permute(0, 3, 1, 2).float() / 255.0
         mean = torch.tensor(OPENAI_DATASET_MEAN).view(1, 3, 1, 1)

@@ -6,6 +6,8 @@ costs about one. Colourable kinds are rendered white, so a sprite holds their sh
 tinted per image; household objects and hole boards are rendered in their own colours. A sprite's
 ``region`` is the pixels its caption names: its whole silhouette, or for a board with a hole the
 hole's floor alone (parts marked ``region`` in ``structures``, told apart by PyBullet's segmentation).
+Its ``parts`` map labels the pixels of the model's named parts (a square outline's tips and corners, a
+two-tone stand's sides), each part its own body, so compose can caption them as regions of their own.
 The atlas is built once per machine into the asset cache (``progport.tasks.assets.cache``), keyed
 by everything that shapes it.
 """
@@ -26,7 +28,7 @@ from progport.pipeline.clip.concepts import PRIMITIVES, Kind, hole_shape, letter
 from progport.pipeline.clip.glyphs import FONTS, glyph_outline
 from progport.pipeline.clip.structures import Part
 
-SPRITE_VERSION: Final = 2  # bump when the models, views or lights change (2: structures, holes, regions)
+SPRITE_VERSION: Final = 3  # bump when the models, views or lights change (2: structures, holes, regions; 3: parts)
 SPRITE_SIZE: Final = 64  # pixels of a rendered view
 TILTS: Final = (0.0, 17.0, 34.0)  # degrees from straight down
 AZIMUTHS: Final = (0.0, 90.0, 180.0, 270.0)  # degrees, for the tilted views
@@ -36,13 +38,15 @@ LIGHTS: Final = (  # (direction, ambient, diffuse): the benchmark's light and a 
 )
 _DISTANCE: Final = 10.0  # metres: a near-orthographic view
 _FILL: Final = 1.08  # frame half-width over the model's bounding radius
+MAX_PARTS: Final = 4  # named parts of one model (a square outline's four corners)
 
 
 @dataclass(frozen=True)
 class Atlas:
     """Rendered sprites: ``rgb`` (N, S, S, 3) uint8, ``alpha`` (N, S, S) bool, ``kind`` (N,) index into
     ``kinds``, ``tilt`` (N,) degrees, ``region`` (N, S, S) bool the pixels the caption names (within
-    ``alpha``: all of it but for a hole)."""
+    ``alpha``: all of it but for a hole), ``parts`` (N, S, S) uint8 (0: no part, i: the sprite's i-th
+    named part, within ``region``) and ``part_names`` (N, MAX_PARTS) str ("" past the sprite's parts)."""
 
     rgb: np.ndarray
     alpha: np.ndarray
@@ -50,6 +54,8 @@ class Atlas:
     tilt: np.ndarray
     kinds: tuple[str, ...]
     region: np.ndarray
+    parts: np.ndarray
+    part_names: np.ndarray
 
     def of_kind(self, name: str) -> np.ndarray:
         return np.flatnonzero(self.kind == self.kinds.index(name))
@@ -133,16 +139,19 @@ def model_builders(kinds: tuple[Kind, ...]) -> list[tuple[str, Model]]:
 
 @dataclass(frozen=True)
 class Loaded:
-    """A model in the client: its bodies, those whose pixels are the region, bounding-box centre and radius."""
+    """A model in the client: its bodies, those whose pixels are the region, bounding-box centre and
+    radius, and the body and name of each named part (in the model's order)."""
 
     bodies: tuple[int, ...]
     region: tuple[int, ...]
     centre: np.ndarray
     radius: float
+    parts: tuple[tuple[int, str], ...] = ()
 
 
 def _load(client: Any, model: Model, cache: Any) -> Loaded:
-    """Load a model into ``client``: one visual-only body per colour and region flag of its parts."""
+    """Load a model into ``client``: one visual-only body per colour and region flag of its parts, and
+    one per named part (two corners of one colour stay two bodies)."""
     import trimesh
 
     if isinstance(model, str):
@@ -152,11 +161,13 @@ def _load(client: Any, model: Model, cache: Any) -> Loaded:
         low, high = (np.asarray(v) for v in client.getAABB(body))  # a visual-only body has no useful AABB
         return Loaded((body,), (), (low + high) / 2, float(np.linalg.norm(high - low) / 2))
     parts = [p if isinstance(p, Part) else Part(p) for p in model()]
-    groups: dict[tuple[tuple[float, ...], bool], list[Any]] = {}
-    for part in parts:
-        groups.setdefault((part.rgba, part.region), []).append(part.mesh)
-    bodies, region = [], []
-    for (rgba, is_region), meshes in groups.items():
+    if len([p for p in parts if p.part]) > MAX_PARTS:
+        raise ValueError(f"a model has at most {MAX_PARTS} named parts")
+    groups: dict[tuple[tuple[float, ...], bool, str | None, int], list[Any]] = {}
+    for i, part in enumerate(parts):
+        groups.setdefault((part.rgba, part.region, part.part, i if part.part else -1), []).append(part.mesh)
+    bodies, region, named = [], [], []
+    for (rgba, is_region, name, _), meshes in groups.items():
         mesh: Any = trimesh.util.concatenate(meshes)
         mesh.unmerge_vertices()
         shape = client.createVisualShape(
@@ -169,12 +180,16 @@ def _load(client: Any, model: Model, cache: Any) -> Loaded:
         bodies.append(client.createMultiBody(baseMass=0.0, baseVisualShapeIndex=shape))
         if is_region:
             region.append(bodies[-1])
+        if name:
+            named.append((bodies[-1], name))
     whole: Any = trimesh.util.concatenate([p.mesh for p in parts])
-    return Loaded(tuple(bodies), tuple(region), whole.bounds.mean(axis=0), float(np.linalg.norm(whole.extents) / 2))
+    centre, radius = whole.bounds.mean(axis=0), float(np.linalg.norm(whole.extents) / 2)
+    return Loaded(tuple(bodies), tuple(region), centre, radius, tuple(named))
 
 
 def _render(client: Any, model: Loaded, tilt: float, azimuth: float, light: int) -> Any:
-    """One view of the loaded model: RGB (S, S, 3) uint8, its mask and its region (S, S) bool."""
+    """One view of the loaded model: RGB (S, S, 3) uint8, its mask and its region (S, S) bool, its part
+    labels (S, S) uint8."""
     centre, radius = model.centre, model.radius
     t, a = math.radians(tilt), math.radians(azimuth)
     eye = centre + _DISTANCE * np.array([math.sin(t) * math.cos(a), math.sin(t) * math.sin(a), math.cos(t)])
@@ -190,7 +205,10 @@ def _render(client: Any, model: Loaded, tilt: float, azimuth: float, light: int)
     rgb = np.asarray(rgba, dtype=np.uint8).reshape(SPRITE_SIZE, SPRITE_SIZE, 4)[..., :3]
     bodies = np.asarray(seg).reshape(SPRITE_SIZE, SPRITE_SIZE)
     alpha = bodies >= 0
-    return rgb, alpha, np.isin(bodies, model.region) if model.region else alpha
+    parts = np.zeros(bodies.shape, np.uint8)
+    for label, (body, _) in enumerate(model.parts, start=1):
+        parts[bodies == body] = label
+    return rgb, alpha, np.isin(bodies, model.region) if model.region else alpha, parts
 
 
 def render_atlas(kinds: tuple[Kind, ...], cache: Any) -> Atlas:
@@ -198,16 +216,19 @@ def render_atlas(kinds: tuple[Kind, ...], cache: Any) -> Atlas:
     from progport.tasks.client import Client
 
     names = tuple(k.name for k in kinds)
-    rgbs, alphas, regions, kind_ids, tilts = [], [], [], [], []
+    rgbs, alphas, regions, parts, part_names, kind_ids, tilts = [], [], [], [], [], [], []
     client = Client()
     try:
         for kind, model in model_builders(kinds):
             loaded = _load(client, model, cache)
+            named = [name for _, name in loaded.parts] + [""] * (MAX_PARTS - len(loaded.parts))
             for tilt, azimuth, light in _views():
-                rgb, alpha, region = _render(client, loaded, tilt, azimuth, light)
+                rgb, alpha, region, part = _render(client, loaded, tilt, azimuth, light)
                 rgbs.append(rgb)
                 alphas.append(alpha)
                 regions.append(region)
+                parts.append(part)
+                part_names.append(named)
                 kind_ids.append(names.index(kind))
                 tilts.append(tilt)
             for body in loaded.bodies:
@@ -215,8 +236,9 @@ def render_atlas(kinds: tuple[Kind, ...], cache: Any) -> Atlas:
     finally:
         client.close()
     return Atlas(
-        np.stack(rgbs), np.stack(alphas), np.asarray(kind_ids, np.int16), np.asarray(tilts), names, np.stack(regions)
-    )
+        np.stack(rgbs), np.stack(alphas), np.asarray(kind_ids, np.int16), np.asarray(tilts), names, np.stack(regions),
+        np.stack(parts), np.asarray(part_names, dtype=str),
+    )  # fmt: skip
 
 
 def model_description(model: Model) -> str:
@@ -234,6 +256,7 @@ def atlas_key(kinds: tuple[Kind, ...]) -> dict[str, Any]:
     return {
         "v": SPRITE_VERSION, "size": SPRITE_SIZE, "tilts": TILTS, "azimuths": AZIMUTHS, "lights": LIGHTS,
         "kinds": [k.name for k in kinds], "fonts": FONTS, "objects": OBJECT_VERSION,
+        "corner_reach": structures.CORNER_REACH,
         "models": [f"{kind}: {model_description(model)}" for kind, model in model_builders(kinds)],
     }  # fmt: skip
 
@@ -248,7 +271,7 @@ def atlas_file(kinds: tuple[Kind, ...], cache_root: Path | None = None) -> Path:
         atlas = render_atlas(kinds, cache)
         np.savez(
             folder / "atlas.npz", rgb=atlas.rgb, alpha=atlas.alpha, kind=atlas.kind, tilt=atlas.tilt,
-            kinds=np.asarray(atlas.kinds), region=atlas.region,
+            kinds=np.asarray(atlas.kinds), region=atlas.region, parts=atlas.parts, part_names=atlas.part_names,
         )  # fmt: skip
         return "atlas.npz"
 
@@ -260,5 +283,5 @@ def load_atlas(path: Path) -> Atlas:
     with np.load(path, allow_pickle=False) as data:
         return Atlas(
             data["rgb"], data["alpha"], data["kind"], data["tilt"], tuple(str(k) for k in data["kinds"]),
-            data["region"],
+            data["region"], data["parts"], data["part_names"],
         )  # fmt: skip

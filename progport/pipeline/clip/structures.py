@@ -3,8 +3,9 @@ stands and boards with a shaped hole.
 
 Generic geometry only, in natural sizes (metres, resting on z = 0): no benchmark episode, scene or
 seed is read. A model is a list of ``Part``s: a mesh, its colour (white unless shading within the
-model matters: a two-tone stand, a hole's dark floor) and whether its visible pixels are the region
-the model's caption names. A board's region is its hole: the floor seen through the cut-out, so the
+model matters: a two-tone stand, a hole's dark floor) whether its visible pixels are the region
+the model's caption names, and the name of the part it is when that part is captioned on its own (a
+square outline's tips and corners, a two-tone stand's lighter and darker side). A board's region is its hole: the floor seen through the cut-out, so the
 caption "a star hole" owns those pixels and the board around them none. Ropes are beads along a smooth
 random curve drawn from ``default_rng(model number)``, so the atlas is the same on every machine.
 """
@@ -20,6 +21,8 @@ from typing import Any, Final
 import numpy as np
 from shapely.geometry import MultiPolygon, Point, Polygon, box
 
+from progport.pipeline.clip.concepts import CORNER, DARKER_SIDE, LIGHTER_SIDE, TIP
+
 RGBA = tuple[float, float, float, float]
 WHITE: Final[RGBA] = (1.0, 1.0, 1.0, 1.0)
 BOARD_RGBA: Final[RGBA] = (0.80, 0.78, 0.74, 1.0)  # a light kit board, as the benchmark's kit
@@ -28,15 +31,18 @@ ROPE_MODELS: Final = 6
 HOLE_BOARDS: Final = ("round", "square")  # one board model of each outline per hole shape
 _BOARD_HEIGHT: Final = 0.01
 _FLOOR_HEIGHT: Final = 0.004
+CORNER_REACH: Final = 2.0  # a corner patch reaches this many bar widths from the corner along each bar
 
 
 @dataclass(frozen=True)
 class Part:
-    """One piece of a model: a trimesh mesh, its colour, and whether it shows the captioned region."""
+    """One piece of a model: a trimesh mesh, its colour, whether it shows the captioned region, and
+    the name of the part it is (``concepts.PARTS``) if its pixels are captioned apart from the model's."""
 
     mesh: Any
     rgba: RGBA = WHITE
     region: bool = False
+    part: str | None = None
 
 
 Builder = Callable[[], list[Part]]
@@ -73,12 +79,25 @@ def torus(major: float, minor: float) -> list[Part]:
 
 
 def square_outline(side: float, bar: float, sides: int = 4) -> list[Part]:
-    """A flat square outline (a zone marker) of bars ``bar`` wide; ``sides=3`` leaves the +x side open."""
-    h = side / 2
+    """A flat square outline (a zone marker) of bars ``bar`` wide; ``sides=3`` leaves the +x side open.
+
+    Each corner is a patch of its own (``CORNER_REACH`` bar widths along both bars), named as the
+    benchmark's align-rope names them: the open side's two ends are "tip"s, closed corners "corner"s.
+    The bars between them are the rest of the outline; together they draw the same picture.
+    """
+    h, reach = side / 2, CORNER_REACH * bar
     frame = box(-h, -h, h, h).difference(box(-h + bar, -h + bar, h - bar, h - bar))
     if sides == 3:
         frame = frame.difference(box(h - bar, -h + bar, h, h - bar))
-    return _parts(_extruded(frame, 0.002))
+    corners, rest = [], frame
+    for sx, sy in ((1, -1), (1, 1), (-1, -1), (-1, 1)):  # the +x side's corners (an open outline's tips) first
+        x0, x1 = sorted((sx * h, sx * (h - reach)))
+        y0, y1 = sorted((sy * h, sy * (h - reach)))
+        patch = frame.intersection(box(x0, y0, x1, y1))
+        rest = rest.difference(patch)
+        name = TIP if sides == 3 and sx > 0 else CORNER
+        corners += [Part(mesh, part=name) for mesh in _extruded(patch, 0.002)]
+    return _parts(_extruded(rest, 0.002)) + corners
 
 
 def rope_curve(model: int, beads: int, spacing: float) -> np.ndarray:
@@ -106,19 +125,24 @@ def rope(model: int, beads: int = 20, radius: float = 0.0075) -> list[Part]:
 
 
 def stand(depth: float, length: float, peg_height: float, two_tone: bool) -> list[Part]:
-    """A peg stand: a flat board (its two halves of two shades, or one) with three pegs along it."""
+    """A peg stand: a flat board (its two halves of two shades, or one) with three pegs along it.
+
+    A two-tone board's -y half is rendered white and named the "lighter side", its +y half grey and
+    the "darker side" (a tint multiplies both alike, so the white half stays the lighter one)."""
     import trimesh
 
     thickness, spacing = 0.01, length / 3
-    shades: tuple[RGBA, RGBA] = (WHITE, (0.62, 0.62, 0.62, 1.0)) if two_tone else (WHITE, WHITE)
+    grey: RGBA = (0.62, 0.62, 0.62, 1.0)
+    halves = ((WHITE, LIGHTER_SIDE), (grey, DARKER_SIDE)) if two_tone else ((WHITE, None), (WHITE, None))
     parts = [
         Part(
             trimesh.creation.box(extents=(depth, length / 2, thickness)).apply_translation(
                 (0, s * length / 4, thickness / 2)
             ),
             rgba,
+            part=name,
         )
-        for s, rgba in zip((-1, 1), shades, strict=True)
+        for s, (rgba, name) in zip((-1, 1), halves, strict=True)
     ]
     for k in (-1, 0, 1):
         peg = trimesh.creation.cylinder(radius=0.005, height=peg_height, sections=16)

@@ -379,3 +379,14 @@ def test_clip_eval_scores_kinds_on_whole_objects_and_points_at_parts(atlas: Atla
     assert result["kinds"] == len({r.kind for r in wholes}) == 2  # "square", "stand": no part kind
     assert result["seen"]["kind"]["n"] == len(wholes)
     assert result["seen"]["pointing"]["n"] == sum(len(item.objects) for item in held) > len(wholes)
+
+
+def test_the_manifest_records_what_decides_the_parts() -> None:
+    # a resumed run must draw parts as the run it finishes did: the sides' contrast rule is recorded,
+    # the corner patches' reach is in the atlas's key (so in the atlas's SHA-256)
+    from progport.pipeline.clip import corpus, sprites
+    from progport.pipeline.clip.compose import SIDE_CONTRAST
+
+    kinds = inventory().kinds
+    assert corpus._generator_settings(atlas_file(kinds))["side_contrast"] == list(SIDE_CONTRAST)
+    assert sprites.atlas_key(kinds)["corner_reach"] == structures.CORNER_REACH

@@ -149,7 +149,7 @@ def _generator_settings(atlas: Path) -> dict[str, Any]:
         },
         "object_pixels": list(compose.SIZE_RANGE), "reference_size": compose.REFERENCE_SIZE,
         "objects_per_image": [1, compose.MAX_OBJECTS], "benchmark_colour_share": compose.BENCHMARK_COLOUR_SHARE,
-        "min_pixels": compose.MIN_PIXELS, "hole_share": HOLE_SHARE,
+        "min_pixels": compose.MIN_PIXELS, "hole_share": HOLE_SHARE, "side_contrast": list(compose.SIDE_CONTRAST),
         "kind_pixels": {k.name: list(k.size) for k in inventory(None).kinds if k.size is not None},
     }  # fmt: skip
 

@@ -377,8 +377,9 @@ def test_clip_eval_scores_kinds_on_whole_objects_and_points_at_parts(atlas: Atla
     result = corpus_eval(clip, tmp_path / "corpus", holdout=1)
     wholes = [r for item in held for r in item.objects if r.part_of is None]
     assert result["kinds"] == len({r.kind for r in wholes}) == 2  # "square", "stand": no part kind
-    assert result["seen"]["kind"]["n"] == len(wholes)
-    assert result["seen"]["pointing"]["n"] == sum(len(item.objects) for item in held) > len(wholes)
+    scored = {name: sum(result[group][name]["n"] for group in ("seen", "unseen")) for name in ("kind", "pointing")}
+    assert scored["kind"] == len(wholes)  # seen or unseen colour alike
+    assert scored["pointing"] == sum(len(item.objects) for item in held) > len(wholes)
 
 
 def test_the_manifest_records_what_decides_the_parts() -> None:

@@ -133,7 +133,7 @@ def test_composed_holes_are_masked_by_the_hole(atlas: Atlas) -> None:
 
 
 def test_structures_are_captioned_with_their_variants(atlas: Atlas) -> None:
-    items = _items(atlas, (*STRUCTURES, *HOLES), 150, seed=1)
+    items = _items(atlas, (*STRUCTURES, *HOLES), 300, seed=1)
     full = inventory()
     variants: dict[str, set[str]] = {name: set() for name in (*STRUCTURES, *HOLES)}
     for item in items:

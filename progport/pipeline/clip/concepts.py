@@ -35,7 +35,7 @@ _VARIANTS: Final[dict[str, tuple[str, ...]]] = {
 _SHAPE_VARIANTS: Final[dict[str, tuple[str, ...]]] = {"ring": ("disk",), "square": ("zone",)}
 # A rope is long and thin and a hole a part of its board: drawn as small as a block, the beads and
 # the hole vanish (pixels across at 96 x 96; see compose).
-_SIZES: Final[dict[str, tuple[float, float]]] = {"rope": (24.0, 64.0)}
+_SIZES: Final[dict[str, tuple[float, float]]] = {"rope": (24.0, 64.0), "square": (16.0, 56.0)}
 HOLE_SIZE: Final = (16.0, 48.0)
 # Parts of a model captioned as regions of their own (carved out of their object's mask, see compose):
 # the tips (the open side's ends) and corners of square outlines, the halves of a two-tone stand.
@@ -49,6 +49,10 @@ PART_CATEGORIES: Final[dict[str, tuple[str, ...]]] = {
     TIP: (), CORNER: (), LIGHTER_SIDE: ("side",), DARKER_SIDE: ("side",)
 }  # fmt: skip
 HOLE_SHARE: Final = 4.0  # the hole kinds together are drawn as often as four other kinds
+# The kinds with named parts are drawn this much more often than others: a part is a few pixels of
+# one model of its kind (1 image in 30 held one at weight 1, a tip 1 in 700), too rare to be learnt.
+PART_KIND_WEIGHT: Final = 4.0
+_PART_KINDS: Final = ("square", "stand")
 _WORD: Final = re.compile(r"[a-z]+")
 # XKCD survey names left out of captions a model learns from (crude words; the colours stay as others).
 CRUDE_WORDS: Final = frozenset({"shit", "piss", "poo", "poop", "puke", "vomit", "barf", "booger"})
@@ -109,13 +113,20 @@ def _hole_variants(shape: str) -> tuple[str, ...]:
     return (hole_kind(shape), f"{shape} shaped hole", f"hole for a {shape}")
 
 
+def _weight(name: str) -> float:
+    return PART_KIND_WEIGHT if name in _PART_KINDS else 1.0
+
+
 def _all_kinds() -> tuple[Kind, ...]:
-    kinds = [Kind(name, "shape", (name, f"{name} shape", *_SHAPE_VARIANTS.get(name, ()))) for name in GEOMETRIC_SHAPES]
+    kinds = [
+        Kind(name, "shape", (name, f"{name} shape", *_SHAPE_VARIANTS.get(name, ())), _weight(name), _SIZES.get(name))
+        for name in GEOMETRIC_SHAPES
+    ]
     kinds += [
         Kind(letter_kind(c), "letter", (f"letter {c}", f"letter {c} shape", c)) for c in string.ascii_uppercase
     ]
     kinds += [Kind(f"digit {d}", "digit", (f"digit {d}", f"number {d}", d)) for d in string.digits]
-    kinds += [Kind(name, "primitive", _VARIANTS[name], size=_SIZES.get(name)) for name in PRIMITIVES]
+    kinds += [Kind(name, "primitive", _VARIANTS[name], _weight(name), _SIZES.get(name)) for name in PRIMITIVES]
     share = HOLE_SHARE / len(vocabulary.SHAPES)
     kinds += [Kind(hole_kind(s), "hole", _hole_variants(s), share, HOLE_SIZE) for s in vocabulary.SHAPES]
     kinds += [Kind(name, "object", (name,)) for name in (*vocabulary.TRAIN_OBJECTS, *vocabulary.TEST_OBJECTS)]

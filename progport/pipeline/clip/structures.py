@@ -183,7 +183,8 @@ def structure_models() -> dict[str, tuple[Builder, ...]]:
         ),
         "square": (
             partial(square_outline, 0.15, 0.012), partial(square_outline, 0.15, 0.02),
-            partial(square_outline, 0.15, 0.03), partial(square_outline, 0.15, 0.015, 3),
+            partial(square_outline, 0.15, 0.03), partial(square_outline, 0.15, 0.012, 3),
+            partial(square_outline, 0.15, 0.02, 3), partial(square_outline, 0.15, 0.03, 3),
         ),
         "rope": tuple(partial(rope, m) for m in range(ROPE_MODELS)),
         "stand": (

@@ -44,9 +44,11 @@ CORNER: Final = "corner"
 LIGHTER_SIDE: Final = "lighter side"
 DARKER_SIDE: Final = "darker side"
 PARTS: Final = (TIP, CORNER, LIGHTER_SIDE, DARKER_SIDE)
-# The words true of every part of a kind besides its own name ("side" of either half of a stand).
+# The words true of every part of a kind besides its own name: "side" of either half of a stand, and
+# "lighter" or "darker" alone, which the benchmark's programs ground on their own
+# (filter(filter(filter(scene(), side), brown), lighter)).
 PART_CATEGORIES: Final[dict[str, tuple[str, ...]]] = {
-    TIP: (), CORNER: (), LIGHTER_SIDE: ("side",), DARKER_SIDE: ("side",)
+    TIP: (), CORNER: (), LIGHTER_SIDE: ("side", "lighter"), DARKER_SIDE: ("side", "darker")
 }  # fmt: skip
 HOLE_SHARE: Final = 4.0  # the hole kinds together are drawn as often as four other kinds
 # The kinds with named parts are drawn this much more often than others: a part is a few pixels of

@@ -391,3 +391,13 @@ def test_the_manifest_records_what_decides_the_parts() -> None:
     kinds = inventory().kinds
     assert corpus._generator_settings(atlas_file(kinds))["side_contrast"] == list(SIDE_CONTRAST)
     assert sprites.atlas_key(kinds)["corner_reach"] == structures.CORNER_REACH
+
+
+def test_lighter_and_darker_alone_name_one_half_of_a_stand_and_not_the_other() -> None:
+    # towers-of-hanoi grounds "lighter" and "darker" on their own: each is a caption of its half only
+    from progport.pipeline.clip.pretrain import RegionLabel, also_true
+
+    for word, own, other in (("lighter", LIGHTER_SIDE, DARKER_SIDE), ("darker", DARKER_SIDE, LIGHTER_SIDE)):
+        assert also_true(RegionLabel(word, None), own, "brown")
+        assert not also_true(RegionLabel(word, None), other, "brown")
+        assert also_true(RegionLabel("side", None), other, "brown")

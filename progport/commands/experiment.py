@@ -113,7 +113,7 @@ def register(app: typer.Typer) -> None:
         from progport.backends.grounding.maskclip.builtin import BUILTIN
         from progport.errors import ConfigError
         from progport.pipeline.experiments.config import ExperimentConfig
-        from progport.pipeline.experiments.plan import uses_standin
+        from progport.pipeline.experiments.plan import environment_clip, uses_standin
         from progport.pipeline.experiments.runner import check_folder, run_experiment
         from progport.pipeline.experiments.tables import TABLES
         from progport.pipeline.training.run import set_threads
@@ -138,6 +138,9 @@ def register(app: typer.Typer) -> None:
         standin = uses_standin(clip_checkpoint, chosen, os.environ)  # named, so its rows say stand-in
         if standin:
             clip_checkpoint = Path(BUILTIN)
+        method_names = _names(methods, "--methods") if methods else spec.methods
+        if not standin and clip_checkpoint is None and ("maskclip" in chosen or "cliport" in method_names):
+            clip_checkpoint = environment_clip(os.environ)  # counts as the flag's weights: keyed, rows filled
         sections = [
             opt.grounding_section(
                 name,
@@ -155,7 +158,7 @@ def register(app: typer.Typer) -> None:
             table=table,
             out=out,
             tasks=_names(tasks, "--tasks") if tasks else spec.eval_tasks,
-            methods=_names(methods, "--methods") if methods else spec.methods,
+            methods=method_names,
             settings=_names(settings, "--settings"),
             demos=_counts(demos),
             groundings=sections,

@@ -12,9 +12,12 @@ import pytest
 Runner = Callable[..., "subprocess.CompletedProcess[str]"]
 
 
-def run_progport(*args: str, cache: Path, timeout: int = 600) -> subprocess.CompletedProcess[str]:
-    """``python -m progport.cli ARGS`` with a clean environment (one torch thread, cache in ``cache``)."""
-    env = {"PROGPORT_CACHE": str(cache), "PATH": "/usr/bin:/bin", "OMP_NUM_THREADS": "1"}
+def run_progport(
+    *args: str, cache: Path, timeout: int = 600, environ: dict[str, str] | None = None
+) -> subprocess.CompletedProcess[str]:
+    """``python -m progport.cli ARGS`` with a clean environment (one torch thread, cache in ``cache``), plus
+    ``environ``."""
+    env = {"PROGPORT_CACHE": str(cache), "PATH": "/usr/bin:/bin", "OMP_NUM_THREADS": "1", **(environ or {})}
     return subprocess.run(
         [sys.executable, "-m", "progport.cli", *args],
         capture_output=True,

@@ -10,6 +10,8 @@ from typing import Any
 
 import pytest
 
+from progport.backends.grounding.maskclip.config import CHECKPOINT_ENV
+
 Runner = Callable[..., CompletedProcess[str]]  # the `progport` fixture of conftest.py
 TINY = ["--demos", "2", "--iters", "2", "--batch", "2", "--episodes", "2", "--settings", "single", "--json"]
 ROW_KEYS = {"method", "setting", "demos", "grounding", "task", "score", "episodes"}
@@ -76,6 +78,20 @@ def test_eval_seed_must_belong_to_the_split(progport: Runner, tmp_path: Path) ->
     assert done.returncode == 2 and done.stderr.count("\n") == 1
     assert done.stderr.startswith("error: --eval-seed 10001 is not a val seed")
     assert not (out / "demos").exists()
+
+
+def test_clip_weights_from_the_environment_are_checked_before_any_work(
+    progport: Runner, tmp_path: Path
+) -> None:
+    """$PROGPORT_CLIP_CHECKPOINT counts as --clip-checkpoint (its models keyed by its file), so a missing
+    file is named at once; an experiment that reads no CLIP does not look at it."""
+    out, missing = tmp_path / "zs", str(tmp_path / "no-such.safetensors")
+    args = ["experiment", "zero-shot", "--out", str(out), "--tasks", "packing-shapes", *TINY]
+    done = progport(
+        *args, "--grounding", "maskclip", cache=tmp_path / "cache", environ={CHECKPOINT_ENV: missing}
+    )
+    assert done.returncode == 2 and done.stderr == f"error: ${CHECKPOINT_ENV} {missing}: no such file\n"
+    assert not out.exists()
 
 
 @pytest.mark.slow

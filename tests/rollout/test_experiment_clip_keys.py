@@ -67,6 +67,23 @@ def test_builtin_is_keyed_by_the_standin_file(tmp_path: Path) -> None:
     assert builtin["progport"] != replaced["progport"] and builtin["cliport-clip"] != replaced["cliport-clip"]
 
 
+def test_a_learned_grounding_file_keys_its_models_by_content(tmp_path: Path) -> None:
+    def folder(checkpoint: Path) -> str:
+        learned = {"name": "learned", "options": {"checkpoint": str(checkpoint), "device": "cpu"}}
+        config = ExperimentConfig.build(
+            table="zero-shot", out=tmp_path, tasks=("packing-shapes",), settings=("single",),
+            methods=("progport",), groundings=(learned,),
+        )  # fmt: skip
+        (cell,) = plan(config, SPEC)
+        return cell.training.folder(config).name
+
+    first = folder(_weights(tmp_path / "g" / "model.safetensors", b"grounding one"))
+    assert first == folder(_weights(tmp_path / "copy" / "model.safetensors", b"grounding one"))
+    assert folder(tmp_path / "copy") == folder(tmp_path / "g")  # a run folder by its model.safetensors
+    _weights(tmp_path / "g" / "model.safetensors", b"grounding retrained")
+    assert folder(tmp_path / "g" / "model.safetensors") != first  # retrained in place: trained again
+
+
 def test_models_without_clip_keep_their_folders(tmp_path: Path) -> None:
     # names computed before CLIP weights were keyed by content: such models are reused as they were
     learned = {"name": "learned", "options": {"checkpoint": "/g/model.safetensors", "device": "cpu"}}

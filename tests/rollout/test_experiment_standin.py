@@ -10,8 +10,9 @@ from pathlib import Path
 import pytest
 
 from progport.backends.grounding.maskclip.config import CHECKPOINT_ENV
+from progport.errors import ConfigError
 from progport.pipeline.experiments.config import ExperimentConfig
-from progport.pipeline.experiments.plan import plan, unavailable, uses_standin
+from progport.pipeline.experiments.plan import environment_clip, plan, unavailable, uses_standin
 from progport.pipeline.experiments.report import STANDIN_NOTE, ResultRow, markdown
 from progport.pipeline.experiments.runner import eval_config
 from progport.pipeline.experiments.tables import TABLES
@@ -27,6 +28,7 @@ NEEDS = "needs CLIP weights (--clip-checkpoint)"
         (Path("builtin"), ("oracle",), {}, True),
         (Path("BuiltIn"), ("maskclip",), {}, True),
         (None, ("maskclip",), {CHECKPOINT_ENV: "builtin"}, True),
+        (None, ("oracle",), {CHECKPOINT_ENV: "builtin"}, True),  # asked for by name: the cliport-clip rows
         (None, ("oracle",), {}, False),  # no CLIP at all: the old rows, unchanged
         (None, ("maskclip",), {CHECKPOINT_ENV: "/weights/ViT-B-16.pt"}, False),  # real weights
         (Path("/weights/ViT-B-16.pt"), ("maskclip",), {}, False),
@@ -36,6 +38,15 @@ def test_which_experiments_run_on_the_standin(
     flag: Path | None, groundings: tuple[str, ...], env: dict[str, str], expected: bool
 ) -> None:
     assert uses_standin(flag, groundings, env) is expected
+
+
+def test_clip_weights_from_the_environment(tmp_path: Path) -> None:
+    weights = tmp_path / "clip.safetensors"
+    weights.write_bytes(b"weights")
+    assert environment_clip({}) is None and environment_clip({CHECKPOINT_ENV: "  "}) is None
+    assert environment_clip({CHECKPOINT_ENV: f" {weights} "}) == weights
+    with pytest.raises(ConfigError, match=f"^\\${CHECKPOINT_ENV} {tmp_path}/none: no such file$"):
+        environment_clip({CHECKPOINT_ENV: str(tmp_path / "none")})
 
 
 def _config(tmp_path: Path, clip: Path | None, standin: bool) -> ExperimentConfig:
@@ -78,7 +89,9 @@ def test_standin_rows_are_planned_labelled_and_keyed_apart(tmp_path: Path) -> No
     assert [c.on_standin(real) for c in plan(real, spec)] == [False] * 3
     assert unavailable(real, spec) == []
     clip_models = {c.training.folder(standin) for c in cells if c.on_standin(standin)}
-    assert len(clip_models) == 2 and clip_models.isdisjoint({c.training.folder(real) for c in plan(real, spec)})
+    assert len(clip_models) == 2 and clip_models.isdisjoint(
+        {c.training.folder(real) for c in plan(real, spec)}
+    )
 
 
 def test_results_name_the_standin_rows(tmp_path: Path) -> None:

@@ -16,6 +16,7 @@ parts', which may leave it few of its own: a stand's pegs); a part is carved onl
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 from typing import Final
 
@@ -49,8 +50,10 @@ class Scene:
     def kind_sprites(self) -> dict[str, np.ndarray]:
         return {k.name: self.atlas.of_kind(k.name) for k in self.inventory.kinds}
 
+    @functools.cached_property
     def kind_odds(self) -> np.ndarray:
-        """The cumulative share of draws of each kind of the inventory, in order (ends at 1)."""
+        """The cumulative share of draws of each kind of the inventory, in order (ends at 1); computed once
+        per scene, which draws every image of a corpus worker."""
         weights = np.cumsum([k.weight for k in self.inventory.kinds])
         return weights / weights[-1]
 
@@ -93,7 +96,13 @@ def background(size: int, rng: np.random.Generator) -> np.ndarray:
         coarse = rng.normal(0, rng.uniform(10, 50), (cells, cells, 3)).astype(np.float32)
         up = np.asarray(Image.fromarray(coarse[..., 0]).resize((size, size), Image.Resampling.BICUBIC))
         smooth = np.stack(
-            [up, *(np.asarray(Image.fromarray(coarse[..., c]).resize((size, size), Image.Resampling.BICUBIC)) for c in (1, 2))],
+            [
+                up,
+                *(
+                    np.asarray(Image.fromarray(coarse[..., c]).resize((size, size), Image.Resampling.BICUBIC))
+                    for c in (1, 2)
+                ),
+            ],
             axis=-1,
         )
         image = rng.uniform(30, 220, 3).astype(np.float32) + smooth
@@ -176,7 +185,7 @@ def compose(scene: Scene, sprites: dict[str, np.ndarray], rng: np.random.Generat
     boxes: list[tuple[int, int, int, int]] = []
     placed: list[Drawn] = []
     light_gain = rng.uniform(0.8, 1.15)
-    odds = scene.kind_odds()
+    odds = scene.kind_odds
     for _ in range(int(rng.integers(1, MAX_OBJECTS + 1))):
         kind = kinds[min(int(np.searchsorted(odds, rng.random(), side="right")), len(kinds) - 1)]
         choices = sprites[kind.name]
@@ -218,7 +227,9 @@ def _free_spot(
         return None
     for _ in range(20):
         top, left = int(rng.integers(0, size - h + 1)), int(rng.integers(0, size - w + 1))
-        if all(top >= b[2] - 1 or top + h <= b[0] + 1 or left >= b[3] - 1 or left + w <= b[1] + 1 for b in boxes):
+        if all(
+            top >= b[2] - 1 or top + h <= b[0] + 1 or left >= b[3] - 1 or left + w <= b[1] + 1 for b in boxes
+        ):
             return top, left
     return None
 
@@ -233,7 +244,9 @@ def _lit(image: np.ndarray, gain: float, rng: np.random.Generator) -> np.ndarray
     return image * (gain * ramp.astype(np.float32))[..., None]
 
 
-def _captioned(image: np.ndarray, mask: np.ndarray, placed: list[Drawn], rng: np.random.Generator) -> CorpusItem:
+def _captioned(
+    image: np.ndarray, mask: np.ndarray, placed: list[Drawn], rng: np.random.Generator
+) -> CorpusItem:
     """The item, dropping objects that show fewer than ``MIN_PIXELS`` with their parts (relabelling the
     rest in order; a part that small given back to its object first). The image caption names the
     whole objects only."""

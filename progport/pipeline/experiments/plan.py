@@ -2,9 +2,9 @@
 
 A ``Training`` is named by a readable prefix and a hash of everything that changes the trained model,
 so a rerun finds its models again and a changed option (iterations, profile, seed, tasks) gets a new
-folder instead of reusing a model that no longer matches. CLIP weights count by what the file holds,
-not by its name (``builtin``: the shipped stand-in's file), so other weights under the same name train
-another model (issue 31).
+folder instead of reusing a model that no longer matches. CLIP weights and a learned grounding's
+checkpoint count by what the file holds, not by its name (``builtin``: the shipped stand-in's file), so
+other weights under the same name train another model (issue 31).
 """
 
 from __future__ import annotations
@@ -15,6 +15,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from progport.errors import ConfigError
 from progport.io.atomic import sha256_bytes
 from progport.pipeline.config import BackendSection
 from progport.pipeline.experiments.config import ExperimentConfig
@@ -41,14 +42,29 @@ def variants(method: str, config: ExperimentConfig) -> tuple[str, ...]:
 def uses_standin(clip_checkpoint: Path | None, groundings: Sequence[str], environ: Mapping[str, str]) -> bool:
     """Whether an experiment's CLIP is the shipped stand-in: ``--clip-checkpoint builtin``, or maskclip
     among ``groundings`` with no weights given (flag or ``$PROGPORT_CLIP_CHECKPOINT``), where MaskCLIP falls
-    back to it (docs/vl-pretraining.md). The experiment then names it, so its rows are labelled."""
+    back to it (docs/vl-pretraining.md), or ``$PROGPORT_CLIP_CHECKPOINT=builtin``. The experiment then names
+    it, so its rows are labelled."""
     from progport.backends.grounding.maskclip.builtin import is_builtin
     from progport.backends.grounding.maskclip.config import CHECKPOINT_ENV
 
     if clip_checkpoint is not None:
         return is_builtin(clip_checkpoint)
     env = environ.get(CHECKPOINT_ENV, "").strip()
-    return "maskclip" in groundings and (not env or is_builtin(env))
+    return is_builtin(env) if env else "maskclip" in groundings
+
+
+def environment_clip(environ: Mapping[str, str]) -> Path | None:
+    """The CLIP weights ``$PROGPORT_CLIP_CHECKPOINT`` names (None: unset), checked to exist, so that an
+    experiment keys and labels them as it does ``--clip-checkpoint`` (``uses_standin`` takes ``builtin``)."""
+    from progport.backends.grounding.maskclip.config import CHECKPOINT_ENV
+
+    value = environ.get(CHECKPOINT_ENV, "").strip()
+    if not value:
+        return None
+    path = Path(value).expanduser()
+    if not path.is_file():
+        raise ConfigError(f"${CHECKPOINT_ENV} {value}: no such file")
+    return path
 
 
 def paper_method(method: str) -> str:
@@ -103,27 +119,43 @@ class Training:
             unkeyed.add("clip")
         if run.cooldown is None and not run.overrides:  # added later, and unused here: the same folders
             unkeyed |= {"cooldown", "overrides"}
-        identity = clip_by_content(run.model_dump(mode="json", exclude=unkeyed))
+        identity = files_by_content(run.model_dump(mode="json", exclude=unkeyed))
         digest = sha256_bytes(json.dumps(identity, sort_keys=True).encode())[:10]
         grounding = self.grounding.name if self.grounding is not None else NO_GROUNDING
         return config.models_dir / f"{self.method}-{grounding}-{self.setting}-{self.demos}d-{digest}"
 
 
-def clip_by_content(identity: dict[str, Any]) -> dict[str, Any]:
-    """A training's identity with its CLIP weights (the cliport-clip ``clip`` section's, a maskclip grounding's
-    options) as what their file holds (``portable.weights_content``, ``builtin``: the stand-in's file), so
-    replaced weights under the same name are not taken for the old ones; a training without CLIP is unchanged."""
-    from progport.pipeline.evaluation.portable import weights_content
+def files_by_content(identity: dict[str, Any]) -> dict[str, Any]:
+    """A training's identity with the files it reads as what they hold (``portable``): CLIP weights (the
+    cliport-clip ``clip`` section's, a maskclip grounding's; ``builtin``: the stand-in's file) and any other
+    grounding's existing path options (a learned grounding's checkpoint), so replaced weights under the same
+    name are not taken for the old ones. A training without such files keeps its folder; so does a path
+    that names nothing (it keeps its text)."""
+    from progport.pipeline.evaluation.portable import path_content, path_fields, weights_content
 
-    def by_content(options: dict[str, Any]) -> dict[str, Any]:
-        return {k: weights_content(v) if k in CLIP_WEIGHT_OPTIONS and isinstance(v, str) else v for k, v in options.items()}
+    def clip_weights(options: dict[str, Any]) -> dict[str, Any]:
+        return {
+            k: weights_content(v) if k in CLIP_WEIGHT_OPTIONS and isinstance(v, str) else v
+            for k, v in options.items()
+        }
 
     out = dict(identity)
     if isinstance(out.get("clip"), dict):
-        out["clip"] = by_content(out["clip"])
+        out["clip"] = clip_weights(out["clip"])
     grounding = out.get("grounding")
-    if isinstance(grounding, dict) and grounding.get("name") in CLIP_GROUNDINGS:
-        out["grounding"] = {**grounding, "options": by_content(dict(grounding.get("options") or {}))}
+    if isinstance(grounding, dict):
+        name = str(grounding.get("name"))
+        options = dict(grounding.get("options") or {})
+        if name in CLIP_GROUNDINGS:
+            out["grounding"] = {**grounding, "options": clip_weights(options)}
+        else:
+            files = {
+                key: path_content(options[key])
+                for key in path_fields("grounding", name)
+                if isinstance(options.get(key), str) and Path(options[key]).exists()
+            }
+            if files:
+                out["grounding"] = {**grounding, "options": {**options, **files}}
     return out
 
 

@@ -13,7 +13,7 @@ from progport.backends.grounding.maskclip.config import CHECKPOINT_ENV
 from progport.errors import ConfigError
 from progport.pipeline.experiments.config import ExperimentConfig
 from progport.pipeline.experiments.plan import environment_clip, plan, unavailable, uses_standin
-from progport.pipeline.experiments.report import STANDIN_NOTE, ResultRow, markdown
+from progport.pipeline.experiments.report import STANDIN_NOTE, Cost, ResultRow, markdown
 from progport.pipeline.experiments.runner import eval_config
 from progport.pipeline.experiments.tables import TABLES
 
@@ -110,3 +110,26 @@ def test_results_name_the_standin_rows(tmp_path: Path) -> None:
     assert f"Note: {STANDIN_NOTE}." in table and "not OpenAI's CLIP" in STANDIN_NOTE
     plain = markdown(config, spec, [ResultRow(**{**row.__dict__, "stand_in": False})], [], "")
     assert STANDIN_NOTE not in plain
+
+
+def test_results_total_the_cost_counting_each_model_once(tmp_path: Path) -> None:
+    config = _config(tmp_path, Path("builtin"), True)
+    base = dict(
+        setting="multi", demos=100, grounding="maskclip", score=50.0, episodes=100, trained_with="maskclip",
+        trained_on=("packing-shapes", "put-blocks-in-bowls"), profile="cpu-small", iterations=7700, paper=None,
+        paper_supervision=None,
+    )  # fmt: skip
+    rows = [
+        ResultRow(method="progport", task="packing-shapes", train_seconds=7200.0, eval_seconds=360.0, model="a",
+                  train_threads=2, **base),
+        ResultRow(method="progport", task="put-blocks-in-bowls", train_seconds=7200.0, eval_seconds=180.0,
+                  model="a", train_threads=2, **base),
+        ResultRow(method="cliport", task="packing-shapes", train_seconds=3600.0, eval_seconds=180.0, model="b",
+                  **base),
+    ]  # fmt: skip
+    assert Cost.of(rows, workers=2) == Cost(models=2, train_hours=3.0, eval_hours=0.2, cpu_hours=5.4)
+    table = markdown(config, TABLES.get("zero-shot"), rows, [], "progport experiment zero-shot")
+    assert (
+        "Total: 2 model(s) trained in 3.00 h, 3 cell(s) evaluated in 0.20 h (1 worker(s)): about 5.20"
+        in table
+    )

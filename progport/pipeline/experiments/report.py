@@ -56,6 +56,29 @@ class ResultRow:
     ci95: tuple[float, float] | None = None  # mean +- 1.96 standard errors, clipped to [0, 100]
     failed: int = 0  # episodes that did not succeed
     stand_in: bool = False  # its CLIP is the shipped stand-in, not OpenAI's (method says so too; issue 31)
+    train_threads: int = 1  # torch threads its model trained on (the model's recorded torch_threads)
+
+
+@dataclass(frozen=True)
+class Cost:
+    """What an experiment's rows cost: each model's training counted once (``models``), every cell's
+    evaluation; CPU-hours are training hours times their torch threads plus evaluation hours times the
+    evaluation workers (each episode runs on one thread)."""
+
+    models: int
+    train_hours: float
+    eval_hours: float
+    cpu_hours: float
+
+    @classmethod
+    def of(cls, rows: Sequence[ResultRow], workers: int) -> Cost:
+        trained = {r.model: r for r in rows}  # a model's rows share its training time
+        train = sum(r.train_seconds for r in trained.values()) / 3600
+        train_cpu = sum(r.train_seconds * r.train_threads for r in trained.values()) / 3600
+        evaluate = sum(r.eval_seconds for r in rows) / 3600
+        return cls(
+            len(trained), round(train, 2), round(evaluate, 2), round(train_cpu + evaluate * workers, 2)
+        )
 
 
 def write_results(
@@ -77,6 +100,7 @@ def write_results(
         "config": config.model_dump(mode="json"),
         "rows": [asdict(r) | {"trained_on": list(r.trained_on), "ci95": _ci95(r)} for r in rows],
         "unavailable": [asdict(u) for u in missing],
+        "cost": asdict(Cost.of(rows, config.workers)),
     }
     atomic_write_text(out / "results.json", jsonfile.dumps(payload, indent=1) + "\n")
     atomic_write_text(out / "results.md", markdown(config, spec, rows, missing, command))
@@ -167,6 +191,13 @@ def markdown(
             f"{','.join(r.trained_on)} | {r.trained_with} | {r.iterations} | {r.train_seconds:.0f} | "
             f"{r.eval_seconds:.0f} | {r.episodes} |"
         )
+    cost = Cost.of(rows, config.workers)
+    lines += [
+        "",
+        f"Total: {cost.models} model(s) trained in {cost.train_hours:.2f} h, {len(rows)} cell(s) evaluated in "
+        f"{cost.eval_hours:.2f} h ({config.workers} worker(s)): about {cost.cpu_hours:.2f} CPU-hours. A model "
+        "reused from an earlier run counts with its own training time.",
+    ]
     notes = [note for key, note in numbers.notes.items() if key in ("supervision", spec.name)]
     if any(r.stand_in for r in rows):
         notes.append(STANDIN_NOTE)

@@ -375,6 +375,7 @@ def _row(
         paper=paper,
         paper_supervision=supervision if paper is not None else None,
         stand_in=cell.on_standin(config),
+        train_threads=max(1, int(float(metadata.get("torch_threads", 1) or 1))),
     )
 
 

@@ -304,11 +304,12 @@ def test_a_signal_stops_after_a_shard_and_the_rerun_finishes_the_same_bytes(tmp_
     out = tmp_path / "stopped"
     args = ["clip", "corpus", "--out", str(out), "--n", "400", "--size", "64", "--shard-size", "20", "--json"]
     run = subprocess.Popen([sys.executable, "-m", "progport.cli", *args], stderr=subprocess.PIPE, text=True)
-    deadline = time.monotonic() + 60
+    deadline = time.monotonic() + 300  # the start (imports, the sprite atlas) is slow on a busy machine
     while time.monotonic() < deadline and run.poll() is None:
         if (out / MANIFEST).exists() and read_manifest(out).shards:
             break
         time.sleep(0.01)
+    assert run.poll() is None and (out / MANIFEST).exists() and read_manifest(out).shards, "no shard before the signal"
     run.send_signal(signum)
     _, err = run.communicate(timeout=60)
     assert run.returncode == 128 + signum, err

@@ -42,11 +42,12 @@ from progport.pipeline.experiments.plan import (
 )
 from progport.pipeline.experiments.report import ResultRow, write_results
 from progport.pipeline.experiments.tables import TableSpec
+from progport.pipeline.experiments.training_bars import Bar, TrainingBars
 from progport.pipeline.training.run import TrainRunConfig
 from progport.runners import Resources, WorkPool
 
 Log = Callable[[str], None]
-EpisodeBar = Callable[[str, int], Callable[[], None]]  # (label, total) -> advance-by-one
+EpisodeBar = Bar  # (label, total) -> advance-by-one: episodes of a cell, iterations of a training
 CONFIG_FILE = "experiment.json"
 
 
@@ -126,7 +127,7 @@ def run_experiment(
         atomic_write_text(config.out / CONFIG_FILE, record)
         missing = tuple(unavailable(config, spec))
         log(f"{spec.paper_table} ({spec.name}): {len(trainings)} model(s), {len(cells)} row(s)")
-        trained, reused = train_models(list(trainings.values()), config, log, pool, threads)
+        trained, reused = train_models(list(trainings.values()), config, log, bar, pool, threads)
         rows: list[ResultRow] = []
         groups: dict[tuple[Path, str], list[Cell]] = {}
         for cell in cells:
@@ -141,12 +142,14 @@ def train_models(
     trainings: list[Training],
     config: ExperimentConfig,
     log: Log,
+    bar: EpisodeBar,
     pool: WorkPool[Any, Any],
     threads: int | None = None,
 ) -> tuple[int, int]:
     """Every model trained or reused (see the module docstring); returns (trained now, reused).
 
-    On a serial ``pool`` each model trains here in turn (``ensure_model``).
+    On a serial ``pool`` each model trains here in turn (``ensure_model``); on a parallel one each
+    training gets a ``bar`` moved from its ``metrics.csv`` (``TrainingBars``).
     """
     parallel = pool.kind != "serial"
     if parallel:  # every demo folder first: trainings running side by side only read them
@@ -170,7 +173,13 @@ def train_models(
     if units:
         gpus = 1.0 if config.device.startswith("cuda") else 0.0
         need = Resources(cpus=float(threads or 1), gpus=gpus)
-        with closing(pool.map(train_unit, units, in_flight=pool.slots, resources=need)) as finished:
+        shown = [
+            (f"training {u.config.out.name}", u.config.out, u.config.settings()[0].iterations) for u in units
+        ]
+        with (
+            TrainingBars(shown, bar),
+            closing(pool.map(train_unit, units, in_flight=pool.slots, resources=need)) as finished,
+        ):
             for unit, lines in finished:
                 log(f"  trained {unit.config.out.name}")
                 for line in lines:

@@ -70,7 +70,7 @@ def check_instructions(task: str | type[Task], parser: Parser | None = None) -> 
     from progport.ccg import Parser, load_lexicon
     from progport.dsl.errors import DslTypeError
     from progport.dsl.typecheck import typecheck
-    from progport.tasks import instructions
+    from progport.tasks.instruction_sets import covering_instructions
     from progport.tasks.registry import get_task
 
     cls = get_task(task) if isinstance(task, str) else task
@@ -84,8 +84,7 @@ def check_instructions(task: str | type[Task], parser: Parser | None = None) -> 
     count = 0
     for split in cls.splits:
         try:
-            fillings = list(instructions.covering(cls.slot_values(split)))
-            texts = [cls.instruction(**slots) for slots in fillings]
+            texts = list(covering_instructions(cls, split))
         except ConfigError as err:
             return Check("instructions", False, f"{split}: {err}")
         except (KeyError, IndexError, ValueError) as err:

@@ -13,6 +13,7 @@ from collections.abc import Iterator, Mapping
 
 from progport.tasks import instructions
 from progport.tasks.registry import get_task, task_names
+from progport.tasks.task import Task
 
 
 def templates() -> dict[str, str]:
@@ -36,8 +37,9 @@ def covering_slots(task: str, split: str) -> Iterator[dict[str, str]]:
     return instructions.covering(slot_values(task, split))
 
 
-def covering_instructions(task: str, split: str) -> Iterator[str]:
-    """Instructions of ``task`` in ``split`` that together use every word its template can produce."""
-    cls = get_task(task)
+def covering_instructions(task: str | type[Task], split: str) -> Iterator[str]:
+    """Instructions of ``task`` (an id, or a task class, registered or not) in ``split`` that together
+    use every word its template can produce."""
+    cls = get_task(task) if isinstance(task, str) else task
     for slots in instructions.covering(cls.slot_values(split)):
         yield cls.instruction(**slots)

@@ -418,6 +418,17 @@ def check_input_file(path: Path, flag: str) -> None:
         raise ConfigError(f"{flag} {path}: no such file")
 
 
+def check_checkpoint_flags(clip_checkpoint: Path | None, grounding_checkpoint: Path | None) -> None:
+    """``--clip-checkpoint`` names a file (or ``builtin``) and ``--grounding-checkpoint`` a file or run
+    folder, checked before a command makes demos or folders (loading them would fail only after)."""
+    from progport.backends.grounding.maskclip.builtin import is_builtin
+
+    if clip_checkpoint is not None and not is_builtin(clip_checkpoint):
+        check_input_file(clip_checkpoint, "--clip-checkpoint")
+    if grounding_checkpoint is not None and not grounding_checkpoint.exists():
+        raise ConfigError(f"--grounding-checkpoint {grounding_checkpoint}: no such file or run folder")
+
+
 def check_cache_dir() -> None:
     """``$PROGPORT_CACHE`` (or the default cache) can hold a folder."""
     from progport.tasks.assets.cache import ENV_VAR, default_cache_dir

@@ -117,6 +117,7 @@ def register(app: typer.Typer) -> None:
             sampling=sampling,
             overrides=opt.model_settings(model),
         )
+        opt.check_checkpoint_flags(clip_checkpoint, grounding_checkpoint)  # after "does not apply to"
         summary = train(config, lambda line: typer.echo(line, err=True), where, threads)
         if summary is not None:  # None: a torchrun rank other than 0
             typer.echo(jsonfile.dumps(summary))

@@ -73,6 +73,34 @@ def test_flag_for_a_backend_without_that_option(progport: Runner, tmp_path: Path
     one_line_error(done, "--clip-checkpoint does not apply to grounding backend 'oracle'")
 
 
+@pytest.mark.parametrize(
+    ("flags", "message"),
+    [
+        (
+            ["--grounding", "maskclip", "--clip-checkpoint", "/no/clip.pt"],
+            "--clip-checkpoint /no/clip.pt: no such file",
+        ),
+        (
+            ["--action", "cliport-clip", "--clip-checkpoint", "/no/clip.pt"],
+            "--clip-checkpoint /no/clip.pt: no such file",
+        ),
+        (
+            ["--grounding", "learned", "--grounding-checkpoint", "/no/run"],
+            "--grounding-checkpoint /no/run: no such file or run folder",
+        ),
+    ],
+)
+def test_train_names_a_missing_checkpoint_before_any_demo(
+    progport: Runner, tmp_path: Path, flags: list[str], message: str
+) -> None:
+    run = tmp_path / "run"
+    done = progport(
+        "train", "--tasks", "packing-shapes", "--demos", "1", "--out", str(run), *flags, cache=tmp_path
+    )
+    one_line_error(done, message)
+    assert not run.exists()  # before: the demos were made, then loading the weights failed
+
+
 def test_existing_run_is_refused_before_any_work(progport: Runner, tmp_path: Path) -> None:
     run = tmp_path / "run"
     run.mkdir()

@@ -227,6 +227,32 @@ def test_prepositions_tiny(progport: Runner, tmp_path: Path) -> None:
             "'place_gat' is not a model setting",
         ),
         (["experiment", "zero-shot", "--out", "O", "--model", "place_gate=sideways"], "place_gate"),
+        (
+            [
+                "experiment",
+                "zero-shot",
+                "--out",
+                "O",
+                "--grounding",
+                "maskclip",
+                "--clip-checkpoint",
+                "/no/clip.pt",
+            ],
+            "--clip-checkpoint /no/clip.pt: no such file",
+        ),
+        (
+            [
+                "experiment",
+                "zero-shot",
+                "--out",
+                "O",
+                "--grounding",
+                "learned",
+                "--grounding-checkpoint",
+                "/no/run",
+            ],
+            "--grounding-checkpoint /no/run: no such file or run folder",
+        ),
     ],
 )
 def test_bad_options_are_one_line_before_any_work(

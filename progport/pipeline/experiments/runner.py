@@ -259,7 +259,7 @@ def train_unit(unit: TrainingUnit) -> tuple[str, ...]:
     lines: list[str] = []
     check_train_config(unit.config)
     with locked_run(unit.config, "experiment"):  # --models may be shared by other experiments
-        train_run(unit.config, lines.append)
+        train_run(unit.config, lines.append, progress=False)  # the experiment draws its bar (TrainingBars)
     return tuple(lines)
 
 

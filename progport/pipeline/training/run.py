@@ -308,9 +308,7 @@ def precision_for(precision: str, device: str) -> str:
     return "bf16" if on_cuda and torch.cuda.is_bf16_supported() else "fp32"
 
 
-def ensure_all_demos(
-    config: DemoRunConfig, log: Log, pool: WorkPool[Any, Any] | None = None
-) -> list[Path]:
+def ensure_all_demos(config: DemoRunConfig, log: Log, pool: WorkPool[Any, Any] | None = None) -> list[Path]:
     """The demonstration folder of every task, generated (on ``pool``) where missing."""
     from progport.pipeline.training.demos_source import ensure_demos
 
@@ -332,8 +330,11 @@ def check_train_config(config: TrainRunConfig) -> None:
     check_imported_demos(config.data_dir, config.tasks, config.demos, grounding)
 
 
-def train_run(config: TrainRunConfig, log: Log, pool: WorkPool[Any, Any] | None = None) -> dict[str, Any]:
-    """Run the training of ``config`` in this process (one rank when ``torch.distributed`` is initialised).
+def train_run(
+    config: TrainRunConfig, log: Log, pool: WorkPool[Any, Any] | None = None, progress: bool = True
+) -> dict[str, Any]:
+    """Run the training of ``config`` in this process (one rank when ``torch.distributed`` is initialised);
+    ``progress``: its own bar (off where the caller draws one, as an experiment's parallel trainings).
 
     ``config`` is checked and its folder locked by the caller (``launch.train``, ``launch.locked_run``).
     Rank 0 generates missing demonstrations (on the work pool ``pool``) while the other ranks wait; every rank
@@ -405,6 +406,7 @@ def train_run(config: TrainRunConfig, log: Log, pool: WorkPool[Any, Any] | None 
         metadata=metadata,
         precision=precision_for(config.precision, device),
         loader_workers=loader_workers,
+        progress=progress,
     )
     summary = {key: value for key, value in metadata.items() if key not in ("run_config", *extra)}
     return {"run": str(config.out), **summary, **_result_json(result)}

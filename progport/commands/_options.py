@@ -425,8 +425,14 @@ def check_checkpoint_flags(clip_checkpoint: Path | None, grounding_checkpoint: P
 
     if clip_checkpoint is not None and not is_builtin(clip_checkpoint):
         check_input_file(clip_checkpoint, "--clip-checkpoint")
-    if grounding_checkpoint is not None and not grounding_checkpoint.exists():
-        raise ConfigError(f"--grounding-checkpoint {grounding_checkpoint}: no such file or run folder")
+    if grounding_checkpoint is not None:
+        check_model_path(grounding_checkpoint, "--grounding-checkpoint")
+
+
+def check_model_path(path: Path, flag: str) -> None:
+    """``path`` (a checkpoint file or a run folder) exists."""
+    if not path.exists():
+        raise ConfigError(f"{flag} {path}: no such file or run folder")
 
 
 def check_cache_dir() -> None:

@@ -117,6 +117,12 @@ def register(app: typer.Typer) -> None:
         checkpoints: list[Path | None] = list(checkpoint) if checkpoint else [None]
         groundings: list[Path | None] = list(grounding_checkpoint) if grounding_checkpoint else [None]
         clips: list[Path | None] = list(clip_checkpoint) if clip_checkpoint else [None]
+        for ckpt in checkpoint or []:  # every candidate's files, before any candidate plays
+            opt.check_model_path(ckpt, "--checkpoint")
+        for clip in clips:
+            opt.check_checkpoint_flags(clip, None)
+        for gckpt in grounding_checkpoint or []:
+            opt.check_checkpoint_flags(None, gckpt)
         candidates = []
         own = ("checkpoint", "device", "clip_checkpoint")  # options with flags of their own
         fields = [f for f in opt.option_fields("action", action) if f not in own]

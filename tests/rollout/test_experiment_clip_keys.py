@@ -49,7 +49,7 @@ def test_clip_weights_key_their_models_by_content_not_name(tmp_path: Path) -> No
     for method in ("progport", "cliport-clip"):  # the two that read CLIP
         assert first[method] != other[method], method  # other bytes: another model
         assert first[method] == moved[method], method  # the same bytes elsewhere: the same model
-    assert first["cliport"] == other["cliport"] == "cliport-none-single-100d-08c10d89c9"  # MiniLM: no CLIP
+    assert first["cliport"] == other["cliport"] == "cliport-none-single-100d-a7e6fc54c7"  # MiniLM: no CLIP
     # the same path with replaced weights (what replacing the stand-in does) trains again
     _weights(tmp_path / "a" / "clip.safetensors", b"weights three")
     again = _folders(_config(tmp_path, tmp_path / "a" / "clip.safetensors"))
@@ -84,17 +84,18 @@ def test_a_learned_grounding_file_keys_its_models_by_content(tmp_path: Path) -> 
     assert folder(tmp_path / "g" / "model.safetensors") != first  # retrained in place: trained again
 
 
-def test_models_without_clip_keep_their_folders(tmp_path: Path) -> None:
-    # names computed before CLIP weights were keyed by content: such models are reused as they were
+def test_model_folder_names_are_stable(tmp_path: Path) -> None:
+    # pinned: a folder's name changes only when what it trains does (these since 2026-12-25, when the
+    # model it builds, defaults included, joined the key), so an experiment finds its models again
     learned = {"name": "learned", "options": {"checkpoint": "/g/model.safetensors", "device": "cpu"}}
     config = ExperimentConfig.build(
         table="zero-shot", out=tmp_path, tasks=("packing-shapes",), groundings=({"name": "oracle"}, learned)
     )
     assert sorted({cell.training.folder(config).name for cell in plan(config, SPEC)}) == [
-        "cliport-none-multi-100d-08c10d89c9",
-        "cliport-none-single-100d-08c10d89c9",
-        "progport-learned-multi-100d-cb1c76fa48",
-        "progport-learned-single-100d-cb1c76fa48",
-        "progport-oracle-multi-100d-002f1bf388",
-        "progport-oracle-single-100d-002f1bf388",
+        "cliport-none-multi-100d-a7e6fc54c7",
+        "cliport-none-single-100d-a7e6fc54c7",
+        "progport-learned-multi-100d-195f8eea63",
+        "progport-learned-single-100d-195f8eea63",
+        "progport-oracle-multi-100d-88dd8795bc",
+        "progport-oracle-single-100d-88dd8795bc",
     ]

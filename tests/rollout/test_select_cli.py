@@ -27,6 +27,20 @@ def test_select_refuses_test_in_one_line(progport: Runner, tmp_path: Path) -> No
     assert done.returncode == 2 and done.stderr.startswith("error: --seed 10001 is not a val seed")
 
 
+def test_select_names_a_missing_candidate_before_any_episode(progport: Runner, tmp_path: Path) -> None:
+    """A candidate file that is not there is one line, exit 2, before the first candidate plays."""
+    out = tmp_path / "sel"
+    for flag in ("--checkpoint", "--grounding-checkpoint", "--clip-checkpoint"):
+        missing = tmp_path / f"missing{flag}"
+        done = progport(
+            "select", "--tasks", "packing-shapes", "--checkpoint", str(default_checkpoint()), flag, str(missing),
+            "--out", str(out), cache=tmp_path,
+        )  # fmt: skip
+        assert done.returncode == 2 and done.stderr.count("\n") == 1, done.stderr
+        assert done.stderr.startswith(f"error: {flag} {missing}: no such file"), done.stderr
+        assert not out.exists()
+
+
 def test_select_scores_candidates_on_val_and_stamps_the_choice(progport: Runner, tmp_path: Path) -> None:
     shipped = default_checkpoint()
     assert shipped is not None

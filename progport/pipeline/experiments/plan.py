@@ -114,12 +114,11 @@ class Training:
     def folder(self, config: ExperimentConfig) -> Path:
         """``DIR/models/<method>-<grounding>-<setting>-<demos>d-<hash>`` (or under ``--models``)."""
         run = self.run_config(config, Path("."), False)
-        unkeyed = {"out", "data", "workers", "device", "resume", "nproc", "loader_workers"}
-        if run.clip is None:  # added with cliport-clip: earlier models keep their folders
-            unkeyed.add("clip")
-        if run.cooldown is None and not run.overrides:  # added later, and unused here: the same folders
-            unkeyed |= {"cooldown", "overrides"}
+        unkeyed = {"out", "data", "workers", "device", "resume", "nproc", "loader_workers", "overrides"}
         identity = files_by_content(run.model_dump(mode="json", exclude=unkeyed))
+        # the model it builds (the --model settings over the defaults), not the flags: a folder trained
+        # before a default changed is not resumed as the new default, and a restated default is no change
+        identity["model"] = run.settings()[1].model_dump(mode="json")
         digest = sha256_bytes(json.dumps(identity, sort_keys=True).encode())[:10]
         grounding = self.grounding.name if self.grounding is not None else NO_GROUNDING
         return config.models_dir / f"{self.method}-{grounding}-{self.setting}-{self.demos}d-{digest}"

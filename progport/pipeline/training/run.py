@@ -270,13 +270,51 @@ def check_run_folder(config: TrainRunConfig) -> None:
             return value.get("name")  # a grounding's name, not its options
         return value
 
+    model = model_change(config, fixed(saved, "overrides"))  # None before the run wrote its model
     changed = [
         f"{RESUME_FLAGS[name]} ({fixed(saved, name)!r} -> {fixed(now, name)!r})"
         for name in RESUME_FIXED
-        if fixed(saved, name) != fixed(now, name)
+        if fixed(saved, name) != fixed(now, name) and (name != "overrides" or model is None)
     ]
+    if model:
+        changed.append(model)
     if changed:
         raise ConfigError(f"cannot resume {config.out}: the run was trained with other {', '.join(changed)}")
+
+
+def model_change(config: TrainRunConfig, saved_overrides: dict[str, Any]) -> str | None:
+    """How the model this resume would build differs from the one the run in ``config.out`` trains
+    (``--model (...) -> (...)``; "" when they agree; None when the run has not written its model yet).
+    The model's own settings count, not the --model flags as typed. A field that neither the run nor
+    this resume set is a default changed since the run began (the place gate, 2026-12-25): named,
+    with the --model settings that continue the run as it was trained."""
+    import json
+
+    from progport.backends.action.transporter.config import TransporterConfig
+    from progport.backends.action.transporter.trainer import RUN_FILE
+    from progport.io import jsonfile
+
+    run_file = config.out / RUN_FILE
+    if not run_file.is_file() or config.action != "transporter":
+        return None  # the baselines build their own model config from the profile's
+    try:
+        record = jsonfile.loads(run_file.read_text(), str(run_file))
+        saved = TransporterConfig.from_saved(record["model"], source=f"{run_file} (model config)")
+    except (OSError, ValueError, KeyError, TypeError) as err:
+        raise DataError(f"{run_file}: not a readable run record ({err})") from err
+    built = config.settings()[1]
+    fields = [name for name in TransporterConfig.model_fields if getattr(saved, name) != getattr(built, name)]
+    if not fields:
+        return ""
+    old = {name: saved.model_dump(mode="json")[name] for name in fields}
+    new = {name: built.model_dump(mode="json")[name] for name in fields}
+    text = f"--model ({old} -> {new})"
+    if not set(fields) & (set(config.overrides) | set(saved_overrides)):
+        flags = " ".join(
+            f"--model {name}={value if isinstance(value, str) else json.dumps(value)}" for name, value in old.items()
+        )
+        text += f"; a default changed since it began: {flags} continues it as it was trained"
+    return text
 
 
 def check_state_file(state: Path, resume: bool, what: str) -> None:

@@ -110,8 +110,9 @@ class TransporterConfig(_Frozen):
     pick_sees_goal: bool = True  # Q_pick also gets the place map and goal-relative coordinates as inputs
     # What Q_place's output fusion gates: where the suction cup goes ("suction", Eq. 4 as in the paper),
     # or where the picked instance's centre lands ("object"): a ring is picked on its rim, so its expert
-    # place lies about 3 cm outside the peg's map. Pushes and point_actions keep "suction".
-    place_gate: Literal["suction", "object"] = "object"
+    # place lies about 3 cm outside the peg's map. Pushes and point_actions keep "suction". Chosen on
+    # val (docs/measurements/2026-12-25-training-choices.md); "object" was the default until then.
+    place_gate: Literal["suction", "object"] = "suction"
     point_actions: tuple[str, ...] = ("align",)  # goals for the picked point itself (a rope's bead)
     # Q_place's key also gets goal-relative coordinates and the offset from the pick pixel: how far a
     # push travels (where it stops short of the zone centre) depends on both

@@ -334,6 +334,8 @@ def run_config(
     from progport.pipeline.config import RunConfig
 
     shared = {"device": device}
+    if checkpoint is None and grounding is not None:
+        checkpoint = standin_action_checkpoint(action, grounding, clip_checkpoint)
     flags: dict[str, tuple[str, Any]] = {"--checkpoint": ("checkpoint", checkpoint)}
     if action_takes_clip(action):  # the action's own CLIP towers, not a grounding's
         flags["--clip-checkpoint"] = ("clip_checkpoint", clip_checkpoint)
@@ -351,6 +353,18 @@ def run_config(
     if lexicon is not None:
         check_input_file(lexicon, "--lexicon")
     return config
+
+
+def standin_action_checkpoint(action: str, grounding: str, clip_checkpoint: Path | None) -> Path | None:
+    """The action checkpoint val chose for ``grounding`` where it reads the builtin CLIP stand-in (no
+    weights given, or ``builtin``), so ``run --grounding maskclip`` acts with the model trained on the
+    stand-in's maps; None elsewhere (the action backend's own default)."""
+    from progport.backends.action.base import ACTION
+    from progport.backends.grounding.maskclip.builtin import uses_standin
+
+    if action not in ACTION or not uses_standin(clip_checkpoint, (grounding,), os.environ):
+        return None
+    return ACTION.get(action).standin_checkpoint(grounding)
 
 
 def policy_config(

@@ -110,10 +110,10 @@ def register(app: typer.Typer) -> None:
         from rich.progress import Progress
 
         from progport.backends.action.transporter.config import profile as get_profile
-        from progport.backends.grounding.maskclip.builtin import BUILTIN
+        from progport.backends.grounding.maskclip.builtin import BUILTIN, uses_standin
         from progport.errors import ConfigError
         from progport.pipeline.experiments.config import ExperimentConfig
-        from progport.pipeline.experiments.plan import environment_clip, uses_standin
+        from progport.pipeline.experiments.plan import environment_clip
         from progport.pipeline.experiments.runner import check_folder, run_experiment
         from progport.pipeline.experiments.tables import TABLES
         from progport.pipeline.training.run import set_threads

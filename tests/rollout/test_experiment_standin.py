@@ -9,10 +9,11 @@ from pathlib import Path
 
 import pytest
 
+from progport.backends.grounding.maskclip.builtin import FILE_NAME, WEIGHTS_DIR, uses_standin
 from progport.backends.grounding.maskclip.config import CHECKPOINT_ENV
 from progport.errors import ConfigError
 from progport.pipeline.experiments.config import ExperimentConfig
-from progport.pipeline.experiments.plan import environment_clip, plan, unavailable, uses_standin
+from progport.pipeline.experiments.plan import environment_clip, plan, unavailable
 from progport.pipeline.experiments.report import STANDIN_NOTE, Cost, ResultRow, markdown
 from progport.pipeline.experiments.runner import eval_config
 from progport.pipeline.experiments.tables import TABLES
@@ -32,6 +33,8 @@ NEEDS = "needs CLIP weights (--clip-checkpoint)"
         (None, ("oracle",), {}, False),  # no CLIP at all: the old rows, unchanged
         (None, ("maskclip",), {CHECKPOINT_ENV: "/weights/ViT-B-16.pt"}, False),  # real weights
         (Path("/weights/ViT-B-16.pt"), ("maskclip",), {}, False),
+        (WEIGHTS_DIR / FILE_NAME, ("maskclip",), {}, True),  # the stand-in's own file, by its path
+        (None, ("maskclip",), {CHECKPOINT_ENV: str(WEIGHTS_DIR / FILE_NAME)}, True),
     ],
 )
 def test_which_experiments_run_on_the_standin(

@@ -49,3 +49,34 @@ def test_shipped_checkpoint_acts_on_a_simulated_observation(tmp_path: Path) -> N
         )  # the fused pick map keeps the pick on the grounded object (model pixels are 2x2)
     finally:
         env.close()
+
+
+def test_the_standin_grounding_acts_with_the_model_val_chose_for_it(monkeypatch: pytest.MonkeyPatch) -> None:
+    """maskclip on the builtin stand-in: the Transporter trained on the stand-in's own maps (model M),
+    which val chose over the default; real CLIP weights or another grounding keep the default."""
+    from progport.backends.action.transporter.backend import TransporterAction
+    from progport.backends.grounding.maskclip.config import CHECKPOINT_ENV
+    from progport.commands._options import run_config, standin_action_checkpoint
+
+    monkeypatch.delenv(CHECKPOINT_ENV, raising=False)
+    shipped = TransporterAction.standin_checkpoint("maskclip")
+    assert shipped is not None and shipped != default_checkpoint()
+    model, metadata = load_model(shipped)
+    assert metadata["grounding"] == "maskclip" and sorted(metadata["tasks"]) == sorted(BASIC_TASKS)
+    assert metadata["selected_by"]["split"] == "val"  # stamped by `progport select --stamp`
+    assert model.config.conditioning == "constants"
+    for clip in (None, Path("builtin")):
+        assert standin_action_checkpoint("transporter", "maskclip", clip) == shipped
+    config = run_config(
+        grounding="maskclip", action="transporter", device="cpu", checkpoint=None, clip_checkpoint=None, lexicon=None
+    )
+    assert Path(config.action.options["checkpoint"]) == shipped
+    user = Path("/weights/ViT-B-16.pt")
+    assert standin_action_checkpoint("transporter", "maskclip", user) is None  # real CLIP: the default
+    assert standin_action_checkpoint("transporter", "gt", None) is None
+    assert standin_action_checkpoint("heuristic", "maskclip", None) is None
+    assert standin_action_checkpoint("cliport", "maskclip", None) is None  # a baseline: its own run
+    monkeypatch.setenv(CHECKPOINT_ENV, str(user))
+    assert standin_action_checkpoint("transporter", "maskclip", None) is None
+    monkeypatch.setenv(CHECKPOINT_ENV, "builtin")
+    assert standin_action_checkpoint("transporter", "maskclip", None) == shipped

@@ -10,6 +10,7 @@ from __future__ import annotations
 from abc import ABC, abstractmethod
 from collections.abc import Mapping
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any, ClassVar
 
 import numpy as np
@@ -66,6 +67,12 @@ class ActionBackend(ABC):
     label: ClassVar[str] = ""  # how results tables name the method this backend stands for
     # model fields the backend sets itself, which ``progport train --model`` may not change
     fixed_settings: ClassVar[tuple[str, ...]] = ()
+
+    @classmethod
+    def standin_checkpoint(cls, grounding: str) -> Path | None:
+        """The checkpoint this backend ships for ``grounding`` on the builtin CLIP stand-in, the one val
+        chose for that grounding's maps (issue 31); None: the backend's own default applies."""
+        return None
 
     @property
     def goal_relations(self) -> frozenset[str]:

@@ -10,7 +10,7 @@ other weights under the same name train another model (issue 31).
 from __future__ import annotations
 
 import json
-from collections.abc import Mapping, Sequence
+from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -37,20 +37,6 @@ def variants(method: str, config: ExperimentConfig) -> tuple[str, ...]:
     (real ones or the stand-in)."""
     clip = config.clip_weights or config.clip_standin
     return ("cliport", CLIP_VARIANT) if method == "cliport" and clip else (method,)
-
-
-def uses_standin(clip_checkpoint: Path | None, groundings: Sequence[str], environ: Mapping[str, str]) -> bool:
-    """Whether an experiment's CLIP is the shipped stand-in: ``--clip-checkpoint builtin``, or maskclip
-    among ``groundings`` with no weights given (flag or ``$PROGPORT_CLIP_CHECKPOINT``), where MaskCLIP falls
-    back to it (docs/vl-pretraining.md), or ``$PROGPORT_CLIP_CHECKPOINT=builtin``. The experiment then names
-    it, so its rows are labelled."""
-    from progport.backends.grounding.maskclip.builtin import is_builtin
-    from progport.backends.grounding.maskclip.config import CHECKPOINT_ENV
-
-    if clip_checkpoint is not None:
-        return is_builtin(clip_checkpoint)
-    env = environ.get(CHECKPOINT_ENV, "").strip()
-    return is_builtin(env) if env else "maskclip" in groundings
 
 
 def environment_clip(environ: Mapping[str, str]) -> Path | None:

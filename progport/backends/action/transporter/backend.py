@@ -10,6 +10,8 @@ from __future__ import annotations
 import math
 from importlib import resources
 from pathlib import Path
+from types import MappingProxyType
+from typing import Final
 
 import numpy as np
 import torch
@@ -29,11 +31,18 @@ from progport.core.records import PrimitiveName
 from progport.errors import ConfigError
 
 DEFAULT_CHECKPOINT = "checkpoints/default.safetensors"  # shipped inside this package, when present
+# per grounding on the builtin CLIP stand-in: the model trained on that grounding's own maps, which val
+# chose over the default (docs/measurements/2026-12-24-standin.md, section 9)
+STANDIN_CHECKPOINTS: Final = MappingProxyType({"maskclip": "checkpoints/maskclip-standin.safetensors"})
 
 
 def default_checkpoint() -> Path | None:
     """The checkpoint shipped with the package, or None when this install has none."""
-    path = Path(str(resources.files(__package__ or __name__).joinpath(DEFAULT_CHECKPOINT)))
+    return _shipped(DEFAULT_CHECKPOINT)
+
+
+def _shipped(name: str) -> Path | None:
+    path = Path(str(resources.files(__package__ or __name__).joinpath(name)))
     return path if path.is_file() else None
 
 
@@ -98,6 +107,12 @@ class TransporterAction(ActionBackend):
                 f"{path} holds a {self.config.conditioning}-conditioned model: use --action {owner}, "
                 f"not --action {self.name}"
             )
+
+    @classmethod
+    def standin_checkpoint(cls, grounding: str) -> Path | None:
+        """The shipped model val chose for ``grounding`` on the stand-in (``STANDIN_CHECKPOINTS``)."""
+        name = STANDIN_CHECKPOINTS.get(grounding) if cls.conditioning == "constants" else None
+        return _shipped(name) if name is not None else None
 
     @classmethod
     def from_checkpoint(cls, checkpoint: str | Path, device: str = "cpu") -> TransporterAction:

@@ -360,7 +360,7 @@ def standin_action_checkpoint(action: str, grounding: str, clip_checkpoint: Path
     weights given, or ``builtin``), so ``run --grounding maskclip`` acts with the model trained on the
     stand-in's maps; None elsewhere (the action backend's own default)."""
     from progport.backends.action.base import ACTION
-    from progport.backends.grounding.maskclip.builtin import uses_standin
+    from progport.backends.grounding.maskclip.config import uses_standin
 
     if action not in ACTION or not uses_standin(clip_checkpoint, (grounding,), os.environ):
         return None

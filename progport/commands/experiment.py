@@ -110,7 +110,8 @@ def register(app: typer.Typer) -> None:
         from rich.progress import Progress
 
         from progport.backends.action.transporter.config import profile as get_profile
-        from progport.backends.grounding.maskclip.builtin import BUILTIN, uses_standin
+        from progport.backends.grounding.maskclip.builtin import BUILTIN
+        from progport.backends.grounding.maskclip.config import uses_standin
         from progport.errors import ConfigError
         from progport.pipeline.experiments.config import ExperimentConfig
         from progport.pipeline.experiments.plan import environment_clip

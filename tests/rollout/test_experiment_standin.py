@@ -9,8 +9,8 @@ from pathlib import Path
 
 import pytest
 
-from progport.backends.grounding.maskclip.builtin import FILE_NAME, WEIGHTS_DIR, uses_standin
-from progport.backends.grounding.maskclip.config import CHECKPOINT_ENV
+from progport.backends.grounding.maskclip.builtin import FILE_NAME, WEIGHTS_DIR
+from progport.backends.grounding.maskclip.config import CHECKPOINT_ENV, uses_standin
 from progport.errors import ConfigError
 from progport.pipeline.experiments.config import ExperimentConfig
 from progport.pipeline.experiments.plan import environment_clip, plan, unavailable

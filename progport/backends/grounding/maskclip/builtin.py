@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import hashlib
 import json
-from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any, Final
 
@@ -20,19 +19,6 @@ BUILTIN: Final = "builtin"
 WEIGHTS_DIR: Final = Path(__file__).resolve().parent / "weights"
 FILE_NAME: Final = "standin.safetensors"
 RECORD_NAME: Final = "standin.json"
-
-
-def uses_standin(clip_checkpoint: Path | None, groundings: Sequence[str], environ: Mapping[str, str]) -> bool:
-    """Whether a command's CLIP is the shipped stand-in: ``--clip-checkpoint builtin`` (or its file), or
-    maskclip among ``groundings`` with no weights given (flag or ``$PROGPORT_CLIP_CHECKPOINT``), where MaskCLIP falls back
-    to it (docs/vl-pretraining.md), or ``$PROGPORT_CLIP_CHECKPOINT=builtin``. An experiment then names it,
-    so its rows are labelled; ``run`` acts with the action model val chose for it."""
-    from progport.backends.grounding.maskclip.config import CHECKPOINT_ENV
-
-    if clip_checkpoint is not None:
-        return names_standin(clip_checkpoint)
-    env = environ.get(CHECKPOINT_ENV, "").strip()
-    return names_standin(env) if env else "maskclip" in groundings
 
 
 def names_standin(value: str | Path) -> bool:

@@ -9,6 +9,7 @@ open_clip's download took 52 s to fail).
 from __future__ import annotations
 
 import re
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any, Final
 
@@ -32,6 +33,19 @@ VIT_B16: Final = "ViT-B-16-quickgelu"
 RN50: Final = "RN50-quickgelu"
 MAX_IMAGE_SIDE: Final = 2048  # pixels: CLIP's dense features of a larger image do not fit in 24 GB
 _DEVICE = re.compile(r"^(cpu|auto|cuda(:\d+)?)$")
+
+
+def uses_standin(clip_checkpoint: Path | None, groundings: Sequence[str], environ: Mapping[str, str]) -> bool:
+    """Whether a command's CLIP is the shipped stand-in: ``--clip-checkpoint builtin`` (or its file), or
+    maskclip among ``groundings`` with no weights given (flag or ``$PROGPORT_CLIP_CHECKPOINT``), where
+    MaskCLIP falls back to it (docs/vl-pretraining.md), or ``$PROGPORT_CLIP_CHECKPOINT=builtin``. An
+    experiment then names it, so its rows are labelled; ``run`` acts with the action model val chose for it."""
+    from progport.backends.grounding.maskclip.builtin import names_standin
+
+    if clip_checkpoint is not None:
+        return names_standin(clip_checkpoint)
+    env = environ.get(CHECKPOINT_ENV, "").strip()
+    return names_standin(env) if env else "maskclip" in groundings
 
 
 class MaskCLIPConfig(BaseModel):

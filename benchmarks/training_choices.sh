@@ -13,8 +13,6 @@ data="${1:?usage: benchmarks/training_choices.sh DEMOS_DIR OUT_DIR}"
 out="${2:?usage: benchmarks/training_choices.sh DEMOS_DIR OUT_DIR}"
 iters="${ITERS:-1500}" cooldown="${COOLDOWN:-250}" episodes="${EPISODES:-20}"
 threads="${THREADS:-1}" workers="${WORKERS:-2}" progport="${PROGPORT:-progport}"
-tasks=align-rope,assembling-kits,packing-boxes-pairs,packing-objects-group,packing-objects-seq,packing-shapes
-tasks=$tasks,put-blocks-in-bowls,separating-large-piles,separating-small-piles,towers-of-hanoi
 here="$(cd "$(dirname "$0")" && pwd)"
 mkdir -p "$out"
 lexicon="$out/union.lex"  # align's "from A to B" as obj_union(A, B), the choice before obj_span
@@ -47,7 +45,7 @@ train sees-pick-off "$iters" "$cooldown" --sampling sqrt --model place_sees_pick
 train per-task "$iters" "$cooldown" --sampling per-task
 train union "$iters" "$cooldown" --sampling sqrt --lexicon "$lexicon"
 
-common=(--tasks "$tasks" --grounding gt --action transporter --split val --episodes "$episodes"
+common=(--tasks basic --grounding gt --action transporter --split val --episodes "$episodes"
   --workers "$workers" --threads 1 --json)
 "$progport" select "${common[@]}" --out "$out/select" --checkpoint "$out/base" --checkpoint "$out/nocool" \
   --checkpoint "$out/sees-pick-off" --checkpoint "$out/gate-suction" --checkpoint "$out/per-task"

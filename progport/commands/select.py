@@ -122,7 +122,7 @@ def register(app: typer.Typer) -> None:
         for clip in clips:
             opt.check_checkpoint_flags(clip, None)
         for gckpt in grounding_checkpoint or []:
-            opt.check_checkpoint_flags(None, gckpt)
+            opt.check_model_path(gckpt, "--grounding-checkpoint")
         candidates = []
         own = ("checkpoint", "device", "clip_checkpoint")  # options with flags of their own
         fields = [f for f in opt.option_fields("action", action) if f not in own]

@@ -303,11 +303,12 @@ def model_change(config: TrainRunConfig, saved_overrides: dict[str, Any]) -> str
     except (OSError, ValueError, KeyError, TypeError) as err:
         raise DataError(f"{run_file}: not a readable run record ({err})") from err
     built = config.settings()[1]
-    fields = [name for name in TransporterConfig.model_fields if getattr(saved, name) != getattr(built, name)]
+    fields = saved.differing_fields(built)
     if not fields:
         return ""
-    old = {name: saved.model_dump(mode="json")[name] for name in fields}
-    new = {name: built.model_dump(mode="json")[name] for name in fields}
+    saved_values, built_values = saved.model_dump(mode="json"), built.model_dump(mode="json")
+    old = {name: saved_values[name] for name in fields}
+    new = {name: built_values[name] for name in fields}
     text = f"--model ({old} -> {new})"
     if not set(fields) & (set(config.overrides) | set(saved_overrides)):
         flags = " ".join(

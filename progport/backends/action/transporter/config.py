@@ -205,6 +205,10 @@ class TransporterConfig(_Frozen):
         config: TransporterConfig = cls.from_dict({**LEGACY_FIELDS, **data}, source=source)
         return config
 
+    def differing_fields(self, other: TransporterConfig) -> list[str]:
+        """The fields whose values differ between this config and ``other``, in declaration order."""
+        return [name for name in type(self).model_fields if getattr(self, name) != getattr(other, name)]
+
     @property
     def text_dim(self) -> int:
         """Width of a batch's ``text`` field: the sentence embedding's, or 0 for a constants model."""

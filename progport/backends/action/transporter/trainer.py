@@ -173,11 +173,7 @@ class Trainer:
         run = saved.run
         saved_model = TransporterConfig.from_saved(run["model"], source=f"{state_path} (model config)")
         if saved_model != self.model_config:
-            fields = [
-                f
-                for f in TransporterConfig.model_fields
-                if getattr(saved_model, f) != getattr(self.model_config, f)
-            ]
+            fields = saved_model.differing_fields(self.model_config)
             raise ConfigError(
                 f"cannot resume {self.out_dir}: the model config differs from the saved one in {', '.join(fields)}"
             )

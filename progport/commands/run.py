@@ -75,17 +75,26 @@ def register(app: typer.Typer) -> None:
             episodes={"count": episodes, "first_seed": seed},
         )
         policy = build_policy(config)  # here too: a bad checkpoint or lexicon fails before any work
+        acting_with = policy.action.checkpoint
+        console = Console(stderr=True)
+        if acting_with is not None:
+            console.print(
+                f"{action}: acting with checkpoint {acting_with}",
+                highlight=False,
+                markup=False,
+                soft_wrap=True,
+            )
         if viz is not None:
             config.save(viz)
         results: list[EpisodeResult] = []
         started = time.perf_counter()
-        console = Console(stderr=True)
         pool = open_pool(where)
         if pool.kind == "serial":
             adopt(config, policy)  # episodes run in this process, on the policy just built
         parallel = pool.kind != "serial"
         jobs = [
-            EpisodeJob(config, s, viz=viz is not None, threads=(threads or 1) if parallel else None) for s in seeds
+            EpisodeJob(config, s, viz=viz is not None, threads=(threads or 1) if parallel else None)
+            for s in seeds
         ]
         try:
             with Progress(
@@ -119,6 +128,7 @@ def register(app: typer.Typer) -> None:
             "episodes": len(results),
             "score": round(mean, 2),
             "parse_failures": sum(r.parse_failures for r in results),
+            "checkpoint": None if acting_with is None else str(acting_with),
         }
         summarized = summarize(results)
         summary.update(split=split, seeds=seed_span(seeds), **summarized.as_json(per_episode=True))

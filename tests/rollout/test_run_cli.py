@@ -26,7 +26,17 @@ def test_run_json_contract_and_viz(progport: Runner, tmp_path: Path) -> None:
     summary = json.loads(done.stdout.strip().splitlines()[-1])
     old = {"task", "grounding", "action", "episodes", "score", "parse_failures"}  # scripts read these
     assert old <= set(summary)
-    assert set(summary) - old == {"split", "seeds", "stderr", "ci95", "failed", "failures", "per_episode"}
+    assert set(summary) - old == {
+        "split",
+        "seeds",
+        "stderr",
+        "ci95",
+        "failed",
+        "failures",
+        "per_episode",
+        "checkpoint",
+    }
+    assert summary["checkpoint"] is None  # the heuristic module has no weights
     assert summary["task"] == "packing-shapes" and summary["episodes"] == 2
     assert summary["score"] == 100.0 and summary["parse_failures"] == 0
     assert summary["seeds"] == {"split": "test", "first": 10001, "last": 10003, "count": 2}
@@ -35,6 +45,23 @@ def test_run_json_contract_and_viz(progport: Runner, tmp_path: Path) -> None:
     pictures = sorted(viz.glob("*.png"))
     assert len(pictures) == 2
     assert Image.open(pictures[0]).size[0] > 600
+
+
+@pytest.mark.slow
+def test_run_says_which_checkpoint_it_acts_with(progport: Runner, tmp_path: Path) -> None:
+    """No --checkpoint: the shipped model, named on stderr before the episodes and in the JSON line."""
+    from progport.backends.action.transporter.backend import default_checkpoint
+
+    shipped = default_checkpoint()
+    if shipped is None:
+        pytest.skip("this install ships no checkpoint")
+    done = progport(
+        "run", "packing-shapes", "--grounding", "gt", "--action", "transporter", "--episodes", "1", "--json",
+        cache=tmp_path / "cache",
+    )  # fmt: skip
+    assert done.returncode == 0, done.stderr
+    assert f"transporter: acting with checkpoint {shipped}" in done.stderr
+    assert json.loads(done.stdout.strip().splitlines()[-1])["checkpoint"] == str(shipped)
 
 
 def test_viz_pictures_the_step_that_failed(progport: Runner, tmp_path: Path) -> None:
@@ -61,8 +88,12 @@ def test_run_seed_must_belong_to_the_split(progport: Runner, tmp_path: Path) -> 
     """--seed is the first episode seed and must be one of --split's (a val seed is not a test one)."""
     done = progport("run", "packing-shapes", "--seed", "5", "--episodes", "1", cache=tmp_path)
     assert done.returncode == 2 and done.stderr.count("\n") == 1
-    assert done.stderr.startswith("error: --seed 5 is not a test seed (test seeds: odd 10001..19999; 5 is a val seed)")
-    done = progport("run", "packing-shapes", "--split", "val", "--seed", "9999", "--episodes", "2", cache=tmp_path)
+    assert done.stderr.startswith(
+        "error: --seed 5 is not a test seed (test seeds: odd 10001..19999; 5 is a val seed)"
+    )
+    done = progport(
+        "run", "packing-shapes", "--split", "val", "--seed", "9999", "--episodes", "2", cache=tmp_path
+    )
     assert done.returncode == 2 and "reaches seed 10001, past the val seeds" in done.stderr
 
 

@@ -67,6 +67,8 @@ class ActionBackend(ABC):
     label: ClassVar[str] = ""  # how results tables name the method this backend stands for
     # model fields the backend sets itself, which ``progport train --model`` may not change
     fixed_settings: ClassVar[tuple[str, ...]] = ()
+    # the checkpoint (file or run folder) the module acts with, so a run can say which; None: no weights
+    checkpoint: Path | None = None
 
     @classmethod
     def standin_checkpoint(cls, grounding: str) -> Path | None:

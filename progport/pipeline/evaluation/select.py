@@ -102,7 +102,7 @@ def select(
     for index, candidate in enumerate(candidates):
         hook = (lambda task, _result, i=index: on_episode(i, task)) if on_episode is not None else None
         policy = build_policy(candidate.config)
-        loaded = getattr(getattr(policy, "action", None), "checkpoint", None)
+        loaded = policy.action.checkpoint
         played = evaluate_episodes(
             policy,
             candidate.config,

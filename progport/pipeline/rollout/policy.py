@@ -91,6 +91,11 @@ class Decision:
 class Policy(Protocol):
     """Observation (+ privileged record for privileged groundings) -> a decision."""
 
+    @property
+    def action(self) -> ActionBackend:
+        """The action module it acts with (its ``checkpoint`` says which weights)."""
+        ...
+
     def decide(self, obs: Observation, privileged: Privileged | None = None, repeat: int = 0) -> Decision: ...
 
 

@@ -97,7 +97,7 @@ class TransporterAction(ActionBackend):
         self.model: TransporterNet
         self.model, self.metadata = load_model(path, self.device)
         self.config = self.model.config
-        self.checkpoint = path
+        self.checkpoint: Path = path
         self.subpixel = options.subpixel
         self.fit_actions = options.fit_actions
         self.fit_slack = options.fit_slack

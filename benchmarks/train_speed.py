@@ -27,6 +27,7 @@ from progport.backends.action.transporter.inference import infer
 from progport.backends.action.transporter.loss import transporter_loss
 from progport.backends.action.transporter.model import TransporterNet, build_model
 from progport.backends.action.transporter.model_io import load_model, resolve_checkpoint, summarize
+from progport.pipeline.training.run import train_cpu_seconds
 from progport.testing.synthetic_transporter import SyntheticKitting
 
 
@@ -136,7 +137,7 @@ class CostRow:
     wall_hours: float
     threads: int | None  # torch threads per process; None when the checkpoint predates recording them
     processes: int
-    cpu_hours: float | None  # wall x threads x processes: the cores the training held
+    cpu_hours: float | None  # each stretch's wall x threads, x processes: the cores the training held
 
 
 def training_cost(path: str) -> CostRow:
@@ -145,6 +146,7 @@ def training_cost(path: str) -> CostRow:
     threads = meta.get("torch_threads")
     processes = int(meta.get("processes", 1))
     hours = float(meta["train_seconds"]) / 3600.0
+    known = threads is not None or meta.get("train_thread_seconds") is not None  # each stretch's threads
     return CostRow(
         checkpoint=path,
         tasks=len(meta.get("tasks", [])),
@@ -156,7 +158,7 @@ def training_cost(path: str) -> CostRow:
         wall_hours=hours,
         threads=int(threads) if threads is not None else None,
         processes=processes,
-        cpu_hours=hours * int(threads) * processes if threads is not None else None,
+        cpu_hours=train_cpu_seconds(meta) / 3600.0 if known else None,
     )
 
 

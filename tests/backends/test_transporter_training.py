@@ -116,6 +116,29 @@ def test_resume_reproduces_uninterrupted_training(tmp_path: Path) -> None:
     assert [row["iteration"] for row in _metrics(tmp_path / "split")] == ["2", "4", "6"]
 
 
+def test_a_resumed_run_counts_each_stretch_at_its_own_threads(tmp_path: Path) -> None:
+    """Its CPU cost: seconds x torch threads of each stretch, not the last stretch's threads for all."""
+    from progport.pipeline.training.run import train_cpu_seconds
+
+    source, run, before = SyntheticKitting(TINY, distractors=1), tmp_path / "run", torch.get_num_threads()
+    try:
+        torch.set_num_threads(1)
+        train(TINY, QUICK.replace(iterations=4), source, run, progress=False)
+        first = load_model(run / "model.safetensors")[1]
+        assert first["train_thread_seconds"] == pytest.approx(first["train_seconds"], abs=1e-3)
+        torch.set_num_threads(2)
+        train(TINY, QUICK, source, run, resume=True, progress=False)
+    finally:
+        torch.set_num_threads(before)
+    last = load_model(run / "model.safetensors")[1]
+    second = last["train_seconds"] - first["train_seconds"]
+    assert second > 0
+    assert last["train_thread_seconds"] == pytest.approx(first["train_seconds"] + 2 * second, abs=2e-3)
+    assert train_cpu_seconds({**last, "processes": 2}) == pytest.approx(2 * last["train_thread_seconds"])
+    older = {"train_seconds": 10.0, "torch_threads": 2, "processes": 1}  # saved before they were counted
+    assert train_cpu_seconds(older) == 20.0
+
+
 def test_run_folder_contents(tmp_path: Path) -> None:
     run = tmp_path / "run"
     result = train(

@@ -124,9 +124,9 @@ def test_results_total_the_cost_counting_each_model_once(tmp_path: Path) -> None
     )  # fmt: skip
     rows = [
         ResultRow(method="progport", task="packing-shapes", train_seconds=7200.0, eval_seconds=360.0, model="a",
-                  train_threads=2, **base),
+                  train_thread_seconds=14400.0, **base),
         ResultRow(method="progport", task="put-blocks-in-bowls", train_seconds=7200.0, eval_seconds=180.0,
-                  model="a", train_threads=2, **base),
+                  model="a", train_thread_seconds=14400.0, **base),
         ResultRow(method="cliport", task="packing-shapes", train_seconds=3600.0, eval_seconds=180.0, model="b",
                   **base),
     ]  # fmt: skip

@@ -56,14 +56,15 @@ class ResultRow:
     ci95: tuple[float, float] | None = None  # mean +- 1.96 standard errors, clipped to [0, 100]
     failed: int = 0  # episodes that did not succeed
     stand_in: bool = False  # its CLIP is the shipped stand-in, not OpenAI's (method says so too; issue 31)
-    train_threads: int = 1  # torch threads its model trained on (the model's recorded torch_threads)
+    # its model's training in thread-seconds, all processes (``train_cpu_seconds``); None: one thread
+    train_thread_seconds: float | None = None
 
 
 @dataclass(frozen=True)
 class Cost:
     """What an experiment's rows cost: each model's training counted once (``models``), every cell's
-    evaluation; CPU-hours are training hours times their torch threads plus evaluation hours times the
-    evaluation workers (each episode runs on one thread)."""
+    evaluation; CPU-hours are training thread-hours (each resumed stretch at its own torch threads) plus
+    evaluation hours times the evaluation workers (each episode runs on one thread)."""
 
     models: int
     train_hours: float
@@ -74,7 +75,9 @@ class Cost:
     def of(cls, rows: Sequence[ResultRow], workers: int) -> Cost:
         trained = {r.model: r for r in rows}  # a model's rows share its training time
         train = sum(r.train_seconds for r in trained.values()) / 3600
-        train_cpu = sum(r.train_seconds * r.train_threads for r in trained.values()) / 3600
+        train_cpu = sum(
+            r.train_seconds if r.train_thread_seconds is None else r.train_thread_seconds for r in trained.values()
+        ) / 3600
         evaluate = sum(r.eval_seconds for r in rows) / 3600
         return cls(
             len(trained), round(train, 2), round(evaluate, 2), round(train_cpu + evaluate * workers, 2)

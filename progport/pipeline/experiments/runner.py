@@ -43,7 +43,7 @@ from progport.pipeline.experiments.plan import (
 from progport.pipeline.experiments.report import ResultRow, write_results
 from progport.pipeline.experiments.tables import TableSpec
 from progport.pipeline.experiments.training_bars import Bar, TrainingBars
-from progport.pipeline.training.run import TrainRunConfig
+from progport.pipeline.training.run import TrainRunConfig, train_cpu_seconds
 from progport.runners import Resources, WorkPool
 
 Log = Callable[[str], None]
@@ -384,7 +384,7 @@ def _row(
         paper=paper,
         paper_supervision=supervision if paper is not None else None,
         stand_in=cell.on_standin(config),
-        train_threads=max(1, int(float(metadata.get("torch_threads", 1) or 1))),
+        train_thread_seconds=train_cpu_seconds(metadata),
     )
 
 

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import os
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import asdict, is_dataclass, replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -333,6 +333,18 @@ def torch_threads() -> int:
     import torch
 
     return int(torch.get_num_threads())
+
+
+def train_cpu_seconds(metadata: Mapping[str, Any]) -> float:
+    """A model's training cost in thread-seconds over all its processes, from what it records: the
+    counted ``train_thread_seconds`` (each stretch at its own threads), else, for a model saved before
+    they were counted, ``train_seconds`` at the threads of its last stretch."""
+    processes = max(1, int(float(metadata.get("processes", 1) or 1)))
+    counted = metadata.get("train_thread_seconds")
+    if counted is not None:
+        return float(counted) * processes
+    threads = max(1, int(float(metadata.get("torch_threads", 1) or 1)))
+    return float(metadata.get("train_seconds", 0.0)) * threads * processes
 
 
 def precision_for(precision: str, device: str) -> str:

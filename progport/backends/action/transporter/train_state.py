@@ -25,11 +25,14 @@ STATE_FILE = "checkpoint.safetensors"
 
 @dataclass(frozen=True)
 class Counters:
-    """Progress of a run: finished iterations, accumulated wall time and the open metric window."""
+    """Progress of a run: finished iterations, accumulated wall time, its thread-seconds and the open
+    metric window. ``thread_s`` sums each step's seconds times the torch threads it ran on, so a run
+    resumed on another thread count states its CPU cost (per process) truly."""
 
     iteration: int = 0
     elapsed_s: float = 0.0
     window: tuple[float, float, int] = (0.0, 0.0, 0)  # sums of pick and place loss, and their count
+    thread_s: float = 0.0
 
 
 def save_state(
@@ -54,6 +57,7 @@ def save_state(
             "iteration": counters.iteration,
             "elapsed_s": counters.elapsed_s,
             "window": counters.window,
+            "thread_s": counters.thread_s,
         },
     }
     write_tensors(path, tensors, "training-state", header)
@@ -112,10 +116,12 @@ def restore_state(
     try:
         raw = header["counters"]
         window = raw["window"]
-        return Counters(
-            int(raw["iteration"]),
-            float(raw["elapsed_s"]),
-            (float(window[0]), float(window[1]), int(window[2])),
-        )
+        elapsed = float(raw["elapsed_s"])
+        if "thread_s" in raw:
+            thread_s = float(raw["thread_s"])
+        else:  # a state saved before thread-seconds were counted: its wall time at the threads it recorded
+            recorded = saved.run.get("metadata", {}).get("torch_threads", 1)
+            thread_s = elapsed * max(1, int(recorded or 1))
+        return Counters(int(raw["iteration"]), elapsed, (float(window[0]), float(window[1]), int(window[2])), thread_s)
     except (KeyError, ValueError, TypeError, IndexError) as err:
         raise DataError(f"{saved.path}: malformed counters in the training state ({err!r})") from None

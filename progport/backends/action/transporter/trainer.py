@@ -262,6 +262,7 @@ class Trainer:
             **self.metadata,
             "iteration": self.counters.iteration,
             "train_seconds": round(self.counters.elapsed_s, 3),
+            "train_thread_seconds": round(self.counters.thread_s, 3),  # per process, across resumes
             "last_loss": self.history[-1]["loss"] if self.history else None,
             "train": self.config.model_dump(mode="json"),
         }
@@ -413,6 +414,7 @@ class Trainer:
         pick_sum, place_sum, count = pick_sum + pick, place_sum + place, count + 1
         iteration = self.counters.iteration + 1
         elapsed = self.counters.elapsed_s + seconds
+        thread_s = self.counters.thread_s + seconds * torch.get_num_threads()
         if iteration % self.config.log_every == 0 or iteration == self.config.iterations:
             row = {
                 "iteration": float(iteration),
@@ -425,7 +427,7 @@ class Trainer:
             self.history.append(row)
             self._append_metrics(row)
             pick_sum, place_sum, count = 0.0, 0.0, 0
-        self.counters = Counters(iteration, elapsed, (pick_sum, place_sum, count))
+        self.counters = Counters(iteration, elapsed, (pick_sum, place_sum, count), thread_s)
 
 
 def _trained(cls: Callable[P, Trainer]) -> Callable[P, TrainResult]:

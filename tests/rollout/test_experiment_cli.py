@@ -288,7 +288,7 @@ def test_sampling_reaches_every_training_and_keys_its_model(tmp_path: Path) -> N
     assert other.run_config(sqrt, tmp_path).sampling == "sqrt"
     assert first.folder(default) != other.folder(sqrt)  # a model trained with other sampling is not reused
     # fields added to the training config since (cooldown, --model overrides) keep earlier folders
-    assert first.folder(default).name == "progport-oracle-single-100d-88dd8795bc"
+    assert first.folder(default).name == "progport-oracle-single-100d-a8b9410b0e"
 
 
 def test_cooldown_and_model_settings_reach_every_training_and_key_its_model(tmp_path: Path) -> None:
@@ -298,7 +298,7 @@ def test_cooldown_and_model_settings_reach_every_training_and_key_its_model(tmp_
     spec = TABLES.get("zero-shot")
     default = _zero_shot(tmp_path)
     cooled = _zero_shot(tmp_path, cooldown=50)
-    paper = _zero_shot(tmp_path, overrides={"place_gate": "object"})
+    paper = _zero_shot(tmp_path, overrides={"place_gate": "suction"})
     configs = (default, cooled, paper)
     trainings = [plan(config, spec) for config in configs]
     assert {cell.training.run_config(cooled, tmp_path).cooldown for cell in trainings[1]} == {50}
@@ -307,10 +307,10 @@ def test_cooldown_and_model_settings_reach_every_training_and_key_its_model(tmp_
         for cell in trainings[2]
         if cell.training.method == "progport"  # a baseline sets its own (the test below)
     }
-    assert gates == {"object"}
+    assert gates == {"suction"}
     folders = [cells[0].training.folder(config) for cells, config in zip(trainings, configs, strict=True)]
     assert len(set(folders)) == 3  # a model trained with another schedule or setting is not reused
-    restated = _zero_shot(tmp_path, overrides={"place_gate": "suction"})  # the default, said aloud
+    restated = _zero_shot(tmp_path, overrides={"place_gate": "object"})  # the default, said aloud
     assert plan(restated, spec)[0].training.folder(restated) == folders[0]  # the same model
 
 

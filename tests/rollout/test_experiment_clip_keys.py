@@ -5,6 +5,7 @@ folders. Planned only, no training (fast)."""
 
 from __future__ import annotations
 
+import dataclasses
 import shutil
 from pathlib import Path
 
@@ -49,7 +50,7 @@ def test_clip_weights_key_their_models_by_content_not_name(tmp_path: Path) -> No
     for method in ("progport", "cliport-clip"):  # the two that read CLIP
         assert first[method] != other[method], method  # other bytes: another model
         assert first[method] == moved[method], method  # the same bytes elsewhere: the same model
-    assert first["cliport"] == other["cliport"] == "cliport-none-single-100d-a7e6fc54c7"  # MiniLM: no CLIP
+    assert first["cliport"] == other["cliport"] == "cliport-none-single-100d-a2fbd166a6"  # MiniLM: no CLIP
     # the same path with replaced weights (what replacing the stand-in does) trains again
     _weights(tmp_path / "a" / "clip.safetensors", b"weights three")
     again = _folders(_config(tmp_path, tmp_path / "a" / "clip.safetensors"))
@@ -86,16 +87,34 @@ def test_a_learned_grounding_file_keys_its_models_by_content(tmp_path: Path) -> 
 
 def test_model_folder_names_are_stable(tmp_path: Path) -> None:
     # pinned: a folder's name changes only when what it trains does (these since 2026-12-25, when the
-    # model it builds, defaults included, joined the key), so an experiment finds its models again
+    # model it builds, defaults included, joined the key, less what a baseline sets itself), so an
+    # experiment finds its models again
     learned = {"name": "learned", "options": {"checkpoint": "/g/model.safetensors", "device": "cpu"}}
     config = ExperimentConfig.build(
         table="zero-shot", out=tmp_path, tasks=("packing-shapes",), groundings=({"name": "oracle"}, learned)
     )
     assert sorted({cell.training.folder(config).name for cell in plan(config, SPEC)}) == [
-        "cliport-none-multi-100d-a7e6fc54c7",
-        "cliport-none-single-100d-a7e6fc54c7",
-        "progport-learned-multi-100d-195f8eea63",
-        "progport-learned-single-100d-195f8eea63",
-        "progport-oracle-multi-100d-88dd8795bc",
-        "progport-oracle-single-100d-88dd8795bc",
+        "cliport-none-multi-100d-a2fbd166a6",
+        "cliport-none-single-100d-a2fbd166a6",
+        "progport-learned-multi-100d-1e851987e4",
+        "progport-learned-single-100d-1e851987e4",
+        "progport-oracle-multi-100d-a8b9410b0e",
+        "progport-oracle-single-100d-a8b9410b0e",
     ]
+
+
+def test_a_progport_default_does_not_move_a_baselines_folder(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """The baseline sets its own place gate, so progport's default for it is not in the baseline's key."""
+    from progport.backends.action.transporter import config as transporter_config
+
+    config = ExperimentConfig.build(
+        table="zero-shot", out=tmp_path, tasks=("packing-shapes",), settings=("single",), groundings=({"name": "oracle"},)
+    )
+    before = {cell.training.method: cell.training.folder(config).name for cell in plan(config, SPEC)}
+    chosen = transporter_config.profile("cpu-small")
+    other = chosen.model.replace(place_gate="suction" if chosen.model.place_gate == "object" else "object")
+    changed = dataclasses.replace(chosen, model=other)
+    monkeypatch.setattr(transporter_config, "profile", lambda name: changed if name == "cpu-small" else chosen)
+    after = {cell.training.method: cell.training.folder(config).name for cell in plan(config, SPEC)}
+    assert after["cliport"] == before["cliport"]
+    assert after["progport"] != before["progport"]  # progport's model did change

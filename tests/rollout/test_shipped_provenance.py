@@ -1,6 +1,7 @@
 """The shipped checkpoints carry ``trained_on`` and ``selected_by`` (issue 28), stamped by
-``benchmarks/stamp_shipped_provenance.py`` with their tensors unchanged, and ``progport model info``
-prints them (real CLI, shipped files)."""
+``benchmarks/stamp_shipped_provenance.py`` (the Transporter's ``selected_by`` since by ``progport select
+--stamp`` on val) with their tensors unchanged, and ``progport model info`` prints them (real CLI,
+shipped files)."""
 
 from __future__ import annotations
 
@@ -55,15 +56,18 @@ def test_model_info_shows_what_trained_and_chose_the_shipped_checkpoint(
         assert span["split"] == "train" and span["first"] == 0 and span["count"] == 100, task
         assert 198 <= span["last"] <= 2 * 120, task
     chosen = info["selected_by"]
-    assert chosen["note"].startswith(NOT_VAL) and "score" not in chosen  # no val score was ever measured
-    if which == "transporter":
-        assert chosen["split"] == "test"
-        assert chosen["seeds"] == {"split": "test", "first": 10001, "last": 10199, "count": 100}
-        assert len(chosen["tasks"]) == 14
+    if which == "transporter":  # re-selected on val against D' (the suction gate), stamped by select --stamp
+        assert chosen["split"] == "val" and chosen["seeds"] == {"split": "val", "first": 1, "last": 39, "count": 20}
+        assert len(chosen["tasks"]) == 14 and len(chosen["candidates"]) == 2
+        mean = sum(chosen["scores"].values()) / len(chosen["scores"])
+        assert chosen["score"] == pytest.approx(mean, abs=0.01) and chosen["score"] > 99
+        mark = '"split": "val"'
     else:
+        assert chosen["note"].startswith(NOT_VAL) and "score" not in chosen  # no val score was ever measured
         assert chosen["split"] == ["train", "val"] and "seen" in chosen["note"]
+        mark = NOT_VAL
     text = progport("model", "info", "--checkpoint", str(path), cache=tmp_path)
     assert text.returncode == 0, text.stderr
     lines = text.stdout.splitlines()
     assert any(line.startswith("trained on: {") for line in lines), text.stdout
-    assert any(line.startswith("selected by: {") and NOT_VAL in line for line in lines), text.stdout
+    assert any(line.startswith("selected by: {") and mark in line for line in lines), text.stdout

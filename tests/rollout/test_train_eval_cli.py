@@ -36,18 +36,18 @@ def test_train_resume_eval_model_info(progport: Runner, tmp_path: Path) -> None:
     again = progport("train", *common, "--iters", "2", cache=cache)
     assert again.returncode == 2 and "--resume" in again.stderr
     other = progport(
-        "train", *common, "--iters", "4", "--resume", "--model", "place_gate=object", cache=cache
+        "train", *common, "--iters", "4", "--resume", "--model", "place_gate=suction", cache=cache
     )
     assert other.returncode == 2 and other.stderr.strip().splitlines()[-1] == (
         f"error: cannot resume {run}: the run was trained with other --model "
-        "({'place_gate': 'suction'} -> {'place_gate': 'object'})"
+        "({'place_gate': 'object'} -> {'place_gate': 'suction'})"
     )
     record = json.loads((run / "run.json").read_text())  # as if trained before the default changed
-    (run / "run.json").write_text(json.dumps({**record, "model": {**record["model"], "place_gate": "object"}}))
+    (run / "run.json").write_text(json.dumps({**record, "model": {**record["model"], "place_gate": "suction"}}))
     older = progport("train", *common, "--iters", "4", "--resume", cache=cache)
     assert older.returncode == 2 and older.stderr.strip().splitlines()[-1].endswith(
-        "--model ({'place_gate': 'object'} -> {'place_gate': 'suction'}); a default changed since it began: "
-        "--model place_gate=object continues it as it was trained"
+        "--model ({'place_gate': 'suction'} -> {'place_gate': 'object'}); a default changed since it began: "
+        "--model place_gate=suction continues it as it was trained"
     ), older.stderr
     (run / "run.json").write_text(json.dumps(record))
     early = progport("train", *common, "--iters", "4", "--cooldown", "3", "--resume", cache=cache)

@@ -103,8 +103,11 @@ class Training:
         unkeyed = {"out", "data", "workers", "device", "resume", "nproc", "loader_workers", "overrides"}
         identity = files_by_content(run.model_dump(mode="json", exclude=unkeyed))
         # the model it builds (the --model settings over the defaults), not the flags: a folder trained
-        # before a default changed is not resumed as the new default, and a restated default is no change
-        identity["model"] = run.settings()[1].model_dump(mode="json")
+        # before a default changed is not resumed as the new default, and a restated default is no change;
+        # less the fields its backend sets itself (a baseline's place gate), which no default reaches
+        fixed = set(fixed_settings(run.action))
+        model = run.settings()[1].model_dump(mode="json")
+        identity["model"] = {name: value for name, value in model.items() if name not in fixed}
         digest = sha256_bytes(json.dumps(identity, sort_keys=True).encode())[:10]
         grounding = self.grounding.name if self.grounding is not None else NO_GROUNDING
         return config.models_dir / f"{self.method}-{grounding}-{self.setting}-{self.demos}d-{digest}"

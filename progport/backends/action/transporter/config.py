@@ -111,8 +111,8 @@ class TransporterConfig(_Frozen):
     # What Q_place's output fusion gates: where the suction cup goes ("suction", Eq. 4 as in the paper),
     # or where the picked instance's centre lands ("object"): a ring is picked on its rim, so its expert
     # place lies about 3 cm outside the peg's map. Pushes and point_actions keep "suction". Chosen on
-    # val (docs/measurements/2026-12-25-training-choices.md); "object" was the default until then.
-    place_gate: Literal["suction", "object"] = "suction"
+    # val at the shipped budget, model D against D' (docs/measurements/2026-12-25-training-choices.md).
+    place_gate: Literal["suction", "object"] = "object"
     point_actions: tuple[str, ...] = ("align",)  # goals for the picked point itself (a rope's bead)
     # Q_place's key also gets goal-relative coordinates and the offset from the pick pixel: how far a
     # push travels (where it stops short of the zone centre) depends on both

@@ -1,7 +1,7 @@
 """``progport experiment`` on a real local Ray instance: the same rows, models and episodes as in this process.
 
 Both runs write into the same ``--out`` path (the first is moved aside), because a model file records
-its run folder; the only field a model file may differ in is its training time.
+its run folder; the only fields a model file may differ in are its training times.
 """
 
 from __future__ import annotations
@@ -15,7 +15,7 @@ from typing import Any
 
 import pytest
 
-TIMING = {"train_seconds", "eval_seconds"}
+TIMING = {"train_seconds", "train_thread_seconds", "eval_seconds"}
 TINY = ["--demos", "2", "--iters", "2", "--batch", "2", "--episodes", "2", "--settings", "single"]
 # two progport models (oracle and gt groundings) that train side by side on two Ray workers
 ARGS = ["experiment", "zero-shot", "--tasks", "packing-shapes", "--methods", "progport",
@@ -44,7 +44,8 @@ def _model(path: Path) -> tuple[dict[str, bytes], dict[str, Any]]:
         tensors = {key: model.get_tensor(key).numpy().tobytes() for key in model.keys()}  # noqa: SIM118
         header = dict(model.metadata())
     metadata = json.loads(header.pop("metadata"))
-    metadata.pop("train_seconds")
+    for timing in ("train_seconds", "train_thread_seconds"):
+        metadata.pop(timing)
     header.pop("sha256", None)  # of the whole file, metadata included
     return tensors, {**header, "metadata": metadata}
 

@@ -154,8 +154,6 @@ def register(app: typer.Typer) -> None:
             for name in chosen
         ]
         opt.check_checkpoint_flags(clip_checkpoint, grounding_checkpoint)  # after "does not apply to"
-        if spec.ablation and len(chosen) != 1:
-            raise ConfigError(f"table {table} compares one main grounding with gt: give one --grounding")
         config = ExperimentConfig.build(
             table=table,
             out=out,

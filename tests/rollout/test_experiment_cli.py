@@ -210,7 +210,7 @@ def test_prepositions_tiny(progport: Runner, tmp_path: Path) -> None:
         (["experiment", "zero-shot", "--out", "O", "--tasks", "pushing-shapes"], "not in table zero-shot"),
         (["experiment", "gt-ablation", "--out", "O", "--methods", "cliport"], "compares only progport"),
         (["experiment", "gt-ablation", "--out", "O", "--grounding", "gt"], "must not be gt"),
-        (["experiment", "gt-ablation", "--out", "O", "--grounding", "oracle,gt"], "one main grounding"),
+        (["experiment", "gt-ablation", "--out", "O", "--grounding", "oracle,gt"], "must not be gt"),
         (["experiment", "zero-shot", "--out", "O", "--settings", "single,dual"], "settings"),
         (["experiment", "zero-shot", "--out", "O", "--demos", "100,many"], "--demos"),
         (["experiment", "zero-shot", "--out", "O", "--grounding", "oracel"], "did you mean 'oracle'"),

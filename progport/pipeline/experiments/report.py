@@ -120,14 +120,17 @@ def _half_width(row: ResultRow) -> str:
     return "" if row.stderr is None else f" ± {Z95 * row.stderr:.1f}"
 
 
-def _series(row: ResultRow) -> tuple[str, str, str]:
-    return (row.method, row.setting, row.grounding)
+def _series(row: ResultRow) -> tuple[str, str, str, str]:
+    """A table row / chart series: method, setting, evaluated grounding and the grounding trained with
+    (gt-ablation evaluates models trained with several groundings under gt)."""
+    return (row.method, row.setting, row.grounding, row.trained_with)
 
 
-def _series_label(series: tuple[str, str, str]) -> str:
-    method, setting, grounding = series
+def _series_label(series: tuple[str, str, str, str]) -> str:
+    method, setting, grounding, trained_with = series
     where = "" if grounding == "none" else f", {grounding}"
-    return f"{LABELS.get(method, method)} ({setting}{where})"
+    trained = "" if trained_with in ("none", grounding) else f", trained with {trained_with}"
+    return f"{LABELS.get(method, method)} ({setting}{where}{trained})"
 
 
 def _paper_label(method: str, setting: str, rows: Sequence[ResultRow | None]) -> str:
@@ -232,12 +235,12 @@ def write_chart(path: Path, spec: TableSpec, rows: Sequence[ResultRow]) -> list[
     figure, axes = plt.subplots(figsize=(max(6.0, 1.6 * len(tasks) + 2), 5.2))
     colours = plt.get_cmap("tab10")
     for index, key in enumerate(series):
-        method, setting, grounding, demos = key
+        method, setting, _grounding, _trained_with, demos = key
         ours = [by_key[(key, t)].score if (key, t) in by_key else np.nan for t in tasks]
         paper = [_paper_or_nan(by_key.get((key, t))) for t in tasks]
         errors = np.array([_error_bar(by_key.get((key, t))) for t in tasks]).T  # (2, tasks): below, above
         offset = (2 * index - len(series)) * width + width / 2
-        label = f"{_series_label((method, setting, grounding))}, {demos} demos (95% interval)"
+        label = f"{_series_label(key[:4])}, {demos} demos (95% interval)"
         axes.bar(x + offset, ours, width, color=colours(index % 10), label=label)
         axes.errorbar(x + offset, ours, yerr=errors, fmt="none", ecolor="black", elinewidth=0.8, capsize=2)
         if not np.all(np.isnan(paper)):  # the legend lists only what is drawn

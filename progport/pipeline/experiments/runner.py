@@ -76,6 +76,7 @@ class ExperimentResult:
                     "task": r.task,
                     "score": r.score,
                     "episodes": r.episodes,
+                    "trained_with": r.trained_with,
                 }
                 for r in self.rows
             ],

@@ -94,6 +94,11 @@ def register(app: typer.Typer) -> None:
             "--models",
             help="Trained models folder (default: DIR/models); several tables can share one.",
         ),
+        evals: Path | None = typer.Option(
+            None,
+            "--evals",
+            help="Evaluation episode logs (default: DIR/evals); tables sharing one play each episode once.",
+        ),
         clip_checkpoint: Path | None = opt.clip_checkpoint_option(),
         grounding_checkpoint: Path | None = opt.grounding_checkpoint_option(),
         grounding_option: list[str] | None = opt.grounding_settings_option(),
@@ -125,6 +130,7 @@ def register(app: typer.Typer) -> None:
         opt.check_output_folder(out, "--out")
         opt.check_output_folder(data, "--data")
         opt.check_output_folder(models, "--models")
+        opt.check_output_folder(evals, "--evals")
         opt.check_cache_dir()
         if lexicon is not None:
             opt.check_input_file(lexicon, "--lexicon")
@@ -181,6 +187,7 @@ def register(app: typer.Typer) -> None:
             workers=workers or 1,
             data=data,
             models=models,
+            evals=evals,
         )
         config.check()
         episode_seeds(split, episodes, eval_seed, flag="--eval-seed")  # refused before any work

@@ -14,7 +14,7 @@ from progport.backends.grounding.maskclip.config import CHECKPOINT_ENV
 
 Runner = Callable[..., CompletedProcess[str]]  # the `progport` fixture of conftest.py
 TINY = ["--demos", "2", "--iters", "2", "--batch", "2", "--episodes", "2", "--settings", "single", "--json"]
-ROW_KEYS = {"method", "setting", "demos", "grounding", "task", "score", "episodes"}
+ROW_KEYS = {"method", "setting", "demos", "grounding", "task", "score", "episodes", "trained_with"}
 
 
 def _summary(done: CompletedProcess[str], episodes: int = 2) -> dict:  # type: ignore[type-arg]
@@ -189,6 +189,27 @@ def test_gt_ablation_tiny_evaluates_one_model_twice(progport: Runner, tmp_path: 
         "paper"
     ] is None  # 2 demos: no paper cell
     assert {r["trained_with"] for r in rows} == {"oracle"}
+
+
+@pytest.mark.slow
+def test_tables_sharing_models_and_evals_play_each_episode_once(progport: Runner, tmp_path: Path) -> None:
+    """Table 3 after Table 1 on shared --data/--models/--evals: the same model, grounding and seeds are not
+    trained or played again; only the gt episodes are new."""
+    shared = [f"--{name}={tmp_path / name}" for name in ("data", "models", "evals")]
+    common = ["--tasks", "packing-shapes", "--methods", "progport", *shared, *TINY]
+    first = _summary(progport("experiment", "zero-shot", "--out", str(tmp_path / "t1"), *common,
+                              cache=tmp_path / "c"))  # fmt: skip
+    (model,) = {Path(r["model"]).name for r in _files(tmp_path / "t1")["rows"]}
+    log = tmp_path / "evals" / model / "episodes-oracle-test.jsonl"
+    played = log.read_text()
+    assert len(played.splitlines()) == 1 + 2 and not (tmp_path / "t1" / "evals").exists()
+    then = _summary(progport("experiment", "gt-ablation", "--out", str(tmp_path / "t3"), *common,
+                             cache=tmp_path / "c"))  # fmt: skip
+    assert then["trained"] == 0 and then["reused"] == 1
+    assert [r["grounding"] for r in then["rows"]] == ["oracle", "gt"]
+    assert then["rows"][0] == first["rows"][0]
+    assert log.read_text() == played  # not one episode again
+    assert len((tmp_path / "evals" / model / "episodes-gt-test.jsonl").read_text().splitlines()) == 1 + 2
 
 
 @pytest.mark.slow

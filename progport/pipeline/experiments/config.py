@@ -31,6 +31,9 @@ class ExperimentConfig(Section):
     gt: BackendSection | None = None  # the ablation's ground-truth grounding (gt-ablation only)
     data: Path | None = None  # demonstrations folder (None: DIR/demos); tables may share one
     models: Path | None = None  # trained models (None: DIR/models); tables may share them too
+    # evaluation episode logs (None: DIR/evals); tables that evaluate the same model with the same
+    # grounding on the same seeds (zero-shot and gt-ablation) may share them, and play each episode once
+    evals: Path | None = None
     clip_weights: bool = False  # --clip-checkpoint given: rows that need CLIP weights can be produced
     # the CLIP rows run on the shipped stand-in (--clip-checkpoint builtin, or maskclip without weights);
     # their method says so and the paper's CLIP rows stay unavailable (issue 31)
@@ -58,6 +61,10 @@ class ExperimentConfig(Section):
     @property
     def models_dir(self) -> Path:
         return self.models if self.models is not None else self.out / "models"
+
+    @property
+    def evals_dir(self) -> Path:
+        return self.evals if self.evals is not None else self.out / "evals"
 
     def check(self) -> TableSpec:
         """The table's spec, once the options are consistent with it (else one ConfigError line)."""

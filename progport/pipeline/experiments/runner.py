@@ -288,49 +288,49 @@ def evaluate_group(
     first = cells[0]
     run_config = eval_config(first.training, first.grounding, folder, config)
     policy = build_policy(run_config)
-    where = config.out / "evals" / folder.name
-    where.mkdir(parents=True, exist_ok=True)
-    episodes_log = EpisodeLog(
-        where / log_name(first.grounding_name, config.split),
-        *fingerprints(run_config, resolve_checkpoint(folder), config.split),
-    )
-    seconds = _Seconds(where / f"seconds-{first.grounding_name}-{config.split}.json")
-    _, metadata = load_model(folder)
-    seeds = episode_seeds(config.split, config.episodes, config.first_seed, flag="--eval-seed")
-    rows = []
-    for cell in cells:
-        played = sum(episodes_log.get(cell.task, seed) is None for seed in seeds)
-        advance = bar(
-            f"{cell.training.method} {cell.training.setting} {cell.grounding_name} {cell.task}",
-            config.episodes,
+    where = config.evals_dir / folder.name
+    with folder_lock(where, "experiment"):  # --evals may be shared by other experiments (made if missing)
+        episodes_log = EpisodeLog(
+            where / log_name(first.grounding_name, config.split),
+            *fingerprints(run_config, resolve_checkpoint(folder), config.split),
         )
-        started = time.perf_counter()
-        results = evaluate_episodes(
-            policy,
-            run_config,
-            [cell.task],
-            config.split,
-            config.episodes,
-            _hook(advance),
-            pool=pool,
-            log=episodes_log,
-            threads=threads,
-            first_seed=config.first_seed,
-        )[cell.task]
-        spent = seconds.add(cell.task, time.perf_counter() - started if played else 0.0)
-        row = _row(cell, round(mean_score(results), 2), metadata, spent, folder, config, spec)
-        summary = summarize(results)
-        rows.append(
-            replace(
-                row,
-                split=config.split,
-                first_seed=seeds[0],
-                stderr=summary.interval.stderr,
-                ci95=(summary.interval.low, summary.interval.high),
-                failed=sum(summary.failures.values()),
+        seconds = _Seconds(where / f"seconds-{first.grounding_name}-{config.split}.json")
+        _, metadata = load_model(folder)
+        seeds = episode_seeds(config.split, config.episodes, config.first_seed, flag="--eval-seed")
+        rows = []
+        for cell in cells:
+            played = sum(episodes_log.get(cell.task, seed) is None for seed in seeds)
+            advance = bar(
+                f"{cell.training.method} {cell.training.setting} {cell.grounding_name} {cell.task}",
+                config.episodes,
             )
-        )
-    return rows
+            started = time.perf_counter()
+            results = evaluate_episodes(
+                policy,
+                run_config,
+                [cell.task],
+                config.split,
+                config.episodes,
+                _hook(advance),
+                pool=pool,
+                log=episodes_log,
+                threads=threads,
+                first_seed=config.first_seed,
+            )[cell.task]
+            spent = seconds.add(cell.task, time.perf_counter() - started if played else 0.0)
+            row = _row(cell, round(mean_score(results), 2), metadata, spent, folder, config, spec)
+            summary = summarize(results)
+            rows.append(
+                replace(
+                    row,
+                    split=config.split,
+                    first_seed=seeds[0],
+                    stderr=summary.interval.stderr,
+                    ci95=(summary.interval.low, summary.interval.high),
+                    failed=sum(summary.failures.values()),
+                )
+            )
+        return rows
 
 
 def eval_config(

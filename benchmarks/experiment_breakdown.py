@@ -2,7 +2,8 @@
 
 Run: ``.venv/bin/python benchmarks/experiment_breakdown.py EXPERIMENT_DIR [--out breakdown.md]``.
 
-It reads ``results.json`` and every row's episode log (``evals/<model>/episodes-<grounding>-test.jsonl``),
+It reads ``results.json`` and every row's episode log (``evals/<model>/episodes-<grounding>-test.jsonl``,
+under the experiment's ``--evals`` folder when it had one),
 rebuilds each evaluated episode's scene from its seed to read its first instruction, and reports, per
 task and row, the mean reward of the episodes whose instruction holds test-only words (unseen colours,
 shapes, objects) against those that hold none, and the mean reward per unseen word. Measured, not
@@ -55,10 +56,14 @@ def breakdown(folder: Path) -> str:
     results = json.loads((folder / "results.json").read_text())
     unseen = test_only_words()
     logs: dict[str, list[tuple[str, dict[int, float]]]] = defaultdict(list)
+    shared = results["config"].get("evals")
+    evals = Path(shared) if shared else folder / "evals"
     for row in results["rows"]:
         model = Path(row["model"]).name
-        log = folder / "evals" / model / f"episodes-{row['grounding']}-test.jsonl"
+        log = evals / model / f"episodes-{row['grounding']}-test.jsonl"
         grounding = "" if row["grounding"] == "none" else f", {row['grounding']}"
+        trained = row.get("trained_with", "none")
+        grounding += "" if trained in ("none", row["grounding"]) else f", trained with {trained}"
         label = f"{LABELS.get(row['method'], row['method'])} ({row['setting']}{grounding})"
         logs[row["task"]].append((label, episodes(log, row["task"])))
     lines = [f"# Breakdown of {folder.name} by unseen words", ""]

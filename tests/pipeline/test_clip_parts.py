@@ -401,3 +401,22 @@ def test_lighter_and_darker_alone_name_one_half_of_a_stand_and_not_the_other() -
         assert also_true(RegionLabel(word, None), own, "brown")
         assert not also_true(RegionLabel(word, None), other, "brown")
         assert also_true(RegionLabel("side", None), other, "brown")
+
+
+def test_clip_eval_pools_dense_features_over_the_objects_own_pixels() -> None:
+    # MaskCLIP's features are in CLIP's layout (the image transposed); an object's mask must weigh
+    # the features at its own pixels: here the "features" are CLIP's input itself, so the pooled
+    # vector of a red object's mask is red, not the table's grey
+    import torch.nn.functional as F
+
+    from progport.backends.grounding.maskclip.preprocess import to_clip_input
+    from progport.pipeline.clip.evaluate import pooled
+
+    image = np.full((64, 64, 3), 128, dtype=np.uint8)
+    image[2:14, 40:60] = (255, 0, 0)  # an object off the diagonal: transposed, it would sit elsewhere
+    mask = np.zeros((64, 64), dtype=bool)
+    mask[2:14, 40:60] = True
+    features = F.normalize(to_clip_input([image], (64, 64), (0.0, 0.0, 0.0), (1.0, 1.0, 1.0))[0], dim=0)
+    red, grey = F.normalize(features.new_tensor([1.0, 0.0, 0.0]), dim=0), features[:, 32, 32]
+    vector = pooled(features, mask)
+    assert float(vector @ red) > 0.99 and float(vector @ grey) < 0.7

@@ -40,11 +40,16 @@ def grounder_for(checkpoint: Path, image_size: tuple[int, int], device: str) -> 
 
 
 def pooled(features: Any, mask: np.ndarray) -> Any:
-    """(D,) unit mean of (D, h, w) unit dense features over a full-resolution boolean mask."""
+    """(D,) unit mean of (D, h, w) unit dense features over a full-resolution boolean mask of the image.
+
+    The features are MaskCLIP's (``image_features``), in CLIP's layout: the image transposed
+    (``preprocess``), so the mask is transposed the same way before it weighs them.
+    """
     import torch
     import torch.nn.functional as F
 
-    weights = F.adaptive_avg_pool2d(torch.from_numpy(mask.astype(np.float32))[None, None], features.shape[-2:])
+    layout = np.ascontiguousarray(mask.T, dtype=np.float32)
+    weights = F.adaptive_avg_pool2d(torch.from_numpy(layout)[None, None], features.shape[-2:])
     weights = weights[0, 0] / weights.sum().clamp_min(1e-6)
     return F.normalize((features * weights.to(features)).sum(dim=(1, 2)), dim=0)
 

@@ -20,7 +20,7 @@ from pathlib import Path
 
 from progport.core.vocabulary import test_only_words
 from progport.io.atomic import atomic_write_text
-from progport.pipeline.experiments.report import LABELS
+from progport.pipeline.experiments.report import series_label
 from progport.tasks.env import TabletopEnv
 
 
@@ -61,10 +61,7 @@ def breakdown(folder: Path) -> str:
     for row in results["rows"]:
         model = Path(row["model"]).name
         log = evals / model / f"episodes-{row['grounding']}-test.jsonl"
-        grounding = "" if row["grounding"] == "none" else f", {row['grounding']}"
-        trained = row.get("trained_with", "none")
-        grounding += "" if trained in ("none", row["grounding"]) else f", trained with {trained}"
-        label = f"{LABELS.get(row['method'], row['method'])} ({row['setting']}{grounding})"
+        label = series_label((row["method"], row["setting"], row["grounding"], row.get("trained_with", "none")))
         logs[row["task"]].append((label, episodes(log, row["task"])))
     lines = [f"# Breakdown of {folder.name} by unseen words", ""]
     for task, rows in logs.items():

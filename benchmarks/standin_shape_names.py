@@ -10,8 +10,9 @@ CLIP's pooled embedding of a square crop around the object (resized to the model
 way CLIP classifies a whole image. The simulator's segmentation only says where each object is and what
 it is, to score the names; neither way of naming reads anything but pixels. Prints top-1 accuracy of
 each (chance: one over the names), and how often the scene object a name present in the scene scores
-highest is one that it names (what a program's filter needs; chance: its share of the scene's objects) and writes a sheet of crops with both names. Issue 31's diagnosis of the missed
-packing-shapes target: if the crops are named no better than the dense map, the stand-in does not know
+highest is one that it names (what a program's filter needs; chance: its share of the scene's
+objects), and writes a sheet of crops with both names. Issue 31's diagnosis of the missed packing-shapes
+target: if the crops are named no better than the dense map, the stand-in does not know
 the shapes as the benchmark renders them, and a finer dense path would not help.
 """
 
@@ -62,7 +63,7 @@ def crop(rgb: np.ndarray, mask: np.ndarray) -> np.ndarray:
     return out
 
 
-def pooled(grounder: MaskCLIPGrounder, crops: list[np.ndarray]) -> torch.Tensor:
+def crop_embeddings(grounder: MaskCLIPGrounder, crops: list[np.ndarray]) -> torch.Tensor:
     """(N, D) unit pooled CLIP embeddings of the crops at the model's own input size."""
     size = getattr(grounder.model.visual, "image_size", 224)
     side = int(size[0]) if isinstance(size, tuple | list) else int(size)
@@ -104,7 +105,7 @@ def main() -> None:
             objects = [(truth(args.names, o), privileged.segm == o.id) for o in privileged.objects.values()]
             objects = [(name, mask) for name, mask in objects if name is not None and mask.any()]
             crops = [crop(obs.rgb, mask) for _, mask in objects]
-            by_crops = pooled(grounder, crops) @ text.T if crops else torch.empty(0, len(names))
+            by_crops = crop_embeddings(grounder, crops) @ text.T if crops else torch.empty(0, len(names))
             by_dense = torch.stack([cosine[:, torch.from_numpy(mask)].mean(dim=1) for _, mask in objects]) \
                 if objects else torch.empty(0, len(names))  # fmt: skip
             for (name, _), image, dense, by_crop in zip(objects, crops, by_dense, by_crops, strict=True):

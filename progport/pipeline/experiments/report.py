@@ -126,7 +126,7 @@ def _series(row: ResultRow) -> tuple[str, str, str, str]:
     return (row.method, row.setting, row.grounding, row.trained_with)
 
 
-def _series_label(series: tuple[str, str, str, str]) -> str:
+def series_label(series: tuple[str, str, str, str]) -> str:
     method, setting, grounding, trained_with = series
     where = "" if grounding == "none" else f", {grounding}"
     trained = "" if trained_with in ("none", grounding) else f", trained with {trained_with}"
@@ -177,7 +177,7 @@ def markdown(
             paper = f" ({row.paper:.1f})" if row.paper is not None else ""
             cells.append(f"{row.score:.1f}{_half_width(row)}{paper}")
         mean = f"{sum(ours) / len(ours):.1f}" if ours else "-"
-        lines.append("| " + " | ".join([_series_label(series), *cells, mean]) + " |")
+        lines.append("| " + " | ".join([series_label(series), *cells, mean]) + " |")
     for gap in missing:
         supervision = "clip" if gap.method == "cliport" else "maskclip"
         cells = []
@@ -240,7 +240,7 @@ def write_chart(path: Path, spec: TableSpec, rows: Sequence[ResultRow]) -> list[
         paper = [_paper_or_nan(by_key.get((key, t))) for t in tasks]
         errors = np.array([_error_bar(by_key.get((key, t))) for t in tasks]).T  # (2, tasks): below, above
         offset = (2 * index - len(series)) * width + width / 2
-        label = f"{_series_label(key[:4])}, {demos} demos (95% interval)"
+        label = f"{series_label(key[:4])}, {demos} demos (95% interval)"
         axes.bar(x + offset, ours, width, color=colours(index % 10), label=label)
         axes.errorbar(x + offset, ours, yerr=errors, fmt="none", ecolor="black", elinewidth=0.8, capsize=2)
         if not np.all(np.isnan(paper)):  # the legend lists only what is drawn
